@@ -1,0 +1,85 @@
+cmake_minimum_required(VERSION 3.25)
+project(flowmotion VERSION 0.1.0 LANGUAGES CXX)
+
+# Real-time streaming animation runtime: text -> FlowMDM motion -> retarget -> safety -> transports.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+option(ANIM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(ANIM_BUILD_BENCH "Build benchmarks in bench/" ON)
+option(ANIM_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(ANIM_SANITIZE "Build with ASan + UBSan" OFF)
+option(ANIM_WERROR "Treat warnings as errors" OFF)
+
+# Paths of the shared, never-committed data; tests read from here.
+set(ANIM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "shared/ folder (data, fixtures)")
+get_filename_component(ANIM_SHARED_DIR "${ANIM_SHARED_DIR}" ABSOLUTE)
+
+add_library(anim_warnings INTERFACE)
+target_compile_options(anim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local
+                       -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual)
+if(ANIM_WERROR)
+  target_compile_options(anim_warnings INTERFACE -Werror)
+endif()
+if(ANIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(cppzmq REQUIRED)
+find_package(msgpack REQUIRED CONFIG PATHS /usr/lib/x86_64-linux-gnu/cmake/msgpackc-cxx)  # target msgpackc-cxx
+find_package(orocos_kdl REQUIRED)
+find_package(Torch REQUIRED)
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET urdfdom)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+pkg_check_modules(SYSTEMD IMPORTED_TARGET libsystemd)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+
+if(ANIM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+# Helper: anim_add_test(NAME SOURCES... LIBS ... LABELS ...)
+function(anim_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ANIM_BUILD_TESTS)
+    return()
+  endif()
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main anim_warnings)
+  target_compile_definitions(${name} PRIVATE ANIM_SHARED_DIR="${ANIM_SHARED_DIR}"
+                                             ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                             ANIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  if(NOT T_LABELS)
+    set(T_LABELS unit)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+include_directories(${CMAKE_SOURCE_DIR})
+include(cmake/subdirs.cmake)
+
+add_subdirectory(runtime)
+add_subdirectory(retarget)
+add_subdirectory(transports)
+if(ANIM_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+if(ANIM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

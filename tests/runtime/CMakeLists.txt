@@ -1,0 +1,1 @@
+anim_add_all_subdirectories()

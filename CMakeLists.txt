@@ -22,8 +22,10 @@ set(ANIM_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "shared/ folder (
 get_filename_component(ANIM_SHARED_DIR "${ANIM_SHARED_DIR}" ABSOLUTE)
 
 add_library(anim_warnings INTERFACE)
-target_compile_options(anim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local
-                       -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual)
+target_compile_options(anim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wnon-virtual-dtor
+                       -Wcast-align -Woverloaded-virtual
+                       $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
+                       $<$<CXX_COMPILER_ID:Clang>:-Wshadow-uncaptured-local>)
 if(ANIM_WERROR)
   target_compile_options(anim_warnings INTERFACE -Werror)
 endif()

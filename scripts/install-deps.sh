@@ -15,6 +15,8 @@ PACKAGES=(
   libpng-dev libsystemd-dev
   liblo-tools can-utils
   python3-zmq python3-msgpack python3-numpy
+  libgif-dev
+  liblo-dev
 )
 
 missing=()

@@ -1,0 +1,2 @@
+add_executable(bench_safety_limiter bench_limiter.cpp)
+target_link_libraries(bench_safety_limiter PRIVATE anim::safety anim_warnings)

@@ -1,0 +1,7 @@
+add_executable(bench_stream bench_stream.cpp)
+target_link_libraries(bench_stream PRIVATE anim::engine CLI11::CLI11 anim_warnings)
+target_compile_definitions(bench_stream PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Random-weight bundle with the default architecture (timing only, before models/default exists).
+add_executable(make_random_bundle make_random_bundle.cpp)
+target_link_libraries(make_random_bundle PRIVATE anim_generate anim_text anim_model anim_skeleton
+                      ${TORCH_LIBRARIES} anim_warnings)

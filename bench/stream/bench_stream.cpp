@@ -1,0 +1,181 @@
+// Streaming benchmark: runs the Runtime in-process (default model, or --fake), sends random
+// say commands every [min_gap, max_gap] s and measures: real-time factor of generation,
+// command latency (request received -> publish time of the first pose of the new segment),
+// publish interval jitter, underruns and resident memory over the run.
+#include <sys/utsname.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <random>
+#include <thread>
+#include <zmq_addon.hpp>
+
+#include "runtime/engine/runtime.hpp"
+#include "transports/msgpack/command_codec.hpp"
+#include "transports/msgpack/frame_codec.hpp"
+
+using namespace anim;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+double pct(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * v.size())) - 1)];
+}
+std::string cpu_model() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "?";
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_stream: real-time figures of the streaming runtime"};
+  bool fake = false;
+  std::string bundle = std::string(ANIM_SOURCE_DIR) + "/models/default";
+  int commands = 100;
+  double min_gap = 1.0, max_gap = 5.0, rate = 50.0, tail_s = 3.0;
+  int threads = 1, steps = 0;
+  app.add_flag("--fake", fake, "synthetic generator instead of the model");
+  app.add_option("--bundle", bundle)->capture_default_str();
+  app.add_option("--commands", commands)->capture_default_str();
+  app.add_option("--min-gap", min_gap)->capture_default_str();
+  app.add_option("--max-gap", max_gap)->capture_default_str();
+  app.add_option("--rate", rate)->capture_default_str();
+  app.add_option("--torch-threads", threads)->capture_default_str();
+  app.add_option("--steps", steps, "sampler steps (0: config default)");
+  CLI11_PARSE(app, argc, argv);
+
+  auto p = engine::default_params();
+  p.model.fake = fake;
+  p.model.bundle = bundle;
+  p.model.torch_threads = threads;
+  p.publish.rate_hz = rate;
+  if (steps > 0) p.stream.steps = steps;
+  p.pub.endpoint = "ipc:///tmp/anim-bench-stream-" + std::to_string(getpid());
+  auto rt = engine::Runtime::create(p);
+  if (!rt) {
+    std::cerr << "bench_stream: " << rt.message() << "\n";
+    return 1;
+  }
+  auto& R = **rt;
+  // Subscriber in-process: records the publish time of the first pose of each segment and the
+  // publish timestamps (interval jitter as a subscriber sees it).
+  std::mutex mu;
+  std::map<uint64_t, int64_t> first_pose_ns;
+  std::vector<int64_t> pose_ns;
+  std::atomic<bool> stop{false};
+  std::thread sub_th([&] {
+    zmq::socket_t sub(R.zmq_context(), zmq::socket_type::sub);
+    sub.set(zmq::sockopt::subscribe, "pose");
+    sub.set(zmq::sockopt::rcvtimeo, 100);
+    sub.set(zmq::sockopt::rcvhwm, 100000);
+    sub.connect(R.stream_endpoint());
+    while (!stop) {
+      std::vector<zmq::message_t> parts;
+      if (!zmq::recv_multipart(sub, std::back_inserter(parts)) || parts.size() != 2) continue;
+      auto f = mpk::decode_frame(
+          std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
+      if (!f) continue;
+      std::lock_guard<std::mutex> lk(mu);
+      first_pose_ns.try_emplace(f->segment_id, f->t_mono_ns);
+      pose_ns.push_back(f->t_mono_ns);
+    }
+  });
+  R.activate();
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // warm-up
+  const auto actions = R.generator().known_actions();
+  std::mt19937 rng(42);
+  std::vector<std::pair<uint64_t, int64_t>> sent;  // segment id, receive time
+  std::vector<uint64_t> rss;
+  const auto t_start = Clock::now();
+  int64_t gen_frames0 = 0;
+  for (int i = 0; i < commands; ++i) {
+    mpk::Map m;
+    m.emplace_back("v", mpk::Value(1));
+    m.emplace_back("op", mpk::Value("say"));
+    m.emplace_back("text", mpk::Value(actions[rng() % actions.size()]));
+    const int64_t t0 = mono_ns();
+    auto rep = mpk::decode(R.handle_request(mpk::encode(mpk::Value(std::move(m)))));
+    if (rep && rep->find("segment_id"))
+      sent.emplace_back(static_cast<uint64_t>(rep->find("segment_id")->as_double()), t0);
+    std::uniform_real_distribution<double> gap(min_gap, max_gap);
+    std::this_thread::sleep_for(std::chrono::duration<double>(gap(rng)));
+    rss.push_back(engine::resident_bytes());
+  }
+  std::this_thread::sleep_for(std::chrono::duration<double>(tail_s));
+  const double run_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+  const auto cs = R.core().stats();
+  const auto ps = R.publisher().stats();
+  R.deactivate();
+  stop = true;
+  sub_th.join();
+  (void)gen_frames0;
+
+  std::vector<double> lat;
+  size_t missing = 0;
+  {
+    std::lock_guard<std::mutex> lk(mu);
+    for (auto [id, t0] : sent) {
+      auto it = first_pose_ns.find(id);
+      if (it == first_pose_ns.end())
+        ++missing;
+      else
+        lat.push_back((it->second - t0) / 1e6);
+    }
+  }
+  std::vector<double> intervals;
+  for (size_t i = 1; i < pose_ns.size(); ++i)
+    intervals.push_back(std::fabs((pose_ns[i] - pose_ns[i - 1]) / 1e6 - 1000.0 / rate));
+  utsname u{};
+  uname(&u);
+  std::printf("machine: %s, nproc %ld, %s %s\n", cpu_model().c_str(), sysconf(_SC_NPROCESSORS_ONLN),
+              u.sysname, u.release);
+  std::printf("model: %s\n", R.generator().describe().c_str());
+  std::printf(
+      "run: %.1f s, %d commands (gap %.1f-%.1f s), publish %.0f Hz, torch threads %d, steps %d "
+      "(now %d)\n",
+      run_s, commands, min_gap, max_gap, rate, threads, p.stream.steps, cs.steps);
+  std::printf(
+      "generation: %llu cycles, cycle mean(ema) %.1f ms, max %.1f ms, window RTF %.2fx (%.0f "
+      "frames of %d-frame horizon per cycle)\n",
+      static_cast<unsigned long long>(cs.cycles), cs.ema_cycle_ms, cs.max_cycle_ms,
+      cs.generation_s > 0 ? cs.generated_frames / R.generator().fps() / cs.generation_s : 0.0,
+      static_cast<double>(p.stream.horizon_frames), p.stream.horizon_frames);
+  std::printf("degraded: %s %s\n", cs.degraded ? "yes" : "no", cs.degradation.c_str());
+  std::printf(
+      "command latency (receive -> first pose published): n=%zu, missing %zu, p50 %.1f ms, p95 "
+      "%.1f ms, max %.1f ms\n",
+      lat.size(), missing, pct(lat, 0.5), pct(lat, 0.95), pct(lat, 1.0));
+  std::printf(
+      "publish jitter |interval-period| (publisher clock): p50 %.3f ms, p99 %.3f ms, max %.3f ms, "
+      "late ticks %llu\n",
+      ps.jitter_p50_us / 1000, ps.jitter_p99_us / 1000, ps.jitter_max_us / 1000,
+      static_cast<unsigned long long>(ps.late_ticks));
+  std::printf("publish jitter from message timestamps: n=%zu, p99 %.3f ms\n", intervals.size(),
+              pct(intervals, 0.99));
+  std::printf("underruns: %llu events, %llu ticks; holding at end: %s\n",
+              static_cast<unsigned long long>(ps.underrun_events),
+              static_cast<unsigned long long>(ps.underrun_ticks), ps.holding ? "yes" : "no");
+  if (!rss.empty())
+    std::printf("RSS: first %.1f MB, last %.1f MB, max %.1f MB\n", rss.front() / 1e6,
+                rss.back() / 1e6, *std::max_element(rss.begin(), rss.end()) / 1e6);
+  return 0;
+}

@@ -1,0 +1,110 @@
+// `motion generate "walk:4" "wave right hand:3" ...`: one seamless composition offline (BPE by
+// default) with a model bundle; writes BVH and/or joints [T, J, 3] float32 metres.
+#include <torch/torch.h>
+
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+
+#include "retarget/skeleton/bvh.hpp"
+#include "runtime/app/motion/command_registry.hpp"
+#include "runtime/core/npy.hpp"
+#include "runtime/generate/generator.hpp"
+
+namespace {
+
+struct GenArgs {
+  std::vector<std::string> segments;
+  std::string out_bvh, joints, features, model;
+  uint64_t seed = 0;
+  int steps = -1;
+  double guidance = -1;
+  std::string pe = "bpe";
+  int threads = 2;
+};
+
+[[noreturn]] void fail(const std::string& msg, int code = 1) {
+  std::cerr << "motion generate: " << msg << "\n";
+  throw anim::cli::ExitCode{code};
+}
+
+void run(const GenArgs& a) {
+  if (a.out_bvh.empty() && a.joints.empty() && a.features.empty())
+    fail("nothing to write: give --out FILE.bvh and/or --joints FILE.npy", 2);
+  torch::set_num_threads(a.threads);
+  const std::string dir = a.model.empty() ? anim::generate::default_bundle_dir(ANIM_SOURCE_DIR)
+                                          : a.model;
+  auto bundle = anim::generate::load_bundle(dir);
+  if (!bundle)
+    fail("cannot load model bundle: " + bundle.message() +
+         (a.model.empty() ? " (the default model lives in models/default; pass --model DIR)"
+                          : ""));
+  anim::generate::Generator gen(*bundle);
+  std::vector<anim::generate::SegmentRequest> segs;
+  for (const auto& s : a.segments) {
+    auto r = anim::generate::parse_segment_arg(s, (*bundle)->fps);
+    if (!r) fail(r.message(), 2);
+    segs.push_back(*r);
+  }
+  auto opt = gen.default_options();
+  opt.seed = a.seed;
+  if (a.steps > 0) opt.steps = a.steps;
+  if (a.guidance >= 0) opt.guidance = a.guidance;
+  if (a.pe == "bpe") opt.pe_mode = anim::diffusion::PeMode::kBpe;
+  else if (a.pe == "ape") opt.pe_mode = anim::diffusion::PeMode::kApe;
+  else if (a.pe == "rpe") opt.pe_mode = anim::diffusion::PeMode::kRpe;
+  else fail("--pe must be bpe, ape or rpe", 2);
+  // Report what was understood before spending time on sampling.
+  for (size_t i = 0; i < segs.size(); ++i) {
+    auto u = (*bundle)->encoder->understand(segs[i].text);
+    std::cout << "segment " << i + 1 << " \"" << segs[i].text << "\" (" << segs[i].frames
+              << " frames): " << u.summary() << "\n";
+    if (!u.accepted) fail("segment " + std::to_string(i + 1) + ": " + u.error);
+  }
+  auto comp = gen.compose(segs, opt);
+  if (!comp) fail(comp.message());
+  const auto& c = *comp;
+  if (!a.joints.empty()) {
+    if (auto st = anim::npy::write(a.joints, {c.frames, c.num_joints, 3}, c.joints); !st)
+      fail(st.message());
+  }
+  if (!a.features.empty()) {
+    if (auto st = anim::npy::write(a.features, {c.frames, c.feature_dim}, c.features); !st)
+      fail(st.message());
+  }
+  if (!a.out_bvh.empty()) {
+    if (auto st = anim::skeleton::write_bvh(a.out_bvh, (*bundle)->layout.skeleton,
+                                            c.joints.data(), c.frames, (*bundle)->fps);
+        !st)
+      fail(st.message());
+  }
+  const double secs = static_cast<double>(c.frames) / (*bundle)->fps;
+  std::cout << std::fixed << std::setprecision(2) << "generated " << c.frames << " frames ("
+            << secs << " s of motion) in " << c.seconds_taken << " s, real-time factor "
+            << secs / c.seconds_taken << "x (" << opt.steps << " steps, guidance "
+            << opt.guidance << ", pe " << a.pe << ", model " << dir << ")\n";
+  std::cout << "segments start at frames:";
+  for (auto s : c.segment_starts) std::cout << " " << s;
+  std::cout << "\n";
+}
+
+void reg(CLI::App& app) {
+  static GenArgs a;
+  auto* sub = app.add_subcommand("generate", "Generate one composition from TEXT:SECONDS pairs");
+  sub->add_option("SEGMENTS", a.segments, "e.g. \"walk:4\" \"wave right hand:3\" \"bow:2\"")
+      ->required();
+  sub->add_option("--out", a.out_bvh, "BVH file to write");
+  sub->add_option("--joints", a.joints, "joints .npy to write (float32 [T, J, 3], metres)");
+  sub->add_option("--features", a.features, "denormalised features .npy to write [T, F]");
+  sub->add_option("--model", a.model, "model bundle folder (default: models/default)");
+  sub->add_option("--seed", a.seed, "noise seed");
+  sub->add_option("--steps", a.steps, "denoising steps (default: the bundle's; 1000 = DDPM)");
+  sub->add_option("--guidance", a.guidance, "classifier-free guidance scale");
+  sub->add_option("--pe", a.pe, "positional encoding schedule: bpe, ape or rpe");
+  sub->add_option("--threads", a.threads, "LibTorch intra-op threads");
+  sub->callback([] { run(a); });
+}
+
+}  // namespace
+
+ANIM_REGISTER_COMMAND("generate", reg);

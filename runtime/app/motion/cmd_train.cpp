@@ -1,0 +1,72 @@
+// `motion train`: runs the C++ FlowMDM trainer (runtime/train) or exports a bundle from a
+// checkpoint.
+#include <torch/torch.h>
+
+#include <iostream>
+
+#include "runtime/app/motion/command_registry.hpp"
+#include "runtime/train/trainer.hpp"
+
+namespace {
+
+struct TrainArgs {
+  std::string config;
+  std::string out;
+  bool resume = false;
+  int64_t max_steps = -1;
+  std::string export_ckpt;
+  std::string data_dir;
+};
+
+void reg(CLI::App& app) {
+  static TrainArgs a;
+  static std::string cmdline;
+  auto* sub = app.add_subcommand("train", "Train the FlowMDM denoiser + text encoder (C++)");
+  sub->add_option("--config", a.config, "training config TOML (config/train/<name>.toml)");
+  sub->add_option("--out", a.out, "run folder (checkpoints/, bundle/) or bundle folder for "
+                                  "--export-bundle")
+      ->required();
+  sub->add_flag("--resume", a.resume, "continue from OUT/checkpoints/LATEST");
+  sub->add_option("--max-steps", a.max_steps, "stop (with a checkpoint) after N steps of this run");
+  sub->add_option("--data", a.data_dir, "dataset cache folder (overrides [data] dir)");
+  sub->add_option("--export-bundle", a.export_ckpt,
+                  "write a model bundle from checkpoint CKPT (a checkpoint folder or a run "
+                  "folder) into --out, then exit");
+  sub->callback([] {
+    if (!a.export_ckpt.empty()) {
+      if (auto st = anim::train::export_bundle(a.export_ckpt, a.out); !st) {
+        std::cerr << "motion train: " << st.message() << "\n";
+        throw anim::cli::ExitCode{1};
+      }
+      std::cout << "bundle written to " << a.out << "\n";
+      return;
+    }
+    if (a.config.empty()) {
+      std::cerr << "motion train: --config is required (or --export-bundle)\n";
+      throw anim::cli::ExitCode{2};
+    }
+    auto cfg = anim::train::load_train_config(a.config);
+    if (!cfg) {
+      std::cerr << "motion train: " << cfg.message() << "\n";
+      throw anim::cli::ExitCode{1};
+    }
+    if (!a.data_dir.empty()) cfg->data_dir = a.data_dir;
+    anim::train::TrainOptions o;
+    o.out_dir = a.out;
+    o.resume = a.resume;
+    o.max_steps = a.max_steps;
+    o.command_line = "motion train --config " + a.config + " --out " + a.out;
+    o.stop = &anim::train::install_stop_handlers();
+    auto r = anim::train::run_training(*cfg, o);
+    if (!r) {
+      std::cerr << "motion train: " << r.message() << "\n";
+      throw anim::cli::ExitCode{1};
+    }
+    std::cout << "done: step " << r->step << ", loss " << r->last_loss << ", val_loss "
+              << r->val_loss << ", checkpoint " << r->checkpoint_dir << "\n";
+  });
+}
+
+}  // namespace
+
+ANIM_REGISTER_COMMAND("train", reg);

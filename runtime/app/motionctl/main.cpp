@@ -1,0 +1,216 @@
+// motionctl: command-line client of motiond (commands over the command socket, live readout
+// and recording from the pose stream). Wire formats: docs/protocol.md.
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "runtime/app/motionctl/record.hpp"
+#include "transports/msgpack/command_codec.hpp"
+#include "transports/msgpack/frame_codec.hpp"
+#include "transports/zmq/command_server.hpp"
+
+using namespace anim;
+
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+void on_sigint(int) { g_interrupted = true; }
+
+struct Global {
+  std::string command = "tcp://127.0.0.1:5560";
+  std::string stream = "tcp://127.0.0.1:5561";
+  int timeout_ms = 3000;
+  bool json = false;
+};
+
+// Prints a reply; exit code 0 when ok, 3 when the daemon refused, 2 when unreachable.
+int send_and_print(zmq::context_t& ctx, const Global& g, mpk::Map req) {
+  const std::string payload = mpk::encode(mpk::Value(std::move(req)));
+  auto rep = zmqt::request(ctx, g.command, payload, g.timeout_ms);
+  if (!rep) {
+    std::cerr << "motionctl: " << rep.message() << "\n";
+    return 2;
+  }
+  auto v = mpk::decode(
+      *rep, {.max_bytes = 4 << 20, .max_depth = 16, .max_items = 1 << 16, .max_string = 1 << 20});
+  if (!v) {
+    std::cerr << "motionctl: undecodable reply: " << v.message() << "\n";
+    return 2;
+  }
+  const mpk::Value* ok = v->find("ok");
+  const bool good = ok && std::holds_alternative<bool>(ok->v) && std::get<bool>(ok->v);
+  if (g.json) {
+    std::cout << mpk::to_json(*v) << "\n";
+  } else if (!good) {
+    const mpk::Value* e = v->find("error");
+    const mpk::Value* code = e ? e->find("code") : nullptr;
+    const mpk::Value* msg = e ? e->find("message") : nullptr;
+    std::cerr << "motiond refused: " << (code && code->as_string() ? *code->as_string() : "?")
+              << ": " << (msg && msg->as_string() ? *msg->as_string() : "") << "\n";
+  } else {
+    const mpk::Value* op = v->find("op");
+    const std::string ops = op && op->as_string() ? *op->as_string() : "";
+    if (ops == "say" || ops == "queue" || ops == "stop") {
+      const mpk::Value* u = v->find("understood");
+      std::cout << "accepted: segment " << mpk::to_json(*v->find("segment_id"));
+      if (u)
+        std::cout << ", action " << mpk::to_json(*u->find("action")) << ", unknown words "
+                  << mpk::to_json(*u->find("unknown_words"));
+      std::cout << ", starts in ~" << v->find("starts_in_s")->as_double() << " s (frame "
+                << mpk::to_json(*v->find("start_frame")) << ")\n";
+    } else if (ops == "status") {
+      std::cout << mpk::to_json(*v->find("status")) << "\n";
+    } else {
+      std::cout << mpk::to_json(*v) << "\n";
+    }
+  }
+  return good ? 0 : 3;
+}
+
+mpk::Map base(const std::string& op) {
+  mpk::Map m;
+  m.emplace_back("v", mpk::Value(mpk::kProtocolVersion));
+  m.emplace_back("op", mpk::Value(op));
+  return m;
+}
+
+zmq::socket_t subscribe(zmq::context_t& ctx, const Global& g,
+                        std::initializer_list<const char*> topics) {
+  zmq::socket_t s(ctx, zmq::socket_type::sub);
+  s.set(zmq::sockopt::linger, 0);
+  s.set(zmq::sockopt::rcvhwm, 10000);
+  s.set(zmq::sockopt::rcvtimeo, 200);
+  for (const char* t : topics) s.set(zmq::sockopt::subscribe, t);
+  s.connect(g.stream);
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"motionctl: control and watch motiond"};
+  app.require_subcommand(1);
+  Global g;
+  app.add_option("--command", g.command, "command endpoint")->capture_default_str();
+  app.add_option("--stream", g.stream, "pose stream endpoint")->capture_default_str();
+  app.add_option("--timeout-ms", g.timeout_ms, "reply timeout")->capture_default_str();
+  app.add_flag("--json", g.json, "print the raw reply as JSON");
+
+  std::string text;
+  double seconds = 0;
+  bool queue_flag = false;
+  auto* say = app.add_subcommand("say", "switch to TEXT now (or --queue after the current one)");
+  say->add_option("TEXT", text, "what to do, e.g. \"walk forward\"")->required();
+  say->add_option("-s,--seconds", seconds, "duration; default: until replaced");
+  say->add_flag("-q,--queue", queue_flag,
+                "append after the queued segments instead of interrupting");
+  auto* queue = app.add_subcommand("queue", "append TEXT after the queued segments");
+  queue->add_option("TEXT", text)->required();
+  queue->add_option("-s,--seconds", seconds, "duration; default: until replaced");
+  app.add_subcommand("stop", "settle to the idle action, clearing the queue");
+  app.add_subcommand("status", "print the daemon status");
+  app.add_subcommand("shutdown", "ask the daemon to settle and exit");
+  int count = 0;
+  double every_s = 0.2;
+  auto* watch = app.add_subcommand("watch", "live readout of the pose stream");
+  watch->add_option("-n,--count", count, "exit after N lines (0 = until Ctrl-C)");
+  watch->add_option("--every", every_s, "seconds between lines")->capture_default_str();
+  std::string file;
+  double rec_s = 0;
+  int64_t rec_frames = 0;
+  auto* record = app.add_subcommand("record", "record the model-rate stream to FILE(.npy + .json)");
+  record->add_option("FILE", file, "output base path (FILE.npy, FILE.json)")->required();
+  record->add_option("-s,--seconds", rec_s, "stop after this long (default: Ctrl-C)");
+  record->add_option("-f,--frames", rec_frames, "stop after this many model frames");
+  CLI11_PARSE(app, argc, argv);
+
+  signal(SIGINT, on_sigint);
+  signal(SIGTERM, on_sigint);
+  zmq::context_t ctx(1);
+  if (say->parsed() || queue->parsed()) {
+    mpk::Map m = base("say");
+    m.emplace_back("text", mpk::Value(text));
+    if (seconds > 0) m.emplace_back("seconds", mpk::Value(seconds));
+    m.emplace_back("mode", mpk::Value((queue->parsed() || queue_flag) ? "queue" : "now"));
+    return send_and_print(ctx, g, std::move(m));
+  }
+  for (const char* op : {"stop", "status", "shutdown"})
+    if (app.got_subcommand(op)) return send_and_print(ctx, g, base(op));
+
+  if (watch->parsed()) {
+    auto s = subscribe(ctx, g, {"pose"});
+    int lines = 0;
+    auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
+    auto last_msg = std::chrono::steady_clock::now();
+    while (!g_interrupted && (count == 0 || lines < count)) {
+      std::vector<zmq::message_t> parts;
+      if (!zmq::recv_multipart(s, std::back_inserter(parts))) {
+        if (std::chrono::steady_clock::now() - last_msg > std::chrono::seconds(5)) {
+          std::cerr << "motionctl watch: no pose messages from " << g.stream << " for 5 s\n";
+          return 2;
+        }
+        continue;
+      }
+      last_msg = std::chrono::steady_clock::now();
+      if (parts.size() != 2) continue;
+      if (last_msg - last < std::chrono::duration<double>(every_s)) continue;
+      last = last_msg;
+      auto f = mpk::decode_frame(
+          std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
+      if (!f) continue;
+      std::printf("seq %8llu  frame %9.2f  seg %4llu %-28.28s root (%6.2f %5.2f %6.2f)%s\n",
+                  static_cast<unsigned long long>(f->seq), f->frame,
+                  static_cast<unsigned long long>(f->segment_id), f->text.c_str(),
+                  f->root_pos.size() > 2 ? f->root_pos[0] : 0.f,
+                  f->root_pos.size() > 2 ? f->root_pos[1] : 0.f,
+                  f->root_pos.size() > 2 ? f->root_pos[2] : 0.f, f->holding ? "  HOLD" : "");
+      std::fflush(stdout);
+      ++lines;
+    }
+    return 0;
+  }
+
+  if (record->parsed()) {
+    auto s = subscribe(ctx, g, {"frame", "meta"});
+    motionctl::Recording rec;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto last_msg = t0;
+    while (!g_interrupted) {
+      const auto now = std::chrono::steady_clock::now();
+      if (rec_s > 0 && now - t0 > std::chrono::duration<double>(rec_s)) break;
+      if (rec_frames > 0 && static_cast<int64_t>(rec.frames.size()) >= rec_frames) break;
+      if (now - last_msg > std::chrono::seconds(5)) {
+        std::cerr << "motionctl record: no messages from " << g.stream << " for 5 s\n";
+        break;
+      }
+      std::vector<zmq::message_t> parts;
+      if (!zmq::recv_multipart(s, std::back_inserter(parts)) || parts.size() != 2) continue;
+      last_msg = std::chrono::steady_clock::now();
+      const std::string topic = parts[0].to_string();
+      const std::string_view body(static_cast<const char*>(parts[1].data()), parts[1].size());
+      if (topic == "meta") {
+        auto v = mpk::decode(
+            body, {.max_bytes = 1 << 20, .max_depth = 8, .max_items = 4096, .max_string = 4096});
+        if (v) rec.meta = *v;
+      } else if (topic == "frame") {
+        auto f = mpk::decode_frame(body);
+        if (f) rec.frames.push_back(std::move(*f));
+      }
+    }
+    if (Status st = motionctl::write_recording(file, rec, g.stream); !st) {
+      std::cerr << "motionctl record: " << st.message() << "\n";
+      return 1;
+    }
+    std::cout << "recorded " << rec.frames.size() << " frames to " << file << "\n";
+    return 0;
+  }
+  return 0;
+}

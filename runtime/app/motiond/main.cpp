@@ -1,0 +1,206 @@
+// motiond: the streaming daemon. Argument parsing, signals and the command loop only; the
+// work is in anim::engine::Runtime.
+#include <fcntl.h>
+#include <signal.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "runtime/app/motiond/sd_notify.hpp"
+#include "runtime/engine/config.hpp"
+#include "runtime/engine/runtime.hpp"
+#include "transports/zmq/command_server.hpp"
+
+namespace fs = std::filesystem;
+using anim::engine::RuntimeParams;
+
+namespace {
+
+// sd-daemon priority prefixes: journald files these lines at the right level.
+void log(int prio, const std::string& msg) {
+  std::fprintf(stderr, "<%d>motiond: %s\n", prio, msg.c_str());
+}
+constexpr int kErr = 3, kWarn = 4, kInfo = 6;
+
+int g_sig_pipe[2] = {-1, -1};
+void on_signal(int sig) {
+  const unsigned char b = static_cast<unsigned char>(sig);
+  const int saved = errno;
+  [[maybe_unused]] ssize_t n = write(g_sig_pipe[1], &b, 1);
+  errno = saved;
+}
+
+struct Overrides {
+  std::string bundle, command, stream, idle;
+  bool fake = false;
+  double rate_hz = 0;
+  double fake_delay = -1;
+};
+
+std::string resolve_bundle(const std::string& b, const std::string& config_path) {
+  if (b.empty() || fs::path(b).is_absolute() || fs::exists(b)) return b;
+  if (!config_path.empty()) {
+    const fs::path c = fs::absolute(config_path).parent_path().parent_path() / b;
+    if (fs::exists(c)) return c.string();
+  }
+  const fs::path s = fs::path(ANIM_SOURCE_DIR) / b;
+  if (fs::exists(s)) return s.string();
+  return b;
+}
+
+anim::Result<RuntimeParams> load(const std::string& config, const Overrides& o) {
+  RuntimeParams p = anim::engine::default_params();
+  if (!config.empty()) {
+    auto r = anim::engine::load_config(config, p);
+    if (!r) return r.status();
+    p = *r;
+  }
+  if (!o.bundle.empty()) p.model.bundle = o.bundle;
+  if (o.fake) p.model.fake = true;
+  if (o.fake_delay >= 0) p.model.fake_delay_ms_per_frame = o.fake_delay;
+  if (!o.command.empty()) p.command.endpoint = o.command;
+  if (!o.stream.empty()) p.pub.endpoint = o.stream;
+  if (!o.idle.empty()) p.stream.idle_text = o.idle;
+  if (o.rate_hz > 0) p.publish.rate_hz = o.rate_hz;
+  p.model.bundle = resolve_bundle(p.model.bundle, config);
+  // Robot-path files resolve like the bundle (so the shipped config works from any cwd).
+  for (std::string* f : {&p.robot.retarget, &p.robot.urdf, &p.robot.safety, &p.robot.can_robot})
+    *f = resolve_bundle(*f, config);
+  return p;
+}
+
+uint64_t mono_usec() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<uint64_t>(ts.tv_sec) * 1000000ULL + static_cast<uint64_t>(ts.tv_nsec) / 1000;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"motiond: text-driven motion streaming daemon (FlowMDM, ZeroMQ)"};
+  std::string config;
+  Overrides o;
+  bool check_only = false;
+  app.add_option("-c,--config", config, "TOML config (see config/motiond.toml)");
+  app.add_option("--bundle", o.bundle, "model bundle directory (overrides [model] bundle)");
+  app.add_flag("--fake", o.fake, "use the synthetic generator instead of the model (testing)");
+  app.add_option("--fake-delay-ms", o.fake_delay, "simulated cost per window frame of --fake");
+  app.add_option("--command", o.command, "command endpoint (overrides [zmq] command)");
+  app.add_option("--stream", o.stream, "pose stream endpoint (overrides [zmq] stream)");
+  app.add_option("--idle", o.idle, "idle action text (overrides [stream] idle_text)");
+  app.add_option("--rate", o.rate_hz, "publish rate [Hz] (overrides [publish] rate_hz)");
+  app.add_flag("--check-config", check_only, "parse the config, print the result and exit");
+  CLI11_PARSE(app, argc, argv);
+
+  auto params = load(config, o);
+  if (!params) {
+    log(kErr, "config: " + params.message());
+    return 2;
+  }
+  if (check_only) {
+    std::cout << "config OK: model " << (params->model.fake ? "fake" : params->model.bundle)
+              << ", command " << params->command.endpoint << ", stream " << params->pub.endpoint
+              << ", rate " << params->publish.rate_hz << " Hz\n";
+    return 0;
+  }
+
+  // Signals go through a self-pipe polled by the command loop. Handlers (not only a blocked
+  // mask + signalfd) because libraries may start threads before main() that would otherwise
+  // take SIGTERM with its default action.
+  if (pipe2(g_sig_pipe, O_CLOEXEC | O_NONBLOCK) != 0) {
+    log(kErr, "pipe2 failed");
+    return 1;
+  }
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  for (int sig : {SIGTERM, SIGINT, SIGHUP}) sigaction(sig, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+  const int sfd = g_sig_pipe[0];
+
+  log(kInfo, std::string("loading ") +
+                 (params->model.fake ? "fake generator" : "model " + params->model.bundle));
+  auto rt = anim::engine::Runtime::create(*params);
+  if (!rt) {
+    log(kErr, rt.message());
+    return 1;
+  }
+  auto& runtime = **rt;
+  auto server = anim::zmqt::CommandServer::bind(runtime.zmq_context(), params->command);
+  if (!server) {
+    log(kErr, server.message());
+    return 1;
+  }
+  if (auto s = runtime.activate(); !s) {
+    log(kErr, s.message());
+    return 1;
+  }
+  if (runtime.generator().is_fake())
+    log(kWarn, "running the FAKE generator (synthetic motion, not the model)");
+  log(kInfo, "model: " + runtime.generator().describe());
+  log(kInfo,
+      "commands on " + (*server)->endpoint() + ", pose stream on " + runtime.stream_endpoint());
+  anim::motiond::notify("READY=1\nSTATUS=streaming: " + runtime.status_line());
+
+  const uint64_t wd = anim::motiond::watchdog_usec();
+  auto last_status = std::chrono::steady_clock::now();
+  auto last_wd = last_status;
+  bool stop = false;
+  int exit_code = 0;
+  const auto handler = [&](std::string_view req) { return runtime.handle_request(req); };
+  const auto framing = [&](const std::string& what) { return runtime.framing_error_reply(what); };
+  while (!stop) {
+    bool sig_ready = false;
+    (*server)->poll_once(100, handler, framing, sfd, &sig_ready);
+    if (sig_ready) {
+      unsigned char signo = 0;
+      while (read(sfd, &signo, 1) == 1) {
+        if (signo == SIGHUP) {
+          anim::motiond::notify("RELOADING=1\nMONOTONIC_USEC=" + std::to_string(mono_usec()));
+          auto np = load(config, o);
+          if (!np) {
+            log(kErr, "reload failed, keeping the running config: " + np.message());
+          } else if (auto r = runtime.reload(*np); !r) {
+            log(kErr, r.message());
+          } else {
+            log(kInfo, "config reloaded: " + *r);
+          }
+          anim::motiond::notify("READY=1");
+        } else {
+          log(kInfo, std::string("received ") + (signo == SIGTERM ? "SIGTERM" : "SIGINT") +
+                         ": settling to a hold and exiting");
+          stop = true;
+        }
+      }
+    }
+    if (runtime.shutdown_requested()) {
+      log(kInfo, "shutdown requested by a client");
+      // Let the reply leave before the socket closes.
+      (*server)->poll_once(10, handler, framing);
+      stop = true;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_status > std::chrono::seconds(2)) {
+      last_status = now;
+      anim::motiond::notify("STATUS=" + runtime.status_line());
+    }
+    if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {
+      last_wd = now;
+      anim::motiond::notify("WATCHDOG=1");
+    }
+  }
+  anim::motiond::notify("STOPPING=1");
+  runtime.request_shutdown();
+  runtime.deactivate();
+  log(kInfo, "stopped: " + runtime.status_line());
+  return exit_code;
+}

@@ -1,0 +1,220 @@
+#include "runtime/engine/config.hpp"
+
+#include <toml++/toml.h>
+
+#include <fstream>
+#include <initializer_list>
+#include <set>
+#include <sstream>
+
+namespace anim::engine {
+
+RuntimeParams default_params() { return RuntimeParams{}; }
+
+namespace {
+
+class Reader {
+ public:
+  Reader(const toml::table& root, std::string path) : root_(root), path_(std::move(path)) {}
+
+  template <typename T>
+  void get(const char* table, const char* key, T& out) {
+    used_.insert(std::string(table) + "." + key);
+    if (!err_.is_ok()) return;
+    const toml::node* n = root_.at_path(std::string(table) + "." + key).node();
+    if (!n) return;
+    if constexpr (std::is_same_v<T, bool>) {
+      if (auto v = n->value<bool>())
+        out = *v;
+      else
+        fail(n, table, key, "a boolean");
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (auto v = n->value<std::string>())
+        out = *v;
+      else
+        fail(n, table, key, "a string");
+    } else if constexpr (std::is_floating_point_v<T>) {
+      if (n->is_number())
+        out = static_cast<T>(*n->value<double>());
+      else
+        fail(n, table, key, "a number");
+    } else {
+      if (n->is_integer())
+        out = static_cast<T>(*n->value<int64_t>());
+      else
+        fail(n, table, key, "an integer");
+    }
+  }
+  template <typename T>
+  void range(const char* table, const char* key, T v, double lo, double hi) {
+    if (!err_.is_ok()) return;
+    if (static_cast<double>(v) < lo || static_cast<double>(v) > hi) {
+      const toml::node* n = root_.at_path(std::string(table) + "." + key).node();
+      std::ostringstream m;
+      m << path_ << ":" << (n ? n->source().begin.line : 0) << ": [" << table << "] " << key
+        << " = " << v << " is out of range [" << lo << ", " << hi << "]";
+      err_ = error(Errc::kOutOfRange, m.str());
+    }
+  }
+  void one_of(const char* table, const char* key, const std::string& v,
+              std::initializer_list<const char*> allowed) {
+    if (!err_.is_ok()) return;
+    for (const char* a : allowed)
+      if (v == a) return;
+    const toml::node* n = root_.at_path(std::string(table) + "." + key).node();
+    std::ostringstream m;
+    m << path_ << ":" << (n ? n->source().begin.line : 0) << ": [" << table << "] " << key
+      << " = \"" << v << "\" is not one of:";
+    for (const char* a : allowed) m << " " << a;
+    err_ = error(Errc::kInvalidArgument, m.str());
+  }
+  // `key` must be set when `when` is (e.g. [can] enabled needs [can] robot and [robot] retarget).
+  void required_if(bool when, const char* table, const char* key, const std::string& v) {
+    if (!err_.is_ok() || !when || !v.empty()) return;
+    std::ostringstream m;
+    m << path_ << ": [" << table << "] " << key << " is required by the robot path ([can]/[vmc])";
+    err_ = error(Errc::kInvalidArgument, m.str());
+  }
+  void check_unknown() {
+    if (!err_.is_ok()) return;
+    for (const auto& [tk, tv] : root_) {
+      const auto* t = tv.as_table();
+      if (!t) {
+        std::ostringstream m;
+        m << path_ << ":" << tv.source().begin.line << ": top-level key \"" << tk.str()
+          << "\" is not a [table]; expected [model], [stream], [publish], [zmq], [robot], [safety], [can], [vmc]";
+        err_ = error(Errc::kInvalidArgument, m.str());
+        return;
+      }
+      for (const auto& [k, v] : *t) {
+        const std::string full = std::string(tk.str()) + "." + std::string(k.str());
+        if (!used_.count(full)) {
+          std::ostringstream m;
+          m << path_ << ":" << v.source().begin.line << ": unknown key [" << tk.str() << "] "
+            << k.str() << " (see config/motiond.toml for the accepted keys)";
+          err_ = error(Errc::kInvalidArgument, m.str());
+          return;
+        }
+      }
+    }
+  }
+  const Status& status() const { return err_; }
+
+ private:
+  void fail(const toml::node* n, const char* table, const char* key, const char* expected) {
+    std::ostringstream m;
+    m << path_ << ":" << n->source().begin.line << ": [" << table << "] " << key << " must be "
+      << expected << ", got " << n->type();
+    err_ = error(Errc::kInvalidArgument, m.str());
+  }
+  const toml::table& root_;
+  std::string path_;
+  std::set<std::string> used_;
+  Status err_;
+};
+
+}  // namespace
+
+Result<RuntimeParams> parse_config(const std::string& text, const std::string& path,
+                                   RuntimeParams p) {
+  toml::table root;
+  try {
+    root = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream m;
+    m << path << ":" << e.source().begin.line << ":" << e.source().begin.column << ": "
+      << e.description();
+    return error(Errc::kParseError, m.str());
+  }
+  Reader r(root, path);
+  auto& m = p.model;
+  r.get("model", "bundle", m.bundle);
+  r.get("model", "fake", m.fake);
+  r.get("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame);
+  r.get("model", "torch_threads", m.torch_threads);
+  r.get("model", "guidance", m.guidance);
+  r.get("model", "bpe_denoising_step", m.bpe_denoising_step);
+  r.range("model", "torch_threads", m.torch_threads, 1, 64);
+  r.range("model", "guidance", m.guidance, 0, 20);
+  r.range("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame, 0, 1000);
+  auto& s = p.stream;
+  r.get("stream", "context_frames", s.context_frames);
+  r.get("stream", "horizon_frames", s.horizon_frames);
+  r.get("stream", "safety_frames", s.safety_frames);
+  r.get("stream", "min_commit_frames", s.min_commit_frames);
+  r.get("stream", "max_lead_frames", s.max_lead_frames);
+  r.get("stream", "steps", s.steps);
+  r.get("stream", "min_steps", s.min_steps);
+  r.get("stream", "use_bpe", s.use_bpe);
+  r.get("stream", "seed", s.seed);
+  r.get("stream", "idle_text", s.idle_text);
+  r.get("stream", "queue_after_open_s", s.queue_after_open_s);
+  r.get("stream", "max_segment_s", s.max_segment_s);
+  r.get("stream", "max_text_chars", s.max_text_chars);
+  r.range("stream", "context_frames", s.context_frames, 0, 300);
+  r.range("stream", "horizon_frames", s.horizon_frames, 8, 600);
+  r.range("stream", "safety_frames", s.safety_frames, 1, 120);
+  r.range("stream", "min_commit_frames", s.min_commit_frames, 1, 120);
+  r.range("stream", "max_lead_frames", s.max_lead_frames, 2, 600);
+  r.range("stream", "steps", s.steps, 1, 1000);
+  r.range("stream", "min_steps", s.min_steps, 1, s.steps);
+  r.range("stream", "max_text_chars", s.max_text_chars, 1, 4096);
+  auto& pb = p.publish;
+  r.get("publish", "rate_hz", pb.rate_hz);
+  r.get("publish", "soft_frames", pb.soft_frames);
+  r.get("publish", "realtime", pb.realtime);
+  r.get("publish", "rt_priority", pb.rt_priority);
+  r.range("publish", "rt_priority", pb.rt_priority, 1, 99);
+  r.get("publish", "meta_period_s", p.meta_period_s);
+  r.get("publish", "status_period_s", p.status_period_s);
+  r.get("publish", "settle_s", p.settle_s);
+  r.range("publish", "rate_hz", pb.rate_hz, 1, 1000);
+  r.range("publish", "meta_period_s", p.meta_period_s, 0.05, 3600);
+  r.range("publish", "status_period_s", p.status_period_s, 0.05, 3600);
+  r.range("publish", "settle_s", p.settle_s, 0, 30);
+  r.get("zmq", "command", p.command.endpoint);
+  r.get("zmq", "stream", p.pub.endpoint);
+  r.get("zmq", "sndhwm", p.pub.sndhwm);
+  r.get("zmq", "max_request_bytes", p.max_request_bytes);
+  r.get("zmq", "max_message_bytes", p.command.max_message_bytes);
+  r.get("zmq", "topic_pose", p.topics.pose);
+  r.get("zmq", "topic_frame", p.topics.frame);
+  r.get("zmq", "topic_meta", p.topics.meta);
+  r.get("zmq", "topic_status", p.topics.status);
+  r.get("zmq", "topic_joints", p.robot.topic_joints);
+  auto& rb = p.robot;
+  r.get("robot", "retarget", rb.retarget);
+  r.get("robot", "urdf", rb.urdf);
+  r.get("safety", "config", rb.safety);
+  r.get("safety", "estop", rb.estop);
+  r.get("can", "enabled", rb.can);
+  r.get("can", "robot", rb.can_robot);
+  r.get("can", "bus", rb.can_bus);
+  r.get("can", "record", rb.can_record);
+  r.get("vmc", "enabled", rb.vmc);
+  r.get("vmc", "host", rb.vmc_host);
+  r.get("vmc", "port", rb.vmc_port);
+  r.range("vmc", "port", rb.vmc_port, 1, 65535);
+  r.one_of("safety", "estop", rb.estop, {"none", "fake", "gpio"});
+  r.required_if(rb.can, "can", "robot", rb.can_robot);
+  r.required_if(rb.can, "robot", "retarget", rb.retarget);
+  r.range("zmq", "sndhwm", p.pub.sndhwm, 1, 100000);
+  r.range("zmq", "max_request_bytes", p.max_request_bytes, 64, 1 << 20);
+  r.check_unknown();
+  if (!r.status().is_ok()) return r.status();
+  if (s.horizon_frames <= s.min_commit_frames + 2)
+    return error(Errc::kInvalidArgument,
+                 path + ": [stream] horizon_frames must exceed min_commit_frames + 2");
+  p.config_path = path;
+  return p;
+}
+
+Result<RuntimeParams> load_config(const std::string& path, RuntimeParams base) {
+  std::ifstream f(path);
+  if (!f) return error(Errc::kNotFound, "config " + path + ": cannot open");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_config(ss.str(), path, std::move(base));
+}
+
+}  // namespace anim::engine

@@ -1,0 +1,147 @@
+// The FlowMDM bundle behind the WindowGenerator interface. All LibTorch work of the daemon
+// happens here, on the generator thread.
+#include "runtime/engine/model_generator.hpp"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <mutex>
+#include <sstream>
+
+#include "retarget/skeleton/features.hpp"
+#include "runtime/diffusion/sampler.hpp"
+#include "runtime/generate/bundle.hpp"
+
+namespace anim::engine {
+namespace {
+
+constexpr int64_t kMaxApePosition = 250;  // ~8 s at 30 fps
+
+class ModelGenerator final : public stream::WindowGenerator {
+ public:
+  ModelGenerator(std::shared_ptr<generate::Bundle> b, const ModelParams& p)
+      : b_(std::move(b)), p_(p) {
+    const auto& sk = b_->layout.skeleton;
+    skel_.joint_names = sk.names;
+    skel_.parents = sk.parents;
+    skel_.hip_left = b_->layout.hip_left;
+    skel_.hip_right = b_->layout.hip_right;
+    skel_.shoulder_left = b_->layout.shoulder_left;
+    skel_.shoulder_right = b_->layout.shoulder_right;
+    std::ostringstream d;
+    d << "FlowMDM bundle " << b_->dir << " (" << b_->name << ", layout " << b_->layout_name
+      << ", F=" << b_->feature_dim() << ")";
+    describe_ = d.str();
+  }
+  int feature_dim() const override { return static_cast<int>(b_->feature_dim()); }
+  double fps() const override { return b_->fps; }
+  const stream::SkeletonInfo& skeleton() const override { return skel_; }
+  std::string describe() const override { return describe_; }
+  bool is_fake() const override { return false; }
+  std::vector<std::string> known_actions() const override {
+    return b_->encoder->vocabulary().action_words();
+  }
+
+  // understand() only reads the vocabulary (no torch), so it is safe next to generate().
+  Result<stream::Understanding> understand(const std::string& text) override {
+    const text::Understanding u = b_->encoder->understand(text);
+    if (!u.accepted) {
+      std::ostringstream m;
+      m << (u.error.empty() ? "no known action" : u.error);
+      if (u.error.find("known") == std::string::npos) {
+        m << "; known actions:";
+        for (const auto& a : known_actions()) m << ' ' << a;
+      }
+      return error(Errc::kInvalidArgument, m.str());
+    }
+    stream::Understanding o;
+    o.action = u.action_label.empty() ? u.action : u.action_label;
+    o.known_words = u.known_words;
+    o.unknown_words = u.unknown_words;
+    return o;
+  }
+
+  Status generate(const stream::WindowRequest& req, stream::WindowResult& out) override {
+    try {
+      std::call_once(threads_once_, [this] { at::set_num_threads(std::max(1, p_.torch_threads)); });
+      c10::InferenceMode guard;
+      const int64_t T = req.total_frames, F = b_->feature_dim(), C = req.context_frames;
+      const int64_t S = static_cast<int64_t>(req.segments.size());
+      std::vector<std::string> texts;
+      std::vector<int64_t> lengths;
+      for (const auto& s : req.segments) {
+        texts.push_back(s.text);
+        lengths.push_back(s.length);
+      }
+      torch::Tensor emb = b_->encoder->encode(texts);  // [S, clip]
+      model::Conditions c = model::make_composition_conditions(lengths, emb);
+      // The first segment usually began before the window: its APE positions continue, capped
+      // so a long-running segment stays within the lengths the model was trained on.
+      if (S > 0 && req.segments[0].offset > 0 && c.pos_pe_abs.defined()) {
+        const int64_t len = req.segments[0].length;
+        const int64_t off =
+            std::min<int64_t>(req.segments[0].offset, std::max<int64_t>(0, kMaxApePosition - len));
+        c.pos_pe_abs.narrow(1, 0, len).add_(static_cast<double>(off));
+      }
+      diffusion::SampleOptions o;
+      o.steps = req.steps;
+      o.guidance = p_.guidance;
+      o.pe_mode =
+          req.pe_mode == stream::PeMode::kBpe ? diffusion::PeMode::kBpe : diffusion::PeMode::kRpe;
+      o.bpe_denoising_step = p_.bpe_denoising_step;
+      o.seed = req.seed;
+      diffusion::Inpainting inp;
+      const diffusion::Inpainting* inp_ptr = nullptr;
+      if (C > 0) {
+        inp.known = torch::zeros({T, F});
+        inp.known.narrow(0, 0, C).copy_(
+            torch::from_blob(const_cast<float*>(req.known.data()), {C, F}, torch::kFloat32));
+        inp.known_mask = torch::zeros({T}, torch::kBool);
+        inp.known_mask.narrow(0, 0, C).fill_(true);
+        inp_ptr = &inp;
+      }
+      auto x = diffusion::sample(b_->model, c, T, F, o, inp_ptr);
+      if (!x) return x.status();
+      torch::Tensor x0 = x->contiguous().to(torch::kFloat32);
+      out.features.assign(x0.data_ptr<float>(), x0.data_ptr<float>() + T * F);
+      // Bit-identical context is what the committed guarantee rests on; enforce it even if a
+      // sampler change ever relaxed it.
+      std::copy(req.known.begin(), req.known.end(), out.features.begin());
+      std::vector<float> denorm = out.features;
+      skeleton::denormalize(denorm, b_->mean, b_->std);
+      auto pos = skeleton::recover_positions(b_->layout, denorm.data(), T,
+                                             skeleton::NonFinitePolicy::kSanitize);
+      if (!pos) return pos.status();
+      out.joints = std::move(*pos);
+      return Status::ok();
+    } catch (const c10::Error& e) {
+      return error(Errc::kInternal, std::string("model: ") + e.what_without_backtrace());
+    } catch (const std::exception& e) {
+      return error(Errc::kInternal, std::string("model: ") + e.what());
+    }
+  }
+
+ private:
+  std::shared_ptr<generate::Bundle> b_;
+  ModelParams p_;
+  stream::SkeletonInfo skel_;
+  std::string describe_;
+  std::once_flag threads_once_;
+};
+
+}  // namespace
+
+bool model_generator_available() { return true; }
+
+Result<std::unique_ptr<stream::WindowGenerator>> make_model_generator(const ModelParams& p) {
+  try {
+    at::set_num_interop_threads(1);
+  } catch (...) {
+    // Already set (a second runtime in the same process): keep the first setting.
+  }
+  auto b = generate::load_bundle(p.bundle);
+  if (!b) return error(b.status().code(), "model bundle " + p.bundle + ": " + b.message());
+  return std::unique_ptr<stream::WindowGenerator>(new ModelGenerator(std::move(*b), p));
+}
+
+}  // namespace anim::engine

@@ -1,0 +1,60 @@
+#pragma once
+// Everything the streaming runtime can be configured with. Every field has a default; the
+// TOML config (config/motiond.toml, see config.hpp) only overrides.
+#include <string>
+
+#include "runtime/stream/publisher.hpp"
+#include "runtime/stream/stream_core.hpp"
+#include "transports/zmq/command_server.hpp"
+#include "transports/zmq/pose_sink.hpp"
+
+namespace anim::engine {
+
+struct ModelParams {
+  // FlowMDM bundle directory (models/default). Relative paths resolve against the config
+  // file's directory's parent (the repo or install prefix), then the working directory.
+  std::string bundle = "models/default";
+  bool fake = false;                     // synthetic generator instead of the model (tests)
+  double fake_delay_ms_per_frame = 0.0;  // simulated cost of the fake
+  int torch_threads = 1;                 // LibTorch intra-op threads (generator thread)
+  double guidance = 1.5;                 // CFG scale for the streaming sampler
+  int bpe_denoising_step = 125;
+};
+
+// The robot/avatar path (robot_path.hpp). Off unless [robot] retarget, [can] or [vmc] is set.
+// Relative paths resolve like the model bundle (repo/prefix, then the working directory).
+struct RobotPathParams {
+  std::string retarget;  // [robot] retarget: retarget config, e.g. config/robots/g1.toml
+  std::string urdf;      // [robot] urdf: optional override of the config's URDF
+  std::string safety = "config/safety/default.toml";  // [safety] config: [safety] TOML
+  std::string estop = "none";  // [safety] estop: none | fake | gpio (the file's [safety.gpio])
+  bool can = false;            // [can] enabled
+  std::string can_robot;       // [can] robot: robot CAN config (ids, ranges)
+  std::string can_bus;         // [can] bus: overrides the first bus, sim:NAME / socketcan:can0
+  std::string can_record;      // [can] record: candump log of every frame sent
+  bool vmc = false;            // [vmc] enabled
+  std::string vmc_host = "127.0.0.1";
+  int vmc_port = 39539;
+  std::string topic_joints = "joints";  // [zmq] topic_joints
+  std::string topic_avatar = "avatar";  // reserved (bones go to VMC only for now)
+  bool enabled() const { return !retarget.empty() || vmc; }
+};
+
+struct RuntimeParams {
+  ModelParams model;
+  RobotPathParams robot;
+  stream::StreamParams stream;
+  stream::PublisherParams publish;  // fps is taken from the model
+  zmqt::CommandServerParams command;
+  zmqt::PubParams pub;
+  zmqt::PoseTopics topics;
+  size_t max_request_bytes = 16 * 1024;  // larger requests get a "too_long" reply
+  double meta_period_s = 1.0;
+  double status_period_s = 1.0;  // "status" topic on the PUB socket
+  double settle_s = 0.6;         // SIGTERM/shutdown: ramp to a hold over this long
+  std::string config_path;       // where these came from (for messages and reload)
+};
+
+RuntimeParams default_params();
+
+}  // namespace anim::engine

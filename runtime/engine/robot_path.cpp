@@ -1,0 +1,313 @@
+#include "runtime/engine/robot_path.hpp"
+
+#include <cmath>
+#include <optional>
+#include <set>
+
+#include "retarget/avatar/avatar.hpp"
+#include "retarget/robot/retargeter.hpp"
+#include "runtime/safety/fake_gpio.hpp"
+#include "runtime/safety/safety_layer.hpp"
+#include "transports/can/can_sink.hpp"
+#include "transports/vmc/vmc_sink.hpp"
+
+namespace anim::engine {
+
+struct RobotPath::Impl {
+  std::unique_ptr<retarget::Retargeter> rt;
+  safety::SafetyLayer safety;
+  safety::FakeEStopInput fake_estop;
+  safety::FakeEnableOutput fake_enable;
+  std::vector<std::string> names;  // URDF joint order; OutputFrame points here for the whole run
+  std::vector<int> can_index;      // CAN config joint per URDF joint (-1 = not on the bus)
+  std::vector<double> q;
+  std::vector<float> pos, vel;
+  transports::can::CanSink* can = nullptr;  // owned by the Runtime's sink list
+  std::vector<std::unique_ptr<transports::Sink>> sinks;
+  std::string enable_blocked;  // why motors must never be enabled (e-stop backend failed)
+  bool started = false;
+  std::array<float, 3> root_pos{0.f, 0.f, 0.f};
+  std::array<float, 4> root_quat{0.f, 0.f, 0.f, 1.f};
+  msgpack::sbuffer joints_buf{4096};  // reused (clear() keeps capacity): no steady-state allocation
+
+  std::optional<avatar::AvatarRetargeter> avatar;
+  avatar::AvatarPose avatar_pose;
+  std::vector<float> avatar_rot;
+
+  std::atomic<uint64_t> frames{0}, fresh{0}, retarget_failures{0}, limited{0};
+  std::atomic<int> state{0}, reason{0};
+  std::atomic<bool> disable_req{false};
+  std::string safety_path, retarget_path, robot_name;
+};
+
+namespace {
+
+// Our skeleton may lack joints of the Bandai bone map (the fake has no toes): keep the bones
+// whose joints exist, drop their dangling references.
+std::vector<avatar::BoneSpec> bones_for(const skeleton::Skeleton& sk) {
+  std::vector<avatar::BoneSpec> out;
+  std::set<std::string> kept;
+  for (auto b : avatar::bandai_bone_map()) {
+    if (sk.index_of(b.joint) < 0) continue;
+    if (!b.parent.empty() && !kept.count(b.parent)) continue;
+    if (!b.child.empty() && sk.index_of(b.child) < 0) b.child.clear();
+    if (sk.index_of(b.left_from) < 0 || sk.index_of(b.left_to) < 0) b.left_from.clear(), b.left_to.clear();
+    kept.insert(b.name);
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+bool all_finite(std::span<const float> v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+}  // namespace
+
+RobotPath::~RobotPath() = default;
+
+Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
+                                                     const stream::SkeletonInfo& human,
+                                                     double rate_hz) {
+  std::unique_ptr<RobotPath> r(new RobotPath());
+  r->impl_ = std::make_unique<Impl>();
+  Impl& m = *r->impl_;
+  if (!p.retarget.empty()) {
+    auto rt = retarget::Retargeter::from_config_file(p.retarget, human.joint_names, p.urdf);
+    if (!rt) return error(rt.status().code(), "[robot] retarget: " + rt.status().message());
+    m.rt = std::move(*rt);
+    m.names = m.rt->model().joint_names();
+    m.retarget_path = p.retarget;
+    m.robot_name = m.rt->config().robot_name;
+    auto limits = safety::limits_from_urdf_file(m.rt->config().urdf_path, m.names);
+    if (!limits) return error(limits.status().code(), "[robot] URDF limits: " + limits.message());
+    auto sp = safety::load_safety_config(p.safety, *limits);
+    if (!sp) return error(sp.status().code(), "[safety] config: " + sp.message());
+    sp->rate_hz = rate_hz;  // one update per published frame
+    if (p.estop == "gpio") sp->gpio.enabled = true;
+    const bool gpio = sp->gpio.enabled;
+    if (p.estop != "gpio" && gpio)
+      return error(Errc::kInvalidArgument, p.safety + ": [safety.gpio] enabled = true needs [safety] estop = \"gpio\" in the daemon config");
+    if (Status st = m.safety.configure(*sp); !st)
+      return error(st.code(), "[safety] " + p.safety + ": " + st.message());
+    if (m.safety.size() != m.names.size())
+      return error(Errc::kInvalidArgument, "[safety] joint order does not match the URDF");
+    m.safety_path = p.safety;
+    if (p.estop == "fake") {
+      (void)m.fake_estop.open();
+      (void)m.fake_enable.open();
+      m.safety.attach_io(&m.fake_estop, &m.fake_enable);
+    } else if (gpio) {
+      // A missing/broken e-stop must not crash the daemon, but motors then stay disabled.
+      if (Status st = m.safety.open_gpio(); !st) m.enable_blocked = "e-stop GPIO: " + st.message();
+    }
+    const size_t n = m.names.size();
+    m.q.assign(n, 0.0);
+    m.pos.assign(n, 0.f);
+    m.vel.assign(n, 0.f);
+    m.can_index.assign(n, -1);
+  }
+  if (p.can) {
+    auto cfg = transports::can::load_robot_can_config(p.can_robot);
+    if (!cfg) return error(cfg.status().code(), "[can] robot: " + cfg.message());
+    size_t mapped = 0;
+    for (size_t j = 0; j < m.names.size(); ++j) {
+      m.can_index[j] = cfg->joint_index(m.names[j]);
+      mapped += m.can_index[j] >= 0 ? 1 : 0;
+    }
+    if (mapped == 0)
+      return error(Errc::kInvalidArgument, "[can] robot " + p.can_robot +
+                                               ": no joint of the [robot] URDF is in the CAN map");
+    transports::can::CanSinkOptions so;
+    so.config = std::move(*cfg);
+    if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
+    so.record_path = p.can_record;
+    auto s = transports::can::make_can_sink(std::move(so));
+    if (!s) return error(s.status().code(), "[can] " + s.status().message());
+    m.can = s->get();
+    m.sinks.push_back(std::move(*s));
+  }
+  if (p.vmc) {
+    skeleton::Skeleton sk;
+    sk.names = human.joint_names;
+    sk.parents = human.parents;
+    sk.offsets.assign(sk.names.size(), Eigen::Vector3d::Zero());
+    sk.end_sites.assign(sk.names.size(), Eigen::Vector3d::Zero());
+    sk.has_end_site.assign(sk.names.size(), false);
+    auto av = avatar::AvatarRetargeter::create(sk, bones_for(sk));
+    if (!av) return error(av.status().code(), "[vmc] avatar bones: " + av.message());
+    m.avatar.emplace(std::move(*av));
+    m.avatar_rot.assign(static_cast<size_t>(m.avatar->num_bones()) * 4, 0.f);
+    transports::vmc::VmcSinkConfig vc;
+    vc.host = p.vmc_host;
+    vc.port = p.vmc_port;
+    auto s = transports::vmc::make_vmc_sink(vc);
+    if (!s) return error(s.status().code(), "[vmc] " + s.status().message());
+    m.sinks.push_back(std::move(*s));
+  }
+  return r;
+}
+
+std::vector<std::unique_ptr<transports::Sink>> RobotPath::take_sinks() {
+  return std::move(impl_->sinks);
+}
+
+bool RobotPath::has_robot() const noexcept { return impl_->rt != nullptr; }
+
+void RobotPath::request_disable() noexcept {
+  impl_->disable_req = true;
+  impl_->safety.request_disable();
+}
+
+void RobotPath::process(transports::OutputFrame& o) noexcept {
+  Impl& m = *impl_;
+  if (m.avatar && all_finite(o.human_joints)) {
+    try {
+      if (m.avatar->from_positions(o.human_joints.data(), m.avatar_pose).is_ok()) {
+        for (size_t b = 0; b < m.avatar_pose.local_rotations.size(); ++b) {
+          // The VMC sink mirrors to Unity itself; AvatarPose is already Unity, so undo it.
+          const Eigen::Quaterniond q = avatar::to_unity(m.avatar_pose.local_rotations[b]);
+          m.avatar_rot[b * 4 + 0] = static_cast<float>(q.x());
+          m.avatar_rot[b * 4 + 1] = static_cast<float>(q.y());
+          m.avatar_rot[b * 4 + 2] = static_cast<float>(q.z());
+          m.avatar_rot[b * 4 + 3] = static_cast<float>(q.w());
+        }
+        o.avatar_bone_names = m.avatar->bone_names();
+        o.avatar_bone_rotations_xyzw = m.avatar_rot;
+      }
+    } catch (...) {
+      // Allocation failure: this frame goes out without bones.
+    }
+  }
+  if (!m.rt) return;
+  const size_t n = m.names.size();
+  const double* targets = nullptr;
+  if (all_finite(o.human_joints) && static_cast<int>(o.human_joint_count()) == m.rt->num_human_joints()) {
+    try {
+      auto s = m.rt->step(o.human_joints.data());
+      bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
+      for (size_t j = 0; ok && j < n; ++j) {
+        m.q[j] = s->q[static_cast<Eigen::Index>(j)];
+        ok = std::isfinite(m.q[j]);
+      }
+      if (ok) {
+        targets = m.q.data();
+        for (int k = 0; k < 3; ++k) m.root_pos[k] = static_cast<float>(s->root_position[k]);
+        const auto& rq = s->root_orientation;
+        m.root_quat = {static_cast<float>(rq.x()), static_cast<float>(rq.y()),
+                       static_cast<float>(rq.z()), static_cast<float>(rq.w())};
+      }
+    } catch (...) {
+      targets = nullptr;
+    }
+  }
+  if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
+  if (targets && !m.started && !m.disable_req) {
+    // Start where the motors are (CAN replies to the enable frames), else at the first pose.
+    std::vector<double> start(m.q);
+    if (m.can)
+      for (size_t j = 0; j < n; ++j) {
+        if (m.can_index[j] < 0) continue;
+        const auto& fb = m.can->feedback(static_cast<size_t>(m.can_index[j]));
+        if (fb.t_mono_ns.load() != 0) start[j] = fb.position.load();
+      }
+    if (m.safety.set_positions(start).is_ok()) {
+      m.started = true;
+      if (m.enable_blocked.empty()) m.safety.request_enable();
+    }
+  }
+  const auto out = m.safety.update(targets, n, static_cast<double>(o.t_mono_ns) * 1e-9);
+  for (size_t j = 0; j < n; ++j) {
+    m.pos[j] = static_cast<float>(out.positions[j]);
+    m.vel[j] = static_cast<float>(out.velocities[j]);
+  }
+  o.robot_joint_names = m.names;
+  o.robot_position = m.pos;
+  o.robot_velocity = m.vel;
+  const bool on = out.motors_enabled();
+  if (!on) o.flags |= transports::kFlagEstop;
+  if (out.flags & (safety::flags::kLimiting | safety::flags::kTargetClamped |
+                   safety::flags::kNonFiniteTarget))
+    o.flags |= transports::kFlagLimited;
+  motors_enabled_ = on;
+  m.frames.fetch_add(1, std::memory_order_relaxed);
+  if (targets) m.fresh.fetch_add(1, std::memory_order_relaxed);
+  if (o.flags & transports::kFlagLimited) m.limited.fetch_add(1, std::memory_order_relaxed);
+  m.state = static_cast<int>(out.state);
+  m.reason = static_cast<int>(out.reason);
+
+  // `joints` topic (docs/protocol.md): targets exactly as the robot transports got them.
+  try {
+    m.joints_buf.clear();
+    msgpack::packer<msgpack::sbuffer> pk(m.joints_buf);
+    pk.pack_map(10);
+    pk.pack("v"), pk.pack(1);
+    pk.pack("seq"), pk.pack(o.seq);
+    pk.pack("t_mono_ns"), pk.pack(o.t_mono_ns);
+    pk.pack("t_wall_ns"), pk.pack(o.t_wall_ns);
+    pk.pack("state"), pk.pack(safety::to_string(out.state));
+    pk.pack("motors_enabled"), pk.pack(on);
+    pk.pack("flags"), pk.pack(o.flags);
+    pk.pack("position");
+    pk.pack_array(static_cast<uint32_t>(n));
+    for (float v : m.pos) pk.pack_float(v);
+    pk.pack("velocity");
+    pk.pack_array(static_cast<uint32_t>(n));
+    for (float v : m.vel) pk.pack_float(v);
+    pk.pack("root");
+    pk.pack_array(7);
+    for (float v : m.root_pos) pk.pack_float(v);
+    for (float v : m.root_quat) pk.pack_float(v);
+  } catch (...) {
+    m.joints_buf.clear();
+  }
+}
+
+std::string_view RobotPath::joints_payload() const noexcept {
+  return {impl_->joints_buf.data(), impl_->joints_buf.size()};
+}
+
+mpk::Value RobotPath::meta_value() const {
+  const Impl& m = *impl_;
+  mpk::Map r;
+  r.emplace_back("name", mpk::Value(m.robot_name));
+  mpk::Array a;
+  for (const auto& s : m.names) a.emplace_back(s);
+  r.emplace_back("joint_names", mpk::Value(std::move(a)));
+  r.emplace_back("units", mpk::Value("rad, rad/s (m, m/s for prismatic joints)"));
+  r.emplace_back("root_frame", mpk::Value("robot world: right-handed, +z up, +x forward (REP-103)"));
+  return mpk::Value(std::move(r));
+}
+
+mpk::Value RobotPath::status_value() const {
+  const Impl& m = *impl_;
+  mpk::Map r;
+  r.emplace_back("robot", mpk::Value(m.robot_name));
+  r.emplace_back("retarget_config", mpk::Value(m.retarget_path));
+  r.emplace_back("safety_config", mpk::Value(m.safety_path));
+  r.emplace_back("safety_state", mpk::Value(std::string(safety::to_string(
+                                     static_cast<safety::SafetyState>(m.state.load())))));
+  r.emplace_back("fault_reason", mpk::Value(std::string(safety::to_string(
+                                     static_cast<safety::FaultReason>(m.reason.load())))));
+  r.emplace_back("motors_enabled", mpk::Value(motors_enabled_.load()));
+  r.emplace_back("enable_blocked", mpk::Value(m.enable_blocked));
+  r.emplace_back("frames", mpk::Value(m.frames.load()));
+  r.emplace_back("fresh_frames", mpk::Value(m.fresh.load()));
+  r.emplace_back("retarget_failures", mpk::Value(m.retarget_failures.load()));
+  r.emplace_back("limited_frames", mpk::Value(m.limited.load()));
+  return mpk::Value(std::move(r));
+}
+
+std::string RobotPath::summary() const {
+  const Impl& m = *impl_;
+  if (!m.rt) return "avatar only";
+  std::string s = "robot " + m.robot_name + " safety " +
+                  safety::to_string(static_cast<safety::SafetyState>(m.state.load())) +
+                  (motors_enabled_.load() ? ", motors on" : ", motors off");
+  if (!m.enable_blocked.empty()) s += ", MOTORS BLOCKED: " + m.enable_blocked;
+  return s;
+}
+
+}  // namespace anim::engine

@@ -1,0 +1,63 @@
+#pragma once
+// The robot/avatar path of the daemon, run on the publisher thread once per output frame:
+//   human joints -> Retargeter::step -> SafetyLayer::update -> OutputFrame robot_* + flags,
+//   human joints -> AvatarRetargeter -> OutputFrame avatar_* (VMC).
+// Safety is always the last stage before a robot transport: a frame that fails retargeting or
+// holds a non-finite value reaches the layer as "no fresh frame" (hold / watchdog), never the wire.
+//
+// Lifecycle: create() (non-RT: loads configs, builds the CAN/VMC sinks, opens GPIO) ->
+// take_sinks() into the Runtime -> process() per frame; the first good retargeted frame sets
+// the start positions (motor feedback where the CAN sink has it) and requests enable, unless
+// the e-stop backend failed (then motors stay disabled and status says why).
+// request_disable() + motors_enabled() let the daemon stop the motors before exiting.
+#include <atomic>
+#include <memory>
+#include <msgpack.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "runtime/engine/params.hpp"
+#include "runtime/stream/types.hpp"
+#include "transports/msgpack/value.hpp"
+#include "transports/output_frame.hpp"
+#include "transports/sink.hpp"
+
+namespace anim::engine {
+
+class RobotPath {
+ public:
+  static Result<std::unique_ptr<RobotPath>> create(const RobotPathParams& p,
+                                                   const stream::SkeletonInfo& human,
+                                                   double rate_hz);
+  ~RobotPath();
+  RobotPath(const RobotPath&) = delete;
+  RobotPath& operator=(const RobotPath&) = delete;
+
+  // Sinks this path feeds (CAN, VMC); the Runtime owns them after this call.
+  std::vector<std::unique_ptr<transports::Sink>> take_sinks();
+
+  // Publisher thread, once per output frame, before any sink. Fills o.robot_*, o.avatar_* and
+  // the estop/limited flags. Never throws.
+  void process(transports::OutputFrame& o) noexcept;
+  // msgpack payload of the `joints` topic for the last process() (empty without a robot).
+  std::string_view joints_payload() const noexcept;
+
+  void request_disable() noexcept;
+  bool motors_enabled() const noexcept { return motors_enabled_.load(); }
+  bool has_robot() const noexcept;
+
+  // meta: {"robot": ..., joint names}; status: safety state, counters, why enable is blocked.
+  mpk::Value meta_value() const;
+  mpk::Value status_value() const;
+  std::string summary() const;  // for the sd_notify STATUS= line, e.g. "robot running, motors on"
+
+ private:
+  RobotPath() = default;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> motors_enabled_{false};
+};
+
+}  // namespace anim::engine

@@ -1,0 +1,429 @@
+#include "runtime/engine/runtime.hpp"
+
+#include <time.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+#include <thread>
+
+#include "runtime/engine/model_generator.hpp"
+#include "runtime/stream/fake_generator.hpp"
+#include "transports/msgpack/command_codec.hpp"
+
+namespace anim::engine {
+namespace {
+
+int64_t mono_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+mpk::Value strings(const std::vector<std::string>& v) {
+  mpk::Array a;
+  for (const auto& s : v) a.emplace_back(s);
+  return a;
+}
+
+mpk::Value segment_value(const stream::Segment& s) {
+  mpk::Map m;
+  m.emplace_back("segment_id", mpk::Value(s.id));
+  m.emplace_back("text", mpk::Value(s.text));
+  m.emplace_back("start_frame", mpk::Value(static_cast<int64_t>(s.start)));
+  m.emplace_back("end_frame", s.end ? mpk::Value(static_cast<int64_t>(*s.end)) : mpk::Value());
+  m.emplace_back("idle", mpk::Value(s.idle));
+  return m;
+}
+
+}  // namespace
+
+uint64_t resident_bytes() {
+  FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return 0;
+  unsigned long size = 0, rss = 0;
+  const int n = std::fscanf(f, "%lu %lu", &size, &rss);
+  std::fclose(f);
+  return n == 2 ? static_cast<uint64_t>(rss) * static_cast<uint64_t>(sysconf(_SC_PAGESIZE)) : 0;
+}
+
+Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
+                                                 std::unique_ptr<stream::WindowGenerator> gen) {
+  std::unique_ptr<Runtime> r(new Runtime());
+  r->p_ = p;
+  if (!gen) {
+    if (p.model.fake) {
+      stream::FakeGeneratorParams fp;
+      fp.delay_ms_per_frame = p.model.fake_delay_ms_per_frame;
+      gen = stream::make_fake_generator(fp);
+    } else {
+      auto g = make_model_generator(p.model);
+      if (!g) return g.status();
+      gen = std::move(*g);
+    }
+  }
+  r->gen_ = std::move(gen);
+  // The idle action must be something the text front-end accepts, or every idle cycle fails.
+  if (auto u = r->gen_->understand(p.stream.idle_text); !u)
+    return error(Errc::kInvalidArgument, "[stream] idle_text \"" + p.stream.idle_text +
+                                             "\" is not accepted by the model: " + u.message());
+  const auto& sk = r->gen_->skeleton();
+  r->joint_names_ = sk.joint_names;
+  r->buf_ = std::make_unique<stream::CommittedBuffer>(sk.joint_count());
+  r->core_ = std::make_unique<stream::StreamCore>(p.stream, *r->gen_, *r->buf_);
+  const int torch_threads = p.model.torch_threads;
+  r->worker_ = std::make_unique<stream::GeneratorWorker>(*r->core_, [torch_threads] {
+    // LibTorch thread settings are applied by the model generator on first use; the fake
+    // needs none. Kept as a hook so the generator thread is the only one touching torch.
+    (void)torch_threads;
+  });
+  stream::PublisherParams pp = p.publish;
+  pp.fps = r->gen_->fps();
+  r->pub_ = std::make_unique<stream::Publisher>(pp, *r->buf_);
+
+  auto zs = std::make_unique<zmqt::ZmqPoseSink>(r->ctx_, p.pub, p.topics);
+  if (Status s = zs->open(); !s) return s;
+  r->pose_sink_ = zs.get();
+  r->sinks_.push_back(std::move(zs));
+  if (p.robot.enabled()) {
+    auto rp = RobotPath::create(p.robot, sk, p.publish.rate_hz);
+    if (!rp) return rp.status();
+    r->robot_ = std::move(*rp);
+    for (auto& s : r->robot_->take_sinks())
+      if (Status st = r->add_sink(std::move(s)); !st) return st;
+  }
+  r->meta_bytes_ = mpk::encode(r->meta_value());
+
+  Runtime* self = r.get();
+  r->pub_->add_pose_consumer([self](const stream::PoseFrame& f) { self->on_pose(f); });
+  r->pub_->add_frame_consumer(
+      [self](const stream::ModelFrame& f, const std::shared_ptr<const std::string>& t) {
+        self->on_frame(f, t);
+      });
+  r->pub_->add_tick_consumer([self](int64_t now) { self->on_tick(now); });
+  return r;
+}
+
+Runtime::~Runtime() {
+  if (active_) {
+    worker_->stop();
+    pub_->stop();
+  }
+  for (auto& s : sinks_) s->close();
+}
+
+Status Runtime::add_sink(std::unique_ptr<transports::Sink> s) {
+  if (active_) return error(Errc::kUnavailable, "add_sink: runtime already active");
+  if (Status st = s->open(); !st) return st;
+  sinks_.push_back(std::move(s));
+  return Status::ok();
+}
+
+Status Runtime::activate() {
+  if (active_) return Status::ok();
+  started_ns_ = mono_now();
+  worker_->start();
+  pub_->start();
+  active_ = true;
+  return Status::ok();
+}
+
+void Runtime::deactivate() {
+  if (!active_) return;
+  pub_->settle(p_.settle_s);
+  // Wait for the ramp (plus a little) so the last published poses are a smooth hold.
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::milliseconds(static_cast<int>(p_.settle_s * 1000) + 100);
+  while (std::chrono::steady_clock::now() < until && !pub_->stats().settled)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  if (robot_) {
+    // Motors off before the publisher stops: the layer brakes within its limits, then the
+    // robot sinks see kFlagEstop (damping) and send their stop frames on close().
+    robot_->request_disable();
+    const auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+    while (robot_->motors_enabled() && std::chrono::steady_clock::now() < limit)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a few disabled frames
+  }
+  worker_->stop();
+  pub_->stop();
+  active_ = false;
+}
+
+void Runtime::on_pose(const stream::PoseFrame& f) noexcept {
+  transports::OutputFrame o;
+  o.seq = f.seq;
+  o.t_mono_ns = f.t_mono_ns;
+  o.t_wall_ns = f.t_wall_ns;
+  o.segment_id = static_cast<uint32_t>(f.segment_id);
+  if (f.segment_text) o.segment_text = *f.segment_text;
+  o.root_position = f.root_pos;
+  o.root_orientation_xyzw = f.root_quat;
+  o.human_joints = std::span<const float>(f.joints.data(), f.joints.size());
+  o.human_joint_names = std::span<const std::string>(joint_names_.data(), joint_names_.size());
+  if (f.holding) o.flags |= transports::kFlagHold;
+  if (f.segment_id != last_segment_) o.flags |= transports::kFlagSegmentStart;
+  last_segment_ = f.segment_id;
+  if (robot_) robot_->process(o);  // retarget + safety: always before any robot sink
+  pose_sink_->set_model_time(f.frame);
+  for (auto& s : sinks_) s->send(o);
+  if (robot_ && robot_->has_robot())
+    pose_sink_->send_raw(p_.robot.topic_joints, robot_->joints_payload());
+}
+
+void Runtime::on_frame(const stream::ModelFrame& f,
+                       const std::shared_ptr<const std::string>& t) noexcept {
+  mpk::ModelFrameView v;
+  v.index = f.index;
+  v.t_mono_ns = mono_now();
+  v.segment_id = f.segment_id;
+  if (t) v.text = *t;
+  v.root_pos = f.root_pos.data();
+  v.root_yaw = f.root_yaw;
+  v.joints = f.joints.data();
+  v.joint_count = f.joints.size() / 3;
+  pose_sink_->send_model_frame(v);
+}
+
+void Runtime::on_tick(int64_t now) noexcept {
+  for (auto& s : sinks_) s->poll();
+  if (now - last_meta_ns_ >= static_cast<int64_t>(p_.meta_period_s * 1e9)) {
+    last_meta_ns_ = now;
+    pose_sink_->send_raw(p_.topics.meta, meta_bytes_);
+  }
+  if (now - last_status_ns_ >= static_cast<int64_t>(p_.status_period_s * 1e9)) {
+    last_status_ns_ = now;
+    try {
+      mpk::Map m = mpk::reply_ok("status", mpk::Value());
+      m.emplace_back("status", status_value());
+      pose_sink_->send_raw(p_.topics.status, mpk::encode(mpk::Value(std::move(m))));
+    } catch (...) {
+      // Allocation failure: skip this status message; poses keep flowing.
+    }
+  }
+}
+
+mpk::Value Runtime::meta_value() const {
+  const auto& sk = gen_->skeleton();
+  mpk::Map m;
+  m.emplace_back("v", mpk::Value(mpk::kProtocolVersion));
+  m.emplace_back("schema", mpk::Value("flowmotion.stream"));
+  m.emplace_back("fps", mpk::Value(gen_->fps()));
+  m.emplace_back("rate_hz", mpk::Value(p_.publish.rate_hz));
+  m.emplace_back("joint_count", mpk::Value(sk.joint_count()));
+  m.emplace_back("joint_names", strings(sk.joint_names));
+  mpk::Array parents;
+  for (int q : sk.parents) parents.emplace_back(q);
+  m.emplace_back("parents", mpk::Value(std::move(parents)));
+  m.emplace_back("units", mpk::Value("m"));
+  m.emplace_back("frame", mpk::Value("right-handed, +y up, character faces +z at yaw 0"));
+  m.emplace_back("up", mpk::Value("+y"));
+  m.emplace_back("quat_order", mpk::Value("xyzw"));
+  mpk::Map topics;
+  topics.emplace_back("pose", mpk::Value(p_.topics.pose));
+  topics.emplace_back("frame", mpk::Value(p_.topics.frame));
+  topics.emplace_back("meta", mpk::Value(p_.topics.meta));
+  topics.emplace_back("status", mpk::Value(p_.topics.status));
+  if (robot_ && robot_->has_robot()) topics.emplace_back("joints", mpk::Value(p_.robot.topic_joints));
+  m.emplace_back("topics", mpk::Value(std::move(topics)));
+  if (robot_ && robot_->has_robot()) m.emplace_back("robot", robot_->meta_value());
+  m.emplace_back("model", mpk::Value(gen_->describe()));
+  m.emplace_back("fake", mpk::Value(gen_->is_fake()));
+  return m;
+}
+
+mpk::Value Runtime::status_value() const {
+  const auto cs = core_->stats();
+  const auto ps = pub_->stats();
+  const auto zs = pose_sink_->stats();
+  mpk::Map m;
+  std::string state = "starting";
+  if (ps.settled)
+    state = "settled";
+  else if (ps.settling)
+    state = "settling";
+  else if (ps.published > 0 && ps.holding)
+    state = "holding";
+  else if (ps.published > 0)
+    state = "streaming";
+  m.emplace_back("state", mpk::Value(state));
+  m.emplace_back("model", mpk::Value(gen_->describe()));
+  m.emplace_back("fake", mpk::Value(gen_->is_fake()));
+  m.emplace_back("fps", mpk::Value(gen_->fps()));
+  m.emplace_back("rate_hz", mpk::Value(p_.publish.rate_hz));
+  m.emplace_back("playhead_frame", mpk::Value(ps.playhead));
+  m.emplace_back("committed_end", mpk::Value(static_cast<int64_t>(cs.committed_end)));
+  m.emplace_back("lead_frames", mpk::Value(static_cast<double>(cs.committed_end) - ps.playhead));
+  mpk::Map cur;
+  cur.emplace_back("segment_id", mpk::Value(cs.current_segment_id));
+  cur.emplace_back("text", mpk::Value(cs.current_text));
+  m.emplace_back("current", mpk::Value(std::move(cur)));
+  mpk::Array up;
+  for (const auto& s : cs.upcoming) up.push_back(segment_value(s));
+  m.emplace_back("timeline", mpk::Value(std::move(up)));
+  mpk::Map g;
+  g.emplace_back("cycles", mpk::Value(cs.cycles));
+  g.emplace_back("last_cycle_ms", mpk::Value(cs.last_cycle_ms));
+  g.emplace_back("ema_cycle_ms", mpk::Value(cs.ema_cycle_ms));
+  g.emplace_back("max_cycle_ms", mpk::Value(cs.max_cycle_ms));
+  g.emplace_back("steps", mpk::Value(cs.steps));
+  g.emplace_back("lead_target_frames", mpk::Value(cs.lead_target_frames));
+  g.emplace_back(
+      "realtime_factor",
+      mpk::Value(cs.generation_s > 0 ? cs.generated_frames / gen_->fps() / cs.generation_s : 0.0));
+  g.emplace_back("degraded", mpk::Value(cs.degraded));
+  g.emplace_back("degradation", mpk::Value(cs.degradation));
+  g.emplace_back("errors", mpk::Value(cs.generator_errors));
+  g.emplace_back("last_error", mpk::Value(cs.last_error));
+  g.emplace_back("align_rms_m", mpk::Value(static_cast<double>(cs.last_align_rms_m)));
+  m.emplace_back("generator", mpk::Value(std::move(g)));
+  mpk::Map pb;
+  pb.emplace_back("published", mpk::Value(ps.published));
+  pb.emplace_back("model_frames", mpk::Value(ps.model_frames));
+  pb.emplace_back("underrun_events", mpk::Value(ps.underrun_events));
+  pb.emplace_back("underrun_ticks", mpk::Value(ps.underrun_ticks));
+  pb.emplace_back("holding", mpk::Value(ps.holding));
+  pb.emplace_back("late_ticks", mpk::Value(ps.late_ticks));
+  pb.emplace_back("lock_misses", mpk::Value(ps.lock_misses));
+  pb.emplace_back("jitter_p50_us", mpk::Value(ps.jitter_p50_us));
+  pb.emplace_back("jitter_p99_us", mpk::Value(ps.jitter_p99_us));
+  pb.emplace_back("jitter_max_us", mpk::Value(ps.jitter_max_us));
+  pb.emplace_back("realtime", mpk::Value(ps.realtime));
+  if (!ps.realtime_error.empty()) pb.emplace_back("realtime_error", mpk::Value(ps.realtime_error));
+  m.emplace_back("publisher", mpk::Value(std::move(pb)));
+  mpk::Map z;
+  z.emplace_back("endpoint", mpk::Value(pose_sink_->endpoint()));
+  z.emplace_back("messages_sent", mpk::Value(zs.messages_sent));
+  z.emplace_back("dropped", mpk::Value(zs.frames_dropped));
+  m.emplace_back("stream", mpk::Value(std::move(z)));
+  if (robot_) m.emplace_back("robot", robot_->status_value());
+  mpk::Array sinks;
+  for (const auto& s : sinks_) {
+    const auto st = s->stats();
+    mpk::Map k;
+    k.emplace_back("name", mpk::Value(std::string(s->name())));
+    k.emplace_back("sent", mpk::Value(st.frames_sent));
+    k.emplace_back("dropped", mpk::Value(st.frames_dropped));
+    k.emplace_back("errors", mpk::Value(st.errors));
+    k.emplace_back("healthy", mpk::Value(st.healthy));
+    sinks.emplace_back(std::move(k));
+  }
+  m.emplace_back("sinks", mpk::Value(std::move(sinks)));
+  m.emplace_back("uptime_s", mpk::Value(active_ ? (mono_now() - started_ns_) / 1e9 : 0.0));
+  m.emplace_back("rss_bytes", mpk::Value(resident_bytes()));
+  return m;
+}
+
+std::string Runtime::status_line() const {
+  const auto cs = core_->stats();
+  const auto ps = pub_->stats();
+  std::ostringstream o;
+  o << "segment " << cs.current_segment_id << " \"" << cs.current_text.substr(0, 40) << "\", "
+    << "cycle " << static_cast<int>(cs.ema_cycle_ms) << " ms, steps " << cs.steps << ", underruns "
+    << ps.underrun_events << (cs.degraded ? ", DEGRADED" : "")
+    << (gen_->is_fake() ? ", FAKE model" : "");
+  if (robot_) o << ", " << robot_->summary();
+  return o.str();
+}
+
+std::string Runtime::framing_error_reply(const std::string& what) {
+  return mpk::encode_error_reply({"malformed", what, {}});
+}
+
+std::string Runtime::handle_request(std::string_view bytes) {
+  try {
+    mpk::DecodeLimits lim;
+    lim.max_bytes = p_.max_request_bytes;
+    auto pr = mpk::parse_request(bytes, lim);
+    if (pr.error) return mpk::encode_error_reply(*pr.error);
+    const mpk::Request& q = *pr.request;
+    const std::string op = mpk::op_name(q.op);
+    auto with_ignored = [&](mpk::Map& m) {
+      if (!q.ignored_keys.empty()) m.emplace_back("ignored_keys", strings(q.ignored_keys));
+    };
+    if (q.op == mpk::Op::kStatus) {
+      mpk::Map m = mpk::reply_ok(op, q.id);
+      m.emplace_back("status", status_value());
+      with_ignored(m);
+      return mpk::encode(mpk::Value(std::move(m)));
+    }
+    if (shutdown_)
+      return mpk::encode_error_reply({"shutting_down", "motiond is shutting down", q.id}, op);
+    if (q.op == mpk::Op::kShutdown) {
+      shutdown_ = true;
+      mpk::Map m = mpk::reply_ok(op, q.id);
+      m.emplace_back("settle_s", mpk::Value(p_.settle_s));
+      with_ignored(m);
+      return mpk::encode(mpk::Value(std::move(m)));
+    }
+    stream::Command c;
+    if (q.op == mpk::Op::kStop) {
+      c.op = stream::Command::Op::kStop;
+    } else {
+      c.op = stream::Command::Op::kSay;
+      c.text = q.text;
+      c.seconds = q.seconds;
+      c.mode = q.queue ? stream::SayMode::kQueue : stream::SayMode::kNow;
+    }
+    const auto out = core_->submit(c);
+    worker_->wake();
+    if (!out.ok) {
+      mpk::Map m;
+      m.emplace_back("v", mpk::Value(mpk::kProtocolVersion));
+      m.emplace_back("ok", mpk::Value(false));
+      m.emplace_back("op", mpk::Value(op));
+      if (!q.id.is_nil()) m.emplace_back("id", q.id);
+      mpk::Map e;
+      e.emplace_back("code", mpk::Value(out.error_code));
+      e.emplace_back("message", mpk::Value(out.message));
+      if (!out.known_actions.empty()) e.emplace_back("known_actions", strings(out.known_actions));
+      m.emplace_back("error", mpk::Value(std::move(e)));
+      return mpk::encode(mpk::Value(std::move(m)));
+    }
+    mpk::Map m = mpk::reply_ok(op, q.id);
+    m.emplace_back("segment_id", mpk::Value(out.segment_id));
+    if (c.op == stream::Command::Op::kSay) {
+      m.emplace_back("mode", mpk::Value(q.queue ? "queue" : "now"));
+      m.emplace_back("text", mpk::Value(c.text));
+      m.emplace_back("seconds", q.seconds ? mpk::Value(*q.seconds) : mpk::Value());
+      mpk::Map u;
+      u.emplace_back("action", mpk::Value(out.understood.action));
+      u.emplace_back("known_words", strings(out.understood.known_words));
+      u.emplace_back("unknown_words", strings(out.understood.unknown_words));
+      m.emplace_back("understood", mpk::Value(std::move(u)));
+    }
+    m.emplace_back("start_frame", mpk::Value(static_cast<int64_t>(out.start_frame)));
+    m.emplace_back("starts_in_s", mpk::Value(out.starts_in_s));
+    with_ignored(m);
+    return mpk::encode(mpk::Value(std::move(m)));
+  } catch (const std::exception& e) {
+    // Only allocation failures can get here; the client still gets an answer.
+    return mpk::encode_error_reply({"internal", std::string("internal error: ") + e.what(), {}});
+  }
+}
+
+Result<std::string> Runtime::reload(const RuntimeParams& np) {
+  std::ostringstream note;
+  auto differs = [&](bool d, const char* key) {
+    if (d) note << (note.tellp() > 0 ? ", " : "") << key;
+  };
+  differs(np.command.endpoint != p_.command.endpoint, "[zmq] command");
+  differs(np.pub.endpoint != p_.pub.endpoint, "[zmq] stream");
+  differs(np.publish.rate_hz != p_.publish.rate_hz, "[publish] rate_hz");
+  differs(np.model.bundle != p_.model.bundle || np.model.fake != p_.model.fake,
+          "[model] bundle/fake");
+  if (auto u = gen_->understand(np.stream.idle_text); !u)
+    return error(Errc::kInvalidArgument, "reload refused: [stream] idle_text: " + u.message());
+  core_->update_params(np.stream);
+  p_.stream = np.stream;
+  p_.meta_period_s = np.meta_period_s;
+  p_.status_period_s = np.status_period_s;
+  p_.settle_s = np.settle_s;
+  p_.max_request_bytes = np.max_request_bytes;
+  const std::string n = note.str();
+  return n.empty() ? std::string("all changes applied")
+                   : "applied; these need a restart and kept their old values: " + n;
+}
+
+}  // namespace anim::engine

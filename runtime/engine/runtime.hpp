@@ -1,0 +1,96 @@
+#pragma once
+// The streaming runtime: generator (model or fake) -> StreamCore + GeneratorWorker (generator
+// thread) -> CommittedBuffer -> Publisher (publisher thread) -> sinks (ZeroMQ pose stream plus
+// any transports::Sink added, e.g. CAN/VMC once retargeting feeds them).
+//
+// Lifecycle: create() loads the model and binds the stream socket (INACTIVE); activate() starts
+// the threads; deactivate() settles the motion smoothly to a hold and stops them.
+// handle_request() is the command protocol (docs/protocol.md): call it from one command thread;
+// it never blocks on the model and never throws.
+#include <atomic>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+#include <zmq.hpp>
+
+#include "runtime/core/status.hpp"
+#include "runtime/engine/params.hpp"
+#include "runtime/engine/robot_path.hpp"
+#include "runtime/stream/committed_buffer.hpp"
+#include "runtime/stream/generator_worker.hpp"
+#include "runtime/stream/publisher.hpp"
+#include "runtime/stream/stream_core.hpp"
+#include "transports/msgpack/value.hpp"
+#include "transports/sink.hpp"
+#include "transports/zmq/pose_sink.hpp"
+
+namespace anim::engine {
+
+class Runtime {
+ public:
+  // `gen` overrides the model selection (tests); otherwise p.model decides (fake or bundle).
+  static Result<std::unique_ptr<Runtime>> create(
+      const RuntimeParams& p, std::unique_ptr<stream::WindowGenerator> gen = nullptr);
+  ~Runtime();
+  Runtime(const Runtime&) = delete;
+  Runtime& operator=(const Runtime&) = delete;
+
+  // Adds a sink that receives every OutputFrame (call before activate(); opened here).
+  Status add_sink(std::unique_ptr<transports::Sink> s);
+  Status activate();
+  // Settles to a hold over params().settle_s (blocking), then stops the threads and closes sinks.
+  void deactivate();
+  bool active() const { return active_; }
+
+  // Command protocol: request bytes -> reply bytes. Thread: one command thread.
+  std::string handle_request(std::string_view bytes);
+  std::string framing_error_reply(const std::string& what);
+  bool shutdown_requested() const { return shutdown_.load(); }
+  void request_shutdown() { shutdown_ = true; }
+
+  // SIGHUP: applies what can change live (stream/model sampling params, idle text, periods);
+  // returns a note naming keys that need a restart (endpoints, rate, bundle).
+  Result<std::string> reload(const RuntimeParams& p);
+
+  mpk::Value status_value() const;
+  std::string status_line() const;  // one line for sd_notify STATUS= and logs
+  const RuntimeParams& params() const { return p_; }
+  zmq::context_t& zmq_context() { return ctx_; }
+  std::string stream_endpoint() const { return pose_sink_ ? pose_sink_->endpoint() : ""; }
+
+  stream::StreamCore& core() { return *core_; }
+  stream::Publisher& publisher() { return *pub_; }
+  stream::CommittedBuffer& buffer() { return *buf_; }
+  stream::WindowGenerator& generator() { return *gen_; }
+
+ private:
+  Runtime() = default;
+  void on_pose(const stream::PoseFrame& f) noexcept;
+  void on_frame(const stream::ModelFrame& f, const std::shared_ptr<const std::string>& t) noexcept;
+  void on_tick(int64_t mono_ns) noexcept;
+  mpk::Value meta_value() const;
+
+  RuntimeParams p_;
+  zmq::context_t ctx_{1};
+  std::unique_ptr<stream::WindowGenerator> gen_;
+  std::unique_ptr<stream::CommittedBuffer> buf_;
+  std::unique_ptr<stream::StreamCore> core_;
+  std::unique_ptr<stream::GeneratorWorker> worker_;
+  std::unique_ptr<stream::Publisher> pub_;
+  zmqt::ZmqPoseSink* pose_sink_ = nullptr;  // owned by sinks_
+  std::unique_ptr<RobotPath> robot_;        // null unless [robot]/[vmc] configured
+  std::vector<std::unique_ptr<transports::Sink>> sinks_;
+  std::vector<std::string> joint_names_;
+  std::string meta_bytes_;
+  int64_t last_meta_ns_ = 0, last_status_ns_ = 0;
+  uint64_t last_segment_ = 0;
+  std::atomic<bool> shutdown_{false};
+  bool active_ = false;
+  int64_t started_ns_ = 0;
+};
+
+// Resident set size of this process [bytes] (Linux /proc/self/statm).
+uint64_t resident_bytes();
+
+}  // namespace anim::engine

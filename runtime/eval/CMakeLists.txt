@@ -1,0 +1,20 @@
+# anim_eval_metrics: torch-free jerk metrics, shared with the daemon and the safety layer.
+add_library(anim_eval_metrics STATIC jerk.cpp cli_util.cpp stats.cpp json.cpp)
+add_library(anim::eval_metrics ALIAS anim_eval_metrics)
+target_link_libraries(anim_eval_metrics PUBLIC anim::core PRIVATE anim_warnings tomlplusplus::tomlplusplus Eigen3::Eigen)
+
+# anim_eval: the evaluator network (LibTorch), protocol and report. Needs the data module
+# (added before us: folders are added in sorted order).
+if(TARGET anim::data)
+  add_library(anim_eval STATIC evaluator.cpp protocol.cpp real_stats.cpp)
+  add_library(anim::eval ALIAS anim_eval)
+  target_link_libraries(anim_eval PUBLIC anim::eval_metrics anim::core ${TORCH_LIBRARIES} PRIVATE anim::data anim_warnings)
+  target_precompile_headers(anim_eval PRIVATE <torch/torch.h>)
+  set_source_files_properties(protocol.cpp real_stats.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  # The report runner needs the generator (runtime/generate, added after us; resolved at generate time).
+  target_sources(anim_eval PRIVATE runner.cpp)
+  target_link_libraries(anim_eval PRIVATE anim::generate anim::render)
+  target_compile_definitions(anim_eval PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+else()
+  message(STATUS "runtime/eval: anim::data not available yet, anim_eval not built")
+endif()

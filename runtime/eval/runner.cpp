@@ -1,0 +1,420 @@
+#include "runtime/eval/runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <ostream>
+#include <random>
+
+#include "runtime/data/dataset.hpp"
+#include "runtime/eval/cli_util.hpp"
+#include "runtime/eval/evaluator.hpp"
+#include "runtime/eval/jerk.hpp"
+#include "runtime/eval/protocol.hpp"
+#include "runtime/eval/real_stats.hpp"
+#include "runtime/eval/stats.hpp"
+#include "runtime/generate/generator.hpp"
+#include "runtime/render/plot.hpp"
+#include "runtime/render/png.hpp"
+
+namespace anim::eval {
+
+void apply_quick(RunOptions& o) {
+  o.quick = true;
+  o.reps = 2;
+  if (o.max_compositions < 0) o.max_compositions = 2;
+  if (o.max_segments < 0) o.max_segments = 8;
+}
+
+namespace {
+
+const char* kMetrics[] = {"acc_content", "acc_style",    "fid", "diversity",
+                          "tr_fid",      "tr_diversity", "pj",  "auj"};
+
+// Everything measured on one replication of one (scenario, variant) row.
+struct Sample {
+  Embeddings seg, tr;
+  int correct_c = 0, correct_s = 0, labelled = 0;
+  std::vector<JointsView> views;
+  std::vector<std::vector<float>> joints_store;
+  std::vector<std::vector<int64_t>> taus;
+};
+
+struct RowAcc {
+  std::map<std::string, std::vector<double>> values;
+  std::vector<double> curve_sum;
+  int curves = 0;
+  double seconds = 0;
+};
+
+Status add_motion(const Evaluator& ev, const std::vector<float>& norm, int64_t T, int64_t F,
+                  const std::vector<int64_t>& starts, const std::vector<ProtocolSegment>* labels,
+                  Sample& s, int tr_len) {
+  std::vector<FeatureView> segs, trs;
+  for (size_t i = 0; i + 1 < starts.size(); ++i) {
+    const int64_t a = starts[i], len = std::min<int64_t>(starts[i + 1] - a, 200);
+    if (len >= 8) segs.push_back({norm.data() + a * F, len});
+  }
+  for (size_t i = 1; i + 1 < starts.size(); ++i) {
+    const int64_t first = window_start(starts[i], tr_len);
+    if (first >= 0 && first + tr_len <= T) trs.push_back({norm.data() + first * F, tr_len});
+  }
+  auto a = ev.run(segs);
+  if (!a) return a.status();
+  for (size_t i = 0; i < a->size(); ++i) {
+    s.seg.add((*a)[i].embedding);
+    if (labels && i < labels->size() && !(*labels)[i].content.empty()) {
+      ++s.labelled;
+      s.correct_c += (*a)[i].content == ev.content_index((*labels)[i].content);
+      s.correct_s += (*a)[i].style == ev.style_index((*labels)[i].style);
+    }
+  }
+  auto b = ev.run(trs);
+  if (!b) return b.status();
+  for (const auto& r : *b) s.tr.add(r.embedding);
+  return Status::ok();
+}
+
+void finish_sample(const Sample& s, const Embeddings& ref_seg, const Embeddings& ref_tr,
+                   double j_avg, int tr_len, uint64_t seed, RowAcc& acc) {
+  if (s.labelled > 0) {
+    acc.values["acc_content"].push_back(static_cast<double>(s.correct_c) / s.labelled);
+    acc.values["acc_style"].push_back(static_cast<double>(s.correct_s) / s.labelled);
+  }
+  if (auto f = fid(s.seg, ref_seg)) acc.values["fid"].push_back(*f);
+  if (auto d = diversity(s.seg, 300, seed)) acc.values["diversity"].push_back(*d);
+  if (auto f = fid(s.tr, ref_tr)) acc.values["tr_fid"].push_back(*f);
+  if (auto d = diversity(s.tr, 300, seed + 1)) acc.values["tr_diversity"].push_back(*d);
+  if (auto tj = transition_jerk(s.views, s.taus, tr_len, j_avg)) {
+    acc.values["pj"].push_back(tj->pj);
+    acc.values["auj"].push_back(tj->auj);
+    if (acc.curve_sum.empty()) acc.curve_sum.assign(tj->curve.size(), 0.0);
+    for (size_t k = 0; k < tj->curve.size(); ++k) acc.curve_sum[k] += tj->curve[k];
+    ++acc.curves;
+  }
+}
+
+std::string fmt_ci(const MeanCi& m) {
+  char b[64];
+  if (m.n == 0) return "-";
+  std::snprintf(b, sizeof b, "%.3f±%.3f", m.mean, m.ci95);
+  return b;
+}
+
+}  // namespace
+
+Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto proto = load_protocol(o.protocol_path);
+  if (!proto) return proto.status();
+  auto ds = data::MotionDataset::load(o.dataset_dir);
+  if (!ds) return error(ds.status().code(), "dataset " + o.dataset_dir + ": " + ds.message());
+  auto ev = Evaluator::load(o.evaluator_dir);
+  if (!ev) return ev.status();
+  // No variants = GT rows only (no model needed): the real-data side of the table.
+  std::shared_ptr<generate::Bundle> bundle;
+  const int64_t F = ev->config().feature_dim;
+  if (!o.variants.empty()) {
+    auto b = generate::load_bundle(o.model_dir);
+    if (!b) return b.status();
+    bundle = *b;
+    if (bundle->feature_dim() != F) {
+      return error(Errc::kInvalidArgument, "model features are " +
+                                               std::to_string(bundle->feature_dim()) +
+                                               "-D but the evaluator expects " + std::to_string(F));
+    }
+  }
+  double j_avg = o.j_avg;
+  if (j_avg <= 0) {
+    auto own = load_own_j_avg(std::string(ANIM_SOURCE_DIR) + "/config/eval/constants.toml");
+    j_avg = own ? *own : kReferenceBabelJAvg;
+  }
+  const int tr_len = proto->transition_len;
+  generate::Generator gen(bundle);
+
+  // Real reference sets: whole test clips (<= 200 frames) and random 30-frame crops.
+  const auto test = ds->clips_in_split("test");
+  Embeddings ref_seg, ref_tr;
+  {
+    std::vector<FeatureView> a, b;
+    std::mt19937_64 rng(99);
+    for (size_t i : test) {
+      const auto& c = ds->clips()[i];
+      if (c.length < tr_len) continue;
+      a.push_back({ds->features(i), std::min<int64_t>(c.length, 200)});
+      b.push_back(
+          {ds->features(i) +
+               static_cast<int64_t>(rng() % static_cast<uint64_t>(c.length - tr_len + 1)) * F,
+           tr_len});
+    }
+    auto ra = ev->run(a);
+    if (!ra) return ra.status();
+    for (const auto& r : *ra) ref_seg.add(r.embedding);
+    auto rb = ev->run(b);
+    if (!rb) return rb.status();
+    for (const auto& r : *rb) ref_tr.add(r.embedding);
+  }
+  log << "eval: reference sets: " << ref_seg.n << " real test clips, " << ref_tr.n
+      << " real 30-frame crops\n";
+
+  auto report = json::Value::object();
+  report.set("protocol", proto->version);
+  report.set("model", o.model_dir);
+  report.set("quick", o.quick);
+  report.set("reps", o.reps);
+  report.set("j_avg", j_avg);
+  report.set("transition_len", tr_len);
+  auto rows = json::Value::array();
+  std::vector<render::Series> curves;
+  std::map<std::string, std::vector<double>> curve_by_variant;
+  std::map<std::string, int> curve_n;
+
+  char line[512];
+  for (const auto& scenario : proto->scenarios()) {
+    std::vector<const Composition*> comps;
+    for (const auto& c : proto->compositions) {
+      if (c.scenario == scenario &&
+          (o.max_compositions < 0 || static_cast<int>(comps.size()) < o.max_compositions)) {
+        comps.push_back(&c);
+      }
+    }
+    out << "\n== scenario " << scenario << " (" << comps.size() << " compositions) ==\n";
+    std::snprintf(
+        line, sizeof line, "%-14s %-14s %-14s %-14s %-14s | %-14s %-14s %-14s %-14s %8s\n", "row",
+        "acc_content", "acc_style", "FID", "diversity", "tr_FID", "tr_div", "PJ", "AUJ", "sec");
+    out << line;
+    // Real segments for the GT row: the test clips the protocol labels came from are in the same
+    // pool, so draw real clips with the protocol's (content, style) combos where possible.
+    std::vector<std::pair<std::string, std::string>> combos;
+    int64_t n_segments = 0;
+    for (const auto* c : comps) {
+      for (size_t s = 0;
+           s < c->segments.size() && (o.max_segments < 0 || static_cast<int>(s) < o.max_segments);
+           ++s) {
+        combos.emplace_back(c->segments[s].content, c->segments[s].style);
+        ++n_segments;
+      }
+    }
+    std::vector<std::pair<std::string, int>> row_defs{{"GT", 0}};
+    for (const auto& v : o.variants) {
+      for (int st : o.steps) row_defs.emplace_back(v, st);
+    }
+    for (const auto& [variant, steps] : row_defs) {
+      RowAcc acc;
+      const std::string row_name = variant == "GT" ? "GT" : variant + "/" + std::to_string(steps);
+      for (int rep = 0; rep < o.reps; ++rep) {
+        const auto t0 = std::chrono::steady_clock::now();
+        Sample s;
+        const uint64_t seed = o.seed + static_cast<uint64_t>(rep) * 7919;
+        if (variant == "GT") {
+          // Real clips of the same combos, cut like generated segments, concatenated in protocol
+          // order only for counting; transitions are random real windows (there are no real
+          // transitions).
+          std::mt19937_64 rng(seed);
+          std::vector<ProtocolSegment> labels;
+          std::vector<float> cat;
+          std::vector<int64_t> starts{0};
+          for (const auto& [content, style] : combos) {
+            std::vector<size_t> pool;
+            for (size_t i : test) {
+              if (ds->clips()[i].content == content && ds->clips()[i].style == style &&
+                  ds->clips()[i].length >= tr_len) {
+                pool.push_back(i);
+              }
+            }
+            if (pool.empty()) {
+              for (size_t i : test) {
+                if (ds->clips()[i].content == content && ds->clips()[i].length >= tr_len)
+                  pool.push_back(i);
+              }
+            }
+            if (pool.empty()) continue;
+            const size_t ci = pool[rng() % pool.size()];
+            const int64_t len = std::min<int64_t>(ds->clips()[ci].length, 200);
+            cat.insert(cat.end(), ds->features(ci), ds->features(ci) + len * F);
+            starts.push_back(starts.back() + len);
+            ProtocolSegment lab;
+            lab.content = ds->clips()[ci].content;
+            lab.style = ds->clips()[ci].style;
+            labels.push_back(lab);
+          }
+          // Segment metrics only (the concatenation's "transitions" are not real motion).
+          Sample tmp;
+          if (auto st = add_motion(*ev, cat, starts.back(), F, starts, &labels, tmp, tr_len); !st)
+            return st;
+          s.seg = tmp.seg;
+          s.correct_c = tmp.correct_c;
+          s.correct_s = tmp.correct_s;
+          s.labelled = tmp.labelled;
+          auto real = measure_real_jerk(
+              *ds, "test", std::max<int64_t>(8, n_segments - static_cast<int64_t>(comps.size())),
+              seed, tr_len);
+          if (!real) return real.status();
+          // Transition embeddings of real windows at the same places measure_real_jerk used.
+          std::vector<FeatureView> w;
+          for (const auto& win : real->windows_jerk.windows) (void)win;
+          std::mt19937_64 rng2(seed + 5);
+          for (int k = 0; k < real->windows; ++k) {
+            const size_t ci = test[rng2() % test.size()];
+            const auto& c = ds->clips()[ci];
+            if (c.length < tr_len) continue;
+            w.push_back(
+                {ds->features(ci) +
+                     static_cast<int64_t>(rng2() % static_cast<uint64_t>(c.length - tr_len + 1)) *
+                         F,
+                 tr_len});
+          }
+          auto rw = ev->run(w);
+          if (!rw) return rw.status();
+          for (const auto& r : *rw) s.tr.add(r.embedding);
+          finish_sample(s, ref_seg, ref_tr, j_avg, tr_len, seed, acc);
+          // PJ/AUJ of real windows replace the (empty) jerk of the sample.
+          acc.values["pj"].push_back(real->windows_jerk.pj);
+          acc.values["auj"].push_back(real->windows_jerk.auj);
+          if (acc.curve_sum.empty()) acc.curve_sum.assign(real->windows_jerk.curve.size(), 0.0);
+          for (size_t k = 0; k < real->windows_jerk.curve.size(); ++k)
+            acc.curve_sum[k] += real->windows_jerk.curve[k];
+          ++acc.curves;
+        } else {
+          auto opts = gen.default_options();
+          opts.steps = steps;
+          opts.seed = seed;
+          if (o.guidance > 0) opts.guidance = o.guidance;
+          if (variant == "ape")
+            opts.pe_mode = diffusion::PeMode::kApe;
+          else if (variant == "rpe")
+            opts.pe_mode = diffusion::PeMode::kRpe;
+          else
+            opts.pe_mode = diffusion::PeMode::kBpe;
+          for (size_t ci = 0; ci < comps.size(); ++ci) {
+            const Composition& comp = *comps[ci];
+            std::vector<generate::SegmentRequest> req;
+            std::vector<ProtocolSegment> labels;
+            for (size_t k = 0; k < comp.segments.size() &&
+                               (o.max_segments < 0 || static_cast<int>(k) < o.max_segments);
+                 ++k) {
+              req.push_back({comp.segments[k].text, comp.segments[k].frames});
+              labels.push_back(comp.segments[k]);
+            }
+            std::vector<float> raw;
+            std::vector<int64_t> starts{0};
+            std::vector<float> joints;
+            if (variant == "naive") {
+              // Each segment alone, then the features concatenated and decoded as one motion.
+              std::vector<float> norm_cat;
+              for (size_t k = 0; k < req.size(); ++k) {
+                opts.seed = seed + k * 31 + ci * 1009;
+                auto c1 = gen.compose({req[k]}, opts);
+                if (!c1)
+                  return error(c1.status().code(),
+                               "compose (naive) '" + req[k].text + "': " + c1.message());
+                norm_cat.insert(norm_cat.end(), c1->features_normalised.begin(),
+                                c1->features_normalised.end());
+                raw.insert(raw.end(), c1->features.begin(), c1->features.end());
+                starts.push_back(starts.back() + c1->frames);
+              }
+              auto j = generate::joints_from_normalised(*bundle, norm_cat.data(), starts.back());
+              if (!j) return j.status();
+              joints = std::move(j).value();
+            } else {
+              opts.seed = seed + ci * 1009;
+              auto c = gen.compose(req, opts);
+              if (!c) return error(c.status().code(), "compose: " + c.message());
+              raw = c->features;
+              joints = c->joints;
+              starts = c->segment_starts;
+              if (starts.empty() || starts.back() != c->frames) starts.push_back(c->frames);
+            }
+            const int64_t T = starts.back();
+            const auto norm = ev->normalise(raw.data(), T);
+            if (auto st = add_motion(*ev, norm, T, F, starts, &labels, s, tr_len); !st) return st;
+            const int64_t J = static_cast<int64_t>(joints.size()) / (T * 3);
+            s.joints_store.push_back(std::move(joints));
+            s.views.push_back({nullptr, T, J});
+            std::vector<int64_t> taus;
+            for (size_t k = 1; k + 1 < starts.size(); ++k) {
+              const int64_t first = window_start(starts[k], tr_len);
+              if (first >= 0 && first + tr_len <= T) taus.push_back(starts[k]);
+            }
+            s.taus.push_back(taus);
+          }
+          for (size_t k = 0; k < s.views.size(); ++k) s.views[k].data = s.joints_store[k].data();
+          finish_sample(s, ref_seg, ref_tr, j_avg, tr_len, seed, acc);
+        }
+        acc.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        log << "eval: " << scenario << " " << row_name << " rep " << rep + 1 << "/" << o.reps
+            << " done\n";
+      }
+      auto row = json::Value::object();
+      row.set("scenario", scenario);
+      row.set("row", row_name);
+      row.set("variant", variant);
+      row.set("steps", steps);
+      row.set("seconds", acc.seconds);
+      std::string cells[8];
+      for (int m = 0; m < 8; ++m) {
+        const auto it = acc.values.find(kMetrics[m]);
+        const MeanCi ci = it == acc.values.end() ? MeanCi{} : mean_ci(it->second);
+        cells[m] = fmt_ci(ci);
+        auto mv = json::Value::object();
+        mv.set("mean", ci.mean);
+        mv.set("ci95", ci.ci95);
+        mv.set("n", ci.n);
+        row.set(kMetrics[m], mv);
+      }
+      std::vector<double> mean_curve(acc.curve_sum.size());
+      auto cj = json::Value::array();
+      for (size_t k = 0; k < acc.curve_sum.size(); ++k) {
+        mean_curve[k] = acc.curve_sum[k] / std::max(1, acc.curves);
+        cj.push(mean_curve[k]);
+      }
+      row.set("jerk_curve", cj);
+      rows.push(row);
+      auto& cv = curve_by_variant[row_name];
+      if (cv.empty()) cv.assign(mean_curve.size(), 0.0);
+      if (cv.size() == mean_curve.size()) {
+        for (size_t k = 0; k < cv.size(); ++k) cv[k] += mean_curve[k];
+        ++curve_n[row_name];
+      }
+      std::snprintf(
+          line, sizeof line, "%-14s %-14s %-14s %-14s %-14s | %-14s %-14s %-14s %-14s %8.1f\n",
+          row_name.c_str(), cells[0].c_str(), cells[1].c_str(), cells[2].c_str(), cells[3].c_str(),
+          cells[4].c_str(), cells[5].c_str(), cells[6].c_str(), cells[7].c_str(), acc.seconds);
+      out << line << std::flush;
+    }
+  }
+  report.set("rows", rows);
+  const double total =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  report.set("seconds_total", total);
+  out << "\n(accuracy = evaluator recognition of generated segments; FID/diversity on the "
+         "evaluator embedding;"
+         " PJ/AUJ in m/frame^3, j_avg "
+      << j_avg << "; ± = 1.96 std/sqrt(R), R = " << o.reps << "; total " << total << " s)\n";
+  if (!o.plot_out.empty()) {
+    int i = 0;
+    for (const auto& [name, cv] : curve_by_variant) {
+      render::Series s;
+      s.name = name;
+      s.colour = render::series_colour(name == "GT" ? 0 : ++i);
+      for (double v : cv) s.y.push_back(v / std::max(1, curve_n[name]));
+      if (s.y.size() >= 2) curves.push_back(s);
+    }
+    render::PlotOptions po;
+    po.title = "TRANSITION JERK (MEAN OVER SCENARIOS)";
+    po.y_label = "M/FRAME3";
+    po.h_line = j_avg;
+    auto img = render::line_plot(curves, po);
+    if (!img) return img.status();
+    if (auto st = render::write_png(o.plot_out, *img); !st) return st;
+    report.set("plot", o.plot_out);
+  }
+  if (!o.json_out.empty()) {
+    if (auto st = json::write_file(o.json_out, report); !st) return st;
+  }
+  return report;
+}
+
+}  // namespace anim::eval

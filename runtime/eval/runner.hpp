@@ -1,0 +1,38 @@
+#pragma once
+// `motion eval --model M --protocol P`: generates every protocol composition with a model bundle
+// under each inference variant and scores it like FlowMDM's Table 1 (subsequence accuracy / FID /
+// diversity; transition FID / diversity / PJ / AUJ), R replications with 95% CIs, GT row first.
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "runtime/eval/json.hpp"
+
+namespace anim::eval {
+
+struct RunOptions {
+  std::string model_dir;
+  std::string protocol_path;
+  std::string dataset_dir;
+  std::string evaluator_dir;
+  std::vector<std::string> variants{"bpe", "ape", "rpe", "naive"};
+  std::vector<int> steps{10};
+  int reps = 10;
+  int max_compositions = -1;  // per scenario; -1 = all
+  int max_segments = -1;      // per composition; -1 = all
+  double guidance = -1;       // <0: bundle default
+  uint64_t seed = 1000;
+  double j_avg = -1;  // <0: config/eval/constants.toml, else the reference
+  std::string json_out;
+  std::string plot_out;  // transition jerk curve PNG
+  bool quick = false;
+};
+
+// Applies --quick defaults (2 compositions x 8 segments per scenario, R=2, steps 10).
+void apply_quick(RunOptions& o);
+
+// Runs everything, prints the table to `out`, progress to `log`; returns the report JSON.
+Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log);
+
+}  // namespace anim::eval

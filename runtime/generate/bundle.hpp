@@ -1,0 +1,75 @@
+#pragma once
+// A model bundle: one folder with everything needed to generate motion from text.
+//
+//   bundle.toml      format version, fps, feature layout, model + text encoder config,
+//                    sampling defaults, training provenance
+//   denoiser.animw   FlowMDM weights (ANIMW1 format, runtime/model)
+//   text_encoder.pt  learned text encoder weights
+//   vocab.txt        text vocabulary (runtime/text/vocabulary.hpp format)
+//   mean.npy std.npy feature normalisation [F] float32
+//   skeleton.toml    joint names, parents, rest offsets (metres) of the feature layout
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "retarget/skeleton/features.hpp"
+#include "retarget/skeleton/skeleton.hpp"
+#include "runtime/core/status.hpp"
+#include "runtime/model/flowmdm.hpp"
+#include "runtime/text/learned_encoder.hpp"
+
+namespace anim::generate {
+
+inline constexpr int kBundleFormat = 1;
+
+struct SamplingDefaults {
+  int steps = 20;
+  double guidance = 1.5;
+  int bpe_denoising_step = 125;
+};
+
+struct Bundle {
+  std::string dir;
+  std::string name;
+  int fps = 30;
+  std::string layout_name;
+  skeleton::FeatureLayout layout;  // from layout_by_name(layout_name)
+  skeleton::Skeleton skeleton;     // as stored in skeleton.toml
+  std::vector<float> mean, std;
+  model::FlowMDM model{nullptr};   // eval mode
+  std::shared_ptr<text::LearnedTextEncoder> encoder;  // eval mode
+  SamplingDefaults sampling;
+  std::map<std::string, std::string> training;  // provenance, free-form (see MODEL_CARD.md)
+
+  int64_t feature_dim() const { return static_cast<int64_t>(mean.size()); }
+};
+
+// Every file is checked; errors name the file (and key/line for TOML).
+Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir);
+
+struct BundleContents {
+  std::string name = "default";
+  int fps = 30;
+  std::string layout_name;
+  const skeleton::Skeleton* skeleton = nullptr;
+  const std::vector<float>* mean = nullptr;
+  const std::vector<float>* std = nullptr;
+  const model::FlowMDM* model = nullptr;
+  const text::LearnedTextEncoder* encoder = nullptr;
+  SamplingDefaults sampling;
+  std::map<std::string, std::string> training;
+};
+// Writes into `dir` (created); files are written under temporary names first and renamed, so a
+// crash never leaves a half-written bundle that looks complete.
+Status write_bundle(const std::string& dir, const BundleContents& c);
+
+// The default bundle location: $ANIM_MODEL_DIR, else <source dir>/models/default when it exists,
+// else <install prefix>/share/flowmotion/models/default. `source_dir` is usually ANIM_SOURCE_DIR.
+std::string default_bundle_dir(const std::string& source_dir);
+
+// skeleton.toml helpers (exposed for tests).
+std::string skeleton_to_toml(const skeleton::Skeleton& s);
+Result<skeleton::Skeleton> skeleton_from_toml(const std::string& text, const std::string& where);
+
+}  // namespace anim::generate

@@ -1,0 +1,55 @@
+#pragma once
+// Offline generation of one seamless composition from (text, frames) segments with a bundle:
+// text encoding, the diffusion sampler (BPE by default), denormalisation and joint recovery.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "runtime/diffusion/sampler.hpp"
+#include "runtime/generate/bundle.hpp"
+#include "runtime/text/understanding.hpp"
+
+namespace anim::generate {
+
+struct SegmentRequest {
+  std::string text;
+  int64_t frames = 0;
+};
+
+// "walk:4" / "wave right hand:2.5" -> text and frames (seconds * fps, rounded). The text may
+// itself contain ':'; the last one separates the seconds.
+Result<SegmentRequest> parse_segment_arg(const std::string& arg, int fps);
+
+struct Composition {
+  int64_t frames = 0;
+  int64_t feature_dim = 0;
+  int num_joints = 0;
+  std::vector<float> features_normalised;  // [frames, F]
+  std::vector<float> features;             // denormalised [frames, F]
+  std::vector<float> joints;               // [frames, J, 3] metres, y up
+  std::vector<int64_t> segment_starts;     // first frame of each segment (+ frames at the end)
+  std::vector<text::Understanding> understood;
+  double seconds_taken = 0;  // wall time of encoding + sampling + recovery
+};
+
+class Generator {
+ public:
+  explicit Generator(std::shared_ptr<Bundle> bundle) : bundle_(std::move(bundle)) {}
+  // Options with the bundle's sampling defaults (steps, guidance, BPE step).
+  diffusion::SampleOptions default_options() const;
+  // Errors: a segment whose text has no known action (message lists the known actions), empty or
+  // too short segments, non-finite model output.
+  Result<Composition> compose(const std::vector<SegmentRequest>& segments,
+                              const diffusion::SampleOptions& options);
+  const Bundle& bundle() const { return *bundle_; }
+
+ private:
+  std::shared_ptr<Bundle> bundle_;
+};
+
+// Denormalise + recover joint positions [T, J, 3] (the same path compose() uses).
+Result<std::vector<float>> joints_from_normalised(const Bundle& b, const float* feats,
+                                                  int64_t frames);
+
+}  // namespace anim::generate

@@ -1,0 +1,297 @@
+#include "runtime/model/flowmdm.hpp"
+
+#include <cfloat>
+#include <cmath>
+
+namespace anim::model {
+
+namespace nn = torch::nn;
+
+namespace {
+
+// Plain container so that the submodule tree spells the reference state-dict names.
+std::shared_ptr<nn::Module> container() { return std::make_shared<nn::Module>(); }
+
+nn::Linear linear(int64_t in, int64_t out, bool bias = true) {
+  return nn::Linear(nn::LinearOptions(in, out).bias(bias));
+}
+
+nn::LayerNorm layer_norm(int64_t d) {
+  return nn::LayerNorm(nn::LayerNormOptions({d}).eps(1e-5).elementwise_affine(true));
+}
+
+torch::Tensor rotate_half(const torch::Tensor& x) {
+  const int64_t h = x.size(-1) / 2;
+  return torch::cat({-x.narrow(-1, h, h), x.narrow(-1, 0, h)}, -1);
+}
+
+}  // namespace
+
+FlowMDMImpl::FlowMDMImpl(FlowMDMConfig cfg) : cfg_(cfg) {
+  const int64_t d = cfg_.latent_dim;
+  const int64_t inner = cfg_.attn_inner();
+
+  auto embed_timestep = register_module("embed_timestep", container());
+  time_embed = nn::Sequential(linear(d, d), nn::SiLU(), linear(d, d));
+  embed_timestep->register_module("time_embed", time_embed);
+
+  embed_text = register_module("embed_text", linear(cfg_.clip_dim, d));
+
+  auto input_process = register_module("input_process", container());
+  pose_embedding = input_process->register_module("poseEmbedding", linear(cfg_.input_feats, d));
+
+  auto enc = register_module("seqTransEncoder", container());
+  auto pos_emb = enc->register_module("pos_emb", container());
+  auto absolute = pos_emb->register_module("absolute", container());
+  const double scale0 = cfg_.ape_scale_init > 0 ? cfg_.ape_scale_init : std::pow(double(d), -0.5);
+  ape_scale = absolute->register_parameter("scale", torch::full({1}, scale0, torch::kFloat));
+  project_in = enc->register_module("project_in", linear(d, d));
+
+  auto attn_layers = enc->register_module("attn_layers", container());
+  auto layers = attn_layers->register_module("layers", nn::ModuleList());
+  for (int64_t k = 0; k < cfg_.num_layers; ++k) {
+    // x-transformers layout: layers[L] = [norms[pre, -, -], block, residual].
+    AttnBlock a;
+    a.norm = layer_norm(d);
+    auto attn = container();
+    a.query_fn = attn->register_module("custom_query_fn", linear(2 * d, d));
+    a.to_q = attn->register_module("to_q", linear(d, inner, false));
+    a.to_k = attn->register_module("to_k", linear(d, inner, false));
+    a.to_v = attn->register_module("to_v", linear(d, inner, false));
+    a.to_out = attn->register_module("to_out", linear(inner, d, false));
+    nn::ModuleList la;
+    la->push_back(nn::ModuleList(a.norm));
+    la->push_back(attn);
+    layers->push_back(la);
+    attn_.push_back(a);
+
+    FFBlock f;
+    f.norm = layer_norm(d);
+    f.lin1 = linear(d, cfg_.ff_inner());
+    f.lin2 = linear(cfg_.ff_inner(), d);
+    auto ffm = container();
+    // ff = [[Linear, GELU], Identity, Dropout(0), Linear] as in x-transformers FeedForward.
+    ffm->register_module("ff", nn::ModuleList(nn::ModuleList(f.lin1, nn::GELU()), nn::Identity(),
+                                              nn::Dropout(0.0), f.lin2));
+    nn::ModuleList lf;
+    lf->push_back(nn::ModuleList(f.norm));
+    lf->push_back(ffm);
+    layers->push_back(lf);
+    ff_.push_back(f);
+  }
+  auto rotary = attn_layers->register_module("rotary_pos_emb", container());
+  auto relative = rotary->register_module("relative", container());
+  const int64_t r = cfg_.rotary_dim;
+  rotary_inv_freq = relative->register_buffer(
+      "inv_freq",
+      1.0 / torch::pow(10000.0, torch::arange(0, r, 2, torch::kFloat) / static_cast<double>(r)));
+  final_norm = attn_layers->register_module("final_norm", layer_norm(d));
+  project_out = enc->register_module("project_out", linear(d, d));
+
+  auto output_process = register_module("output_process", container());
+  pose_final = output_process->register_module("poseFinal", linear(d, cfg_.input_feats));
+}
+
+int64_t FlowMDMImpl::num_parameters() const {
+  int64_t n = 0;
+  for (const auto& p : parameters()) n += p.numel();
+  return n;
+}
+
+torch::Tensor FlowMDMImpl::attention(AttnBlock& a, const torch::Tensor& h, const torch::Tensor& c,
+                                     const torch::Tensor& cos, const torch::Tensor& sin,
+                                     const torch::Tensor& bias, const torch::Tensor& allowed,
+                                     const torch::Tensor& valid) {
+  const int64_t B = h.size(0), T = h.size(1), H = cfg_.heads, dh = cfg_.dim_head;
+  const int64_t r = cfg_.rotary_dim;
+  // PCCAT: the query sees the pose and the condition, keys/values only the poses.
+  auto q = a.to_q(a.query_fn(torch::cat({h, c}, -1)));
+  auto k = a.to_k(h);
+  auto v = a.to_v(h);
+  auto heads = [&](const torch::Tensor& x) { return x.view({B, T, H, dh}).transpose(1, 2); };
+  q = heads(q);
+  k = heads(k);
+  v = heads(v);
+  auto rot = [&](const torch::Tensor& x) {
+    auto xr = x.narrow(-1, 0, r);
+    auto xr2 = xr * cos + rotate_half(xr) * sin;
+    if (r == dh) return xr2;
+    return torch::cat({xr2, x.narrow(-1, r, dh - r)}, -1);
+  };
+  q = rot(q);
+  k = rot(k);
+  auto logits = torch::matmul(q, k.transpose(-1, -2)) * (1.0 / std::sqrt(double(dh)));
+  if (bias.defined()) logits = logits + bias.unsqueeze(1);
+  logits = logits.masked_fill(allowed.logical_not().unsqueeze(1), -FLT_MAX);
+  auto attn = torch::softmax(logits, -1);
+  auto out = torch::matmul(attn, v).transpose(1, 2).reshape({B, T, H * dh});
+  out = a.to_out(out);
+  return out * valid.unsqueeze(-1).to(out.scalar_type());
+}
+
+torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor& t,
+                                   const Conditions& cond, const torch::Tensor& rpe_weight,
+                                   bool uncond, Trace* trace) {
+  TORCH_CHECK(x_t.dim() == 3 && x_t.size(2) == cfg_.input_feats, "FlowMDM: x_t must be [B,T,",
+              cfg_.input_feats, "], got ", x_t.sizes());
+  const int64_t B = x_t.size(0), T = x_t.size(1), d = cfg_.latent_dim;
+  TORCH_CHECK(t.dim() == 1 && t.size(0) == B, "FlowMDM: t must be [B]");
+  TORCH_CHECK(rpe_weight.dim() == 1 && rpe_weight.size(0) == B, "FlowMDM: rpe_weight must be [B]");
+  const auto fopt = x_t.options().dtype(torch::kFloat);
+  const auto w = rpe_weight.to(torch::kFloat);
+
+  // Timestep: fixed float32 interleaved sin/cos table row pe[t], then the MLP.
+  auto div = torch::exp(torch::arange(0, d, 2, fopt) * (-std::log(10000.0) / double(d)));
+  auto ang = t.to(torch::kFloat).unsqueeze(1) * div;
+  auto pe = torch::stack({torch::sin(ang), torch::cos(ang)}, -1).reshape({B, d});
+  auto time_emb = time_embed->forward(pe);
+
+  // Text tokens; the null condition is a zero CLIP vector, i.e. embed_text.bias.
+  TORCH_CHECK(cond.text_embeddings.defined(), "FlowMDM: text_embeddings missing");
+  torch::Tensor text_tok;
+  auto E = cond.text_embeddings.to(torch::kFloat);
+  if (uncond) {
+    E = torch::zeros_like(E);
+  } else if (cond.cond_drop.defined()) {
+    auto keep = cond.cond_drop.to(torch::kBool)
+                    .logical_not()
+                    .reshape(E.dim() == 2 ? std::vector<int64_t>{B, 1}
+                                          : std::vector<int64_t>{E.size(0), B, 1});
+    E = E * keep.to(torch::kFloat);
+  }
+  if (E.dim() == 2) {
+    TORCH_CHECK(E.size(0) == B && E.size(1) == cfg_.clip_dim, "FlowMDM: text_embeddings [B,clip]");
+    text_tok = embed_text(E).unsqueeze(1).expand({B, T, d});
+  } else {
+    TORCH_CHECK(E.dim() == 3 && E.size(1) == B && E.size(2) == cfg_.clip_dim,
+                "FlowMDM: text_embeddings must be [S,B,clip_dim], got ", E.sizes());
+    TORCH_CHECK(cond.conditions_mask.defined() && cond.conditions_mask.dim() == 3 &&
+                    cond.conditions_mask.size(0) == E.size(0) &&
+                    cond.conditions_mask.size(1) == T && cond.conditions_mask.size(2) == B,
+                "FlowMDM: conditions_mask must be [S,T,B]");
+    auto emb = embed_text(E);                                       // [S,B,d]
+    auto m = cond.conditions_mask.to(torch::kFloat).unsqueeze(-1);  // [S,T,B,1]
+    text_tok = (m * emb.unsqueeze(1)).sum(0).transpose(0, 1);       // [B,T,d]
+  }
+  auto c = time_emb.unsqueeze(1) + text_tok;
+
+  auto pose_emb = pose_embedding(x_t.to(torch::kFloat));
+  auto x = project_in(pose_emb);
+
+  // APE with per-segment positions, present only for APE elements.
+  torch::Tensor pos = cond.pos_pe_abs.defined()
+                          ? cond.pos_pe_abs.to(torch::kFloat)
+                          : torch::arange(T, fopt).unsqueeze(0).expand({B, T});
+  const int64_t half = d / 2;
+  auto ape_inv = torch::pow(10000.0, -(torch::arange(half, fopt) / double(half)));
+  auto ape_ang = pos.unsqueeze(-1) * ape_inv;
+  auto ape = torch::cat({torch::sin(ape_ang), torch::cos(ape_ang)}, -1) * ape_scale;
+  ape = ape * (1.0 - w).view({B, 1, 1});
+  x = x + ape;
+  if (trace) {
+    trace->time_emb = time_emb;
+    trace->cond_tokens = c;
+    trace->pose_emb = pose_emb;
+    trace->ape_term = ape;
+    trace->h_in = x;
+  }
+  if (is_training() && cfg_.dropout > 0) x = torch::dropout(x, cfg_.dropout, true);
+
+  // Rotary over the frame index of the whole window, scaled to 0 for APE elements.
+  auto frame = torch::arange(T, fopt);
+  auto freqs = (w.view({B, 1}) * frame.unsqueeze(0)).unsqueeze(-1) * rotary_inv_freq;  // [B,T,r/2]
+  freqs = torch::cat({freqs, freqs}, -1).unsqueeze(1);                                 // [B,1,T,r]
+  auto cosf = torch::cos(freqs), sinf = torch::sin(freqs);
+
+  auto valid = cond.mask.defined() ? cond.mask.to(torch::kBool).reshape({B, T})
+                                   : torch::ones({B, T}, fopt.dtype(torch::kBool));
+  auto idx = torch::arange(T, fopt.dtype(torch::kLong));
+  auto window = (idx.unsqueeze(1) - idx.unsqueeze(0)).abs() <= cfg_.rpe_horizon;  // [T,T]
+  auto allowed = window.unsqueeze(0) & valid.unsqueeze(1);                        // [B,T,T]
+  torch::Tensor bias;
+  auto ape_elem = w < 0.5;
+  if (cond.pe_bias.defined() && ape_elem.any().item<bool>()) {
+    auto pb = cond.pe_bias.to(torch::kFloat);
+    if (pb.dim() == 2) pb = pb.unsqueeze(0);
+    TORCH_CHECK(pb.size(-1) == T && pb.size(-2) == T, "FlowMDM: pe_bias must be [T,T] or [B,T,T]");
+    pb = pb.expand({B, T, T});
+    bias = torch::where(ape_elem.view({B, 1, 1}), pb, torch::zeros({}, fopt));
+  }
+
+  std::vector<torch::Tensor> blocks;
+  for (size_t k = 0; k < attn_.size(); ++k) {
+    for (int part = 0; part < 2; ++part) {
+      // Stochastic depth as x-transformers: one draw per block and forward, no rescaling.
+      const bool skip = is_training() && cfg_.layer_dropout > 0 &&
+                        torch::rand({1}).item<double>() < cfg_.layer_dropout;
+      if (!skip) {
+        if (part == 0) {
+          auto& a = attn_[k];
+          auto out = attention(a, a.norm(x), c, cosf, sinf, bias, allowed, valid);
+          if (trace && k == 0) trace->attn0_out = out;
+          x = x + out;
+        } else {
+          auto& f = ff_[k];
+          x = x + f.lin2(torch::gelu(f.lin1(f.norm(x))));
+        }
+      }
+      if (trace) blocks.push_back(x);
+    }
+  }
+  auto fn = final_norm(x);
+  if (trace) {
+    trace->block_outputs = torch::stack(blocks);
+    trace->final_norm_out = fn;
+  }
+  return pose_final(project_out(fn));
+}
+
+Conditions make_composition_conditions(const std::vector<int64_t>& lengths,
+                                       const torch::Tensor& segment_embeddings) {
+  const int64_t S = static_cast<int64_t>(lengths.size());
+  int64_t T = 0;
+  for (auto l : lengths) T += l;
+  Conditions c;
+  c.text_embeddings = segment_embeddings.to(torch::kFloat).reshape({S, 1, -1});
+  auto cm = torch::zeros({S, T, 1}, torch::kBool);
+  auto pos = torch::zeros({1, T}, torch::kFloat);
+  auto pb = torch::full({T, T}, -std::numeric_limits<float>::infinity(), torch::kFloat);
+  int64_t start = 0;
+  for (int64_t s = 0; s < S; ++s) {
+    const int64_t L = lengths[static_cast<size_t>(s)];
+    cm.index_put_({s, torch::indexing::Slice(start, start + L), 0}, true);
+    pos.index_put_({0, torch::indexing::Slice(start, start + L)}, torch::arange(L, torch::kFloat));
+    pb.index_put_(
+        {torch::indexing::Slice(start, start + L), torch::indexing::Slice(start, start + L)}, 0.0);
+    start += L;
+  }
+  c.conditions_mask = cm;
+  c.pos_pe_abs = pos;
+  c.pe_bias = pb;
+  c.mask = torch::ones({1, T}, torch::kBool);
+  return c;
+}
+
+Conditions make_window_conditions(const std::vector<int64_t>& segment_of_frame,
+                                  const std::vector<float>& pos_in_segment,
+                                  const torch::Tensor& segment_embeddings) {
+  TORCH_CHECK(segment_of_frame.size() == pos_in_segment.size(),
+              "make_window_conditions: segment_of_frame and pos_in_segment differ in length");
+  const auto T = static_cast<int64_t>(segment_of_frame.size());
+  const int64_t S = segment_embeddings.size(0);
+  auto seg = torch::tensor(segment_of_frame, torch::kLong);
+  TORCH_CHECK(T == 0 || (seg.max().item<int64_t>() < S && seg.min().item<int64_t>() >= -1),
+              "make_window_conditions: segment index out of range");
+  Conditions c;
+  c.text_embeddings = segment_embeddings.to(torch::kFloat).reshape({S, 1, -1});
+  auto ids = torch::arange(S, torch::kLong).view({S, 1});
+  c.conditions_mask = (seg.view({1, T}) == ids).unsqueeze(-1);  // [S,T,1]
+  c.pos_pe_abs = torch::tensor(pos_in_segment, torch::kFloat).view({1, T});
+  auto same = seg.view({T, 1}) == seg.view({1, T});
+  c.pe_bias = torch::where(same, torch::zeros({}, torch::kFloat),
+                           torch::full({}, -std::numeric_limits<float>::infinity()));
+  c.mask = torch::ones({1, T}, torch::kBool);
+  return c;
+}
+
+}  // namespace anim::model

@@ -1,0 +1,108 @@
+#pragma once
+// FlowMDM denoiser (Barquero et al., CVPR 2024) re-implemented in LibTorch so that its outputs
+// match the authors' reference (see docs/model.md and the shared reference spec, sections 1-3, 8).
+// Parameter names are the reference state-dict names, so authors' checkpoints convert 1:1.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "runtime/model/config.hpp"
+
+namespace anim::model {
+
+// The reference y-dict for a batch of B sequences of T frames.
+struct Conditions {
+  torch::Tensor text_embeddings;  // [S,B,clip_dim] float (multi-text) or [B,clip_dim] single text
+  torch::Tensor conditions_mask;  // [S,T,B] bool: frame t belongs to segment s (multi-text only)
+  torch::Tensor pos_pe_abs;       // [B,T] float: index inside own segment (undefined => 0..T-1)
+  torch::Tensor pe_bias;          // [T,T] or [B,T,T] float: 0 in own segment block, -inf elsewhere
+  torch::Tensor mask;             // [B,T] bool valid frames (undefined => all valid)
+  torch::Tensor cond_drop;        // optional [S,B] (or [B] single-text) bool: text -> null cond
+};
+
+// Optional capture of intermediate tensors (all [B,T,d] unless noted) for parity checks.
+struct Trace {
+  torch::Tensor time_emb;       // [B,d]
+  torch::Tensor cond_tokens;    // [B,T,d]
+  torch::Tensor pose_emb;       // [B,T,d]
+  torch::Tensor ape_term;       // [B,T,d]
+  torch::Tensor h_in;           // [B,T,d]
+  torch::Tensor attn0_out;      // [B,T,d]
+  torch::Tensor block_outputs;  // [num_blocks,B,T,d]
+  torch::Tensor final_norm_out;
+};
+
+class FlowMDMImpl : public torch::nn::Module {
+ public:
+  explicit FlowMDMImpl(FlowMDMConfig cfg);
+
+  // x_t [B,T,F] frame-major; t [B] int64 (0..999); rpe_weight [B] float, 1 = RPE element,
+  // 0 = APE element. APE elements use pe_bias (own segment) + the APE term; RPE elements get no
+  // pe_bias and rotary on. The |i-j| <= H window always applies. uncond=true: null condition
+  // for every element. Returns the x0 prediction [B,T,F]. In training mode stochastic depth (one
+  // draw per block per forward, torch global RNG) and the embedding dropout apply.
+  torch::Tensor forward(const torch::Tensor& x_t, const torch::Tensor& t, const Conditions& c,
+                        const torch::Tensor& rpe_weight, bool uncond = false,
+                        Trace* trace = nullptr);
+
+  const FlowMDMConfig& config() const { return cfg_; }
+  int64_t num_parameters() const;
+
+ private:
+  struct AttnBlock {
+    torch::nn::LayerNorm norm{nullptr};
+    torch::nn::Linear query_fn{nullptr}, to_q{nullptr}, to_k{nullptr}, to_v{nullptr},
+        to_out{nullptr};
+  };
+  struct FFBlock {
+    torch::nn::LayerNorm norm{nullptr};
+    torch::nn::Linear lin1{nullptr}, lin2{nullptr};
+  };
+  torch::Tensor attention(AttnBlock& a, const torch::Tensor& h, const torch::Tensor& c,
+                          const torch::Tensor& cos, const torch::Tensor& sin,
+                          const torch::Tensor& bias, const torch::Tensor& allowed,
+                          const torch::Tensor& valid);
+
+  FlowMDMConfig cfg_;
+  torch::nn::Sequential time_embed{nullptr};
+  torch::nn::Linear embed_text{nullptr}, pose_embedding{nullptr}, project_in{nullptr},
+      project_out{nullptr}, pose_final{nullptr};
+  torch::nn::LayerNorm final_norm{nullptr};
+  torch::Tensor ape_scale, rotary_inv_freq;
+  std::vector<AttnBlock> attn_;
+  std::vector<FFBlock> ff_;
+};
+TORCH_MODULE(FlowMDM);
+
+// Loads params/<state-dict name>.npy (the shared fixtures layout). Every missing or unexpected
+// name and every shape mismatch is listed in the error.
+Status load_reference_npy_params(FlowMDM& m, const std::string& params_dir);
+// Named float32 tensors plus the config (TOML) in one file (format in docs/model.md).
+Status save_weights(const FlowMDM& m, const std::string& path);
+Status load_weights(FlowMDM& m, const std::string& path);  // config in file must match m's
+Result<FlowMDMConfig> read_weights_config(const std::string& path);
+Result<FlowMDM> load_model(const std::string& path);  // config + weights, eval mode
+
+// Exactly as DiffusionWrapper_FlowMDM builds the y-dict for one composition (B=1):
+// text_embeddings [S,1,clip], conditions_mask [S,T,1], pos_pe_abs [1,T], pe_bias [T,T], mask [1,T].
+Conditions make_composition_conditions(const std::vector<int64_t>& lengths,
+                                       const torch::Tensor& segment_embeddings /*[S,clip_dim]*/);
+
+// General B=1 window (streaming): frame t belongs to segment segment_of_frame[t] (index into
+// segment_embeddings; -1 = no text, token 0) at position pos_in_segment[t] (may start > 0 when
+// the window begins inside a segment). pe_bias is 0 between frames of the same segment.
+Conditions make_window_conditions(const std::vector<int64_t>& segment_of_frame,
+                                  const std::vector<float>& pos_in_segment,
+                                  const torch::Tensor& segment_embeddings /*[S,clip_dim]*/);
+
+// Reference inference BPE rule on the original 0..999 timestep.
+inline bool bpe_use_ape(int64_t t, int s) {
+  if (s < 0) return true;
+  if (s == 0) return false;
+  return t > 1000 - s;
+}
+
+}  // namespace anim::model

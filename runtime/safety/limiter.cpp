@@ -1,0 +1,480 @@
+// Jerk-limited tracking filter with a provable safety filter.
+//
+// Why the output can never leave the limits
+// -----------------------------------------
+// Let x = (p, v, a) be a joint's state and f(x, j) the discrete triple integrator of limiter.hpp.
+// We fix one deterministic "backup" feedback beta(x) (maximal braking, below) and call a state
+// *safe* when the closed-loop run of beta from x reaches rest while every visited state keeps
+// |v| <= vmax and pmin <= p <= pmax (|a| <= amax and |j| <= jmax hold by construction of beta).
+// Because beta is a fixed function of the state, the run from f(x, beta(x)) is exactly the tail
+// of the run from x, so: x safe  =>  f(x, beta(x)) safe. Each frame we therefore
+//   1. compute a tracking acceleration (deadbeat when the target is reachable this frame, else
+//      the acceleration whose full-braking continuation stops exactly on the target), then
+//   2. accept it only if the state it leads to is safe (checked by running beta, mostly in
+//      closed form), otherwise the jerk closest to it on the segment towards beta(x) that is safe.
+// The start state (rest inside the limits) is safe, hence every later state is, hence every
+// emitted frame respects every limit. The "distance to stop under jerk and acceleration limits"
+// is exactly what running beta measures, so the filter brakes in time for position limits and
+// for the velocity limit (an acceleration that cannot be ramped to zero before v would exceed
+// vmax is rejected).
+//
+// beta: with delta = jmax*h, ramping an acceleration a to zero at full jerk adds
+//   h * g(a),  g(a) = sum_{i>=0} max(|a| - i*delta, 0) * sign(a)
+// to the velocity (g is odd, continuous, strictly increasing). beta picks a* = g^-1(-v/h), the
+// acceleration from which a full-jerk ramp to zero lands exactly on v = 0, clamped to what one
+// frame's jerk and amax allow. Once a* is reachable the rest of the stop follows the curve with
+// v monotone to 0, so its end position has a closed form (no loop).
+#include "runtime/safety/limiter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace anim::safety {
+namespace {
+
+constexpr double kVelTol = 1e-12;  // relative slack for rounding in |v| <= vmax
+
+// floor/ceil for x >= 0 without a libm call (baseline x86-64 has no SSE4.1 roundsd, and these
+// sit in the innermost loop). Values here are small step counts; huge ones fall back to libm.
+inline double floor_pos(double x) noexcept {
+  if (!(x < 4.0e15)) return std::floor(x);
+  return static_cast<double>(static_cast<long long>(x));
+}
+inline double ceil_pos(double x) noexcept {
+  if (!(x < 4.0e15)) return std::ceil(x);
+  const double t = static_cast<double>(static_cast<long long>(x));
+  return t < x ? t + 1.0 : t;
+}
+
+// Number n >= 0 of extra positive terms when ramping |a| to zero in steps of delta.
+inline double ramp_terms(double abs_a, double inv_delta) noexcept {
+  const double n = ceil_pos(abs_a * inv_delta) - 1.0;
+  return n < 0.0 ? 0.0 : n;
+}
+
+// g^-1(y) for any sign of y.
+inline double ginv(double y, double delta) noexcept {
+  const double ay = std::fabs(y);
+  if (ay == 0.0) return 0.0;
+  const double r = ay / delta;
+  double n = floor_pos((std::sqrt(8.0 * r + 1.0) - 1.0) * 0.5);
+  // Fix rounding at the segment borders: need n(n+1)/2 <= r < (n+1)(n+2)/2.
+  if (n > 0.0 && n * (n + 1.0) * 0.5 > r) n -= 1.0;
+  if ((n + 1.0) * (n + 2.0) * 0.5 <= r) n += 1.0;
+  const double a = (ay + delta * n * (n + 1.0) * 0.5) / (n + 1.0);
+  return y < 0.0 ? -a : a;
+}
+
+// g(a) itself (no square root): used to decide on which side of [lo, hi] a* lies.
+inline double gfun(double a, double delta, double inv_delta) noexcept {
+  const double aa = std::fabs(a);
+  double n = ceil_pos(aa * inv_delta) - 1.0;
+  if (n < 0.0) n = 0.0;
+  const double g = (n + 1.0) * aa - delta * n * (n + 1.0) * 0.5;
+  return a < 0.0 ? -g : g;
+}
+
+struct Lim {
+  double pmin, pmax, vmax, amax, delta, h;
+  bool has_pos;
+  // Rounding slack: a plan that ends exactly on a limit (the tracker aims there when the target
+  // is clamped to it) must not flip to "unsafe" because the next frame's replay of the same plan
+  // rounds 1 ulp differently. The emitted position is still clamped exactly into the limits.
+  double ptol;
+  double inv_h, inv_delta;
+};
+
+inline bool pos_ok(double p, const Lim& l) noexcept {
+  return !l.has_pos || (p >= l.pmin - l.ptol && p <= l.pmax + l.ptol);
+}
+inline bool vel_ok(double v, const Lim& l) noexcept {
+  return std::fabs(v) <= l.vmax * (1.0 + kVelTol);
+}
+
+// beta(x): next acceleration. `on_curve` = the unclamped a* was reachable.
+inline double backup_accel(double v, double a, const Lim& l, bool& on_curve) noexcept {
+  const double y = -v * l.inv_h;  // we need g(a*) = y
+  const double lo = std::max(-l.amax, a - l.delta);
+  const double hi = std::min(l.amax, a + l.delta);
+  // g is increasing, so comparing y with g(lo), g(hi) tells whether a* is reachable without
+  // computing it (the square root is only needed once the plan is on the curve).
+  if (y < gfun(lo, l.delta, l.inv_delta)) {
+    on_curve = false;
+    return lo;
+  }
+  if (y > gfun(hi, l.delta, l.inv_delta)) {
+    on_curve = false;
+    return hi;
+  }
+  on_curve = true;
+  return std::clamp(ginv(y, l.delta), lo, hi);
+}
+
+// Runs beta from (p, v, a) until rest. Returns where it stops; `ok` = every visited state kept
+// |v| <= vmax and the position limits, i.e. (p, v, a) is safe (see top of file). The on-curve
+// remainder is in closed form, so this is a handful of iterations in practice.
+double brake_end(double p, double v, double a, const Lim& l, int max_steps, bool& ok) noexcept {
+  ok = vel_ok(v, l) && pos_ok(p, l) && std::fabs(a) <= l.amax * (1.0 + kVelTol);
+  const double h = l.h;
+  // g(amax): the velocity a full-jerk ramp from amax to zero adds, divided by h.
+  const double n_a = ramp_terms(l.amax, l.inv_delta);
+  const double g_amax = (n_a + 1.0) * l.amax - l.delta * n_a * (n_a + 1.0) * 0.5;
+  for (int k = 0; k < max_steps; ++k) {
+    // Saturated braking (a = -amax against v > 0, or mirrored) lasts until a full-jerk ramp
+    // from amax lands at v = 0, i.e. until |v| <= h*g(amax): jump over it in closed form
+    // (|v| falls and p is monotone there, so checking the end point suffices).
+    if (std::fabs(a) >= l.amax && a * v < 0.0 && std::fabs(v) > h * g_amax) {
+      const double s = v > 0.0 ? 1.0 : -1.0;
+      const double steps = ceil_pos((std::fabs(v) - h * g_amax) / (l.amax * h)) - 1.0;
+      if (steps >= 1.0) {
+        const double dv = l.amax * h;
+        p += s * h * (steps * std::fabs(v) - dv * steps * (steps + 1.0) * 0.5);
+        v -= s * steps * dv;
+        if (!pos_ok(p, l)) ok = false;
+        k += static_cast<int>(steps) - 1;
+        continue;
+      }
+    }
+    bool on_curve = false;
+    const double an = backup_accel(v, a, l, on_curve);
+    const double vn = v + an * h;
+    const double pn = p + vn * h;
+    // Keep going after a violation so the stop position stays meaningful for the tracker.
+    if (!vel_ok(vn, l) || !pos_ok(pn, l)) ok = false;
+    if (on_curve) {
+      // Remaining steps use accelerations an - s*i*delta (i = 1..n), then 0; v goes
+      // monotonically to 0, so the end position is the extreme one.
+      const double s = an > 0.0 ? 1.0 : (an < 0.0 ? -1.0 : 0.0);
+      const double n = ramp_terms(std::fabs(an), l.inv_delta);
+      const double sum_a =
+          an * n * (n + 1.0) * 0.5 - s * l.delta * n * (n + 1.0) * (n + 2.0) * (1.0 / 6.0);
+      const double pend = pn + h * (n * vn + h * sum_a);
+      ok = ok && pos_ok(pend, l);
+      return pend;
+    }
+    p = pn;
+    v = vn;
+    a = an;
+  }
+  ok = false;  // did not reach rest within the horizon: treat as unsafe
+  return p;
+}
+
+inline bool is_safe(double p, double v, double a, const Lim& l, int max_steps) noexcept {
+  bool ok = false;
+  brake_end(p, v, a, l, max_steps, ok);
+  return ok;
+}
+
+}  // namespace
+
+Status Limiter::configure(std::span<const JointLimits> joints, double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt)) {
+    return error(Errc::kInvalidArgument,
+                 "limiter: dt must be finite and > 0, got " + std::to_string(dt));
+  }
+  if (auto st = validate_for_limiter(joints); !st) return st;
+  n_ = joints.size();
+  h_ = dt;
+  jl_.resize(n_);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const auto& j = joints[i];
+    Joint& q = jl_[i];
+    q.has_pos = j.has_position_limits;
+    q.pmin = j.has_position_limits ? j.min_position : 0.0;
+    q.pmax = j.has_position_limits ? j.max_position : 0.0;
+    q.vmax = j.max_velocity;
+    q.amax = j.max_acceleration;
+    q.jmax = j.max_jerk;
+    q.delta = j.max_jerk * dt;
+    q.ptol = 1e-12 * (1.0 + std::max(std::fabs(q.pmin), std::fabs(q.pmax)));
+    // Frames to stop from the worst state: reverse a full acceleration, then brake from vmax.
+    worst = std::max(worst, 2.0 * q.amax / q.delta + 2.0 * q.vmax / (q.amax * dt) + 8.0);
+  }
+  max_sim_steps_ = static_cast<int>(std::min(worst, 1e6));
+  for (auto* vec : {&p_, &v_, &a_, &j_, &pmin_eff_, &pmax_eff_, &last_target_, &prev_target_}) {
+    vec->assign(n_, 0.0);
+  }
+  have_target_.assign(n_, 0);
+  prev_valid_.assign(n_, 0);
+  nonfinite_.assign(n_, 0);
+  clamps_.assign(n_, 0);
+  interventions_.assign(n_, 0);
+  for (std::size_t i = 0; i < n_; ++i) {
+    p_[i] = jl_[i].has_pos ? 0.5 * (jl_[i].pmin + jl_[i].pmax) : 0.0;
+    pmin_eff_[i] = jl_[i].pmin;
+    pmax_eff_[i] = jl_[i].pmax;
+  }
+  return Status::ok();
+}
+
+void Limiter::reset(const double* positions) noexcept {
+  for (std::size_t i = 0; i < n_; ++i) {
+    double p = positions ? positions[i] : p_[i];
+    if (!std::isfinite(p)) p = jl_[i].has_pos ? 0.5 * (jl_[i].pmin + jl_[i].pmax) : 0.0;
+    p_[i] = p;
+    v_[i] = a_[i] = j_[i] = 0.0;
+    // Starting outside the limits must not forbid moving back in: widen to the start value.
+    pmin_eff_[i] = std::min(jl_[i].pmin, p);
+    pmax_eff_[i] = std::max(jl_[i].pmax, p);
+    have_target_[i] = 0;
+    prev_valid_[i] = 0;
+  }
+}
+
+LimiterStepInfo Limiter::step(const float* targets) noexcept {
+  return step_impl(targets, Mode::kTrack);
+}
+LimiterStepInfo Limiter::step(const double* targets) noexcept {
+  return step_impl(targets, Mode::kTrack);
+}
+LimiterStepInfo Limiter::repeat() noexcept { return step_impl<double>(nullptr, Mode::kRepeat); }
+LimiterStepInfo Limiter::brake() noexcept { return step_impl<double>(nullptr, Mode::kBrake); }
+
+bool Limiter::within_rest() const noexcept {
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (std::fabs(v_[i]) > 1e-9 * jl_[i].vmax ||
+        std::fabs(a_[i]) > 1e-9 * (jl_[i].amax + jl_[i].vmax / h_)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+LimiterStepInfo Limiter::hold() noexcept {
+  if (!within_rest()) return brake();
+  // Within rounding of rest: keep the position and let v (then a) fall to exactly 0. The jumps
+  // are ~1e-9 of the limits, far inside them, and the reported v/a/j stay the exact backward
+  // differences of the positions.
+  for (std::size_t i = 0; i < n_; ++i) {
+    const double an = -v_[i] / h_;
+    j_[i] = (an - a_[i]) / h_;
+    a_[i] = an;
+    v_[i] = 0.0;
+  }
+  LimiterStepInfo info;
+  info.at_rest = true;
+  return info;
+}
+
+template <typename T>
+LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
+  LimiterStepInfo info;
+  const double h = h_;
+  bool all_rest = true;
+  for (std::size_t i = 0; i < n_; ++i) {
+    const Joint& q = jl_[i];
+    const Lim l{pmin_eff_[i], pmax_eff_[i], q.vmax,  q.amax,       q.delta, h,
+                q.has_pos,    q.ptol,       1.0 / h, 1.0 / q.delta};
+    const double p = p_[i], v = v_[i], a = a_[i];
+
+    // ---- target selection: NaN/inf -> frozen (last valid target), absurd -> clamped.
+    bool track = mode == Mode::kTrack;
+    double tgt = last_target_[i], v_ff = 0.0;
+    if (mode != Mode::kTrack) {
+      // No fresh target: the next fresh one must not derive a velocity across the gap.
+      prev_valid_[i] = 0;
+      track = mode == Mode::kRepeat && have_target_[i] != 0;
+    } else {
+      const double raw = static_cast<double>(targets[i]);
+      if (std::isfinite(raw)) {
+        tgt = raw;
+        if (q.has_pos && (tgt < q.pmin || tgt > q.pmax)) {
+          tgt = std::clamp(tgt, q.pmin, q.pmax);
+          ++clamps_[i];
+          ++info.clamped_targets;
+        }
+        if (prev_valid_[i]) {
+          v_ff = (tgt - prev_target_[i]) / h;
+          if (!(std::fabs(v_ff) <= q.vmax)) v_ff = 0.0;  // a step, not motion: no feed-forward
+        }
+        last_target_[i] = prev_target_[i] = tgt;
+        have_target_[i] = 1;
+        prev_valid_[i] = 1;
+      } else {
+        ++nonfinite_[i];
+        ++info.nonfinite_targets;
+        prev_valid_[i] = 0;
+        track = have_target_[i] != 0;
+        tgt = last_target_[i];
+      }
+    }
+
+    // ---- backup (braking) acceleration; safe whenever the current state is.
+    bool oc = false;
+    const double a_brake = backup_accel(v, a, l, oc);
+    double a_next = a_brake;
+
+    if (track) {
+      const double lo = std::max(-q.amax, a - q.delta);
+      const double hi = std::min(q.amax, a + q.delta);
+      // Accelerations beyond these overrun vmax even with an immediate full-jerk ramp back to
+      // zero (v + h*g(a) is where that ramp ends), so the tracker never proposes them.
+      double lo_v = std::max(lo, ginv((-q.vmax - v) / h, q.delta));
+      double hi_v = std::min(hi, ginv((q.vmax - v) / h, q.delta));
+      if (lo_v > hi_v) lo_v = hi_v = a_brake;
+      auto end_with = [&](double an, bool& ok) noexcept {
+        const double vn = v + an * h;
+        return brake_end(p + vn * h, vn, an, l, max_sim_steps_, ok);
+      };
+      const double e = tgt - p;
+      // The plan is re-solved every frame, so a loose tolerance only costs a tiny, later
+      // corrected, miss; the landing itself is exact (deadbeat).
+      const double tol = 1e-9 + 1e-6 * std::fabs(e);
+      bool ok = false;
+      double a_track;
+      // 1. Deadbeat: land exactly on the target this frame when the limits allow it, so real
+      //    motion inside the limits passes through unchanged (zero lag). For a target that is
+      //    not moving, only if we can also stop there (no overshoot after landing).
+      const double a_db = (e / h - v) / h;
+      bool have = false;
+      if (a_db >= lo && a_db <= hi && std::fabs(v + a_db * h) <= q.vmax) {
+        const double end = end_with(a_db, ok);
+        if (ok && (v_ff != 0.0 || std::fabs(end - tgt) <= 1e-4 * std::fabs(e) + tol)) {
+          a_track = a_db;
+          have = true;
+        }
+      }
+      if (!have) {
+        // 2. Approach: the acceleration whose full-braking continuation stops exactly on the
+        //    target, i.e. treat the target as a position limit on the side we approach it
+        //    from. Planned in a frame moving with the target's velocity estimate v_ff, so a
+        //    moving target is joined (relative stop = matching its speed) instead of chased
+        //    with a plan to stop. F(a) = relative stop position is monotone in a, so solve
+        //    F(a) = 0 on [lo_v, hi_v] (regula falsi, Illinois); out of range -> the nearer end
+        //    (max effort). Absolute safety is checked afterwards by the filter below.
+        const Lim lr{0.0, 0.0, 1e300, q.amax, q.delta, h, false, 0.0, l.inv_h, l.inv_delta};
+        // For a target at rest the relative plan is the absolute one shifted by tgt, so one
+        // evaluation gives both the stop position and the absolute safety verdict (cached).
+        double cached_a = std::numeric_limits<double>::quiet_NaN();
+        bool cached_ok = false;
+        auto rel_end = [&](double an) noexcept {
+          if (v_ff == 0.0) {
+            cached_a = an;
+            return end_with(an, cached_ok) - tgt;
+          }
+          bool unused = false;
+          const double vn = v + an * h;
+          return brake_end(p + vn * h - tgt, vn - v_ff, an, lr, max_sim_steps_, unused);
+        };
+        // Illinois regula falsi on a bracket [x0, x1] with g(x0) < 0 < g(x1).
+        auto solve = [&](double x0, double x1, double g0, double g1) noexcept {
+          int side = 0;
+          double x = x0;
+          for (int it = 0; it < 8; ++it) {
+            x = (x0 * g1 - x1 * g0) / (g1 - g0);
+            if (!(x > x0 && x < x1)) x = 0.5 * (x0 + x1);
+            const double gx = rel_end(x);
+            if (std::fabs(gx) <= tol) break;
+            if (gx < 0.0) {
+              x0 = x;
+              g0 = gx;
+              if (side == -1) g1 *= 0.5;
+              side = -1;
+            } else {
+              x1 = x;
+              g1 = gx;
+              if (side == 1) g0 *= 0.5;
+              side = 1;
+            }
+          }
+          return x;
+        };
+        // Try full effort towards the target first (the common case far from it: one plan).
+        const bool up = tgt - p - v_ff * h >= 0.0;
+        const double bang = up ? hi_v : lo_v;
+        const double g_bang = rel_end(bang);
+        if (up ? g_bang <= 0.0 : g_bang >= 0.0) {
+          a_track = bang;
+        } else {
+          bool oc_rel = false;
+          const double ab = std::clamp(backup_accel(v - v_ff, a, lr, oc_rel), lo_v, hi_v);
+          const double g_b = rel_end(ab);
+          if (std::fabs(g_b) <= tol) {
+            a_track = ab;          // on the braking curve that ends on the target
+          } else if (g_b < 0.0) {  // braking now stops short: accelerate
+            if (up) {
+              a_track = solve(ab, hi_v, g_b, g_bang);
+            } else {  // bang (lo_v) also stops short, g increasing: need more than ab
+              const double g_hi = rel_end(hi_v);
+              a_track = g_hi <= 0.0 ? hi_v : solve(ab, hi_v, g_b, g_hi);
+            }
+          } else {  // braking now stops beyond the target: decelerate harder
+            if (!up) {
+              a_track = solve(lo_v, ab, g_bang, g_b);
+            } else {
+              const double g_lo = rel_end(lo_v);
+              a_track = g_lo >= 0.0 ? lo_v : solve(lo_v, ab, g_lo, g_b);
+            }
+          }
+        }
+        if (v_ff == 0.0 && a_track == cached_a) {
+          ok = cached_ok;
+        } else {
+          end_with(a_track, ok);  // absolute safety of the chosen plan
+        }
+      }
+      // ---- safety filter.
+      auto safe_with = [&](double an) noexcept {
+        const double vn = v + an * h;
+        return is_safe(p + vn * h, vn, an, l, max_sim_steps_);
+      };
+      // `ok` is the absolute safety verdict of a_track's plan (deadbeat or approach).
+      if (ok) {
+        a_next = a_track;
+      } else {
+        ++interventions_[i];
+        ++info.interventions;
+        // Bisection on the segment [a_brake (safe), a_track (unsafe)], keeping the safe end.
+        double s_lo = 0.0, s_hi = 1.0;
+        for (int it = 0; it < 6; ++it) {
+          const double mid = 0.5 * (s_lo + s_hi);
+          if (safe_with(a_brake + mid * (a_track - a_brake))) {
+            s_lo = mid;
+          } else {
+            s_hi = mid;
+          }
+        }
+        a_next = a_brake + s_lo * (a_track - a_brake);
+        if (s_lo == 0.0 && !safe_with(a_brake)) ++info.fallbacks;
+      }
+    } else if (!is_safe(p + (v + a_brake * h) * h, v + a_brake * h, a_brake, l, max_sim_steps_)) {
+      ++info.fallbacks;  // only reachable if an invariant was broken (rounding); still brake
+    }
+
+    // ---- integrate; positions are hard-clamped as a last line of defence against rounding.
+    double vn = v + a_next * h;
+    double pn = p + vn * h;
+    if (q.has_pos && (pn < l.pmin || pn > l.pmax)) {
+      if (pn < l.pmin - q.ptol || pn > l.pmax + q.ptol) ++info.fallbacks;  // more than rounding
+      pn = std::clamp(pn, l.pmin, l.pmax);
+      vn = (pn - p) / h;
+      a_next = (vn - v) / h;
+    }
+    j_[i] = (a_next - a) / h;
+    a_[i] = a_next;
+    v_[i] = vn;
+    p_[i] = pn;
+    // A limit widened by reset() tightens towards the real one as soon as the new, tighter
+    // bound still leaves the state safe (so tightening can never strand the joint).
+    if (pmin_eff_[i] < q.pmin || pmax_eff_[i] > q.pmax) {
+      Lim l2 = l;
+      l2.pmin = std::min(q.pmin, std::max(pmin_eff_[i], pn));
+      l2.pmax = std::max(q.pmax, std::min(pmax_eff_[i], pn));
+      if (is_safe(pn, vn, a_next, l2, max_sim_steps_)) {
+        pmin_eff_[i] = l2.pmin;
+        pmax_eff_[i] = l2.pmax;
+      }
+    }
+    if (std::fabs(vn) > 1e-9 * q.vmax || std::fabs(a_next) > 1e-9 * (q.amax + q.vmax / h)) {
+      all_rest = false;
+    }
+  }
+  info.at_rest = all_rest;
+  return info;
+}
+
+}  // namespace anim::safety

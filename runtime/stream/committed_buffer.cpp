@@ -1,0 +1,60 @@
+#include "runtime/stream/committed_buffer.hpp"
+
+#include <algorithm>
+
+namespace anim::stream {
+
+CommittedBuffer::CommittedBuffer(int joints, size_t capacity)
+    : joints_(joints), cap_(std::max<size_t>(capacity, 16)), ring_(cap_) {
+  for (auto& f : ring_) f.joints.assign(static_cast<size_t>(joints) * 3, 0.f);
+}
+
+void CommittedBuffer::append(const std::vector<ModelFrame>& frames) {
+  std::lock_guard<std::mutex> lk(mu_);
+  FrameIndex e = end_.load();
+  FrameIndex b = begin_.load();
+  for (const auto& f : frames) {
+    ModelFrame& slot = ring_[static_cast<size_t>(e % static_cast<FrameIndex>(cap_))];
+    slot.index = e;
+    slot.segment_id = f.segment_id;
+    slot.joints.assign(f.joints.begin(), f.joints.end());
+    slot.root_pos = f.root_pos;
+    slot.root_yaw = f.root_yaw;
+    ++e;
+    if (e - b > static_cast<FrameIndex>(cap_)) b = e - static_cast<FrameIndex>(cap_);
+  }
+  // Segment texts no longer referenced by any held frame are dropped to bound memory.
+  if (texts_.size() > 256) {
+    uint64_t min_id = ring_[static_cast<size_t>(b % static_cast<FrameIndex>(cap_))].segment_id;
+    for (auto it = texts_.begin(); it != texts_.end();)
+      it = it->first < min_id ? texts_.erase(it) : std::next(it);
+  }
+  begin_.store(b, std::memory_order_release);
+  end_.store(e, std::memory_order_release);
+}
+
+void CommittedBuffer::register_segment(uint64_t id, const std::string& text) {
+  std::lock_guard<std::mutex> lk(mu_);
+  texts_.try_emplace(id, std::make_shared<const std::string>(text));
+}
+
+bool CommittedBuffer::read(FrameIndex i, ModelFrame& out,
+                           std::shared_ptr<const std::string>* text) noexcept {
+  std::unique_lock<std::mutex> lk(mu_, std::try_to_lock);
+  if (!lk.owns_lock()) return false;
+  if (i < begin_.load() || i >= end_.load()) return false;
+  const ModelFrame& f = ring_[static_cast<size_t>(i % static_cast<FrameIndex>(cap_))];
+  out.index = f.index;
+  out.segment_id = f.segment_id;
+  // Same size every time, so assign() reuses the reader's storage (no allocation).
+  out.joints.assign(f.joints.begin(), f.joints.end());
+  out.root_pos = f.root_pos;
+  out.root_yaw = f.root_yaw;
+  if (text) {
+    auto it = texts_.find(f.segment_id);
+    if (it != texts_.end()) *text = it->second;
+  }
+  return true;
+}
+
+}  // namespace anim::stream

@@ -1,0 +1,215 @@
+#include "runtime/stream/publisher.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "runtime/stream/align.hpp"
+#include "runtime/stream/interpolate.hpp"
+
+namespace anim::stream {
+namespace {
+constexpr int kJitterBins = 5000;  // 10 us each: 0 .. 50 ms
+constexpr double kBinUs = 10.0;
+
+int64_t now_ns(clockid_t c) {
+  timespec ts{};
+  clock_gettime(c, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+}  // namespace
+
+Publisher::Publisher(PublisherParams p, CommittedBuffer& buf)
+    : p_(p), buf_(buf), jitter_hist_(kJitterBins, 0) {
+  const size_t n = static_cast<size_t>(buf.joints()) * 3;
+  for (auto& f : cache_) f.joints.assign(n, 0.f);
+  scratch_.joints.assign(n, 0.f);
+  pose_frame_.joints.assign(n, 0.f);
+}
+
+Publisher::~Publisher() { stop(); }
+
+void Publisher::start() {
+  if (th_.joinable()) return;
+  stop_ = false;
+  th_ = std::thread([this] { run(); });
+}
+
+void Publisher::stop() {
+  stop_ = true;
+  if (th_.joinable()) th_.join();
+}
+
+void Publisher::settle(double seconds) {
+  settle_len_ns_ = static_cast<int64_t>(std::max(0.0, seconds) * 1e9);
+  settle_start_ns_ = now_ns(CLOCK_MONOTONIC);
+}
+
+void Publisher::resume() { settle_start_ns_ = -1; }
+
+bool Publisher::fetch(FrameIndex i, int slot) noexcept {
+  if (cache_idx_[slot] == i) return true;
+  for (int s = 0; s < 4; ++s) {
+    if (cache_idx_[s] == i && s != slot) {
+      cache_[slot].index = cache_[s].index;
+      cache_[slot].segment_id = cache_[s].segment_id;
+      std::copy(cache_[s].joints.begin(), cache_[s].joints.end(), cache_[slot].joints.begin());
+      cache_[slot].root_pos = cache_[s].root_pos;
+      cache_[slot].root_yaw = cache_[s].root_yaw;
+      cache_text_[slot] = cache_text_[s];
+      cache_idx_[slot] = i;
+      return true;
+    }
+  }
+  if (!buf_.read(i, cache_[slot], &cache_text_[slot])) {
+    cache_idx_[slot] = -1;
+    return false;
+  }
+  cache_idx_[slot] = i;
+  return true;
+}
+
+void Publisher::tick(int64_t mono, int64_t wall) noexcept {
+  const FrameIndex b = buf_.begin(), e = buf_.end();
+  {
+    std::lock_guard<std::mutex> lk(stats_mu_);
+    ++stats_.ticks;
+  }
+  for (auto& c : ticks_) c(mono);
+  if (!started_) {
+    if (e - b < 3) return;
+    started_ = true;
+    playhead_ = static_cast<double>(b);
+    emitted_ = b - 1;
+  }
+  const double dp = p_.fps / p_.rate_hz;
+  double speed = 1.0;
+  bool settling = false, settled = false;
+  const int64_t ss = settle_start_ns_.load();
+  if (ss >= 0) {
+    settling = true;
+    const double len = static_cast<double>(settle_len_ns_.load());
+    const double x = len <= 0 ? 1.0 : std::clamp((mono - ss) / len, 0.0, 1.0);
+    speed = 0.5 * (1.0 + std::cos(x * 3.14159265358979));  // smooth ramp 1 -> 0
+    settled = x >= 1.0;
+  }
+  const double limit = static_cast<double>(e - 2);
+  const double avail = limit - playhead_;
+  const double data_speed = std::clamp(avail / std::max(p_.soft_frames, 1e-3), 0.0, 1.0);
+  const bool limited = data_speed < speed * 0.999 && !settled;
+  const double step = dp * std::min(speed, data_speed);
+  double p = std::min(playhead_ + step, limit);
+  p = std::max(p, playhead_);
+
+  const FrameIndex i = static_cast<FrameIndex>(std::floor(p));
+  const float u = static_cast<float>(p - static_cast<double>(i));
+  auto clampf = [&](FrameIndex k) { return std::clamp<FrameIndex>(k, b, e - 1); };
+  bool ok = fetch(clampf(i - 1), 0) && fetch(clampf(i), 1) && fetch(clampf(i + 1), 2) &&
+            fetch(clampf(i + 2), 3);
+  if (ok) {
+    playhead_ = p;
+    buf_.playhead.store(p, std::memory_order_release);
+    const size_t n = pose_frame_.joints.size();
+    catmull_rom(cache_[0].joints.data(), cache_[1].joints.data(), cache_[2].joints.data(),
+                cache_[3].joints.data(), u, pose_frame_.joints.data(), n);
+    for (int k = 0; k < 3; ++k)
+      pose_frame_.root_pos[k] = catmull_rom_scalar(cache_[0].root_pos[k], cache_[1].root_pos[k],
+                                                   cache_[2].root_pos[k], cache_[3].root_pos[k], u);
+    const float yaw = catmull_rom_scalar(cache_[0].root_yaw, cache_[1].root_yaw, cache_[2].root_yaw,
+                                         cache_[3].root_yaw, u);
+    pose_frame_.root_quat = yaw_quaternion(yaw);
+    const int near = u < 0.5f ? 1 : 2;
+    pose_frame_.segment_id = cache_[near].segment_id;
+    pose_frame_.segment_text = cache_text_[near];
+    pose_frame_.frame = p;
+  }
+  pose_frame_.t_mono_ns = mono;
+  pose_frame_.t_wall_ns = wall;
+  pose_frame_.holding = limited || settled;
+  ++pose_frame_.seq;
+  for (auto& c : pose_) c(pose_frame_);
+
+  // Model frames passed by the playhead, once each and in order.
+  uint64_t emitted_now = 0;
+  while (emitted_ < static_cast<FrameIndex>(std::floor(playhead_))) {
+    if (!buf_.read(emitted_ + 1, scratch_, &scratch_text_)) break;
+    ++emitted_;
+    ++emitted_now;
+    for (auto& c : frames_) c(scratch_, scratch_text_);
+  }
+
+  std::lock_guard<std::mutex> lk(stats_mu_);
+  ++stats_.published;
+  stats_.model_frames += emitted_now;
+  if (!ok) ++stats_.lock_misses;
+  if (limited) {
+    ++stats_.underrun_ticks;
+    if (!was_limited_) ++stats_.underrun_events;
+  }
+  was_limited_ = limited;
+  stats_.holding = limited || settled;
+  stats_.settling = settling;
+  stats_.settled = settled;
+  stats_.playhead = playhead_;
+}
+
+void Publisher::run() {
+  if (p_.realtime) {
+    sched_param sp{};
+    sp.sched_priority = p_.rt_priority;
+    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    std::lock_guard<std::mutex> lk(stats_mu_);
+    stats_.realtime = rc == 0;
+    if (rc != 0)
+      stats_.realtime_error = std::string("SCHED_FIFO not permitted: ") + std::strerror(rc);
+  }
+  const int64_t period = static_cast<int64_t>(1e9 / p_.rate_hz);
+  int64_t next = now_ns(CLOCK_MONOTONIC);
+  last_mono_ = 0;
+  while (!stop_) {
+    next += period;
+    timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    const int64_t mono = now_ns(CLOCK_MONOTONIC);
+    if (last_mono_ != 0) {
+      const double jit_us = std::fabs(static_cast<double>(mono - last_mono_ - period)) / 1000.0;
+      const int bin = std::min(kJitterBins - 1, static_cast<int>(jit_us / kBinUs));
+      std::lock_guard<std::mutex> lk(stats_mu_);
+      ++jitter_hist_[static_cast<size_t>(bin)];
+      stats_.jitter_max_us = std::max(stats_.jitter_max_us, jit_us);
+      if (mono - next > period) ++stats_.late_ticks;
+    }
+    last_mono_ = mono;
+    // After a long stall, restart the grid instead of bursting to catch up.
+    if (mono - next > period) next = mono;
+    tick(mono, now_ns(CLOCK_REALTIME));
+  }
+}
+
+PublisherStats Publisher::stats() const {
+  std::lock_guard<std::mutex> lk(stats_mu_);
+  PublisherStats s = stats_;
+  uint64_t total = 0;
+  for (auto c : jitter_hist_) total += c;
+  if (total > 0) {
+    auto pct = [&](double q) {
+      const uint64_t target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
+      uint64_t acc = 0;
+      for (size_t k = 0; k < jitter_hist_.size(); ++k) {
+        acc += jitter_hist_[k];
+        if (acc >= target) return (static_cast<double>(k) + 1) * kBinUs;
+      }
+      return static_cast<double>(jitter_hist_.size()) * kBinUs;
+    };
+    s.jitter_p50_us = pct(0.5);
+    s.jitter_p99_us = pct(0.99);
+  }
+  return s;
+}
+
+}  // namespace anim::stream

@@ -1,0 +1,343 @@
+#include "runtime/stream/stream_core.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "runtime/stream/align.hpp"
+
+namespace anim::stream {
+namespace {
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+int find_joint(const SkeletonInfo& sk, std::initializer_list<const char*> names) {
+  for (const char* n : names)
+    for (int i = 0; i < sk.joint_count(); ++i)
+      if (lower(sk.joint_names[i]) == n) return i;
+  return -1;
+}
+
+float wrap_pi(float a) {
+  constexpr float kPi = 3.14159265358979f;
+  while (a > kPi) a -= 2 * kPi;
+  while (a < -kPi) a += 2 * kPi;
+  return a;
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+StreamCore::StreamCore(StreamParams p, WindowGenerator& gen, CommittedBuffer& buf)
+    : p_(std::move(p)),
+      gen_(gen),
+      buf_(buf),
+      timeline_(p_.idle_text,
+                static_cast<FrameIndex>(std::lround(p_.queue_after_open_s * gen.fps()))),
+      steps_(p_.steps),
+      lead_target_(p_.safety_frames + 15) {
+  stats_.steps = steps_;
+  stats_.lead_target_frames = lead_target_;
+}
+
+CommandOutcome StreamCore::submit(const Command& c) {
+  CommandOutcome o;
+  StreamParams p;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    p = p_;
+  }
+  Command cmd = c;
+  if (cmd.op == Command::Op::kSay) {
+    cmd.text = trim(cmd.text);
+    if (cmd.text.empty()) {
+      o.error_code = "empty_text";
+      o.message = "say: text is empty";
+      return o;
+    }
+    if (cmd.text.size() > p.max_text_chars) {
+      o.error_code = "too_long";
+      o.message = "say: text has " + std::to_string(cmd.text.size()) + " characters, limit " +
+                  std::to_string(p.max_text_chars);
+      return o;
+    }
+    if (cmd.seconds &&
+        (!std::isfinite(*cmd.seconds) || *cmd.seconds <= 0.0 || *cmd.seconds > p.max_segment_s)) {
+      std::ostringstream m;
+      m << "say: seconds must be in (0, " << p.max_segment_s << "], got " << *cmd.seconds;
+      o.error_code = "bad_seconds";
+      o.message = m.str();
+      return o;
+    }
+    auto u = gen_.understand(cmd.text);
+    if (!u) {
+      o.error_code = "unknown_action";
+      o.message = u.message();
+      o.known_actions = gen_.known_actions();
+      return o;
+    }
+    o.understood = *u;
+  }
+  const uint64_t id = timeline_.allocate_id();
+  const double fps = gen_.fps();
+  std::lock_guard<std::mutex> lk(mu_);
+  pending_.push_back(cmd);
+  pending_ids_.push_back(id);
+  o.ok = true;
+  o.segment_id = id;
+  const double playhead = buf_.playhead.load();
+  // The command takes effect at the commit boundary of the next cycle: the current end when the
+  // generator is idle, roughly one commit horizon later when a cycle is already running.
+  FrameIndex start = buf_.end() + (cycle_running_ ? lead_target_ : 0);
+  if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && !stats_.upcoming.empty()) {
+    const Segment& tail = stats_.upcoming.back();
+    if (tail.end)
+      start = std::max(start, *tail.end);
+    else if (!tail.idle)
+      start = std::max(
+          start, tail.start + static_cast<FrameIndex>(std::lround(p.queue_after_open_s * fps)));
+  }
+  o.start_frame = start;
+  o.starts_in_s = std::max(0.0, (static_cast<double>(start) - playhead) / fps);
+  return o;
+}
+
+void StreamCore::update_params(const StreamParams& p) {
+  std::lock_guard<std::mutex> lk(mu_);
+  p_ = p;
+  steps_ = std::clamp(steps_, p_.min_steps, p_.steps);
+}
+
+bool StreamCore::due() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  if (!pending_.empty()) return true;
+  const double lead = static_cast<double>(buf_.end()) - buf_.playhead.load();
+  const double cycle_frames = stats_.ema_cycle_ms / 1000.0 * gen_.fps();
+  return lead < std::ceil(cycle_frames) + p_.safety_frames + 2;
+}
+
+void StreamCore::apply_pending(FrameIndex commit) {
+  std::vector<Command> cmds;
+  std::vector<uint64_t> ids;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    cmds.swap(pending_);
+    ids.swap(pending_ids_);
+    timeline_.set_idle_text(p_.idle_text);
+  }
+  const double fps = gen_.fps();
+  for (size_t i = 0; i < cmds.size(); ++i) {
+    const Command& c = cmds[i];
+    std::optional<FrameIndex> frames;
+    if (c.seconds) frames = std::max<FrameIndex>(1, std::lround(*c.seconds * fps));
+    if (c.op == Command::Op::kStop)
+      timeline_.stop(commit, ids[i]);
+    else if (c.mode == SayMode::kNow)
+      timeline_.say_now(c.text, frames, commit, ids[i]);
+    else
+      timeline_.queue(c.text, frames, commit, ids[i]);
+  }
+  std::lock_guard<std::mutex> lk(mu_);
+  stats_.commands_applied += cmds.size();
+}
+
+void StreamCore::degrade(double ms) {
+  auto& s = stats_;
+  s.last_cycle_ms = ms;
+  s.ema_cycle_ms = s.ema_cycle_ms == 0 ? ms : 0.8 * s.ema_cycle_ms + 0.2 * ms;
+  s.max_cycle_ms = std::max(s.max_cycle_ms, ms);
+  const double cycle_frames = std::max(s.ema_cycle_ms, ms) / 1000.0 * gen_.fps();
+  const int cap = std::min(p_.max_lead_frames, p_.horizon_frames - p_.min_commit_frames);
+  const int want = static_cast<int>(std::ceil(cycle_frames * 1.3)) + p_.safety_frames;
+  if (want > cap) {
+    lead_target_ = cap;
+    if (steps_ > p_.min_steps) --steps_;
+  } else {
+    lead_target_ = want;
+    if (steps_ < p_.steps && want < cap / 2) ++steps_;
+  }
+  s.steps = steps_;
+  s.lead_target_frames = lead_target_;
+  s.degraded = steps_ < p_.steps || want > cap;
+  if (!s.degraded) {
+    s.degradation.clear();
+  } else {
+    std::ostringstream m;
+    m << "model slower than needed: cycle " << static_cast<int>(s.ema_cycle_ms)
+      << " ms, commit horizon " << lead_target_ << " frames, steps " << steps_ << "/" << p_.steps;
+    s.degradation = m.str();
+  }
+}
+
+bool StreamCore::cycle(bool force) {
+  if (!force && !due()) return false;
+  StreamParams p;
+  int steps;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    cycle_running_ = true;
+    p = p_;
+    steps = steps_;
+  }
+  const FrameIndex C = buf_.end();
+  apply_pending(C);
+  const auto& sk = gen_.skeleton();
+  const int J = sk.joint_count(), F = gen_.feature_dim();
+  const int ctx =
+      static_cast<int>(std::min<size_t>(static_cast<size_t>(p.context_frames), feat_hist_.size()));
+  const int H = p.horizon_frames, T = ctx + H;
+  const FrameIndex W0 = C - ctx;
+
+  WindowRequest req;
+  req.context_frames = ctx;
+  req.total_frames = T;
+  req.steps = steps;
+  req.seed = p.seed + stats_.cycles;
+  const auto segs = timeline_.covering(W0, W0 + T);
+  req.frame_segment.assign(static_cast<size_t>(T), 0);
+  for (size_t s = 0; s < segs.size(); ++s) {
+    const FrameIndex a = std::max(segs[s].start, W0);
+    const FrameIndex b = std::min(segs[s].end.value_or(INT64_MAX), W0 + T);
+    WindowSegment ws;
+    ws.text = segs[s].text;
+    ws.first = static_cast<int>(a - W0);
+    ws.length = static_cast<int>(b - a);
+    ws.offset = static_cast<int>(std::max<FrameIndex>(0, W0 - segs[s].start));
+    req.segments.push_back(ws);
+    for (FrameIndex f = a; f < b; ++f)
+      req.frame_segment[static_cast<size_t>(f - W0)] = static_cast<int>(s);
+  }
+  req.pe_mode = (p.use_bpe && segs.size() > 1) ? PeMode::kBpe : PeMode::kRpe;
+  req.known.reserve(static_cast<size_t>(ctx) * F);
+  for (const auto& row : feat_hist_) req.known.insert(req.known.end(), row.begin(), row.end());
+
+  WindowResult res;
+  const auto t0 = std::chrono::steady_clock::now();
+  Status st = gen_.generate(req, res);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (st.is_ok() && (res.features.size() != static_cast<size_t>(T) * F ||
+                     res.joints.size() != static_cast<size_t>(T) * J * 3))
+    st = error(Errc::kInternal, "generator returned a window of the wrong size");
+  if (!st.is_ok()) {
+    std::lock_guard<std::mutex> lk(mu_);
+    ++stats_.generator_errors;
+    stats_.last_error = st.message();
+    ++stats_.cycles;
+    cycle_running_ = false;
+    return true;
+  }
+
+  // Place the window: the fit uses the context frames, which exist in both frames.
+  std::vector<float> global(res.joints.size());
+  std::vector<float> known_global;
+  known_global.reserve(static_cast<size_t>(ctx) * J * 3);
+  for (const auto& row : joint_hist_)
+    known_global.insert(known_global.end(), row.begin(), row.end());
+  float rms = 0;
+  const GroundTransform g =
+      fit_ground_transform(res.joints.data(), known_global.data(), ctx * J, &rms);
+  g.apply(res.joints.data(), global.data(), T * J);
+
+  const int lh = sk.hip_left >= 0
+                     ? sk.hip_left
+                     : find_joint(sk, {"upperleg_l", "left_hip", "lefthip", "l_hip", "leftupleg"});
+  const int rh =
+      sk.hip_right >= 0
+          ? sk.hip_right
+          : find_joint(sk, {"upperleg_r", "right_hip", "righthip", "r_hip", "rightupleg"});
+  const int ls = sk.shoulder_left >= 0 ? sk.shoulder_left
+                                       : find_joint(sk, {"upperarm_l", "left_shoulder",
+                                                         "leftshoulder", "l_shoulder", "leftarm"});
+  const int rs = sk.shoulder_right >= 0
+                     ? sk.shoulder_right
+                     : find_joint(sk, {"upperarm_r", "right_shoulder", "rightshoulder",
+                                       "r_shoulder", "rightarm"});
+
+  const double playhead = buf_.playhead.load();
+  int lead;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    lead = lead_target_;
+  }
+  const FrameIndex need = static_cast<FrameIndex>(std::ceil(playhead)) + lead;
+  const FrameIndex commit_to = std::clamp(need, C + p.min_commit_frames, C + H);
+
+  std::vector<ModelFrame> frames;
+  frames.reserve(static_cast<size_t>(commit_to - C));
+  for (FrameIndex f = C; f < commit_to; ++f) {
+    const size_t w = static_cast<size_t>(f - W0);
+    ModelFrame m;
+    m.index = f;
+    m.segment_id = segs[static_cast<size_t>(req.frame_segment[w])].id;
+    m.joints.assign(global.begin() + static_cast<std::ptrdiff_t>(w * J * 3),
+                    global.begin() + static_cast<std::ptrdiff_t>((w + 1) * J * 3));
+    m.root_pos = {m.joints[0], m.joints[1], m.joints[2]};
+    const float h = heading_from_joints(m.joints.data(), lh, rh, ls, rs);
+    m.root_yaw = (f == 0) ? h : last_yaw_ + wrap_pi(h - last_yaw_);
+    last_yaw_ = m.root_yaw;
+    frames.push_back(std::move(m));
+    feat_hist_.emplace_back(res.features.begin() + static_cast<std::ptrdiff_t>(w * F),
+                            res.features.begin() + static_cast<std::ptrdiff_t>((w + 1) * F));
+    joint_hist_.emplace_back(frames.back().joints);
+  }
+  for (const auto& s : segs) buf_.register_segment(s.id, s.text);
+  buf_.append(frames);
+  while (feat_hist_.size() > static_cast<size_t>(std::max(p.context_frames, 1))) {
+    feat_hist_.pop_front();
+    joint_hist_.pop_front();
+  }
+  timeline_.prune(W0 - 1);
+
+  if (observer_) {
+    CycleRecord r;
+    r.cycle = stats_.cycles;
+    r.window_start = W0;
+    r.commit_start = C;
+    r.commit_end = commit_to;
+    r.context_frames = ctx;
+    r.total_frames = T;
+    r.pe_mode = req.pe_mode;
+    r.steps = steps;
+    r.global_joints = global;
+    observer_(r);
+  }
+
+  std::lock_guard<std::mutex> lk(mu_);
+  ++stats_.cycles;
+  stats_.generated_frames += H;
+  stats_.generation_s += ms / 1000.0;
+  stats_.last_align_rms_m = rms;
+  stats_.committed_end = commit_to;
+  degrade(ms);
+  const FrameIndex now_f = static_cast<FrameIndex>(playhead);
+  stats_.upcoming.clear();
+  for (const auto& s : timeline_.segments()) {
+    if (s.start <= now_f && s.end.value_or(INT64_MAX) > now_f) {
+      stats_.current_segment_id = s.id;
+      stats_.current_text = s.text;
+    }
+    if (s.end.value_or(INT64_MAX) > C) stats_.upcoming.push_back(s);
+  }
+  cycle_running_ = false;
+  return true;
+}
+
+StreamStats StreamCore::stats() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  StreamStats s = stats_;
+  s.committed_end = buf_.end();
+  return s;
+}
+
+}  // namespace anim::stream

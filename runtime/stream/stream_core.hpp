@@ -1,0 +1,127 @@
+#pragma once
+// The planner of the rolling window: applies commands to the timeline at the commit boundary,
+// builds each window (committed context + upcoming frames with per-frame conditions), runs the
+// generator, places the result in the global frame and commits the frames the publisher will
+// need before the next cycle can finish. Everything before end() of the CommittedBuffer is
+// final. Single-threaded logic: GeneratorWorker drives cycle(); submit() is thread-safe.
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "runtime/stream/committed_buffer.hpp"
+#include "runtime/stream/timeline.hpp"
+#include "runtime/stream/window_generator.hpp"
+
+namespace anim::stream {
+
+struct StreamParams {
+  int context_frames = 30;    // committed frames given to the model as known context
+  int horizon_frames = 60;    // upcoming frames re-sampled per cycle
+  int safety_frames = 6;      // committed lead kept on top of the measured cycle time
+  int min_commit_frames = 2;  // a cycle commits at least this many frames
+  int max_lead_frames = 50;   // degradation cap of the commit horizon
+  int steps = 10;             // sampler steps at full quality
+  int min_steps = 3;          // degradation floor
+  bool use_bpe = true;        // BPE (APE first steps) when a segment starts in the window
+  uint64_t seed = 1;
+  std::string idle_text = "respond";
+  double queue_after_open_s = 3.0;  // an open segment plays this long before a queued one
+  double max_segment_s = 120.0;
+  size_t max_text_chars = 256;
+};
+
+enum class SayMode { kNow, kQueue };
+
+struct Command {
+  enum class Op { kSay, kStop } op = Op::kSay;
+  std::string text;
+  std::optional<double> seconds;  // empty = until replaced
+  SayMode mode = SayMode::kNow;
+};
+
+struct CommandOutcome {
+  bool ok = false;
+  std::string error_code;  // empty_text, too_long, bad_seconds, unknown_action, ...
+  std::string message;
+  uint64_t segment_id = 0;     // id the stream will carry for the new segment
+  FrameIndex start_frame = 0;  // estimated first model frame of the new segment
+  double starts_in_s = 0.0;    // estimated delay until it is published
+  Understanding understood;
+  std::vector<std::string> known_actions;  // filled on unknown_action
+};
+
+struct StreamStats {
+  uint64_t cycles = 0;
+  uint64_t commands_applied = 0;
+  uint64_t generator_errors = 0;
+  std::string last_error;
+  double last_cycle_ms = 0, ema_cycle_ms = 0, max_cycle_ms = 0;
+  double generated_frames = 0, generation_s = 0;  // real-time factor = frames/fps/seconds
+  int steps = 0;
+  int lead_target_frames = 0;
+  bool degraded = false;
+  std::string degradation;  // human-readable reason, empty when at full quality
+  float last_align_rms_m = 0;
+  FrameIndex committed_end = 0;
+  uint64_t current_segment_id = 0;
+  std::string current_text;
+  std::vector<Segment> upcoming;  // timeline from the commit boundary on
+};
+
+// What one cycle saw: for the committed-frames test and debugging.
+struct CycleRecord {
+  uint64_t cycle = 0;
+  FrameIndex window_start = 0;  // global index of window frame 0
+  FrameIndex commit_start = 0;  // first frame this cycle commits (= old end())
+  FrameIndex commit_end = 0;    // one past the last it commits
+  int context_frames = 0;
+  int total_frames = 0;
+  PeMode pe_mode = PeMode::kRpe;
+  int steps = 0;
+  std::vector<float> global_joints;  // [total * J * 3] after placement
+};
+
+class StreamCore {
+ public:
+  StreamCore(StreamParams p, WindowGenerator& gen, CommittedBuffer& buf);
+
+  // Thread-safe, returns at once; the command is applied at the next cycle's commit boundary.
+  CommandOutcome submit(const Command& c);
+  // Runs one cycle if one is due (or `force`); returns true when it ran.
+  bool cycle(bool force = false);
+  // Whether a cycle is due now: a command is pending or the committed lead is running low.
+  bool due() const;
+  StreamStats stats() const;
+  void set_cycle_observer(std::function<void(const CycleRecord&)> f) { observer_ = std::move(f); }
+  void update_params(const StreamParams& p);  // hot reload (SIGHUP); shapes may change
+  double fps() const { return gen_.fps(); }
+  WindowGenerator& generator() { return gen_; }
+
+ private:
+  void apply_pending(FrameIndex commit);
+  void degrade(double cycle_ms);
+
+  StreamParams p_;
+  WindowGenerator& gen_;
+  CommittedBuffer& buf_;
+  Timeline timeline_;
+  std::deque<std::vector<float>> feat_hist_;   // features of the last committed frames
+  std::deque<std::vector<float>> joint_hist_;  // their global joints
+  float last_yaw_ = 0;
+  int steps_;
+  int lead_target_;
+  mutable std::mutex mu_;  // guards pending_, stats_, p_ copy for submit
+  std::vector<Command> pending_;
+  std::vector<uint64_t> pending_ids_;
+  uint64_t reserved_ids_ = 0;  // ids handed out by submit() before apply
+  StreamStats stats_;
+  bool cycle_running_ = false;
+  std::function<void(const CycleRecord&)> observer_;
+};
+
+}  // namespace anim::stream

@@ -1,0 +1,64 @@
+#pragma once
+// The generator seen by the stream: given a window (committed context frames held fixed plus
+// upcoming frames with per-frame text conditions) it returns features and joint positions of
+// the whole window. The real implementation wraps the FlowMDM bundle (runtime/engine); tests
+// use FakeWindowGenerator. Called from the generator thread only (non-RT, may be slow).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "runtime/stream/types.hpp"
+
+namespace anim::stream {
+
+// What the text front-end made of a command (reported back to the client).
+struct Understanding {
+  std::string action;  // the action the text maps to
+  std::vector<std::string> known_words;
+  std::vector<std::string> unknown_words;
+};
+
+enum class PeMode { kRpe, kBpe };
+
+struct WindowSegment {
+  std::string text;
+  int first = 0;   // first window frame of this segment (may be < 0 when it began earlier)
+  int length = 0;  // frames of this segment inside the window
+  int offset = 0;  // frames of the segment before the window (for segment-relative APE)
+};
+
+struct WindowRequest {
+  int context_frames = 0;               // frames [0, context) are known and must not change
+  int total_frames = 0;                 // context + upcoming
+  std::vector<float> known;             // [context * F] features of the context frames
+  std::vector<WindowSegment> segments;  // cover [0, total) in order
+  std::vector<int> frame_segment;       // [total] index into segments per frame
+  PeMode pe_mode = PeMode::kRpe;        // kBpe when a segment starts inside the upcoming part
+  int steps = 10;                       // sampler steps (degradation lowers it)
+  uint64_t seed = 0;
+};
+
+struct WindowResult {
+  std::vector<float> features;  // [total * F]; rows [0, context) equal request.known
+  std::vector<float> joints;    // [total * J * 3] in the window's local frame:
+                                // root of frame 0 at x = z = 0, heading 0 (y up, m)
+};
+
+class WindowGenerator {
+ public:
+  virtual ~WindowGenerator() = default;
+  virtual int feature_dim() const = 0;
+  virtual double fps() const = 0;
+  virtual const SkeletonInfo& skeleton() const = 0;
+  // Human-readable model identity for status/meta (e.g. bundle path, "fake").
+  virtual std::string describe() const = 0;
+  virtual bool is_fake() const = 0;
+  // Validates a command text; an error names the known actions. May be called from a command
+  // thread while generate() runs on the generator thread (implementations synchronise).
+  virtual Result<Understanding> understand(const std::string& text) = 0;
+  virtual std::vector<std::string> known_actions() const = 0;
+  virtual Status generate(const WindowRequest& req, WindowResult& out) = 0;
+};
+
+}  // namespace anim::stream

@@ -1,0 +1,73 @@
+#include "runtime/train/batch_sampler.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+#include "runtime/data/dataset.hpp"
+
+namespace anim::train {
+
+int64_t ClipSet::total_frames() const {
+  int64_t n = 0;
+  for (const auto& c : clips) n += c.length;
+  return n;
+}
+
+ClipSet clips_from_dataset(const data::MotionDataset& ds, const std::string& split) {
+  ClipSet set;
+  set.feature_dim = ds.feature_dim();
+  const auto& info = ds.clips();
+  for (size_t i : ds.clips_in_split(split)) {
+    if (split == "train" && info[i].held_out_combo) continue;
+    if (info[i].length < 2) continue;
+    set.clips.push_back({info[i].name, ds.features(i), info[i].length, ds.phrases(i)});
+  }
+  return set;
+}
+
+CropSampler::CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop)
+    : set_(set), min_crop_(min_crop), max_crop_(max_crop) {}
+
+Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
+  const int64_t F = set_.feature_dim;
+  struct Pick {
+    size_t clip;
+    int64_t offset, length;
+    size_t phrase;
+  };
+  std::vector<Pick> picks;
+  int64_t longest = 1;
+  // Explicit integer arithmetic instead of std::uniform_int_distribution, whose algorithm is
+  // implementation-defined: the same seed must give the same batches on every toolchain.
+  auto below = [&rng](uint64_t n) { return n <= 1 ? uint64_t{0} : rng() % n; };
+  for (int64_t b = 0; b < batch_size; ++b) {
+    Pick p{};
+    p.clip = static_cast<size_t>(below(set_.clips.size()));
+    const auto& c = set_.clips[p.clip];
+    const int64_t hi = std::min(max_crop_, c.length);
+    const int64_t lo = std::min(min_crop_, hi);
+    p.length = lo + static_cast<int64_t>(below(static_cast<uint64_t>(hi - lo + 1)));
+    p.offset = static_cast<int64_t>(below(static_cast<uint64_t>(c.length - p.length + 1)));
+    p.phrase = static_cast<size_t>(below(c.phrases.size()));
+    longest = std::max(longest, p.length);
+    picks.push_back(p);
+  }
+  Batch out;
+  out.x0 = torch::zeros({batch_size, longest, F}, torch::kFloat);
+  out.mask = torch::zeros({batch_size, longest}, torch::kBool);
+  float* x = out.x0.data_ptr<float>();
+  bool* m = out.mask.data_ptr<bool>();
+  for (int64_t b = 0; b < batch_size; ++b) {
+    const auto& p = picks[static_cast<size_t>(b)];
+    const auto& c = set_.clips[p.clip];
+    std::memcpy(x + b * longest * F, c.features + p.offset * F,
+                sizeof(float) * static_cast<size_t>(p.length * F));
+    std::fill(m + b * longest, m + b * longest + p.length, true);
+    out.texts.push_back(c.phrases.empty() ? std::string() : c.phrases[p.phrase]);
+    out.lengths.push_back(p.length);
+    out.valid_frames += p.length;
+  }
+  return out;
+}
+
+}  // namespace anim::train

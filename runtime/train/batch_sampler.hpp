@@ -1,0 +1,53 @@
+#pragma once
+// Training batches: random crops (min_crop..max_crop frames) of random clips, each with a random
+// phrase of its clip, zero-padded to the longest crop with a validity mask. Sampling uses the
+// caller's std::mt19937_64 so checkpoints can store and restore it for exact resume.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace anim::data {
+class MotionDataset;
+}
+
+namespace anim::train {
+
+struct TrainingClip {
+  std::string name;
+  const float* features = nullptr;  // normalised [length, F] row-major (not owned)
+  int64_t length = 0;
+  std::vector<std::string> phrases;
+};
+
+struct ClipSet {
+  int64_t feature_dim = 0;
+  std::vector<TrainingClip> clips;
+  int64_t total_frames() const;
+};
+
+// Clips of one split of the dataset; held-out combinations never appear in "train".
+ClipSet clips_from_dataset(const data::MotionDataset& ds, const std::string& split);
+
+struct Batch {
+  torch::Tensor x0;    // [B, T, F] float, zero beyond each crop
+  torch::Tensor mask;  // [B, T] bool
+  std::vector<std::string> texts;
+  std::vector<int64_t> lengths;
+  int64_t valid_frames = 0;
+};
+
+class CropSampler {
+ public:
+  CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop);
+  // Clips shorter than min_crop are used whole.
+  Batch next(int64_t batch_size, std::mt19937_64& rng) const;
+
+ private:
+  const ClipSet& set_;
+  int64_t min_crop_, max_crop_;
+};
+
+}  // namespace anim::train

@@ -1,0 +1,185 @@
+#include "runtime/train/train_config.hpp"
+
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace anim::train {
+
+namespace {
+
+std::string where_of(const std::string& src, const std::string& table, const std::string& key,
+                     const toml::node& n) {
+  std::string w = src + ": key '" + table + "." + key + "'";
+  if (auto s = n.source(); s.begin) w += " (line " + std::to_string(s.begin.line) + ")";
+  return w;
+}
+
+using Setter = std::function<Status(const toml::node&, const std::string&)>;
+
+template <typename T>
+Setter int_setter(T* f, int64_t lo, int64_t hi) {
+  return [f, lo, hi](const toml::node& n, const std::string& w) -> Status {
+    if (!n.is_integer()) return error(Errc::kParseError, w + ": expected an integer");
+    const int64_t v = *n.value<int64_t>();
+    if (v < lo || v > hi) {
+      return error(Errc::kOutOfRange, w + ": " + std::to_string(v) + " not in [" +
+                                          std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    *f = static_cast<T>(v);
+    return Status::ok();
+  };
+}
+
+Setter num_setter(double* f, double lo, double hi) {
+  return [f, lo, hi](const toml::node& n, const std::string& w) -> Status {
+    if (!n.is_number()) return error(Errc::kParseError, w + ": expected a number");
+    const double v = *n.value<double>();
+    if (!(v >= lo && v <= hi)) {
+      return error(Errc::kOutOfRange, w + ": " + std::to_string(v) + " out of range [" +
+                                          std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    *f = v;
+    return Status::ok();
+  };
+}
+
+Status apply(const toml::table& t, const std::string& src, const std::string& name,
+             const std::map<std::string, Setter>& setters) {
+  for (const auto& [k, node] : t) {
+    const std::string key(k.str());
+    const std::string w = where_of(src, name, key, node);
+    auto it = setters.find(key);
+    if (it == setters.end()) return error(Errc::kParseError, w + ": unknown key");
+    if (auto s = it->second(node, w); !s) return s;
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<TrainConfig> parse_train_config(const std::string& text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& b = e.source().begin;
+    return error(Errc::kParseError, source + ":" + std::to_string(b.line) + ":" +
+                                        std::to_string(b.column) + ": " +
+                                        std::string(e.description()));
+  }
+  TrainConfig c;
+  c.source = source;
+  for (const auto& [k, node] : root) {
+    const std::string key(k.str());
+    if (key != "data" && key != "model" && key != "text" && key != "train" && key != "sampling")
+      return error(Errc::kParseError, where_of(source, "", key, node) + ": unknown table");
+    if (!node.is_table())
+      return error(Errc::kParseError, where_of(source, "", key, node) + ": expected a table");
+  }
+  if (auto* d = root["data"].as_table()) {
+    for (const auto& [k, node] : *d) {
+      const std::string key(k.str());
+      const std::string w = where_of(source, "data", key, node);
+      if (key != "dir") return error(Errc::kParseError, w + ": unknown key");
+      if (!node.is_string()) return error(Errc::kParseError, w + ": expected a string");
+      c.data_dir = *node.value<std::string>();
+    }
+  }
+  if (auto* m = root["model"].as_table()) {
+    auto r = model::config_from_toml(*m, source + " [model]");
+    if (!r) return r.status();
+    c.model = *r;
+    c.model_input_feats_set = m->contains("input_feats");
+  }
+  if (auto* t = root["text"].as_table()) {
+    auto& x = c.text;
+    std::map<std::string, Setter> s{{"embed_dim", int_setter(&x.embed_dim, 1, 4096)},
+                                    {"hidden_dim", int_setter(&x.hidden_dim, 1, 8192)},
+                                    {"layers", int_setter(&x.layers, 0, 8)},
+                                    {"heads", int_setter(&x.heads, 1, 64)},
+                                    {"max_tokens", int_setter(&x.max_tokens, 1, 256)}};
+    if (auto st = apply(*t, source, "text", s); !st) return st;
+    if (x.layers > 0 && x.embed_dim % x.heads != 0)
+      return error(Errc::kInvalidArgument, source + ": text.embed_dim must be divisible by heads");
+  }
+  if (auto* t = root["train"].as_table()) {
+    auto& o = c.optim;
+    std::map<std::string, Setter> s{
+        {"seed", int_setter(&o.seed, 0, INT64_MAX)},
+        {"steps", int_setter(&o.steps, 1, int64_t{1} << 40)},
+        {"batch_size", int_setter(&o.batch_size, 1, 4096)},
+        {"lr", num_setter(&o.lr, 0.0, 1.0)},
+        {"weight_decay", num_setter(&o.weight_decay, 0.0, 10.0)},
+        {"double_step",
+         [&o](const toml::node& n, const std::string& w) -> Status {
+           if (!n.is_boolean()) return error(Errc::kParseError, w + ": expected true/false");
+           o.double_step = *n.value<bool>();
+           return Status::ok();
+         }},
+        {"min_crop", int_setter(&o.min_crop, 2, 100000)},
+        {"max_crop", int_setter(&o.max_crop, 2, 100000)},
+        {"rpe_ratio", num_setter(&o.rpe_ratio, 0.0, 1.0)},
+        {"threads", int_setter(&o.threads, 1, 256)},
+        {"log_every", int_setter(&o.log_every, 1, int64_t{1} << 40)},
+        {"val_every", int_setter(&o.val_every, 0, int64_t{1} << 40)},
+        {"val_batches", int_setter(&o.val_batches, 0, 100000)},
+        {"checkpoint_minutes", num_setter(&o.checkpoint_minutes, 0.0, 1e6)},
+        {"keep_checkpoints", int_setter(&o.keep_checkpoints, 1, 1000)}};
+    if (auto st = apply(*t, source, "train", s); !st) return st;
+    if (o.min_crop > o.max_crop)
+      return error(Errc::kInvalidArgument, source + ": train.min_crop > train.max_crop");
+  }
+  if (auto* t = root["sampling"].as_table()) {
+    auto& p = c.sampling;
+    std::map<std::string, Setter> s{{"steps", int_setter(&p.steps, 1, 1000)},
+                                    {"guidance", num_setter(&p.guidance, 0.0, 100.0)}};
+    if (auto st = apply(*t, source, "sampling", s); !st) return st;
+  }
+  c.text.out_dim = c.model.clip_dim;
+  return c;
+}
+
+Result<TrainConfig> load_train_config(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return error(Errc::kNotFound, "cannot open training config " + path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_train_config(ss.str(), path);
+}
+
+std::string to_toml_string(const TrainConfig& c) {
+  toml::table root;
+  root.insert("data", toml::table{{"dir", c.data_dir}});
+  root.insert("model", model::to_toml(c.model));
+  root.insert("text", toml::table{{"embed_dim", c.text.embed_dim},
+                                  {"hidden_dim", c.text.hidden_dim},
+                                  {"layers", c.text.layers},
+                                  {"heads", c.text.heads},
+                                  {"max_tokens", c.text.max_tokens}});
+  const auto& o = c.optim;
+  root.insert("train", toml::table{{"seed", static_cast<int64_t>(o.seed)},
+                                   {"steps", o.steps},
+                                   {"batch_size", o.batch_size},
+                                   {"lr", o.lr},
+                                   {"weight_decay", o.weight_decay},
+                                   {"double_step", o.double_step},
+                                   {"min_crop", o.min_crop},
+                                   {"max_crop", o.max_crop},
+                                   {"rpe_ratio", o.rpe_ratio},
+                                   {"threads", static_cast<int64_t>(o.threads)},
+                                   {"log_every", o.log_every},
+                                   {"val_every", o.val_every},
+                                   {"val_batches", o.val_batches},
+                                   {"checkpoint_minutes", o.checkpoint_minutes},
+                                   {"keep_checkpoints", o.keep_checkpoints}});
+  root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
+                                      {"guidance", c.sampling.guidance}});
+  std::ostringstream out;
+  out << root;
+  return out.str();
+}
+
+}  // namespace anim::train

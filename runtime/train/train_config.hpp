@@ -1,0 +1,54 @@
+#pragma once
+// Training configuration (config/train/*.toml): data location, denoiser and text encoder sizes,
+// optimisation recipe and bookkeeping intervals. Every key is checked; errors name file, key
+// and line.
+#include <cstdint>
+#include <string>
+
+#include "runtime/core/status.hpp"
+#include "runtime/model/config.hpp"
+#include "runtime/text/learned_encoder.hpp"
+
+namespace anim::train {
+
+struct OptimConfig {
+  uint64_t seed = 10;
+  int64_t steps = 100000;
+  int64_t batch_size = 32;
+  double lr = 1e-4;
+  double weight_decay = 0.0;
+  // The reference calls opt.step() twice per batch (reference doc section 9.1); false = one
+  // step per iteration, the textbook recipe (see docs/training.md for the choice).
+  bool double_step = false;
+  int64_t min_crop = 30;
+  int64_t max_crop = 200;
+  double rpe_ratio = 0.5;  // probability that a batch element trains in RPE mode
+  int threads = 2;         // LibTorch intra-op threads
+  int64_t log_every = 50;
+  int64_t val_every = 1000;
+  int64_t val_batches = 4;
+  double checkpoint_minutes = 5.0;
+  int64_t keep_checkpoints = 2;
+};
+
+struct SamplingDefaults {  // stored in the bundle; used by `motion generate` and the daemon
+  int steps = 20;
+  double guidance = 1.5;
+};
+
+struct TrainConfig {
+  std::string source;         // file it was read from (for messages and provenance)
+  std::string data_dir;       // dataset cache folder (contains dataset.bin)
+  bool model_input_feats_set = false;  // else taken from the dataset
+  model::FlowMDMConfig model;
+  text::LearnedEncoderConfig text;  // out_dim is forced to model.clip_dim
+  OptimConfig optim;
+  SamplingDefaults sampling;
+};
+
+Result<TrainConfig> load_train_config(const std::string& path);
+Result<TrainConfig> parse_train_config(const std::string& text, const std::string& source);
+// TOML text of the whole configuration (stored in checkpoints and bundles).
+std::string to_toml_string(const TrainConfig& c);
+
+}  // namespace anim::train

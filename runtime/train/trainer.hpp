@@ -1,0 +1,44 @@
+#pragma once
+// `motion train`: the full run on the dataset cache — progress lines, periodic validation,
+// checkpoints every few minutes and on a stop request (SIGINT/SIGTERM), exact resume, and the
+// model bundle at the end.
+#include <atomic>
+#include <iosfwd>
+#include <string>
+
+#include "runtime/core/status.hpp"
+#include "runtime/train/train_config.hpp"
+
+namespace anim::train {
+
+struct TrainOptions {
+  std::string out_dir;     // checkpoints/ and bundle/ go here
+  bool resume = false;     // continue from out_dir/checkpoints/LATEST
+  int64_t max_steps = -1;  // stop (with a checkpoint) after this many steps of this invocation
+  std::string command_line;                // recorded in the bundle's provenance
+  const std::atomic<bool>* stop = nullptr;  // set by a signal handler
+  std::ostream* log = nullptr;              // default std::cout
+};
+
+struct TrainSummary {
+  int64_t step = 0;
+  double last_loss = 0;
+  double val_loss = 0;
+  double frames_per_second = 0;
+  std::string checkpoint_dir;
+  std::string bundle_dir;  // empty unless the run reached config.optim.steps
+};
+
+Result<TrainSummary> run_training(const TrainConfig& cfg, const TrainOptions& opts);
+
+// Writes a bundle from a checkpoint folder (as written by run_training) into out_dir.
+Status export_bundle(const std::string& checkpoint_dir, const std::string& out_dir);
+
+// Resolves "DIR" (a checkpoint) or "RUN_DIR" (uses RUN_DIR/checkpoints/LATEST).
+Result<std::string> resolve_checkpoint(const std::string& path);
+
+// Installs SIGINT/SIGTERM handlers that set the returned flag (the training loop finishes its
+// step, saves and exits 0).
+const std::atomic<bool>& install_stop_handlers();
+
+}  // namespace anim::train

@@ -1,0 +1,15 @@
+# Daemon-level tests: motiond + motionctl as processes, and the Python subscriber example.
+anim_add_test(test_integration_motiond SOURCES test_motiond.cpp LIBS anim::zmq anim::msgpack anim::core
+              LABELS integration)
+if(ANIM_BUILD_TESTS)
+  add_dependencies(test_integration_motiond motiond motionctl)
+  add_test(NAME python_subscriber_example
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_python_subscriber.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+  set_tests_properties(python_subscriber_example PROPERTIES LABELS integration TIMEOUT 60)
+endif()
+# Robot path end to end: motiond -> retarget -> safety -> CAN -> simmotors, record + replay.
+if(ANIM_BUILD_TESTS)
+  add_test(NAME robot_path_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_robot_e2e.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} 10)
+  set_tests_properties(robot_path_e2e PROPERTIES LABELS integration TIMEOUT 60)
+endif()

@@ -1,0 +1,7 @@
+anim_add_test(test_robot_model SOURCES test_robot_model.cpp LIBS anim::retarget_robot LABELS unit)
+anim_add_test(test_retarget_config SOURCES test_retarget_config.cpp LIBS anim::retarget_robot
+              LABELS unit)
+anim_add_test(test_retarget_solver SOURCES test_retarget_solver.cpp LIBS anim::retarget_robot
+              LABELS unit)
+anim_add_test(test_retarget_mocap SOURCES test_retarget_mocap.cpp
+              LIBS anim::retarget_robot anim::skeleton LABELS integration)

@@ -1,0 +1,2 @@
+anim_add_test(test_engine_runtime SOURCES test_runtime.cpp LIBS anim::engine)
+anim_add_test(test_engine_robot_path SOURCES test_robot_path_config.cpp LIBS anim::engine LABELS unit)

@@ -1,0 +1,98 @@
+// [robot]/[safety]/[can]/[vmc] keys of the daemon config, and RobotPath::create errors.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <limits>
+
+#include "runtime/engine/config.hpp"
+#include "runtime/engine/robot_path.hpp"
+
+using namespace anim;
+
+namespace {
+const std::string kSrc = ANIM_SOURCE_DIR;
+}
+
+TEST(RobotPathConfig, DefaultsLeaveTheRobotPathOff) {
+  auto p = engine::parse_config("[model]\nfake = true\n", "t.toml");
+  ASSERT_TRUE(p) << p.message();
+  EXPECT_FALSE(p->robot.enabled());
+  EXPECT_EQ(p->robot.topic_joints, "joints");
+  EXPECT_EQ(p->robot.vmc_port, 39539);
+}
+
+TEST(RobotPathConfig, ParsesAllSections) {
+  auto p = engine::parse_config(
+      "[robot]\nretarget = \"r.toml\"\nurdf = \"u.urdf\"\n[safety]\nconfig = \"s.toml\"\n"
+      "estop = \"fake\"\n[can]\nenabled = true\nrobot = \"c.toml\"\nbus = \"sim:x\"\n"
+      "record = \"/tmp/x.log\"\n[vmc]\nenabled = true\nport = 4000\n",
+      "t.toml");
+  ASSERT_TRUE(p) << p.message();
+  EXPECT_TRUE(p->robot.enabled());
+  EXPECT_EQ(p->robot.retarget, "r.toml");
+  EXPECT_EQ(p->robot.urdf, "u.urdf");
+  EXPECT_EQ(p->robot.estop, "fake");
+  EXPECT_TRUE(p->robot.can);
+  EXPECT_EQ(p->robot.can_bus, "sim:x");
+  EXPECT_EQ(p->robot.can_record, "/tmp/x.log");
+  EXPECT_EQ(p->robot.vmc_port, 4000);
+}
+
+TEST(RobotPathConfig, ErrorsNameKeyAndLine) {
+  auto bad_estop = engine::parse_config("[safety]\n\nestop = \"maybe\"\n", "t.toml");
+  ASSERT_FALSE(bad_estop);
+  EXPECT_NE(bad_estop.message().find("t.toml:3"), std::string::npos) << bad_estop.message();
+  EXPECT_NE(bad_estop.message().find("estop"), std::string::npos);
+  auto bad_port = engine::parse_config("[vmc]\nport = 70000\n", "t.toml");
+  ASSERT_FALSE(bad_port);
+  EXPECT_NE(bad_port.message().find("t.toml:2"), std::string::npos) << bad_port.message();
+  auto typo = engine::parse_config("[can]\nbuss = \"sim:x\"\n", "t.toml");
+  ASSERT_FALSE(typo);
+  EXPECT_NE(typo.message().find("buss"), std::string::npos);
+  auto no_robot = engine::parse_config("[can]\nenabled = true\n", "t.toml");
+  ASSERT_FALSE(no_robot);
+  EXPECT_NE(no_robot.message().find("[can] robot"), std::string::npos) << no_robot.message();
+}
+
+TEST(RobotPath, MissingRetargetConfigIsAnErrorNotACrash) {
+  engine::RobotPathParams rp;
+  rp.retarget = "/nonexistent/robot.toml";
+  stream::SkeletonInfo sk;
+  sk.joint_names = {"Hips"};
+  sk.parents = {-1};
+  auto r = engine::RobotPath::create(rp, sk, 50.0);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("[robot] retarget"), std::string::npos) << r.message();
+}
+
+TEST(RobotPath, GpioFailureBlocksMotorsButRuns) {
+  engine::RobotPathParams rp;
+  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
+  rp.safety = kSrc + "/config/safety/default.toml";
+  rp.estop = "gpio";
+  stream::SkeletonInfo sk;
+  sk.joint_names = {"Hips",       "Spine",      "Chest",      "Neck",       "Head",
+                    "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",     "Shoulder_R",
+                    "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L", "LowerLeg_L",
+                    "Foot_L",     "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",
+                    "Toes_R"};
+  sk.parents.assign(sk.joint_names.size(), 0);
+  sk.parents[0] = -1;
+  auto r = engine::RobotPath::create(rp, sk, 50.0);
+  ASSERT_TRUE(r) << r.message();
+  // A NaN frame must reach safety as "no fresh frame": motors stay off, targets finite.
+  std::vector<float> joints(sk.joint_names.size() * 3, std::numeric_limits<float>::quiet_NaN());
+  transports::OutputFrame o;
+  o.human_joints = joints;
+  o.t_mono_ns = 1'000'000'000;
+  (*r)->process(o);
+  ASSERT_EQ(o.robot_position.size(), o.robot_joint_names.size());
+  ASSERT_GT(o.robot_position.size(), 0u);
+  for (float v : o.robot_position) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_TRUE(o.has_flag(transports::kFlagEstop));
+  EXPECT_FALSE((*r)->motors_enabled());
+  // Without /dev/gpiochip* the backend fails and the path says motors are blocked.
+  if (access("/dev/gpiochip0", F_OK) != 0)
+    EXPECT_NE((*r)->summary().find("MOTORS BLOCKED"), std::string::npos) << (*r)->summary();
+}

@@ -1,0 +1,180 @@
+// The command protocol against the running runtime (fake generator): replies carry the fields
+// docs/protocol.md documents, malformed input gets an error reply, and none of it stalls the
+// pose stream.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <random>
+#include <thread>
+#include <zmq_addon.hpp>
+
+#include "runtime/engine/config.hpp"
+#include "runtime/engine/runtime.hpp"
+#include "transports/msgpack/command_codec.hpp"
+#include "transports/msgpack/frame_codec.hpp"
+
+using namespace anim;
+
+namespace {
+
+engine::RuntimeParams test_params() {
+  auto p = engine::default_params();
+  p.model.fake = true;
+  p.pub.endpoint = "tcp://127.0.0.1:*";
+  p.stream.idle_text = "respond";
+  return p;
+}
+
+mpk::Value call(engine::Runtime& rt, mpk::Map m) {
+  const std::string rep = rt.handle_request(mpk::encode(mpk::Value(std::move(m))));
+  auto v = mpk::decode(
+      rep, {.max_bytes = 1 << 20, .max_depth = 16, .max_items = 1 << 16, .max_string = 1 << 16});
+  EXPECT_TRUE(v) << v.message();
+  return v ? *v : mpk::Value();
+}
+mpk::Map op(const char* o) {
+  mpk::Map m;
+  m.emplace_back("v", mpk::Value(1));
+  m.emplace_back("op", mpk::Value(o));
+  return m;
+}
+bool ok(const mpk::Value& v) {
+  const mpk::Value* o = v.find("ok");
+  return o && std::holds_alternative<bool>(o->v) && std::get<bool>(o->v);
+}
+std::string err_code(const mpk::Value& v) {
+  const mpk::Value* e = v.find("error");
+  return e && e->find("code") && e->find("code")->as_string() ? *e->find("code")->as_string() : "";
+}
+
+}  // namespace
+
+TEST(Runtime, SayReplyHasTheDocumentedFields) {
+  auto rt = engine::Runtime::create(test_params());
+  ASSERT_TRUE(rt) << rt.message();
+  ASSERT_TRUE((*rt)->activate());
+  mpk::Map m = op("say");
+  m.emplace_back("text", mpk::Value("walk forward happily"));
+  m.emplace_back("seconds", mpk::Value(2.0));
+  m.emplace_back("id", mpk::Value(9));
+  const auto v = call(**rt, m);
+  ASSERT_TRUE(ok(v)) << mpk::to_json(v);
+  EXPECT_EQ(v.find("v")->as_double(), 1);
+  EXPECT_EQ(*v.find("op")->as_string(), "say");
+  EXPECT_EQ(v.find("id")->as_double(), 9);
+  EXPECT_TRUE(v.find("segment_id")->is_integer());
+  EXPECT_EQ(*v.find("mode")->as_string(), "now");
+  EXPECT_EQ(v.find("seconds")->as_double(), 2.0);
+  EXPECT_TRUE(v.find("start_frame")->is_integer());
+  EXPECT_TRUE(v.find("starts_in_s")->is_number());
+  const auto* u = v.find("understood");
+  ASSERT_NE(u, nullptr);
+  EXPECT_EQ(*u->find("action")->as_string(), "walk");
+  ASSERT_NE(u->find("unknown_words")->as_array(), nullptr);
+
+  const auto st = call(**rt, op("status"));
+  ASSERT_TRUE(ok(st));
+  const auto* s = st.find("status");
+  ASSERT_NE(s, nullptr);
+  for (const char* k : {"state", "model", "fake", "fps", "rate_hz", "playhead_frame",
+                        "committed_end", "lead_frames", "current", "timeline", "generator",
+                        "publisher", "stream", "uptime_s", "rss_bytes"})
+    EXPECT_NE(s->find(k), nullptr) << k;
+  EXPECT_TRUE(std::get<bool>(s->find("fake")->v));
+  for (const char* k : {"cycles", "steps", "realtime_factor", "degraded", "lead_target_frames"})
+    EXPECT_NE(s->find("generator")->find(k), nullptr) << k;
+  for (const char* k : {"published", "underrun_events", "jitter_p99_us"})
+    EXPECT_NE(s->find("publisher")->find(k), nullptr) << k;
+  (*rt)->deactivate();
+}
+
+TEST(Runtime, ErrorsAreRepliesAndTheStreamKeepsFlowing) {
+  auto rt = engine::Runtime::create(test_params());
+  ASSERT_TRUE(rt) << rt.message();
+  zmq::socket_t sub((*rt)->zmq_context(), zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "pose");
+  sub.set(zmq::sockopt::rcvtimeo, 2000);
+  sub.connect((*rt)->stream_endpoint());
+  ASSERT_TRUE((*rt)->activate());
+  auto next_seq = [&]() -> uint64_t {
+    std::vector<zmq::message_t> parts;
+    if (!zmq::recv_multipart(sub, std::back_inserter(parts)) || parts.size() != 2) return 0;
+    auto f = mpk::decode_frame(
+        std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
+    return f ? f->seq : 0;
+  };
+  const uint64_t s0 = next_seq();
+  ASSERT_GT(s0, 0u) << "no pose messages";
+
+  mpk::Map unknown = op("say");
+  unknown.emplace_back("text", mpk::Value("juggle"));
+  auto v = call(**rt, unknown);
+  EXPECT_FALSE(ok(v));
+  EXPECT_EQ(err_code(v), "unknown_action");
+  ASSERT_NE(v.find("error")->find("known_actions"), nullptr);
+  EXPECT_FALSE(v.find("error")->find("known_actions")->as_array()->empty());
+
+  mpk::Map longt = op("say");
+  longt.emplace_back("text", mpk::Value(std::string(1000, 'w')));
+  EXPECT_EQ(err_code(call(**rt, longt)), "too_long");
+  EXPECT_EQ(err_code(call(**rt, op("fly"))), "unknown_op");
+
+  // A flood of garbage: each gets a reply, none crashes or stalls publishing.
+  std::mt19937 rng(7);
+  for (int i = 0; i < 5000; ++i) {
+    std::string junk(rng() % 200, '\0');
+    for (auto& c : junk) c = static_cast<char>(rng());
+    const std::string rep = (*rt)->handle_request(junk);
+    auto r = mpk::decode(rep);
+    ASSERT_TRUE(r);
+    ASSERT_NE(r->find("ok"), nullptr);
+  }
+  const std::string huge(100000, 'x');
+  EXPECT_EQ(err_code(*mpk::decode((*rt)->handle_request(huge))), "too_long");
+
+  // Seq keeps increasing after the flood.
+  uint64_t s1 = 0;
+  for (int i = 0; i < 50; ++i) s1 = std::max(s1, next_seq());
+  EXPECT_GT(s1, s0 + 20);
+  const auto st = call(**rt, op("status"));
+  EXPECT_EQ(*st.find("status")->find("state")->as_string(), "streaming");
+
+  EXPECT_TRUE(ok(call(**rt, op("shutdown"))));
+  EXPECT_TRUE((*rt)->shutdown_requested());
+  mpk::Map after = op("say");
+  after.emplace_back("text", mpk::Value("walk"));
+  EXPECT_EQ(err_code(call(**rt, after)), "shutting_down");
+  (*rt)->deactivate();
+  EXPECT_TRUE((*rt)->publisher().stats().settled);
+}
+
+TEST(Runtime, RejectsAnIdleActionTheModelDoesNotKnow) {
+  auto p = test_params();
+  p.stream.idle_text = "levitate";
+  auto rt = engine::Runtime::create(p);
+  ASSERT_FALSE(rt);
+  EXPECT_NE(rt.message().find("idle_text"), std::string::npos);
+}
+
+TEST(Config, ShippedConfigParsesAndErrorsNameTheLine) {
+  auto p = engine::load_config(std::string(ANIM_SOURCE_DIR) + "/config/motiond.toml");
+  ASSERT_TRUE(p) << p.message();
+  EXPECT_EQ(p->command.endpoint, "tcp://127.0.0.1:5560");
+  EXPECT_EQ(p->pub.endpoint.rfind("tcp://127.0.0.1:", 0), 0u);
+  EXPECT_DOUBLE_EQ(p->publish.rate_hz, 50.0);
+
+  auto bad = engine::parse_config("[stream]\nsteps = 10\nhorizon_frames = \"sixty\"\n", "x.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.message().find("x.toml:3"), std::string::npos) << bad.message();
+  EXPECT_NE(bad.message().find("horizon_frames"), std::string::npos);
+  auto typo = engine::parse_config("[publish]\n\nrate = 50\n", "y.toml");
+  ASSERT_FALSE(typo);
+  EXPECT_NE(typo.message().find("y.toml:3"), std::string::npos) << typo.message();
+  EXPECT_NE(typo.message().find("rate"), std::string::npos);
+  auto range = engine::parse_config("[publish]\nrate_hz = 0\n", "z.toml");
+  ASSERT_FALSE(range);
+  EXPECT_NE(range.message().find("z.toml:2"), std::string::npos) << range.message();
+  auto syntax = engine::parse_config("[stream\n", "w.toml");
+  ASSERT_FALSE(syntax);
+  EXPECT_NE(syntax.message().find("w.toml:1"), std::string::npos) << syntax.message();
+}

@@ -1,0 +1,74 @@
+// The quick evaluation report end to end (CI): needs the dataset cache, the default model and the
+// committed evaluator; skips with the reason otherwise. Checks the structure and that the GT rows
+// are sane (the evaluator recognises real clips well above chance).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "runtime/eval/evaluator.hpp"
+#include "runtime/eval/runner.hpp"
+
+namespace fs = std::filesystem;
+using namespace anim::eval;
+
+namespace {
+// The cache scripts/test.sh builds (<build>/dataset), else the developers' shared one.
+std::string dataset_dir() {
+  const std::string own = std::string(ANIM_BINARY_DIR) + "/dataset";
+  if (std::filesystem::exists(own + "/READY")) return own;
+  return std::string(ANIM_SOURCE_DIR) + "/build/dataset";
+}
+
+}  // namespace
+
+TEST(EvalQuick, ReportStructureAndSaneGtRows) {
+  const std::string src = ANIM_SOURCE_DIR;
+  RunOptions o;
+  o.dataset_dir = dataset_dir();
+  o.model_dir = src + "/models/default";
+  o.evaluator_dir = src + "/models/evaluator";
+  o.protocol_path = src + "/config/eval/protocol_v1.json";
+  if (!fs::exists(o.dataset_dir + "/READY"))
+    GTEST_SKIP() << "dataset cache " << o.dataset_dir << " missing";
+  if (!fs::exists(o.model_dir + "/bundle.toml"))
+    GTEST_SKIP() << "default model " << o.model_dir << " missing";
+  if (!fs::exists(o.evaluator_dir + "/evaluator.json")) GTEST_SKIP() << "evaluator missing";
+  if (!fs::exists(o.protocol_path)) GTEST_SKIP() << "protocol missing";
+  apply_quick(o);
+  o.max_compositions = 1;
+  o.variants = {"bpe", "naive"};
+  o.json_out = (fs::path(ANIM_BINARY_DIR) / "test_tmp" / "eval_quick.json").string();
+  o.plot_out = (fs::path(ANIM_BINARY_DIR) / "test_tmp" / "eval_quick.png").string();
+  fs::create_directories(fs::path(o.json_out).parent_path());
+  std::ostringstream out, log;
+  auto r = run_evaluation(o, out, log);
+  ASSERT_TRUE(r.ok()) << r.message() << "\n" << log.str();
+  const auto* rows = r->find("rows");
+  ASSERT_NE(rows, nullptr);
+  // 3 scenarios x (GT + 2 variants).
+  ASSERT_EQ(rows->size(), 9u) << out.str();
+  auto ev = Evaluator::load(o.evaluator_dir);
+  ASSERT_TRUE(ev.ok());
+  const double chance = 1.0 / static_cast<double>(ev->config().contents.size());
+  for (size_t i = 0; i < rows->size(); ++i) {
+    const auto& row = rows->items()[i];
+    if (i % 3 == 0) {
+      EXPECT_EQ(row.find("row")->str(), "GT");  // GT first in every scenario
+      const double acc = row.find("acc_content")->find("mean")->number();
+      if (row.find("scenario")->str() != "extrapolation") {
+        EXPECT_GT(acc, 3 * chance) << out.str();
+      }
+      EXPECT_GT(row.find("pj")->find("mean")->number(), 0.0);
+    }
+    for (const char* k :
+         {"acc_content", "acc_style", "fid", "diversity", "tr_fid", "tr_diversity", "pj", "auj"}) {
+      ASSERT_NE(row.find(k), nullptr) << k;
+      EXPECT_TRUE(std::isfinite(row.find(k)->find("mean")->number())) << k;
+    }
+    EXPECT_EQ(row.find("jerk_curve")->size(), 27u);
+  }
+  EXPECT_TRUE(fs::exists(o.json_out));
+  EXPECT_GT(fs::file_size(o.plot_out), 1000u);
+}

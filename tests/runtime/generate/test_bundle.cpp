@@ -1,0 +1,166 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "runtime/generate/bundle.hpp"
+#include "runtime/generate/generator.hpp"
+#include "runtime/text/from_phrases.hpp"
+
+namespace anim::generate {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A random tiny model with the real Bandai layout and the phrase vocabulary: enough to test
+// the file format and the generation path (not motion quality).
+class BundleTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    torch::manual_seed(0);
+    dir_ = (fs::temp_directory_path() / ("anim_bundle_test_" + std::to_string(::getpid()))).string();
+    fs::remove_all(dir_);
+    auto lay = skeleton::layout_by_name("bandai");
+    ASSERT_TRUE(lay.ok()) << lay.message();
+    layout_ = *lay;
+    model::FlowMDMConfig mc;
+    mc.input_feats = layout_.dim;
+    mc.latent_dim = 32;
+    mc.num_layers = 1;
+    mc.heads = 2;
+    mc.dim_head = 16;
+    mc.ff_size = 64;
+    mc.clip_dim = 16;
+    mc.rotary_dim = 8;
+    model_ = model::FlowMDM(mc);
+    model_->eval();
+    auto vocab = text::vocabulary_from_phrases();
+    ASSERT_TRUE(vocab.ok()) << vocab.message();
+    text::LearnedEncoderConfig tc;
+    tc.embed_dim = 16;
+    tc.hidden_dim = 16;
+    tc.out_dim = 16;
+    tc.layers = 0;
+    encoder_ = std::make_unique<text::LearnedTextEncoder>(*vocab, tc);
+    encoder_->set_training(false);
+    mean_.assign(static_cast<size_t>(layout_.dim), 0.0f);
+    std_.assign(static_cast<size_t>(layout_.dim), 0.05f);
+    BundleContents c;
+    c.layout_name = "bandai";
+    c.skeleton = &layout_.skeleton;
+    c.mean = &mean_;
+    c.std = &std_;
+    c.model = &model_;
+    c.encoder = encoder_.get();
+    c.sampling.steps = 4;
+    c.training = {{"steps", "0"}, {"note", "test"}};
+    auto st = write_bundle(dir_, c);
+    ASSERT_TRUE(st.is_ok()) << st.message();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string dir_;
+  skeleton::FeatureLayout layout_;
+  model::FlowMDM model_{nullptr};
+  std::unique_ptr<text::LearnedTextEncoder> encoder_;
+  std::vector<float> mean_, std_;
+};
+
+TEST_F(BundleTest, RoundTrip) {
+  auto b = load_bundle(dir_);
+  ASSERT_TRUE(b.ok()) << b.message();
+  EXPECT_EQ((*b)->fps, 30);
+  EXPECT_EQ((*b)->feature_dim(), layout_.dim);
+  EXPECT_EQ((*b)->skeleton.names, layout_.skeleton.names);
+  EXPECT_EQ((*b)->sampling.steps, 4);
+  EXPECT_EQ((*b)->training.at("note"), "test");
+  torch::NoGradGuard ng;
+  auto e1 = encoder_->encode({"wave right hand"});
+  auto e2 = (*b)->encoder->encode({"wave right hand"});
+  EXPECT_TRUE(torch::allclose(e1, e2));
+  auto x = torch::randn({1, 20, layout_.dim});
+  auto t = torch::tensor({500}, torch::kLong);
+  model::Conditions c;
+  c.text_embeddings = e1;
+  auto y1 = model_->forward(x, t, c, torch::ones({1}));
+  auto y2 = (*b)->model->forward(x, t, c, torch::ones({1}));
+  EXPECT_TRUE(torch::allclose(y1, y2));
+}
+
+TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
+  EXPECT_FALSE(load_bundle(dir_ + "/nope").ok());
+  for (const char* f : {"bundle.toml", "denoiser.animw", "text_encoder.pt", "vocab.txt",
+                        "mean.npy", "skeleton.toml"}) {
+    const std::string tmpdir = dir_ + "_copy";
+    fs::remove_all(tmpdir);
+    fs::copy(dir_, tmpdir);
+    fs::remove(fs::path(tmpdir) / f);
+    auto r = load_bundle(tmpdir);
+    ASSERT_FALSE(r.ok()) << f;
+    EXPECT_NE(r.message().find(f), std::string::npos) << f << ": " << r.message();
+    // Truncated / garbage contents.
+    std::ofstream(fs::path(tmpdir) / f) << "garbage\x01\x02";
+    auto r2 = load_bundle(tmpdir);
+    EXPECT_FALSE(r2.ok()) << f;
+    fs::remove_all(tmpdir);
+  }
+  // Wrong format version.
+  {
+    std::ifstream in(fs::path(dir_) / "bundle.toml");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    std::string s = ss.str();
+    s.replace(s.find("format = 1"), 10, "format = 9");
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r = load_bundle(dir_);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.message().find("format 9"), std::string::npos) << r.message();
+  }
+}
+
+TEST_F(BundleTest, GeneratorComposesSegments) {
+  auto b = load_bundle(dir_);
+  ASSERT_TRUE(b.ok()) << b.message();
+  Generator g(*b);
+  auto opt = g.default_options();
+  EXPECT_EQ(opt.steps, 4);
+  opt.seed = 1;
+  auto c = g.compose({{"walk", 20}, {"could you wave with your right hand", 15}}, opt);
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->frames, 35);
+  EXPECT_EQ(c->segment_starts, (std::vector<int64_t>{0, 20, 35}));
+  EXPECT_EQ(c->num_joints, layout_.num_joints);
+  EXPECT_EQ(c->joints.size(), static_cast<size_t>(35 * layout_.num_joints * 3));
+  for (float v : c->joints) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_EQ(c->understood[1].unknown_words,
+            (std::vector<std::string>{"could", "you", "with", "your"}));
+  // Same seed -> same output.
+  auto c2 = g.compose({{"walk", 20}, {"could you wave with your right hand", 15}}, opt);
+  ASSERT_TRUE(c2.ok());
+  EXPECT_EQ(c->features_normalised, c2->features_normalised);
+  // No action word: rejected with the known actions.
+  auto bad = g.compose({{"walk", 20}, {"do a backflip", 15}}, opt);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("segment 2"), std::string::npos);
+  EXPECT_NE(bad.message().find("known actions"), std::string::npos) << bad.message();
+  EXPECT_FALSE(g.compose({}, opt).ok());
+  EXPECT_FALSE(g.compose({{"walk", 1}}, opt).ok());
+}
+
+TEST(SegmentArg, Parses) {
+  auto a = parse_segment_arg("walk:4", 30);
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a->text, "walk");
+  EXPECT_EQ(a->frames, 120);
+  auto b = parse_segment_arg("wave right hand:2.5", 30);
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b->frames, 75);
+  EXPECT_EQ(parse_segment_arg("note: walk:1", 30)->text, "note: walk");
+  for (const char* bad : {"walk", "walk:", ":3", "walk:x", "walk:-1", "walk:0", "walk:1e9",
+                          "walk:nan", "walk:0.01"})
+    EXPECT_FALSE(parse_segment_arg(bad, 30).ok()) << bad;
+}
+
+}  // namespace
+}  // namespace anim::generate

@@ -1,0 +1,271 @@
+// Structure and behaviour of the FlowMDM denoiser beyond the fixture values: names, windowing,
+// padding, condition dropout, training mode, configuration.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <set>
+
+#include "runtime/core/npy.hpp"
+#include "runtime/diffusion/reference_check.hpp"
+#include "runtime/model/flowmdm.hpp"
+
+namespace {
+
+using anim::model::Conditions;
+using anim::model::FlowMDM;
+using anim::model::FlowMDMConfig;
+
+const std::string kFix = std::string(ANIM_SHARED_DIR) + "/fixtures/flowmdm-reference";
+
+FlowMDM fixture_model() {
+  auto m = anim::diffusion::load_fixture_model(kFix);
+  EXPECT_TRUE(m.ok()) << m.message();
+  return *m;
+}
+
+torch::Tensor npy(const std::string& rel) {
+  auto a = anim::npy::read(kFix + "/" + rel);
+  EXPECT_TRUE(a.ok()) << a.message();
+  auto v = a->to_float();
+  return torch::from_blob(v.data(), a->shape, torch::kFloat).clone();
+}
+
+class FlowMDMTest : public ::testing::Test {
+ protected:
+  void SetUp() override { at::set_num_threads(1); }
+};
+
+TEST_F(FlowMDMTest, ReferenceSizeHasReferenceNamesShapesAndCount) {
+  FlowMDMConfig c;  // defaults = reference HumanML3D sizes
+  c.clip_dim = 512;
+  FlowMDM m(c);
+  // Reference state dict: 132 entries, minus the two fixed timestep tables we recompute.
+  std::map<std::string, std::vector<int64_t>> got;
+  for (const auto& p : m->named_parameters()) got[p.key()] = p.value().sizes().vec();
+  for (const auto& b : m->named_buffers()) got[b.key()] = b.value().sizes().vec();
+  EXPECT_EQ(got.size(), 130u);
+  EXPECT_EQ(m->num_parameters(), 18394376);  // measured from the reference module (spec 1.1)
+  const std::vector<std::pair<std::string, std::vector<int64_t>>> expect = {
+      {"embed_timestep.time_embed.0.weight", {512, 512}},
+      {"embed_timestep.time_embed.2.bias", {512}},
+      {"embed_text.weight", {512, 512}},
+      {"input_process.poseEmbedding.weight", {512, 263}},
+      {"seqTransEncoder.pos_emb.absolute.scale", {1}},
+      {"seqTransEncoder.project_in.weight", {512, 512}},
+      {"seqTransEncoder.attn_layers.layers.0.0.0.weight", {512}},
+      {"seqTransEncoder.attn_layers.layers.14.1.custom_query_fn.weight", {512, 1024}},
+      {"seqTransEncoder.attn_layers.layers.14.1.to_q.weight", {256, 512}},
+      {"seqTransEncoder.attn_layers.layers.14.1.to_out.weight", {512, 256}},
+      {"seqTransEncoder.attn_layers.layers.15.1.ff.0.0.weight", {1024, 512}},
+      {"seqTransEncoder.attn_layers.layers.15.1.ff.3.bias", {512}},
+      {"seqTransEncoder.attn_layers.rotary_pos_emb.relative.inv_freq", {16}},
+      {"seqTransEncoder.attn_layers.final_norm.bias", {512}},
+      {"seqTransEncoder.project_out.weight", {512, 512}},
+      {"output_process.poseFinal.weight", {263, 512}},
+  };
+  for (const auto& [name, shape] : expect) {
+    ASSERT_TRUE(got.count(name)) << name;
+    EXPECT_EQ(got[name], shape) << name;
+  }
+  EXPECT_FALSE(got.count("seqTransEncoder.attn_layers.layers.0.1.to_q.bias"));
+  EXPECT_NEAR(m->named_parameters()["seqTransEncoder.pos_emb.absolute.scale"].item<double>(),
+              std::pow(512.0, -0.5), 1e-7);
+}
+
+TEST_F(FlowMDMTest, CompositionConditionsMatchFixtureInputs) {
+  auto emb = npy("cases/ape/text_embeddings.npy").reshape({3, -1});
+  auto c = anim::model::make_composition_conditions({9, 13, 11}, emb);
+  EXPECT_TRUE(
+      torch::equal(c.conditions_mask.to(torch::kFloat), npy("cases/ape/conditions_mask.npy")));
+  EXPECT_TRUE(torch::equal(c.pos_pe_abs, npy("cases/ape/pos_pe_abs.npy")));
+  EXPECT_TRUE(torch::equal(c.pe_bias, npy("cases/ape/pe_bias.npy")));
+  EXPECT_TRUE(torch::equal(c.mask.to(torch::kFloat), npy("cases/ape/mask.npy")));
+  EXPECT_TRUE(torch::equal(c.text_embeddings, npy("cases/ape/text_embeddings.npy")));
+}
+
+TEST_F(FlowMDMTest, WindowConditionsGeneraliseCompositionConditions) {
+  auto emb = torch::randn({3, 32});
+  auto a = anim::model::make_composition_conditions({4, 3, 2}, emb);
+  std::vector<int64_t> seg = {0, 0, 0, 0, 1, 1, 1, 2, 2};
+  std::vector<float> pos = {0, 1, 2, 3, 0, 1, 2, 0, 1};
+  auto b = anim::model::make_window_conditions(seg, pos, emb);
+  EXPECT_TRUE(torch::equal(a.conditions_mask, b.conditions_mask));
+  EXPECT_TRUE(torch::equal(a.pos_pe_abs, b.pos_pe_abs));
+  EXPECT_TRUE(torch::equal(a.pe_bias, b.pe_bias));
+  EXPECT_TRUE(torch::equal(a.text_embeddings, b.text_embeddings));
+  // A window starting inside segment 0 (position 57) with an uncovered frame (-1).
+  auto w = anim::model::make_window_conditions({0, 0, -1}, {57, 58, 0}, emb);
+  EXPECT_EQ(w.pos_pe_abs[0][0].item<float>(), 57.f);
+  EXPECT_FALSE(w.conditions_mask.index({torch::indexing::Slice(), 2, 0}).any().item<bool>());
+  EXPECT_THROW(anim::model::make_window_conditions({3}, {0}, emb), c10::Error);
+}
+
+// Receptive field: with L attention blocks and window H, frame i only sees |i-j| <= L*H.
+TEST_F(FlowMDMTest, WindowLimitsReceptiveField) {
+  auto m = fixture_model();
+  torch::NoGradGuard ng;
+  const int64_t T = 40, H = m->config().rpe_horizon, L = m->config().num_layers;
+  auto emb = torch::randn({1, m->config().clip_dim});
+  auto c = anim::model::make_composition_conditions({T}, emb);
+  auto x = torch::randn({1, T, m->config().input_feats});
+  auto x2 = x.clone();
+  x2.index_put_({0, 0}, x2.index({0, 0}) + 5.0);
+  for (float w : {0.f, 1.f}) {
+    auto t = torch::full({1}, 300, torch::kLong);
+    auto a = m->forward(x, t, c, torch::full({1}, w));
+    auto b = m->forward(x2, t, c, torch::full({1}, w));
+    auto d = (a - b).abs().amax({0, 2});  // per frame
+    EXPECT_GT(d[L * H].item<float>(), 0.f) << "mode " << w;
+    EXPECT_EQ(d.narrow(0, L * H + 1, T - L * H - 1).max().item<float>(), 0.f) << "mode " << w;
+  }
+}
+
+// APE elements attend only within their own segment: perturbing segment 0 leaves segment 1
+// unchanged in APE, not in RPE.
+TEST_F(FlowMDMTest, ApeStaysInsideSegmentRpeCrosses) {
+  auto m = fixture_model();
+  torch::NoGradGuard ng;
+  auto emb = torch::randn({2, m->config().clip_dim});
+  auto c = anim::model::make_composition_conditions({10, 10}, emb);
+  auto x = torch::randn({1, 20, m->config().input_feats});
+  auto x2 = x.clone();
+  x2.index_put_({0, 9}, x2.index({0, 9}) + 3.0);
+  auto t = torch::full({1}, 950, torch::kLong);
+  auto seg1 = [&](const torch::Tensor& xx, float w) {
+    return m->forward(xx, t, c, torch::full({1}, w)).narrow(1, 10, 10);
+  };
+  EXPECT_TRUE(torch::equal(seg1(x, 0.f), seg1(x2, 0.f)));
+  EXPECT_GT((seg1(x, 1.f) - seg1(x2, 1.f)).abs().max().item<float>(), 1e-4);
+}
+
+TEST_F(FlowMDMTest, PaddedFramesDoNotLeakIntoValidFrames) {
+  auto m = fixture_model();
+  torch::NoGradGuard ng;
+  const int64_t T = 20, F = m->config().input_feats;
+  auto emb = torch::randn({1, 2, m->config().clip_dim});
+  Conditions c;
+  c.text_embeddings = emb;
+  c.conditions_mask = torch::zeros({1, T, 2}, torch::kBool);
+  c.conditions_mask.index_put_({0, torch::indexing::Slice(0, 14), 1}, true);
+  c.conditions_mask.index_put_({0, torch::indexing::Slice(), 0}, true);
+  c.mask = torch::ones({2, T}, torch::kBool);
+  c.mask.index_put_({1, torch::indexing::Slice(14, T)}, false);
+  auto x = torch::randn({2, T, F});
+  auto x2 = x.clone();
+  x2.index_put_({1, torch::indexing::Slice(14, T)}, 100.0);
+  auto t = torch::tensor({400, 400}, torch::kLong);
+  for (float w : {0.f, 1.f}) {
+    auto rw = torch::full({2}, w);
+    auto a = m->forward(x, t, c, rw).index({1, torch::indexing::Slice(0, 14)});
+    auto b = m->forward(x2, t, c, rw).index({1, torch::indexing::Slice(0, 14)});
+    EXPECT_TRUE(torch::allclose(a, b, 0, 0)) << "mode " << w;
+    EXPECT_TRUE(torch::isfinite(m->forward(x2, t, c, rw)).all().item<bool>());
+  }
+}
+
+TEST_F(FlowMDMTest, CondDropEqualsUncondAndNullTokenIsBias) {
+  auto m = fixture_model();
+  torch::NoGradGuard ng;
+  auto emb = torch::randn({2, m->config().clip_dim});
+  auto c = anim::model::make_composition_conditions({8, 8}, emb);
+  auto x = torch::randn({1, 16, m->config().input_feats});
+  auto t = torch::full({1}, 100, torch::kLong);
+  auto w = torch::ones({1});
+  anim::model::Trace tr;
+  auto u = m->forward(x, t, c, w, true, &tr);
+  auto c2 = c;
+  c2.cond_drop = torch::ones({2, 1}, torch::kBool);
+  auto d = m->forward(x, t, c2, w);
+  EXPECT_TRUE(torch::equal(u, d));
+  auto full = m->forward(x, t, c, w);
+  EXPECT_GT((full - u).abs().max().item<float>(), 1e-4);
+  // Null token = embed_text.bias on every frame: c - time_emb is the bias.
+  auto bias = m->named_parameters()["embed_text.bias"];
+  auto tok = tr.cond_tokens[0] - tr.time_emb[0].unsqueeze(0);
+  EXPECT_TRUE(torch::allclose(tok, bias.unsqueeze(0).expand_as(tok), 1e-5, 1e-6));
+  // Dropping only segment 1 changes only... at least the output, and differs from full uncond.
+  auto c3 = c;
+  c3.cond_drop = torch::tensor({false, true}).reshape({2, 1});
+  auto p = m->forward(x, t, c3, w);
+  EXPECT_GT((p - u).abs().max().item<float>(), 1e-5);
+  EXPECT_GT((p - full).abs().max().item<float>(), 1e-5);
+}
+
+TEST_F(FlowMDMTest, TrainingModeIsStochasticAndDifferentiable) {
+  FlowMDMConfig cfg;
+  cfg.input_feats = 12;
+  cfg.latent_dim = 32;
+  cfg.num_layers = 2;
+  cfg.heads = 2;
+  cfg.dim_head = 32;
+  cfg.ff_size = 64;
+  cfg.clip_dim = 8;
+  cfg.rpe_horizon = 4;
+  cfg.layer_dropout = 0.5;
+  torch::manual_seed(7);
+  FlowMDM m(cfg);
+  auto emb = torch::randn({1, 8});
+  auto c = anim::model::make_composition_conditions({10}, emb);
+  auto x = torch::randn({1, 10, 12});
+  auto t = torch::full({1}, 10, torch::kLong);
+  m->eval();
+  auto e1 = m->forward(x, t, c, torch::zeros({1}));
+  auto e2 = m->forward(x, t, c, torch::zeros({1}));
+  EXPECT_TRUE(torch::equal(e1, e2));
+  m->train();
+  bool differs = false;
+  for (int i = 0; i < 5 && !differs; ++i)
+    differs = !torch::equal(m->forward(x, t, c, torch::zeros({1})), e1);
+  EXPECT_TRUE(differs);
+  // Gradients reach the PCCAT linears (registered as custom_query_fn) and the APE scale.
+  cfg.layer_dropout = 0;
+  cfg.dropout = 0;
+  FlowMDM m2(cfg);
+  m2->train();
+  auto loss = m2->forward(x, t, c, torch::zeros({1})).pow(2).mean();
+  loss.backward();
+  auto params = m2->named_parameters();
+  for (const char* n : {"seqTransEncoder.attn_layers.layers.0.1.custom_query_fn.weight",
+                        "seqTransEncoder.pos_emb.absolute.scale", "embed_text.weight",
+                        "embed_timestep.time_embed.0.weight"}) {
+    ASSERT_TRUE(params[n].grad().defined()) << n;
+    EXPECT_GT(params[n].grad().abs().sum().item<float>(), 0.f) << n;
+  }
+}
+
+TEST_F(FlowMDMTest, BpeRule) {
+  EXPECT_TRUE(anim::model::bpe_use_ape(876, 125));
+  EXPECT_FALSE(anim::model::bpe_use_ape(875, 125));
+  EXPECT_TRUE(anim::model::bpe_use_ape(0, -1));
+  EXPECT_FALSE(anim::model::bpe_use_ape(999, 0));
+}
+
+TEST_F(FlowMDMTest, ConfigTomlRoundTripAndErrors) {
+  FlowMDMConfig c;
+  c.latent_dim = 256;
+  c.num_layers = 4;
+  c.dropout = 0.2;
+  auto back = anim::model::config_from_toml(anim::model::to_toml(c), "x.toml");
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back->latent_dim, 256);
+  EXPECT_EQ(back->num_layers, 4);
+  EXPECT_DOUBLE_EQ(back->dropout, 0.2);
+  EXPECT_EQ(c.ff_inner(), 1024);  // round(1024/256)=4 -> 4*256
+
+  auto tbl = toml::parse(std::string_view("latent_dim = 128\nlatnet_dim = 3\n"),
+                         std::string_view("cfg.toml"));
+  auto bad = anim::model::config_from_toml(tbl, "cfg.toml [model]");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("latnet_dim"), std::string::npos) << bad.message();
+  EXPECT_NE(bad.message().find("line 2"), std::string::npos) << bad.message();
+
+  auto tbl2 = toml::parse(std::string_view("heads = \"four\"\n"), std::string_view("cfg.toml"));
+  auto bad2 = anim::model::config_from_toml(tbl2, "cfg.toml");
+  ASSERT_FALSE(bad2.ok());
+  EXPECT_NE(bad2.message().find("heads"), std::string::npos);
+
+  auto tbl3 = toml::parse(std::string_view("latent_dim = 127\n"), std::string_view("cfg.toml"));
+  EXPECT_FALSE(anim::model::config_from_toml(tbl3, "cfg.toml").ok());
+}
+
+}  // namespace

@@ -1,0 +1,223 @@
+// The committed-frames guarantee and the rolling window, with the fake generator and a
+// simulated clock (cycles run synchronously between publisher ticks).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "runtime/stream/fake_generator.hpp"
+#include "runtime/stream/publisher.hpp"
+#include "runtime/stream/stream_core.hpp"
+
+using namespace anim::stream;
+
+namespace {
+
+struct Harness {
+  std::unique_ptr<WindowGenerator> gen = make_fake_generator();
+  CommittedBuffer buf{gen->skeleton().joint_count()};
+  StreamParams sp;
+  std::unique_ptr<StreamCore> core;
+  std::unique_ptr<Publisher> pub;
+  std::vector<CycleRecord> cycles;
+  std::map<FrameIndex, std::vector<float>> published;  // model frames as handed out
+  std::map<FrameIndex, uint64_t> published_seg;
+  std::vector<PoseFrame> poses;
+  int64_t t_ns = 0;
+
+  explicit Harness(StreamParams p = {}) : sp(p) {
+    core = std::make_unique<StreamCore>(sp, *gen, buf);
+    core->set_cycle_observer([this](const CycleRecord& r) { cycles.push_back(r); });
+    PublisherParams pp;
+    pp.rate_hz = 50;
+    pp.fps = 30;
+    pub = std::make_unique<Publisher>(pp, buf);
+    pub->add_frame_consumer([this](const ModelFrame& f, const std::shared_ptr<const std::string>&) {
+      EXPECT_EQ(published.count(f.index), 0u) << "model frame handed out twice";
+      published[f.index] = f.joints;
+      published_seg[f.index] = f.segment_id;
+    });
+    pub->add_pose_consumer([this](const PoseFrame& f) { poses.push_back(f); });
+  }
+  void run_ticks(int n) {
+    for (int i = 0; i < n; ++i) {
+      core->cycle();  // runs only when due
+      t_ns += 20'000'000;
+      pub->tick(t_ns, t_ns);
+    }
+  }
+};
+
+}  // namespace
+
+TEST(StreamCore, CommittedFramesNeverChange) {
+  Harness h;
+  h.run_ticks(100);
+  ASSERT_TRUE(h.core->submit({Command::Op::kSay, "walk forward", std::nullopt, SayMode::kNow}).ok);
+  h.run_ticks(120);
+  ASSERT_TRUE(h.core->submit({Command::Op::kSay, "wave", 2.0, SayMode::kNow}).ok);
+  ASSERT_TRUE(h.core->submit({Command::Op::kSay, "run", 1.5, SayMode::kQueue}).ok);
+  h.run_ticks(300);
+  ASSERT_GT(h.cycles.size(), 10u);
+  ASSERT_GT(h.published.size(), 200u);
+  const int J3 = h.gen->skeleton().joint_count() * 3;
+  size_t checked = 0, replanned_diffs = 0;
+  for (size_t c = 0; c < h.cycles.size(); ++c) {
+    const auto& r = h.cycles[c];
+    // (a) what the cycle committed is exactly what the publisher handed out.
+    for (FrameIndex f = r.commit_start; f < r.commit_end; ++f) {
+      auto it = h.published.find(f);
+      if (it == h.published.end()) continue;  // not yet played at the end of the run
+      const size_t w = static_cast<size_t>(f - r.window_start);
+      for (int k = 0; k < J3; ++k)
+        ASSERT_EQ(it->second[k], r.global_joints[w * J3 + k]) << "frame " << f;
+      ++checked;
+    }
+    // (b) the cycle's context is the committed past (placed in the global frame again).
+    for (FrameIndex f = r.window_start; f < r.commit_start; ++f) {
+      auto it = h.published.find(f);
+      if (it == h.published.end()) continue;
+      const size_t w = static_cast<size_t>(f - r.window_start);
+      for (int k = 0; k < J3; ++k) ASSERT_NEAR(it->second[k], r.global_joints[w * J3 + k], 1e-4);
+    }
+    // Re-planning really changes the uncommitted future (else (a) would prove nothing).
+    if (c + 1 < h.cycles.size()) {
+      const auto& n = h.cycles[c + 1];
+      for (FrameIndex f = std::max(r.commit_end, n.commit_start);
+           f < std::min<FrameIndex>(n.commit_end, r.window_start + r.total_frames); ++f) {
+        const size_t w1 = static_cast<size_t>(f - r.window_start),
+                     w2 = static_cast<size_t>(f - n.window_start);
+        for (int k = 0; k < J3; ++k)
+          if (r.global_joints[w1 * J3 + k] != n.global_joints[w2 * J3 + k]) {
+            ++replanned_diffs;
+            break;
+          }
+      }
+    }
+  }
+  EXPECT_GT(checked, 200u);
+  EXPECT_GT(replanned_diffs, 0u);
+}
+
+TEST(StreamCore, NewCommandStartsAtTheCommitBoundaryWithoutJumps) {
+  Harness h;
+  h.run_ticks(80);
+  const FrameIndex end_before = h.buf.end();
+  const auto out = h.core->submit({Command::Op::kSay, "run", std::nullopt, SayMode::kNow});
+  ASSERT_TRUE(out.ok);
+  EXPECT_EQ(out.understood.action, "run");
+  h.run_ticks(150);
+  FrameIndex first_new = -1;
+  for (const auto& [f, s] : h.published_seg)
+    if (s == out.segment_id) {
+      first_new = f;
+      break;
+    }
+  ASSERT_GE(first_new, end_before) << "the new segment overwrote committed frames";
+  EXPECT_LE(first_new, end_before + 60);
+  // Per-frame joint displacement at cycle boundaries is like anywhere else.
+  const int J3 = h.gen->skeleton().joint_count() * 3;
+  std::map<FrameIndex, bool> boundary;
+  for (const auto& c : h.cycles) boundary[c.commit_start] = true;
+  double max_in = 0, max_at = 0;
+  for (auto it = std::next(h.published.begin()); it != h.published.end(); ++it) {
+    const auto& prev = std::prev(it)->second;
+    double m = 0;
+    for (int k = 0; k < J3; ++k)
+      m = std::max(m, static_cast<double>(std::fabs(it->second[k] - prev[k])));
+    (boundary.count(it->first) ? max_at : max_in) =
+        std::max(boundary.count(it->first) ? max_at : max_in, m);
+  }
+  EXPECT_GT(max_in, 0.0);
+  EXPECT_LE(max_at, 1.5 * max_in + 1e-6);
+}
+
+TEST(StreamCore, RejectsBadCommandsWithReasons) {
+  Harness h;
+  auto o = h.core->submit({Command::Op::kSay, "   ", std::nullopt, SayMode::kNow});
+  EXPECT_EQ(o.error_code, "empty_text");
+  o = h.core->submit({Command::Op::kSay, std::string(300, 'a'), std::nullopt, SayMode::kNow});
+  EXPECT_EQ(o.error_code, "too_long");
+  o = h.core->submit({Command::Op::kSay, "walk", -1.0, SayMode::kNow});
+  EXPECT_EQ(o.error_code, "bad_seconds");
+  o = h.core->submit({Command::Op::kSay, "walk", std::nan(""), SayMode::kNow});
+  EXPECT_EQ(o.error_code, "bad_seconds");
+  o = h.core->submit({Command::Op::kSay, "juggle flaming torches", std::nullopt, SayMode::kNow});
+  EXPECT_EQ(o.error_code, "unknown_action");
+  EXPECT_FALSE(o.known_actions.empty());
+  EXPECT_NE(o.message.find("walk"), std::string::npos);
+}
+
+TEST(StreamCore, SlowModelDegradesAndReportsIt) {
+  StreamParams sp;
+  sp.max_lead_frames = 8;
+  sp.horizon_frames = 12;
+  sp.safety_frames = 6;
+  sp.steps = 10;
+  sp.min_steps = 4;
+  FakeGeneratorParams fp;
+  fp.delay_ms_per_frame = 5.0;  // a window costs far more than the frames it yields
+  auto slow = make_fake_generator(fp);
+  CommittedBuffer buf(slow->skeleton().joint_count());
+  StreamCore core(sp, *slow, buf);
+  EXPECT_FALSE(core.stats().degraded);
+  for (int i = 0; i < 4; ++i) core.cycle(true);
+  const auto s = core.stats();
+  EXPECT_TRUE(s.degraded);
+  EXPECT_LT(s.steps, 10);
+  EXPECT_GE(s.steps, 4);
+  EXPECT_EQ(s.lead_target_frames, 8);
+  EXPECT_FALSE(s.degradation.empty());
+}
+
+TEST(Publisher, HoldsSmoothlyWhenTheModelFallsBehind) {
+  auto gen = make_fake_generator();
+  CommittedBuffer buf(gen->skeleton().joint_count());
+  StreamParams sp;
+  StreamCore core(sp, *gen, buf);
+  core.cycle(true);  // one window, then the "model" stops
+  PublisherParams pp;
+  Publisher pub(pp, buf);
+  std::vector<double> frames;
+  pub.add_pose_consumer([&](const PoseFrame& f) { frames.push_back(f.frame); });
+  for (int i = 0; i < 400; ++i) pub.tick(i * 20'000'000LL, 0);
+  const auto st = pub.stats();
+  EXPECT_EQ(st.underrun_events, 1u);
+  EXPECT_GT(st.underrun_ticks, 0u);
+  EXPECT_TRUE(st.holding);
+  ASSERT_GT(frames.size(), 10u);
+  EXPECT_NEAR(frames.back(), static_cast<double>(buf.end() - 2), 0.05);
+  // Speed never jumps from full to zero: steps shrink gradually.
+  double prev_step = frames[1] - frames[0];
+  for (size_t i = 2; i < frames.size(); ++i) {
+    const double step = frames[i] - frames[i - 1];
+    EXPECT_LE(step, prev_step + 1e-9);
+    EXPECT_GE(step, 0.0);
+    if (prev_step > 0.3) {
+      EXPECT_GT(step, 0.5 * prev_step - 1e-9) << "abrupt stop at tick " << i;
+    }
+    prev_step = step;
+  }
+}
+
+TEST(Publisher, PosesPassThroughCommittedFramesAndSettle) {
+  Harness h;
+  h.run_ticks(200);
+  size_t exact = 0;
+  for (const auto& p : h.poses) {
+    const double r = std::round(p.frame);
+    if (std::fabs(p.frame - r) > 1e-9) continue;
+    auto it = h.published.find(static_cast<FrameIndex>(r));
+    if (it == h.published.end()) continue;
+    for (size_t k = 0; k < it->second.size(); ++k) ASSERT_NEAR(p.joints[k], it->second[k], 1e-5);
+    ++exact;
+  }
+  EXPECT_GT(exact, 10u);
+  h.pub->settle(0.0);
+  h.run_ticks(5);
+  EXPECT_TRUE(h.pub->stats().settled);
+  const double f = h.poses.back().frame;
+  h.run_ticks(5);
+  EXPECT_EQ(h.poses.back().frame, f);
+  EXPECT_TRUE(h.poses.back().holding);
+}

@@ -1,0 +1,43 @@
+#include <gtest/gtest.h>
+
+#include "runtime/train/train_config.hpp"
+
+namespace anim::train {
+namespace {
+
+TEST(TrainConfig, DefaultFileParses) {
+  auto c = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/default.toml");
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->model.latent_dim, 256);
+  EXPECT_EQ(c->text.out_dim, c->model.clip_dim);
+  EXPECT_FALSE(c->model_input_feats_set);
+  EXPECT_FALSE(c->optim.double_step);
+  auto again = parse_train_config(to_toml_string(*c), "roundtrip");
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(again->optim.lr, c->optim.lr);
+  EXPECT_EQ(again->model.num_layers, c->model.num_layers);
+  EXPECT_EQ(again->sampling.steps, c->sampling.steps);
+}
+
+TEST(TrainConfig, ErrorsNameKeyAndLine) {
+  auto r = parse_train_config("[train]\nsteps = 10\nbatch = 3\n", "x.toml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("x.toml: key 'train.batch' (line 3): unknown key"), std::string::npos)
+      << r.message();
+  auto r2 = parse_train_config("[train]\nlr = \"fast\"\n", "x.toml");
+  ASSERT_FALSE(r2.ok());
+  EXPECT_NE(r2.message().find("train.lr"), std::string::npos);
+  auto r3 = parse_train_config("[train]\nmin_crop = 100\nmax_crop = 50\n", "x.toml");
+  EXPECT_FALSE(r3.ok());
+  auto r4 = parse_train_config("[model]\nlatent_dim = -4\n", "x.toml");
+  EXPECT_FALSE(r4.ok());
+  auto r5 = parse_train_config("[oops]\n", "x.toml");
+  EXPECT_FALSE(r5.ok());
+  auto r6 = parse_train_config("[train\n", "x.toml");
+  ASSERT_FALSE(r6.ok());
+  EXPECT_NE(r6.message().find("x.toml:1"), std::string::npos) << r6.message();
+  EXPECT_FALSE(load_train_config("/nonexistent.toml").ok());
+}
+
+}  // namespace
+}  // namespace anim::train

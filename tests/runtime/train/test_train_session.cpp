@@ -1,0 +1,111 @@
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "runtime/train/session.hpp"
+#include "tests/runtime/train/test_train_helpers.hpp"
+
+namespace anim::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(MaskedL2, IgnoresPaddedFrames) {
+  auto x = torch::zeros({2, 3, 2});
+  auto y = torch::zeros({2, 3, 2});
+  y[0][0] = torch::tensor({1.0f, 1.0f});   // valid frame, error 1 per feature
+  y[0][2] = torch::tensor({100.0f, 100.0f});  // padded frame: must not count
+  auto mask = torch::tensor({true, true, false, true, true, true}).reshape({2, 3});
+  // sample 0: 2 / (2 frames * 2 feats) = 0.5; sample 1: 0 -> mean 0.25
+  EXPECT_NEAR(TrainingSession::masked_l2(x, y, mask).item<double>(), 0.25, 1e-7);
+}
+
+TEST(CropSampler, CropsWithinBoundsAndDeterministic) {
+  ClipSet set;
+  set.feature_dim = 3;
+  std::vector<std::vector<float>> store;
+  for (int c = 0; c < 3; ++c) store.push_back(testing::synthetic_features(c, 20 + 50 * c, 3));
+  for (int c = 0; c < 3; ++c)
+    set.clips.push_back({"c" + std::to_string(c), store[static_cast<size_t>(c)].data(),
+                         20 + 50 * c, {"walk", "a person walks forward"}});
+  CropSampler s(set, 30, 60);
+  std::mt19937_64 r1(5), r2(5);
+  for (int it = 0; it < 20; ++it) {
+    auto a = s.next(6, r1);
+    auto b = s.next(6, r2);
+    EXPECT_TRUE(torch::equal(a.x0, b.x0));
+    EXPECT_EQ(a.texts, b.texts);
+    ASSERT_EQ(a.lengths.size(), 6u);
+    for (size_t i = 0; i < 6; ++i) {
+      EXPECT_LE(a.lengths[i], 60);
+      EXPECT_GE(a.lengths[i], 20);  // the 20-frame clip is used whole
+      EXPECT_EQ(a.mask[static_cast<int64_t>(i)].sum().item<int64_t>(), a.lengths[i]);
+      // padding is zero
+      if (a.lengths[i] < a.x0.size(1))
+        EXPECT_EQ(a.x0[static_cast<int64_t>(i)][a.lengths[i]].abs().sum().item<float>(), 0.0f);
+    }
+  }
+}
+
+// The learning check: a tiny model learns one clip until the loss is < 20 % of the start.
+TEST(TrainingSession, OverfitsOneClip) {
+  auto cfg = testing::tiny_config();
+  ClipSet set;
+  set.feature_dim = cfg.model.input_feats;
+  const auto feats = testing::synthetic_features(0, 60, cfg.model.input_feats);
+  set.clips.push_back({"one", feats.data(), 60, {"walk"}});
+  cfg.optim.min_crop = 60;
+  TrainingSession s(cfg, testing::tiny_vocabulary(), set, nullptr);
+  double first = 0, last = 0;
+  const int n = 400, window = 20;
+  for (int i = 0; i < n; ++i) {
+    const double l = s.step().loss;
+    ASSERT_TRUE(std::isfinite(l));
+    if (i < window) first += l / window;
+    if (i >= n - window) last += l / window;
+  }
+  EXPECT_LT(last, 0.2 * first) << "first " << first << " last " << last;
+}
+
+// Stop after k steps, checkpoint, continue in a fresh session: identical to an uninterrupted run.
+TEST(TrainingSession, ResumeIsExact) {
+  auto cfg = testing::tiny_config();
+  cfg.model.dropout = 0.1;
+  cfg.model.layer_dropout = 0.1;  // exercise torch RNG restore
+  ClipSet set;
+  set.feature_dim = cfg.model.input_feats;
+  std::vector<std::vector<float>> store;
+  for (int c = 0; c < 3; ++c) store.push_back(testing::synthetic_features(c, 90, 12));
+  for (int c = 0; c < 3; ++c)
+    set.clips.push_back({"c", store[static_cast<size_t>(c)].data(), 90,
+                         {"walk", "a person waves their right hand"}});
+  std::vector<double> straight;
+  {
+    TrainingSession s(cfg, testing::tiny_vocabulary(), set, &set);
+    for (int i = 0; i < 6; ++i) straight.push_back(s.step().loss);
+  }
+  const auto dir = (fs::temp_directory_path() / "anim_train_resume_test").string();
+  fs::remove_all(dir);
+  {
+    TrainingSession s(cfg, testing::tiny_vocabulary(), set, &set);
+    for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(s.step().loss, straight[static_cast<size_t>(i)]);
+    ASSERT_TRUE(s.save_state(dir).is_ok());
+    for (int i = 0; i < 5; ++i) s.step();  // diverge the in-memory state and global RNG
+  }
+  TrainingSession r(cfg, testing::tiny_vocabulary(), set, &set);
+  auto st = r.load_state(dir);
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  EXPECT_EQ(r.steps_done(), 3);
+  for (int i = 3; i < 6; ++i) EXPECT_DOUBLE_EQ(r.step().loss, straight[static_cast<size_t>(i)]);
+  EXPECT_TRUE(std::isfinite(r.validate()));
+  // A damaged checkpoint is an error, not a crash.
+  fs::resize_file(dir + "/optimizer.pt", 10);
+  TrainingSession bad(cfg, testing::tiny_vocabulary(), set, &set);
+  EXPECT_FALSE(bad.load_state(dir).is_ok());
+  EXPECT_FALSE(bad.load_state(dir + "/missing").is_ok());
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace anim::train

@@ -1,0 +1,189 @@
+// The CAN Sink against simulated motors on a simulated bus, all in-process.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "transports/can/can_sink.hpp"
+#include "transports/can/sim_bus.hpp"
+#include "transports/can/sim_motor.hpp"
+
+using namespace anim::transports;
+using namespace anim::transports::can;
+using namespace std::chrono_literals;
+
+namespace {
+struct CanSinkTest : ::testing::Test {
+  std::string dir;
+  std::string spec;
+  RobotCanConfig cfg;
+  void SetUp() override {
+    dir = (std::filesystem::temp_directory_path() / ("anim_cansink_" + std::to_string(::getpid())))
+              .string();
+    std::filesystem::create_directories(dir);
+    spec = "sim:sink?dir=" + dir;
+    auto c = parse_robot_can_config(R"(
+protocol = "cubemars"
+damping_kd = 0.7
+[buses]
+main = "sim:unused"
+[[joints]]
+name = "a"
+id = 1
+kp = 30
+kd = 1
+[[joints]]
+name = "b"
+id = 2
+kp = 40
+kd = 2
+sign = -1
+[[joints]]
+name = "c"
+id = 3
+kp = 50
+kd = 3
+t = 10
+)",
+                                    "test.toml");
+    ASSERT_TRUE(c) << c.message();
+    cfg = *c;
+  }
+  void TearDown() override { std::filesystem::remove_all(dir); }
+
+  // Motor-side bus member: receive everything pending, answer, return the frames.
+  std::vector<CanFrame> serve(SimBus& bus, SimMotorGroup& motors, std::size_t expect) {
+    std::vector<CanFrame> got, replies;
+    for (int i = 0; i < 2000 && got.size() < expect; ++i) {
+      CanFrame f;
+      while (bus.receive(f, nullptr)) {
+        got.push_back(f);
+        CanFrame r;
+        if (motors.handle(f, &r)) replies.push_back(r);
+      }
+      if (got.size() < expect) bus.wait(1ms);
+    }
+    bus.send(replies);
+    return got;
+  }
+};
+}  // namespace
+
+TEST_F(CanSinkTest, MapsJointsByNameEnablesDampsAndDisables) {
+  auto motors_bus = open_bus(spec);
+  ASSERT_TRUE(motors_bus) << motors_bus.message();
+  auto* mb = static_cast<SimBus*>(motors_bus->get());
+  SimMotorGroup motors(cfg, 0);
+
+  const std::string rec = dir + "/sink.log";
+  auto sink = make_can_sink({cfg, {{"main", spec}}, rec});
+  ASSERT_TRUE(sink);
+  Sink& s = **sink;
+  EXPECT_EQ(s.send(OutputFrame{}), SendResult::kClosed);
+  ASSERT_TRUE(s.open()) << "open";
+  EXPECT_EQ(s.name(), "can:" + spec);
+  auto enable = serve(*mb, motors, 3);
+  ASSERT_EQ(enable.size(), 3u);
+  for (const auto& f : enable) EXPECT_EQ(as_special(f), MitSpecial::kEnter);
+
+  // The frame's joint order differs from the config and has an extra joint the CAN map lacks.
+  const std::vector<std::string> names{"c", "extra", "b", "a"};
+  const std::vector<float> pos{0.3f, 9.f, 0.2f, 0.1f}, vel{0.f, 0.f, 1.f, 0.f};
+  OutputFrame f;
+  f.robot_joint_names = names;
+  f.robot_position = pos;
+  f.robot_velocity = vel;
+  EXPECT_EQ(s.send(f), SendResult::kSent);
+  auto cmds = serve(*mb, motors, 3);
+  ASSERT_EQ(cmds.size(), 3u);
+  auto find = [&](std::uint32_t id) {
+    for (const auto& c : cmds)
+      if (c.id == id) return *decode_command(c, cfg.joints[id - 1].ranges);
+    ADD_FAILURE() << "no frame for id " << id;
+    return MitCommand{};
+  };
+  const float qp = quantum(-12.5f, 12.5f, 16) * 1.01f;
+  EXPECT_NEAR(find(1).p, 0.1f, qp);
+  EXPECT_NEAR(find(1).kp, 30.f, 0.2f);
+  EXPECT_NEAR(find(2).p, -0.2f, qp);  // sign = -1
+  EXPECT_NEAR(find(2).v, -1.f, 0.03f);
+  EXPECT_NEAR(find(3).p, 0.3f, qp);
+  EXPECT_NEAR(find(3).kd, 3.f, 0.01f);
+
+  // Replies flow back as joint-frame feedback.
+  for (int i = 0; i < 200 && (*sink)->replies() < 6; ++i) {
+    s.poll();
+    std::this_thread::sleep_for(1ms);
+  }
+  EXPECT_EQ((*sink)->replies(), 6u);  // 3 enable replies + 3 command replies
+  EXPECT_GT((*sink)->feedback(0).t_mono_ns.load(), 0);
+
+  // Out-of-range target saturates (reported) and NaN becomes damping.
+  const std::vector<float> bad{50.f, 0.f, NAN, 0.f};
+  f.robot_position = bad;
+  EXPECT_EQ(s.send(f), SendResult::kSent);
+  cmds = serve(*mb, motors, 3);
+  EXPECT_EQ((*sink)->saturations(2), 1u);
+  EXPECT_EQ((*sink)->nonfinite_targets(), 1u);
+  EXPECT_NEAR(find(2).kp, 0.f, 1e-6);
+  EXPECT_NEAR(find(2).kd, 0.7f, 0.01f);
+
+  // E-stop: damping on every motor regardless of the targets.
+  f.robot_position = pos;
+  f.flags = kFlagEstop;
+  EXPECT_EQ(s.send(f), SendResult::kSent);
+  cmds = serve(*mb, motors, 3);
+  ASSERT_EQ(cmds.size(), 3u);
+  for (std::uint32_t id = 1; id <= 3; ++id) {
+    EXPECT_NEAR(find(id).kp, 0.f, 1e-6);
+    EXPECT_NEAR(find(id).kd, 0.7f, 0.01f);
+    EXPECT_NEAR(find(id).t_ff, 0.f, 0.01f);
+  }
+  // Nothing for this sink in the frame.
+  EXPECT_EQ(s.send(OutputFrame{}), SendResult::kSkipped);
+
+  s.close();
+  auto bye = serve(*mb, motors, 3);
+  ASSERT_EQ(bye.size(), 3u);
+  for (const auto& b : bye) EXPECT_EQ(as_special(b), MitSpecial::kExit);
+  const auto st = s.stats();
+  EXPECT_EQ(st.frames_sent, 3u);
+  EXPECT_EQ(st.frames_skipped, 1u);
+  EXPECT_EQ(st.messages_sent, 15u);
+  auto log = read_candump_file(rec);
+  ASSERT_TRUE(log) << log.message();
+  EXPECT_EQ(log->size(), 15u);
+  EXPECT_EQ((*log)[0].iface, "sink");
+}
+
+TEST_F(CanSinkTest, DisableOnEstopSendsExitOnceThenReenables) {
+  cfg.estop = EstopAction::kDisable;
+  auto motors_bus = open_bus(spec);
+  ASSERT_TRUE(motors_bus);
+  auto* mb = static_cast<SimBus*>(motors_bus->get());
+  SimMotorGroup motors(cfg, 0);
+  auto sink = make_can_sink({cfg, {{"", spec}}, ""});
+  ASSERT_TRUE((*sink)->open());
+  serve(*mb, motors, 3);
+  const std::vector<std::string> names{"a", "b", "c"};
+  const std::vector<float> pos{0.f, 0.f, 0.f};
+  OutputFrame f;
+  f.robot_joint_names = names;
+  f.robot_position = pos;
+  f.flags = kFlagEstop;
+  EXPECT_EQ((*sink)->send(f), SendResult::kSent);
+  EXPECT_EQ((*sink)->send(f), SendResult::kSkipped);
+  auto got = serve(*mb, motors, 3);
+  ASSERT_EQ(got.size(), 3u);
+  for (const auto& g : got) EXPECT_EQ(as_special(g), MitSpecial::kExit);
+  for (const auto& m : motors.motors()) EXPECT_FALSE(m.enabled());
+  f.flags = 0;
+  EXPECT_EQ((*sink)->send(f), SendResult::kSent);
+  got = serve(*mb, motors, 6);  // FC x3 then commands x3
+  ASSERT_EQ(got.size(), 6u);
+  EXPECT_EQ(as_special(got[0]), MitSpecial::kEnter);
+  EXPECT_FALSE(as_special(got[5]));
+  for (const auto& m : motors.motors()) EXPECT_TRUE(m.enabled());
+}

@@ -1,0 +1,170 @@
+// Command wire format (docs/protocol.md "Commands"): good requests, every documented error
+// code, and garbage that must be rejected without crashing.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "transports/msgpack/command_codec.hpp"
+#include "transports/msgpack/frame_codec.hpp"
+
+using namespace anim::mpk;
+
+namespace {
+std::string req(Map m) { return encode(Value(std::move(m))); }
+Map base(const char* op) {
+  Map m;
+  m.emplace_back("v", Value(1));
+  m.emplace_back("op", Value(op));
+  return m;
+}
+std::string code_of(const std::string& bytes) {
+  auto r = parse_request(bytes);
+  return r.error ? r.error->code : "";
+}
+}  // namespace
+
+TEST(CommandCodec, ParsesSayWithAllFields) {
+  Map m = base("say");
+  m.emplace_back("text", Value("walk forward"));
+  m.emplace_back("seconds", Value(2.5));
+  m.emplace_back("mode", Value("queue"));
+  m.emplace_back("id", Value(42));
+  m.emplace_back("future_key", Value(true));
+  auto r = parse_request(req(m));
+  ASSERT_TRUE(r.request) << r.error->message;
+  EXPECT_EQ(r.request->op, Op::kSay);
+  EXPECT_EQ(r.request->text, "walk forward");
+  EXPECT_DOUBLE_EQ(*r.request->seconds, 2.5);
+  EXPECT_TRUE(r.request->queue);
+  EXPECT_EQ(r.request->id.as_double(), 42);
+  ASSERT_EQ(r.request->ignored_keys.size(), 1u);
+  EXPECT_EQ(r.request->ignored_keys[0], "future_key");
+}
+
+TEST(CommandCodec, IntegerSecondsAndQueueOpAndDefaults) {
+  Map m = base("queue");
+  m.emplace_back("text", Value("bow"));
+  m.emplace_back("seconds", Value(3));
+  auto r = parse_request(req(m));
+  ASSERT_TRUE(r.request);
+  EXPECT_TRUE(r.request->queue);
+  EXPECT_DOUBLE_EQ(*r.request->seconds, 3.0);
+  Map s = base("say");
+  s.emplace_back("text", Value("bow"));
+  r = parse_request(req(s));
+  ASSERT_TRUE(r.request);
+  EXPECT_FALSE(r.request->queue);
+  EXPECT_FALSE(r.request->seconds.has_value());
+  for (const char* op : {"stop", "status", "shutdown"})
+    EXPECT_TRUE(parse_request(req(base(op))).request) << op;
+}
+
+TEST(CommandCodec, EveryErrorCode) {
+  EXPECT_EQ(code_of(""), "malformed");
+  EXPECT_EQ(code_of("\xc1"), "malformed");                          // reserved byte
+  EXPECT_EQ(code_of(encode(Value(Array{Value(1)}))), "malformed");  // not a map
+  EXPECT_EQ(code_of(req(base("say")) + "x"), "malformed");          // trailing bytes
+  Map nov;
+  nov.emplace_back("op", Value("status"));
+  EXPECT_EQ(code_of(req(nov)), "missing_field");
+  Map v2 = base("status");
+  v2[0].second = Value(2);
+  EXPECT_EQ(code_of(req(v2)), "bad_version");
+  Map vs = base("status");
+  vs[0].second = Value("1");
+  EXPECT_EQ(code_of(req(vs)), "bad_version");
+  EXPECT_EQ(code_of(req(base("dance"))), "unknown_op");
+  Map opint;
+  opint.emplace_back("v", Value(1));
+  opint.emplace_back("op", Value(7));
+  EXPECT_EQ(code_of(req(opint)), "wrong_type");
+  EXPECT_EQ(code_of(req(base("say"))), "missing_field");  // no text
+  Map tx = base("say");
+  tx.emplace_back("text", Value(5));
+  EXPECT_EQ(code_of(req(tx)), "wrong_type");
+  Map sec = base("say");
+  sec.emplace_back("text", Value("walk"));
+  sec.emplace_back("seconds", Value("long"));
+  EXPECT_EQ(code_of(req(sec)), "wrong_type");
+  Map mode = base("say");
+  mode.emplace_back("text", Value("walk"));
+  mode.emplace_back("mode", Value("later"));
+  EXPECT_EQ(code_of(req(mode)), "bad_mode");
+  Map big = base("say");
+  big.emplace_back("text", Value(std::string(70000, 'x')));
+  EXPECT_EQ(code_of(req(big)), "too_long");
+  // Deep nesting is refused, not recursed into.
+  Value deep(Array{});
+  for (int i = 0; i < 100; ++i) deep = Value(Array{deep});
+  Map d = base("status");
+  d.emplace_back("x", deep);
+  EXPECT_EQ(code_of(req(d)), "malformed");
+}
+
+TEST(CommandCodec, IdIsEchoedInErrors) {
+  Map m = base("nope");
+  m.emplace_back("id", Value("abc"));
+  auto r = parse_request(req(m));
+  ASSERT_TRUE(r.error);
+  const std::string rep = encode_error_reply(*r.error);
+  auto v = decode(rep);
+  ASSERT_TRUE(v);
+  EXPECT_EQ(*v->find("id")->as_string(), "abc");
+  EXPECT_EQ(std::get<bool>(v->find("ok")->v), false);
+  EXPECT_EQ(*v->find("error")->find("code")->as_string(), "unknown_op");
+  EXPECT_EQ(v->find("v")->as_double(), 1);
+}
+
+TEST(CommandCodec, RandomBytesNeverCrash) {
+  std::mt19937 rng(1234);
+  const std::string good = req(base("status"));
+  for (int i = 0; i < 20000; ++i) {
+    std::string s;
+    if (i % 2 == 0) {
+      s.resize(rng() % 64);
+      for (auto& c : s) c = static_cast<char>(rng());
+    } else {
+      s = good;  // mutate a valid request
+      for (int k = 0; k < 3; ++k) s[rng() % s.size()] = static_cast<char>(rng());
+    }
+    auto r = parse_request(s);
+    EXPECT_TRUE(r.request.has_value() != r.error.has_value());
+  }
+}
+
+TEST(FrameCodec, PoseRoundTrip) {
+  FrameEncoder e;
+  float root[3] = {1, 2, 3}, quat[4] = {0, 0.5f, 0, 0.8660254f}, joints[6] = {1, 2, 3, 4, 5, 6};
+  PoseView p;
+  p.seq = 7;
+  p.t_mono_ns = 123;
+  p.t_wall_ns = 456;
+  p.frame = 10.5;
+  p.segment_id = 3;
+  p.text = "walk";
+  p.root_pos = root;
+  p.root_quat = quat;
+  p.joints = joints;
+  p.joint_count = 2;
+  auto d = decode_frame(e.pose(p));
+  ASSERT_TRUE(d) << d.message();
+  EXPECT_EQ(d->seq, 7u);
+  EXPECT_EQ(d->t_mono_ns, 123);
+  EXPECT_DOUBLE_EQ(d->frame, 10.5);
+  EXPECT_EQ(d->text, "walk");
+  ASSERT_EQ(d->joints.size(), 6u);
+  EXPECT_EQ(d->joints[5], 6.f);
+  EXPECT_EQ(d->root_quat[3], 0.8660254f);
+  auto raw = decode(e.pose(p));
+  ASSERT_TRUE(raw);
+  // Integral floats stay floats on the wire (typed clients rely on it).
+  EXPECT_TRUE(std::holds_alternative<double>(raw->find("joints")->as_array()->at(0).v));
+  p.frame = 3.0;
+  auto raw3 = decode(e.pose(p));
+  ASSERT_TRUE(raw3);
+  EXPECT_TRUE(std::holds_alternative<double>(raw3->find("frame")->v));
+  EXPECT_EQ(static_cast<unsigned char>(encode(Value(2.0))[0]), 0xcb);
+  for (const char* k : {"v", "seq", "t_mono_ns", "t_wall_ns", "frame", "segment_id", "text",
+                        "holding", "root_pos", "root_quat", "joints"})
+    EXPECT_NE(raw->find(k), nullptr) << k;
+}

@@ -1,0 +1,83 @@
+#pragma once
+// Sink that turns robot joint targets into MIT command frames on one or more CAN buses
+// (SocketCAN or simulated), per the robot CAN config. Joint order of incoming frames is matched
+// by name once (cached by the names span), so steady-state send() is allocation-free.
+//
+// E-stop (OutputFrame kFlagEstop): no motion targets are forwarded; instead every motor gets
+// the damping command (kp=0, v=0, t=0, kd=damping_kd) or, with estop="disable", one exit-motor-
+// mode frame. Non-finite targets for a joint are replaced by the damping command and counted.
+#include <atomic>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "transports/can/bus.hpp"
+#include "transports/can/can_config.hpp"
+#include "transports/can/candump.hpp"
+#include "transports/sink.hpp"
+
+namespace anim::transports::can {
+
+struct CanSinkOptions {
+  RobotCanConfig config;
+  // Overrides bus specs by bus name ("main" -> "sim:test"); a single unnamed override applies to
+  // the first bus.
+  std::vector<std::pair<std::string, std::string>> bus_overrides;
+  std::string record_path;  // optional: also write every sent frame to this candump log
+};
+
+struct JointFeedback {
+  std::atomic<float> position{0.f}, velocity{0.f}, torque{0.f};  // joint frame
+  std::atomic<std::int64_t> t_mono_ns{0};  // when the last reply arrived (0 = never)
+  std::atomic<int> temperature{0};
+  std::atomic<int> error{0};
+};
+
+class CanSink final : public Sink {
+ public:
+  explicit CanSink(CanSinkOptions opts);
+  ~CanSink() override;
+
+  std::string_view name() const override { return name_; }
+  Status open() override;
+  SendResult send(const OutputFrame& frame) noexcept override;
+  void poll() noexcept override;
+  SinkStats stats() const override;
+  void close() noexcept override;
+
+  const RobotCanConfig& config() const { return opts_.config; }
+  // Latest motor feedback per config joint (thread-safe reads).
+  const JointFeedback& feedback(std::size_t joint) const { return feedback_[joint]; }
+  std::uint64_t saturations(std::size_t joint) const { return saturations_[joint].load(); }
+  std::uint64_t nonfinite_targets() const { return nonfinite_.load(); }
+  std::uint64_t replies() const { return replies_.load(); }
+  CanBus* bus(std::size_t i) { return i < buses_.size() ? buses_[i].get() : nullptr; }
+
+ private:
+  void rebuild_map(const OutputFrame& f) noexcept;
+  void send_all_special(MitSpecial s) noexcept;
+  std::size_t flush_buses() noexcept;
+
+  CanSinkOptions opts_;
+  std::string name_;
+  std::vector<std::string> bus_specs_;
+  std::vector<std::unique_ptr<CanBus>> buses_;
+  std::vector<std::vector<CanFrame>> batch_;  // per bus, preallocated
+  std::vector<std::size_t> batch_len_;
+  std::vector<int> frame_to_cfg_;  // config joint index for each frame joint (-1 = unmapped)
+  const std::string* map_names_ = nullptr;
+  std::size_t map_size_ = static_cast<std::size_t>(-1);
+  std::unique_ptr<JointFeedback[]> feedback_;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> saturations_;
+  std::atomic<std::uint64_t> nonfinite_{0}, replies_{0};
+  bool estop_disabled_ = false;  // estop="disable": FD already sent for this e-stop
+  bool open_ = false;
+  CandumpWriter recorder_;
+  SinkCounters counters_;
+  std::atomic<bool> bus_off_{false};
+};
+
+Result<std::unique_ptr<CanSink>> make_can_sink(CanSinkOptions opts);
+
+}  // namespace anim::transports::can

@@ -1,0 +1,186 @@
+#include "transports/can/pose_replay.hpp"
+
+#include <time.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "retarget/robot/retargeter.hpp"
+#include "runtime/core/npy.hpp"
+#include "runtime/safety/safety_layer.hpp"
+#include "transports/can/bus.hpp"
+#include "transports/can/can_sink.hpp"
+
+namespace anim::transports::can {
+namespace {
+
+// The sidecar is written by our own encoder (mpk::to_json); only two keys are needed, so a
+// small scanner is enough: "fps": <number> and "joint_names": ["a", "b", ...].
+Status read_sidecar(const std::string& path, double* fps, std::vector<std::string>* names) {
+  std::ifstream in(path);
+  if (!in) return error(Errc::kNotFound, "pose replay: cannot open '" + path + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string s = ss.str();
+  const auto f = s.find("\"fps\"");
+  if (f == std::string::npos) return error(Errc::kParseError, path + ": no \"fps\" key");
+  const auto colon = s.find(':', f);
+  *fps = std::strtod(s.c_str() + colon + 1, nullptr);
+  if (!(*fps > 0.0 && *fps < 10000.0)) return error(Errc::kParseError, path + ": bad \"fps\"");
+  const auto jn = s.find("\"joint_names\"");
+  if (jn == std::string::npos)
+    return error(Errc::kParseError, path + ": no \"joint_names\" (record with a meta message)");
+  auto p = s.find('[', jn);
+  const auto end = s.find(']', p);
+  if (p == std::string::npos || end == std::string::npos)
+    return error(Errc::kParseError, path + ": \"joint_names\" is not an array");
+  while (true) {
+    const auto q1 = s.find('"', p + 1);
+    if (q1 == std::string::npos || q1 > end) break;
+    const auto q2 = s.find('"', q1 + 1);
+    if (q2 == std::string::npos || q2 > end)
+      return error(Errc::kParseError, path + ": unterminated name");
+    names->push_back(s.substr(q1 + 1, q2 - q1 - 1));
+    p = q2;
+  }
+  if (names->empty()) return error(Errc::kParseError, path + ": empty \"joint_names\"");
+  return Status::ok();
+}
+
+void sleep_until_mono(std::int64_t t_ns) {
+  timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};
+  while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+}  // namespace
+
+Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
+                                               const RobotCanConfig& robot) {
+  PoseReplayReport rep;
+  if (!(o.speed > 0.0)) return error(Errc::kInvalidArgument, "pose replay: speed must be > 0");
+  std::string base = o.base;
+  for (const char* ext : {".npy", ".json"})
+    if (base.size() > std::strlen(ext) &&
+        base.compare(base.size() - std::strlen(ext), std::string::npos, ext) == 0)
+      base.resize(base.size() - std::strlen(ext));
+  std::vector<std::string> human_names;
+  if (auto st = read_sidecar(base + ".json", &rep.fps, &human_names); !st) return st;
+  auto arr = npy::read(base + ".npy");
+  if (!arr) return arr.status();
+  if (arr->shape.size() != 3 || arr->shape[2] != 3 ||
+      arr->shape[1] != static_cast<std::int64_t>(human_names.size()))
+    return error(Errc::kParseError, base + ".npy: expected [N, " +
+                                        std::to_string(human_names.size()) +
+                                        ", 3] (joint_names in the .json)");
+  const auto n_frames = static_cast<std::size_t>(arr->shape[0]);
+  const std::size_t hj = human_names.size();
+  const std::vector<float> human = arr->to_float();
+
+  auto rt = retarget::Retargeter::from_config_file(o.retarget_config, human_names);
+  if (!rt) return error(rt.status().code(), "pose replay: " + rt.status().message());
+  const std::vector<std::string> names = (*rt)->model().joint_names();
+  rep.robot_joints = names.size();
+  for (const auto& n : names) rep.mapped_joints += robot.joint_index(n) >= 0 ? 1 : 0;
+  if (rep.mapped_joints == 0)
+    return error(Errc::kInvalidArgument, "pose replay: no joint of " + o.retarget_config +
+                                             "'s URDF is in the CAN map " + robot.source);
+
+  auto limits = safety::limits_from_urdf_file((*rt)->config().urdf_path, names);
+  if (!limits) return limits.status();
+  auto params = safety::load_safety_config(o.safety_config, *limits);
+  if (!params) return params.status();
+  params->rate_hz = rep.fps * o.speed;  // one safety update per replayed pose frame
+  safety::SafetyLayer safety;
+  if (auto st = safety.configure(*params); !st)
+    return error(st.code(), "pose replay: " + st.message());
+  if (safety.size() != names.size())
+    return error(Errc::kInvalidArgument, "pose replay: safety joint order does not match the URDF");
+
+  CanSinkOptions so;
+  so.config = robot;
+  if (!o.bus.empty()) so.bus_overrides.emplace_back("", o.bus);
+  so.record_path = o.record_path;
+  CanSink sink(std::move(so));
+  if (auto st = sink.open(); !st) return st;
+
+  std::vector<float> pos(names.size()), vel(names.size());
+  std::vector<double> q(names.size());
+  // Where is the robot? The enable frames sent by open() are answered with the motors' state;
+  // wait briefly for those replies so the limiter starts from the measured pose.
+  std::vector<int> cfg_index(names.size(), -1);
+  for (std::size_t j = 0; j < names.size(); ++j) cfg_index[j] = robot.joint_index(names[j]);
+  for (int i = 0; i < 100; ++i) {
+    sink.poll();
+    bool all = true;
+    for (std::size_t j = 0; j < names.size(); ++j)
+      if (cfg_index[j] >= 0 &&
+          sink.feedback(static_cast<std::size_t>(cfg_index[j])).t_mono_ns.load() == 0)
+        all = false;
+    if (all) break;
+    sleep_until_mono(now_mono_ns() + 2'000'000);
+  }
+  bool started = false;
+  const double dt = 1.0 / (rep.fps * o.speed);
+  double t = 0.0;
+  for (int loop = 0; o.loops <= 0 || loop < o.loops; ++loop) {
+    const std::int64_t start = now_mono_ns();
+    for (std::size_t k = 0; k < n_frames; ++k) {
+      if (o.stop != nullptr && o.stop->load()) break;
+      sleep_until_mono(start + static_cast<std::int64_t>(static_cast<double>(k) * dt * 1e9));
+      auto s = (*rt)->step(human.data() + k * hj * 3);
+      const double* targets = nullptr;
+      if (s) {
+        for (std::size_t j = 0; j < names.size(); ++j) q[j] = s->q[static_cast<Eigen::Index>(j)];
+        targets = q.data();
+        if (!started) {
+          // Start the limiter at the measured motor positions (joints without feedback: at the
+          // first retargeted pose); the layer settles, then limits the move to the targets.
+          std::vector<double> start_q = q;
+          for (std::size_t j = 0; j < names.size(); ++j) {
+            if (cfg_index[j] < 0) continue;
+            const JointFeedback& fb = sink.feedback(static_cast<std::size_t>(cfg_index[j]));
+            if (fb.t_mono_ns.load() != 0) {
+              start_q[j] = fb.position.load();
+              ++rep.joints_from_feedback;
+            }
+          }
+          if (auto st = safety.set_positions(start_q); !st) return st;
+          safety.request_enable();
+          started = true;
+        }
+      } else {
+        ++rep.retarget_failures;  // the layer's watchdog sees a missing frame
+      }
+      t += dt;
+      const auto out = safety.update(targets, names.size(), t);
+      bool changed = false;
+      for (std::size_t j = 0; j < names.size(); ++j) {
+        pos[j] = static_cast<float>(out.positions[j]);
+        vel[j] = static_cast<float>(out.velocities[j]);
+        if (targets != nullptr && std::abs(out.positions[j] - q[j]) > 1e-6) changed = true;
+      }
+      rep.frames_limited += changed ? 1 : 0;
+      OutputFrame f;
+      f.seq = rep.frames;
+      f.t_mono_ns = now_mono_ns();
+      f.t_wall_ns = now_wall_ns();
+      f.flags = out.motors_enabled() ? std::uint32_t{0} : std::uint32_t{kFlagEstop};
+      f.robot_joint_names = names;
+      f.robot_position = pos;
+      f.robot_velocity = vel;
+      sink.send(f);
+      sink.poll();
+      ++rep.frames;
+    }
+    if (o.stop != nullptr && o.stop->load()) break;
+  }
+  rep.can_frames = sink.stats().messages_sent;
+  rep.safety_state = safety::to_string(safety.state());
+  sink.close();
+  return rep;
+}
+
+}  // namespace anim::transports::can

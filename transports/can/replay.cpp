@@ -1,0 +1,315 @@
+#include "transports/can/replay.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "runtime/safety/safety_layer.hpp"
+#include "transports/can/bus.hpp"
+
+namespace anim::transports::can {
+namespace {
+
+void sleep_until_mono(std::int64_t t_ns) {
+  timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};
+  while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+// Per log entry: which bus it goes to and what it is for the robot.
+struct Plan {
+  int bus = -1;    // index into buses, -1 = not replayed
+  int joint = -1;  // robot joint (config index) for MIT commands
+  int cycle = -1;  // command cycle index (safety update), -1 if none
+  bool special = false;
+  MitCommand cmd;  // decoded command (joint targets converted later)
+};
+
+// Which bus of the robot config a log interface belongs to: the only bus, or the one whose name
+// or interface part ("sim:legs?.." -> legs, "socketcan:can0" -> can0) equals the log's iface.
+int config_bus_for_iface(const RobotCanConfig& r, const std::string& iface) {
+  if (r.buses.size() == 1) return 0;
+  for (std::size_t b = 0; b < r.buses.size(); ++b) {
+    std::string_view spec = r.buses[b].second;
+    if (const auto c = spec.find(':'); c != std::string_view::npos) spec = spec.substr(c + 1);
+    spec = spec.substr(0, spec.find('?'));
+    if (r.buses[b].first == iface || spec == iface) return static_cast<int>(b);
+  }
+  return -1;
+}
+
+}  // namespace
+
+double command_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot) {
+  std::vector<std::int64_t> starts;
+  std::vector<bool> seen(robot.joints.size(), false);
+  for (const auto& e : log) {
+    if (e.frame.fd || e.frame.error() || as_special(e.frame)) continue;
+    const int cb = config_bus_for_iface(robot, e.iface);
+    if (cb < 0) continue;
+    const int j = robot.joint_for_command(static_cast<std::size_t>(cb), e.frame.arbitration_id());
+    if (j < 0 || e.frame.len != 8) continue;
+    if (starts.empty() || seen[static_cast<std::size_t>(j)]) {
+      std::fill(seen.begin(), seen.end(), false);
+      starts.push_back(e.t_ns);
+    }
+    seen[static_cast<std::size_t>(j)] = true;
+  }
+  if (starts.size() < 2) return 0.0;
+  std::vector<std::int64_t> d;
+  for (std::size_t i = 1; i < starts.size(); ++i) d.push_back(starts[i] - starts[i - 1]);
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  const std::int64_t med = d[d.size() / 2];
+  return med > 0 ? 1e9 / static_cast<double>(med) : 0.0;
+}
+
+namespace {
+// Raises the calling thread to SCHED_FIFO for the replay if allowed; restores on destruction.
+struct RealtimeScope {
+  bool active = false;
+  int old_policy = SCHED_OTHER;
+  sched_param old_param{};
+  explicit RealtimeScope(bool want) {
+    if (!want) return;
+    if (pthread_getschedparam(pthread_self(), &old_policy, &old_param) != 0) return;
+    sched_param p{};
+    p.sched_priority = 50;
+    active = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
+  }
+  ~RealtimeScope() {
+    if (active) pthread_setschedparam(pthread_self(), old_policy, &old_param);
+  }
+};
+}  // namespace
+
+Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& o) {
+  ReplayReport rep;
+  if (!(o.speed > 0.0)) return error(Errc::kInvalidArgument, "replay: speed must be > 0");
+  if (o.to.empty() && o.map.empty())
+    return error(Errc::kInvalidArgument,
+                 "replay: no destination (give --to BUS or a DST=SRC mapping)");
+  if (!o.raw && (o.robot == nullptr || o.safety == nullptr))
+    return error(Errc::kInvalidArgument,
+                 "replay: robot CAN config and safety layer required (or raw replay explicitly)");
+
+  // Destination buses.
+  std::vector<std::string> specs;
+  auto spec_index = [&](const std::string& s) {
+    auto it = std::find(specs.begin(), specs.end(), s);
+    if (it != specs.end()) return static_cast<int>(it - specs.begin());
+    specs.push_back(s);
+    return static_cast<int>(specs.size() - 1);
+  };
+  std::vector<Plan> plan(log.size());
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const auto& e = log[i];
+    int b = -1;
+    if (o.map.empty()) {
+      b = spec_index(o.to);
+    } else {
+      for (const auto& [dst, src] : o.map)
+        if (src == e.iface) b = spec_index(dst);
+    }
+    plan[i].bus = b;
+  }
+  std::vector<std::unique_ptr<CanBus>> buses;
+  for (const auto& s : specs) {
+    auto b = open_bus(s);
+    if (!b) return error(b.status().code(), "replay: " + b.status().message());
+    buses.push_back(std::move(*b));
+  }
+
+  // Robot interpretation and command cycles.
+  std::vector<std::vector<float>> cycle_targets;  // joint-space positions per cycle
+  std::vector<std::int64_t> cycle_t;
+  std::size_t nj = 0;
+  std::vector<int> safety_to_joint, joint_to_safety;
+  if (!o.raw) {
+    const RobotCanConfig& r = *o.robot;
+    nj = r.joints.size();
+    const auto& sj = o.safety->params().joints;
+    safety_to_joint.assign(sj.size(), -1);
+    joint_to_safety.assign(nj, -1);
+    for (std::size_t k = 0; k < sj.size(); ++k) {
+      const int j = r.joint_index(sj[k].name);
+      safety_to_joint[k] = j;
+      if (j >= 0) joint_to_safety[static_cast<std::size_t>(j)] = static_cast<int>(k);
+    }
+    for (std::size_t j = 0; j < nj; ++j)
+      if (joint_to_safety[j] < 0)
+        return error(Errc::kInvalidArgument, "replay: joint '" + r.joints[j].name + "' of " +
+                                                 r.source + " has no safety limits");
+    std::vector<float> current(nj, NAN);
+    std::vector<bool> seen(nj, false);
+    for (std::size_t i = 0; i < log.size(); ++i) {
+      Plan& p = plan[i];
+      if (p.bus < 0) continue;
+      const CanFrame& f = log[i].frame;
+      const int cb = config_bus_for_iface(r, log[i].iface);
+      const int j = (cb < 0 || f.fd || f.error() || f.rtr())
+                        ? -1
+                        : r.joint_for_command(static_cast<std::size_t>(cb), f.arbitration_id());
+      if (j < 0) {
+        if (!o.pass_other) p.bus = -1;
+        continue;
+      }
+      if (auto s = as_special(f)) {
+        p.special = true;
+        if (*s == MitSpecial::kSetZero) p.bus = -1;  // never re-zero a robot from a file
+        continue;
+      }
+      auto c = decode_command(f, r.joints[static_cast<std::size_t>(j)].ranges);
+      if (!c) {
+        p.bus = -1;
+        continue;
+      }
+      p.joint = j;
+      p.cmd = *c;
+      if (cycle_targets.empty() || seen[static_cast<std::size_t>(j)]) {
+        std::fill(seen.begin(), seen.end(), false);
+        cycle_targets.push_back(current);
+        cycle_t.push_back(log[i].t_ns);
+      }
+      seen[static_cast<std::size_t>(j)] = true;
+      float q = 0;
+      motor_to_joint(r.joints[static_cast<std::size_t>(j)], c->p, 0, 0, &q, nullptr, nullptr);
+      current[static_cast<std::size_t>(j)] = q;
+      cycle_targets.back()[static_cast<std::size_t>(j)] = q;
+      p.cycle = static_cast<int>(cycle_targets.size() - 1);
+    }
+    // Joints not yet commanded in early cycles take their first commanded value.
+    for (std::size_t j = 0; j < nj; ++j) {
+      float first = NAN;
+      for (const auto& ct : cycle_targets)
+        if (std::isfinite(ct[j])) {
+          first = ct[j];
+          break;
+        }
+      for (auto& ct : cycle_targets) {
+        if (std::isfinite(ct[j])) break;
+        ct[j] = std::isfinite(first) ? first : 0.f;
+      }
+    }
+    rep.rate_hz = command_rate_hz(log, r);
+  }
+
+  std::vector<double> safety_targets(o.safety ? o.safety->size() : 0, 0.0);
+  if (!o.raw && !cycle_targets.empty() &&
+      o.safety->state() == anim::safety::SafetyState::kDisabled) {
+    // Start the limiter at the first recorded pose (the pose the recording started from) and
+    // ask for enable; the layer still settles and limits everything that follows.
+    for (std::size_t k = 0; k < safety_targets.size(); ++k) {
+      const int j = safety_to_joint[k];
+      safety_targets[k] = j >= 0 ? cycle_targets.front()[static_cast<std::size_t>(j)] : 0.0;
+    }
+    if (auto st = o.safety->set_positions(safety_targets); !st)
+      return error(st.code(), "replay: safety layer: " + st.message());
+    o.safety->request_enable();
+  }
+  std::vector<float> out_pos(nj, 0.f), out_vel(nj, 0.f);
+  bool motors_enabled = false;
+  double late_sum = 0;
+  std::uint64_t late_n = 0;
+  double t_safety = 0.0;  // seconds on the replay's own clock, strictly increasing across loops
+  const double dt_cycle = rep.rate_hz > 0 ? 1.0 / rep.rate_hz : 0.02;
+  int last_cycle = -1;
+
+  RealtimeScope rt(o.realtime);
+  rep.realtime = rt.active;
+  for (int loop = 0; o.loops <= 0 || loop < o.loops; ++loop) {
+    const std::int64_t start = now_mono_ns();
+    const std::int64_t t0 = log.empty() ? 0 : log.front().t_ns;
+    std::int64_t prev_log_t = t0;
+    std::int64_t sched = start;
+    last_cycle = -1;
+    for (std::size_t i = 0; i < log.size(); ++i) {
+      if (o.stop != nullptr && o.stop->load()) {
+        loop = o.loops;  // leave both loops
+        break;
+      }
+      if (loop == 0) ++rep.frames_in;
+      if (o.ignore_timestamps) {
+        sched = i == 0 ? start : sched + static_cast<std::int64_t>(o.gap_ms * 1e6);
+      } else {
+        // A backwards jump re-syncs (canplayer does the same).
+        std::int64_t d = log[i].t_ns - prev_log_t;
+        if (d < 0) d = 0;
+        sched += static_cast<std::int64_t>(static_cast<double>(d) / o.speed);
+        prev_log_t = log[i].t_ns;
+      }
+      const Plan& p = plan[i];
+      if (p.bus < 0) {
+        ++rep.frames_filtered;
+        continue;
+      }
+      CanFrame f = log[i].frame;
+      if (!o.raw && p.cycle >= 0) {
+        if (p.cycle != last_cycle) {
+          // New robot frame: one safety update per command cycle.
+          last_cycle = p.cycle;
+          const auto& tg = cycle_targets[static_cast<std::size_t>(p.cycle)];
+          for (std::size_t k = 0; k < safety_targets.size(); ++k) {
+            const int j = safety_to_joint[k];
+            safety_targets[k] = j >= 0 ? tg[static_cast<std::size_t>(j)] : NAN;
+          }
+          t_safety += dt_cycle;
+          const auto out = o.safety->update(safety_targets.data(), safety_targets.size(), t_safety);
+          motors_enabled = out.motors_enabled();
+          bool changed = false;
+          for (std::size_t j = 0; j < nj; ++j) {
+            const auto k = static_cast<std::size_t>(joint_to_safety[j]);
+            out_pos[j] = static_cast<float>(out.positions[k]);
+            out_vel[j] = static_cast<float>(out.velocities[k]);
+            if (std::abs(out.positions[k] - safety_targets[k]) > 1e-6) changed = true;
+          }
+          ++rep.cycles;
+          if (changed) ++rep.cycles_limited;
+        }
+        const auto ju = static_cast<std::size_t>(p.joint);
+        const CanJointConfig& jc = o.robot->joints[ju];
+        MitCommand c;
+        if (motors_enabled) {
+          c = joint_to_motor(jc, out_pos[ju], out_vel[ju], 0.f, p.cmd.kp, p.cmd.kd);
+          // Feed-forward torque from the file is kept but bounded by the joint's effort limit.
+          float tff = p.cmd.t_ff;
+          const auto& lim =
+              o.safety->params().joints[static_cast<std::size_t>(joint_to_safety[ju])];
+          if (lim.has_effort_limits) {
+            const auto e = static_cast<float>(lim.max_effort);
+            tff = std::clamp(tff, -e, e);
+          }
+          c.t_ff = tff;
+        } else {
+          c = MitCommand{0.f, 0.f, 0.f, o.robot->damping_kd, 0.f};
+          ++rep.damping_frames;
+        }
+        f = encode_command(jc.can_id, c, jc.ranges).frame;
+      }
+      sleep_until_mono(sched);
+      const std::int64_t now = now_mono_ns();
+      const double late_us = static_cast<double>(now - sched) / 1000.0;
+      rep.max_late_us = std::max(rep.max_late_us, late_us);
+      late_sum += late_us;
+      ++late_n;
+      if (loop == 0) {
+        rep.send_mono_ns.push_back(now);
+        rep.sched_mono_ns.push_back(sched);
+      }
+      if (buses[static_cast<std::size_t>(p.bus)]->send(f) == 1)
+        ++rep.frames_sent;
+      else
+        ++rep.frames_not_sent;
+    }
+    if (o.stop != nullptr && o.stop->load()) break;
+    sleep_until_mono(now_mono_ns() + static_cast<std::int64_t>(o.gap_ms * 1e6));
+  }
+  rep.mean_late_us = late_n ? late_sum / static_cast<double>(late_n) : 0.0;
+  if (o.safety != nullptr) rep.safety_state = anim::safety::to_string(o.safety->state());
+  return rep;
+}
+
+}  // namespace anim::transports::can

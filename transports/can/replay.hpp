@@ -1,0 +1,69 @@
+#pragma once
+// Replays a candump log onto SocketCAN or the simulated bus with the original timing, like
+// can-utils' canplayer (speed factor, loops, interface mapping dst=src, -t/-g).
+//
+// Safety: with a robot CAN config and a configured SafetyLayer (the default in the CLI), MIT
+// command frames are decoded into joint targets, grouped into one robot frame per command cycle
+// (a cycle ends when a joint id repeats), passed through SafetyLayer::update() once per cycle
+// and re-encoded, so a recorded file cannot bypass the limits. While the layer does not enable
+// the motors, damping commands go out instead. Set-zero (FE) frames and frames the robot map
+// does not know (e.g. recorded motor replies) are not replayed unless pass_other is set.
+// raw = true replays bytes unchanged (for non-robot traffic; the CLI demands --raw explicitly).
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "transports/can/can_config.hpp"
+#include "transports/can/candump.hpp"
+
+namespace anim::safety {
+class SafetyLayer;
+}
+
+namespace anim::transports::can {
+
+struct ReplayOptions {
+  std::string to;  // destination bus spec for every frame (unless map is given)
+  // canplayer-style assignments: {destination bus spec, log interface}. When non-empty, only
+  // frames logged on a mapped interface are replayed.
+  std::vector<std::pair<std::string, std::string>> map;
+  double speed = 1.0;              // 2 = twice as fast
+  int loops = 1;                   // <= 0: forever (until stop)
+  bool ignore_timestamps = false;  // canplayer -t: send with a fixed gap instead
+  double gap_ms = 1.0;             // canplayer -g
+  const RobotCanConfig* robot = nullptr;
+  anim::safety::SafetyLayer* safety = nullptr;  // configured; joints matched by name
+  bool raw = false;
+  bool pass_other = false;
+  std::atomic<bool>* stop = nullptr;
+  // Try SCHED_FIFO (priority 50) for the sending thread during the replay; silently falls back
+  // when not permitted (report.realtime says which). Timing on a loaded machine needs it.
+  bool realtime = false;
+};
+
+struct ReplayReport {
+  std::uint64_t frames_in = 0;  // log entries considered (per loop)
+  std::uint64_t frames_sent = 0;
+  std::uint64_t frames_not_sent = 0;  // bus refused (no member / queue full)
+  std::uint64_t frames_filtered = 0;  // not replayed: unknown ids, FE, unmapped interfaces
+  std::uint64_t cycles = 0;           // robot frames passed through the safety layer
+  std::uint64_t cycles_limited = 0;   // cycles where the layer changed a target
+  std::uint64_t damping_frames = 0;   // sent instead of motion while motors were not enabled
+  double max_late_us = 0.0;           // send time minus scheduled time
+  double mean_late_us = 0.0;
+  double rate_hz = 0.0;                     // command cycle rate found in the log
+  std::string safety_state;                 // state at the end
+  bool realtime = false;                    // SCHED_FIFO was obtained
+  std::vector<std::int64_t> send_mono_ns;   // actual send times (first loop), for timing checks
+  std::vector<std::int64_t> sched_mono_ns;  // when those frames were scheduled
+};
+
+Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& opts);
+
+// Command-cycle rate of MIT command frames in the log (median interval), 0 if none.
+double command_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot);
+
+}  // namespace anim::transports::can

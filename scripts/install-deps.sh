@@ -17,6 +17,7 @@ PACKAGES=(
   python3-zmq python3-msgpack python3-numpy
   libgif-dev
   liblo-dev
+  nlohmann-json3-dev
 )
 
 missing=()

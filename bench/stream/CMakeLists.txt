@@ -5,3 +5,5 @@ target_compile_definitions(bench_stream PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_
 add_executable(make_random_bundle make_random_bundle.cpp)
 target_link_libraries(make_random_bundle PRIVATE anim_generate anim_text anim_model anim_skeleton
                       ${TORCH_LIBRARIES} anim_warnings)
+add_executable(bench_window bench_window.cpp)
+target_link_libraries(bench_window PRIVATE anim::engine CLI11::CLI11 anim_warnings)

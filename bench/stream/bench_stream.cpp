@@ -49,6 +49,7 @@ std::string cpu_model() {
 int main(int argc, char** argv) {
   CLI::App app{"bench_stream: real-time figures of the streaming runtime"};
   bool fake = false;
+  double fake_delay = 0.0;
   std::string bundle = std::string(ANIM_SOURCE_DIR) + "/models/default";
   int commands = 100;
   double min_gap = 1.0, max_gap = 5.0, rate = 50.0, tail_s = 3.0;
@@ -61,6 +62,20 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate)->capture_default_str();
   app.add_option("--torch-threads", threads)->capture_default_str();
   app.add_option("--steps", steps, "sampler steps (0: config default)");
+  auto d = engine::default_params();
+  int horizon = d.stream.horizon_frames, context = d.stream.context_frames;
+  int safety = d.stream.safety_frames, ih = d.stream.interrupt_horizon_frames;
+  int isteps = d.stream.interrupt_steps;
+  double guidance = d.model.guidance, iguidance = d.stream.interrupt_guidance;
+  app.add_option("--horizon", horizon, "upcoming frames per normal cycle")->capture_default_str();
+  app.add_option("--context", context, "context frames")->capture_default_str();
+  app.add_option("--safety", safety, "safety_frames")->capture_default_str();
+  app.add_option("--guidance", guidance, "CFG of normal cycles")->capture_default_str();
+  app.add_option("--interrupt-horizon", ih, "0 disables interrupt cycles")->capture_default_str();
+  app.add_option("--interrupt-steps", isteps)->capture_default_str();
+  app.add_option("--interrupt-guidance", iguidance)->capture_default_str();
+  app.add_option("--fake-delay", fake_delay, "fake: ms per window frame at 10 steps")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   auto p = engine::default_params();
@@ -69,6 +84,15 @@ int main(int argc, char** argv) {
   p.model.torch_threads = threads;
   p.publish.rate_hz = rate;
   if (steps > 0) p.stream.steps = steps;
+  p.stream.min_steps = std::min(p.stream.min_steps, p.stream.steps);
+  p.stream.horizon_frames = horizon;
+  p.stream.context_frames = context;
+  p.stream.safety_frames = safety;
+  p.stream.interrupt_horizon_frames = ih;
+  p.stream.interrupt_steps = isteps;
+  p.stream.interrupt_guidance = iguidance;
+  p.model.guidance = guidance;
+  p.model.fake_delay_ms_per_frame = fake_delay;
   p.pub.endpoint = "ipc:///tmp/anim-bench-stream-" + std::to_string(getpid());
   auto rt = engine::Runtime::create(p);
   if (!rt) {
@@ -159,6 +183,11 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(cs.cycles), cs.ema_cycle_ms, cs.max_cycle_ms,
       cs.generation_s > 0 ? cs.generated_frames / R.generator().fps() / cs.generation_s : 0.0,
       static_cast<double>(p.stream.horizon_frames), p.stream.horizon_frames);
+  std::printf(
+      "window: context %d + horizon %d, guidance %.2f, safety %d; interrupt cycles %llu (horizon "
+      "%d, steps %d, guidance %.2f): mean(ema) %.1f ms, max %.1f ms; lead target %d frames\n",
+      context, horizon, guidance, safety, static_cast<unsigned long long>(cs.interrupt_cycles), ih,
+      isteps, iguidance, cs.ema_interrupt_ms, cs.max_interrupt_ms, cs.lead_target_frames);
   std::printf("degraded: %s %s\n", cs.degraded ? "yes" : "no", cs.degradation.c_str());
   std::printf(
       "command latency (receive -> first pose published): n=%zu, missing %zu, p50 %.1f ms, p95 "

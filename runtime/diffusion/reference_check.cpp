@@ -9,12 +9,14 @@
 #include "runtime/core/npy.hpp"
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/eval/jerk.hpp"
-#include "runtime/eval/json.hpp"
+#include "runtime/eval/json_io.hpp"
 #include "runtime/model/flowmdm.hpp"
 
 namespace anim::diffusion {
 
-namespace json = anim::eval::json;
+using eval::find;
+using eval::read_json_file;
+using eval::Json;
 namespace fs = std::filesystem;
 
 namespace {
@@ -38,14 +40,14 @@ Result<torch::Tensor> load_npy(const std::string& path) {
   return torch::from_blob(v.data(), a->shape, torch::kFloat).clone();
 }
 
-double num(const json::Value& v, const char* key, double dflt) {
-  const auto* p = v.find(key);
-  return p && p->is_number() ? p->number() : dflt;
+double num(const Json& v, const char* key, double dflt) {
+  const auto* p = find(v, key);
+  return p && p->is_number() ? p->get<double>() : dflt;
 }
 
-std::string str(const json::Value& v, const char* key) {
-  const auto* p = v.find(key);
-  return p && p->is_string() ? p->str() : std::string();
+std::string str(const Json& v, const char* key) {
+  const auto* p = find(v, key);
+  return p && p->is_string() ? p->get<std::string>() : std::string();
 }
 
 // Compares on frames where frame_mask [B,T] is true when given (frame axis = dim 1 of [B,T,...],
@@ -146,11 +148,10 @@ torch::Tensor trace_get(const model::Trace& tr, const std::string& base) {
 
 class Checker {
  public:
-  Checker(std::string dir, json::Value manifest)
-      : dir_(std::move(dir)), man_(std::move(manifest)) {}
+  Checker(std::string dir, Json manifest) : dir_(std::move(dir)), man_(std::move(manifest)) {}
 
   Status setup() {
-    const json::Value* cfg = man_.find("config");
+    const Json* cfg = find(man_, "config");
     if (!cfg || !cfg->is_object())
       return error(Errc::kParseError, dir_ + "/manifest.json: no config");
     model::FlowMDMConfig c;
@@ -166,18 +167,18 @@ class Checker {
     c.bpe_denoising_step = static_cast<int>(num(*cfg, "bpe_denoising_step_s", 125));
     guidance_ = num(*cfg, "guidance_scale", 2.5);
     if (Status s = c.validate(dir_ + "/manifest.json config"); !s) return s;
-    if (const auto* ffi = cfg->find("ff_inner_dim");
-        ffi && ffi->is_number() && static_cast<int64_t>(ffi->number()) != c.ff_inner())
+    if (const auto* ffi = find(*cfg, "ff_inner_dim");
+        ffi && ffi->is_number() && static_cast<int64_t>(ffi->get<double>()) != c.ff_inner())
       return error(Errc::kUnsupported, dir_ + ": ff_inner_dim does not follow round(ff_size/d)*d");
     cfg_ = c;
     model_ = model::FlowMDM(c);
     model_->eval();
     if (Status s = model::load_reference_npy_params(model_, dir_ + "/params"); !s) return s;
-    if (const auto* tols = man_.find("tolerances")) {
-      if (const auto* mt = tols->find("model_tensors"))
+    if (const auto* tols = find(man_, "tolerances")) {
+      if (const auto* mt = find(*tols, "model_tensors"))
         tol_ = {num(*mt, "atol", 1e-5), num(*mt, "rtol", 1e-4)};
-      if (const auto* dt = tols->find("diffusion")) diff_rtol_ = num(*dt, "rtol", 1e-12);
-      if (const auto* me = tols->find("metrics"))
+      if (const auto* dt = find(*tols, "diffusion")) diff_rtol_ = num(*dt, "rtol", 1e-12);
+      if (const auto* me = find(*tols, "metrics"))
         metric_tol_ = {num(*me, "atol", 1e-6), num(*me, "rtol", 1e-5)};
     }
     return Status::ok();
@@ -196,8 +197,8 @@ class Checker {
   }
 
   void check_buffers() {
-    const auto* b = man_.find("buffers");
-    const auto* rows = b ? b->find("timestep_pe_rows") : nullptr;
+    const auto* b = find(man_, "buffers");
+    const auto* rows = b ? find(*b, "timestep_pe_rows") : nullptr;
     if (!rows) return;
     auto want = load_npy(dir_ + "/" + str(*rows, "file"));
     auto idx = load_npy(dir_ + "/" + str(*rows, "index_file"));
@@ -210,8 +211,8 @@ class Checker {
   }
 
   void check_diffusion() {
-    const auto* d = man_.find("diffusion");
-    const auto* files = d ? d->find("files") : nullptr;
+    const auto* d = find(man_, "diffusion");
+    const auto* files = d ? find(*d, "files") : nullptr;
     if (!files) return;
     const auto s = Schedule::cosine(1000);
     const std::map<std::string, const std::vector<double>*> arrays = {
@@ -224,7 +225,7 @@ class Checker {
         {"posterior_mean_coef2", &s.posterior_mean_coef2},
         {"sqrt_alphas_cumprod", &s.sqrt_alphas_cumprod},
         {"sqrt_one_minus_alphas_cumprod", &s.sqrt_one_minus_alphas_cumprod}};
-    for (const auto& [name, spec] : files->members()) {
+    for (const auto& [name, spec] : files->items()) {
       auto it = arrays.find(name);
       if (it == arrays.end()) {
         fail("diffusion", name, "unknown schedule array");
@@ -242,11 +243,11 @@ class Checker {
   }
 
   void check_metrics() {
-    const auto* m = man_.find("metrics");
-    const auto* files = m ? m->find("files") : nullptr;
+    const auto* m = find(man_, "metrics");
+    const auto* files = m ? find(*m, "files") : nullptr;
     if (!files) return;
     auto file = [&](const std::string& key) -> Result<torch::Tensor> {
-      const auto* f = files->find(key);
+      const auto* f = find(*files, key);
       if (!f) return error(Errc::kNotFound, "metrics: no file entry '" + key + "'");
       return load_npy(dir_ + "/" + str(*f, "file"));
     };
@@ -299,7 +300,7 @@ class Checker {
       items_.push_back(compare("metrics", "AUJ", to_t({r->auj}), *auj, Tol{0.0, metric_tol_.rtol}));
   }
 
-  void check_case(const json::Value& cs) {
+  void check_case(const Json& cs) {
     const std::string name = str(cs, "name");
     try {
       run_case(cs, name);
@@ -311,10 +312,10 @@ class Checker {
   }
 
  private:
-  void run_case(const json::Value& cs, const std::string& name) {
+  void run_case(const Json& cs, const std::string& name) {
     std::map<std::string, torch::Tensor> in;
-    if (const auto* ins = cs.find("inputs")) {
-      for (const auto& [k, spec] : ins->members()) {
+    if (const auto* ins = find(cs, "inputs")) {
+      for (const auto& [k, spec] : ins->items()) {
         auto t = load_npy(dir_ + "/" + str(spec, "file"));
         if (!t) return fail(name, k, t.message());
         in[k] = *t;
@@ -331,14 +332,14 @@ class Checker {
     if (in.count("mask")) c.mask = in["mask"].to(torch::kBool);
 
     std::vector<int64_t> ts;
-    if (const auto* tv = cs.find("timesteps"))
-      for (const auto& v : tv->items()) ts.push_back(static_cast<int64_t>(v.number()));
-    const auto* sv = cs.find("bpe_denoising_step_s");
+    if (const auto* tv = find(cs, "timesteps"))
+      for (const auto& v : *tv) ts.push_back(static_cast<int64_t>(v.get<double>()));
+    const auto* sv = find(cs, "bpe_denoising_step_s");
     const bool case_uncond = [&] {
-      const auto* u = cs.find("uncond");
-      return u && u->kind() == json::Value::Kind::kBool && u->boolean();
+      const auto* u = find(cs, "uncond");
+      return u && u->is_boolean() && u->get<bool>();
     }();
-    const auto* elem_modes = cs.find("element_modes");
+    const auto* elem_modes = find(cs, "element_modes");
 
     // Per-element (training path) case: one forward with per-element t and mode.
     torch::Tensor frame_mask;
@@ -346,7 +347,7 @@ class Checker {
       if (static_cast<int64_t>(ts.size()) != B || static_cast<int64_t>(elem_modes->size()) != B)
         return fail(name, "(case)", "element_modes/timesteps must have B entries");
       std::vector<float> w;
-      for (const auto& m : elem_modes->items()) w.push_back(m.str() == "RPE" ? 1.f : 0.f);
+      for (const auto& m : *elem_modes) w.push_back(m.get<std::string>() == "RPE" ? 1.f : 0.f);
       auto tt = torch::tensor(ts, torch::kLong);
       auto ww = torch::tensor(w, torch::kFloat);
       model::Trace tr;
@@ -363,8 +364,8 @@ class Checker {
     }
 
     std::map<std::string, torch::Tensor> outs_by_name;
-    if (const auto* outs = cs.find("outputs"))
-      for (const auto& [k, spec] : outs->members())
+    if (const auto* outs = find(cs, "outputs"))
+      for (const auto& [k, spec] : outs->items())
         if (auto t = load_npy(dir_ + "/" + str(spec, "file"))) outs_by_name[k] = *t;
 
     for_each_tensor(cs, name, [&](const std::string& key, const torch::Tensor& want) {
@@ -379,11 +380,11 @@ class Checker {
       else
         return fail(name, key, "ambiguous timestep");
       int s = cfg_.bpe_denoising_step;
-      if (sv && sv->is_number()) s = static_cast<int>(sv->number());
+      if (sv && sv->is_number()) s = static_cast<int>(sv->get<double>());
       if (sv && sv->is_object()) {
-        const auto* e = sv->find(k.tag);
+        const auto* e = find(*sv, k.tag);
         if (!e) return fail(name, key, "no bpe_denoising_step_s for tag '" + k.tag + "'");
-        s = static_cast<int>(e->number());
+        s = static_cast<int>(e->get<double>());
       }
       const bool rpe = !model::bpe_use_ape(t, s);
       if (!k.tag.empty() && (k.tag == "rpe") != rpe) {
@@ -417,11 +418,11 @@ class Checker {
   }
 
   template <typename Fn>
-  void for_each_tensor(const json::Value& cs, const std::string& name, Fn fn) {
+  void for_each_tensor(const Json& cs, const std::string& name, Fn fn) {
     for (const char* group : {"outputs", "intermediates"}) {
-      const auto* g = cs.find(group);
+      const auto* g = find(cs, group);
       if (!g) continue;
-      for (const auto& [k, spec] : g->members()) {
+      for (const auto& [k, spec] : g->items()) {
         auto want = load_npy(dir_ + "/" + str(spec, "file"));
         if (!want) {
           fail(name, k, want.message());
@@ -433,7 +434,7 @@ class Checker {
   }
 
   std::string dir_;
-  json::Value man_;
+  Json man_;
   model::FlowMDMConfig cfg_;
   model::FlowMDM model_{nullptr};
   double guidance_ = 2.5;
@@ -446,7 +447,7 @@ class Checker {
 }  // namespace
 
 Result<model::FlowMDM> load_fixture_model(const std::string& dir) {
-  auto man = json::parse_file(dir + "/manifest.json");
+  auto man = read_json_file(dir + "/manifest.json");
   if (!man) return man.status();
   try {
     Checker ck(dir, *man);
@@ -458,22 +459,22 @@ Result<model::FlowMDM> load_fixture_model(const std::string& dir) {
 }
 
 Result<double> fixture_guidance(const std::string& dir) {
-  auto man = json::parse_file(dir + "/manifest.json");
+  auto man = read_json_file(dir + "/manifest.json");
   if (!man) return man.status();
-  const auto* cfg = man->find("config");
+  const auto* cfg = find(*man, "config");
   if (!cfg) return error(Errc::kParseError, dir + "/manifest.json: no config");
   return num(*cfg, "guidance_scale", 2.5);
 }
 
 Result<std::vector<CheckItem>> run_reference_checks(const std::string& dir) {
-  auto man = json::parse_file(dir + "/manifest.json");
+  auto man = read_json_file(dir + "/manifest.json");
   if (!man) return man.status();
   try {
     Checker ck(dir, *man);
     if (Status s = ck.setup(); !s) return s;
     ck.check_buffers();
-    if (const auto* cases = man->find("cases"))
-      for (const auto& cs : cases->items()) ck.check_case(cs);
+    if (const auto* cases = find(*man, "cases"))
+      for (const auto& cs : *cases) ck.check_case(cs);
     ck.check_diffusion();
     ck.check_metrics();
     return ck.items();

@@ -82,7 +82,8 @@ class Reader {
       if (!t) {
         std::ostringstream m;
         m << path_ << ":" << tv.source().begin.line << ": top-level key \"" << tk.str()
-          << "\" is not a [table]; expected [model], [stream], [publish], [zmq], [robot], [safety], [can], [vmc]";
+          << "\" is not a [table]; expected [model], [stream], [publish], [zmq], [robot], "
+             "[safety], [can], [vmc]";
         err_ = error(Errc::kInvalidArgument, m.str());
         return;
       }
@@ -151,6 +152,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("stream", "queue_after_open_s", s.queue_after_open_s);
   r.get("stream", "max_segment_s", s.max_segment_s);
   r.get("stream", "max_text_chars", s.max_text_chars);
+  r.get("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames);
+  r.get("stream", "interrupt_steps", s.interrupt_steps);
+  r.get("stream", "interrupt_guidance", s.interrupt_guidance);
   r.range("stream", "context_frames", s.context_frames, 0, 300);
   r.range("stream", "horizon_frames", s.horizon_frames, 8, 600);
   r.range("stream", "safety_frames", s.safety_frames, 1, 120);
@@ -159,6 +163,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.range("stream", "steps", s.steps, 1, 1000);
   r.range("stream", "min_steps", s.min_steps, 1, s.steps);
   r.range("stream", "max_text_chars", s.max_text_chars, 1, 4096);
+  r.range("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames, 0, 600);
+  r.range("stream", "interrupt_steps", s.interrupt_steps, 1, 1000);
+  r.range("stream", "interrupt_guidance", s.interrupt_guidance, -1.0, 20.0);
   auto& pb = p.publish;
   r.get("publish", "rate_hz", pb.rate_hz);
   r.get("publish", "soft_frames", pb.soft_frames);

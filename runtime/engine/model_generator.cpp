@@ -17,6 +17,9 @@ namespace {
 
 constexpr int64_t kMaxApePosition = 250;  // ~8 s at 30 fps
 
+// Thrown from the sampler's progress hook to abandon a cancelled window; caught in generate().
+struct Cancelled {};
+
 class ModelGenerator final : public stream::WindowGenerator {
  public:
   ModelGenerator(std::shared_ptr<generate::Bundle> b, const ModelParams& p)
@@ -85,11 +88,16 @@ class ModelGenerator final : public stream::WindowGenerator {
       }
       diffusion::SampleOptions o;
       o.steps = req.steps;
-      o.guidance = p_.guidance;
+      o.guidance = req.guidance >= 0 ? req.guidance : p_.guidance;
       o.pe_mode =
           req.pe_mode == stream::PeMode::kBpe ? diffusion::PeMode::kBpe : diffusion::PeMode::kRpe;
       o.bpe_denoising_step = p_.bpe_denoising_step;
       o.seed = req.seed;
+      // A newer command made this window obsolete: stop between steps (see Cancelled below).
+      if (req.cancel)
+        o.progress = [c = req.cancel](int, int) {
+          if (c->load()) throw Cancelled{};
+        };
       diffusion::Inpainting inp;
       const diffusion::Inpainting* inp_ptr = nullptr;
       if (C > 0) {
@@ -114,6 +122,8 @@ class ModelGenerator final : public stream::WindowGenerator {
       if (!pos) return pos.status();
       out.joints = std::move(*pos);
       return Status::ok();
+    } catch (const Cancelled&) {
+      return error(Errc::kUnavailable, "model: window cancelled");
     } catch (const c10::Error& e) {
       return error(Errc::kInternal, std::string("model: ") + e.what_without_backtrace());
     } catch (const std::exception& e) {

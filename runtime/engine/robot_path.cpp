@@ -51,7 +51,8 @@ std::vector<avatar::BoneSpec> bones_for(const skeleton::Skeleton& sk) {
     if (sk.index_of(b.joint) < 0) continue;
     if (!b.parent.empty() && !kept.count(b.parent)) continue;
     if (!b.child.empty() && sk.index_of(b.child) < 0) b.child.clear();
-    if (sk.index_of(b.left_from) < 0 || sk.index_of(b.left_to) < 0) b.left_from.clear(), b.left_to.clear();
+    if (sk.index_of(b.left_from) < 0 || sk.index_of(b.left_to) < 0)
+      b.left_from.clear(), b.left_to.clear();
     kept.insert(b.name);
     out.push_back(std::move(b));
   }
@@ -89,7 +90,9 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     if (p.estop == "gpio") sp->gpio.enabled = true;
     const bool gpio = sp->gpio.enabled;
     if (p.estop != "gpio" && gpio)
-      return error(Errc::kInvalidArgument, p.safety + ": [safety.gpio] enabled = true needs [safety] estop = \"gpio\" in the daemon config");
+      return error(Errc::kInvalidArgument, p.safety +
+                                               ": [safety.gpio] enabled = true needs [safety] "
+                                               "estop = \"gpio\" in the daemon config");
     if (Status st = m.safety.configure(*sp); !st)
       return error(st.code(), "[safety] " + p.safety + ": " + st.message());
     if (m.safety.size() != m.names.size())
@@ -184,7 +187,8 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   if (!m.rt) return;
   const size_t n = m.names.size();
   const double* targets = nullptr;
-  if (all_finite(o.human_joints) && static_cast<int>(o.human_joint_count()) == m.rt->num_human_joints()) {
+  if (all_finite(o.human_joints) &&
+      static_cast<int>(o.human_joint_count()) == m.rt->num_human_joints()) {
     try {
       auto s = m.rt->step(o.human_joints.data());
       bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
@@ -228,8 +232,8 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   o.robot_velocity = m.vel;
   const bool on = out.motors_enabled();
   if (!on) o.flags |= transports::kFlagEstop;
-  if (out.flags & (safety::flags::kLimiting | safety::flags::kTargetClamped |
-                   safety::flags::kNonFiniteTarget))
+  if (out.flags &
+      (safety::flags::kLimiting | safety::flags::kTargetClamped | safety::flags::kNonFiniteTarget))
     o.flags |= transports::kFlagLimited;
   motors_enabled_ = on;
   m.frames.fetch_add(1, std::memory_order_relaxed);
@@ -277,7 +281,8 @@ mpk::Value RobotPath::meta_value() const {
   for (const auto& s : m.names) a.emplace_back(s);
   r.emplace_back("joint_names", mpk::Value(std::move(a)));
   r.emplace_back("units", mpk::Value("rad, rad/s (m, m/s for prismatic joints)"));
-  r.emplace_back("root_frame", mpk::Value("robot world: right-handed, +z up, +x forward (REP-103)"));
+  r.emplace_back("root_frame",
+                 mpk::Value("robot world: right-handed, +z up, +x forward (REP-103)"));
   return mpk::Value(std::move(r));
 }
 
@@ -287,8 +292,9 @@ mpk::Value RobotPath::status_value() const {
   r.emplace_back("robot", mpk::Value(m.robot_name));
   r.emplace_back("retarget_config", mpk::Value(m.retarget_path));
   r.emplace_back("safety_config", mpk::Value(m.safety_path));
-  r.emplace_back("safety_state", mpk::Value(std::string(safety::to_string(
-                                     static_cast<safety::SafetyState>(m.state.load())))));
+  r.emplace_back(
+      "safety_state",
+      mpk::Value(std::string(safety::to_string(static_cast<safety::SafetyState>(m.state.load())))));
   r.emplace_back("fault_reason", mpk::Value(std::string(safety::to_string(
                                      static_cast<safety::FaultReason>(m.reason.load())))));
   r.emplace_back("motors_enabled", mpk::Value(motors_enabled_.load()));

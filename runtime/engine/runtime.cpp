@@ -225,7 +225,8 @@ mpk::Value Runtime::meta_value() const {
   topics.emplace_back("frame", mpk::Value(p_.topics.frame));
   topics.emplace_back("meta", mpk::Value(p_.topics.meta));
   topics.emplace_back("status", mpk::Value(p_.topics.status));
-  if (robot_ && robot_->has_robot()) topics.emplace_back("joints", mpk::Value(p_.robot.topic_joints));
+  if (robot_ && robot_->has_robot())
+    topics.emplace_back("joints", mpk::Value(p_.robot.topic_joints));
   m.emplace_back("topics", mpk::Value(std::move(topics)));
   if (robot_ && robot_->has_robot()) m.emplace_back("robot", robot_->meta_value());
   m.emplace_back("model", mpk::Value(gen_->describe()));
@@ -267,6 +268,12 @@ mpk::Value Runtime::status_value() const {
   g.emplace_back("last_cycle_ms", mpk::Value(cs.last_cycle_ms));
   g.emplace_back("ema_cycle_ms", mpk::Value(cs.ema_cycle_ms));
   g.emplace_back("max_cycle_ms", mpk::Value(cs.max_cycle_ms));
+  g.emplace_back("last_mode", mpk::Value(cs.last_mode));
+  g.emplace_back("last_window_frames", mpk::Value(cs.last_window_frames));
+  g.emplace_back("last_steps", mpk::Value(cs.last_steps));
+  g.emplace_back("interrupt_cycles", mpk::Value(cs.interrupt_cycles));
+  g.emplace_back("ema_interrupt_ms", mpk::Value(cs.ema_interrupt_ms));
+  g.emplace_back("max_interrupt_ms", mpk::Value(cs.max_interrupt_ms));
   g.emplace_back("steps", mpk::Value(cs.steps));
   g.emplace_back("lead_target_frames", mpk::Value(cs.lead_target_frames));
   g.emplace_back(
@@ -413,6 +420,13 @@ Result<std::string> Runtime::reload(const RuntimeParams& np) {
   differs(np.publish.rate_hz != p_.publish.rate_hz, "[publish] rate_hz");
   differs(np.model.bundle != p_.model.bundle || np.model.fake != p_.model.fake,
           "[model] bundle/fake");
+  const auto& a = np.robot;
+  const auto& b = p_.robot;
+  differs(a.retarget != b.retarget || a.urdf != b.urdf || a.safety != b.safety ||
+              a.estop != b.estop || a.can != b.can || a.can_robot != b.can_robot ||
+              a.can_bus != b.can_bus || a.can_record != b.can_record || a.vmc != b.vmc ||
+              a.vmc_host != b.vmc_host || a.vmc_port != b.vmc_port,
+          "[robot]/[safety]/[can]/[vmc]");
   if (auto u = gen_->understand(np.stream.idle_text); !u)
     return error(Errc::kInvalidArgument, "reload refused: [stream] idle_text: " + u.message());
   core_->update_params(np.stream);

@@ -9,7 +9,7 @@
 
 #include "runtime/core/npy.hpp"
 #include "runtime/data/dataset.hpp"
-#include "runtime/eval/json.hpp"
+#include "runtime/eval/json_io.hpp"
 
 namespace anim::eval {
 
@@ -79,38 +79,38 @@ int Evaluator::style_index(const std::string& name) const {
 }
 
 namespace {
-json::Value config_json(const EvaluatorConfig& c) {
-  auto v = json::Value::object();
-  v.set("format", "anim-evaluator-v1");
-  v.set("feature_dim", c.feature_dim);
-  v.set("conv_channels", c.conv_channels);
-  v.set("gru_hidden", c.gru_hidden);
-  v.set("embed_dim", c.embed_dim);
-  v.set("dataset_layout", c.dataset_layout);
-  auto a = json::Value::array();
-  for (const auto& s : c.contents) a.push(s);
-  v.set("contents", a);
-  auto b = json::Value::array();
-  for (const auto& s : c.styles) b.push(s);
-  v.set("styles", b);
+Json config_json(const EvaluatorConfig& c) {
+  auto v = Json::object();
+  v["format"] = "anim-evaluator-v1";
+  v["feature_dim"] = c.feature_dim;
+  v["conv_channels"] = c.conv_channels;
+  v["gru_hidden"] = c.gru_hidden;
+  v["embed_dim"] = c.embed_dim;
+  v["dataset_layout"] = c.dataset_layout;
+  auto a = Json::array();
+  for (const auto& s : c.contents) a.push_back(s);
+  v["contents"] = a;
+  auto b = Json::array();
+  for (const auto& s : c.styles) b.push_back(s);
+  v["styles"] = b;
   return v;
 }
-Result<int> get_int(const json::Value& v, const std::string& key, const std::string& src) {
-  const auto* x = v.find(key);
-  if (!x || !x->is_number() || x->number() < 1 || x->number() > 100000) {
+Result<int> get_int(const Json& v, const std::string& key, const std::string& src) {
+  const auto* x = find(v, key);
+  if (!x || !x->is_number() || x->get<double>() < 1 || x->get<double>() > 100000) {
     return error(Errc::kParseError, src + ": key '" + key + "' missing or not a positive integer");
   }
-  return static_cast<int>(x->number());
+  return static_cast<int>(x->get<double>());
 }
-Result<std::vector<std::string>> get_strings(const json::Value& v, const std::string& key,
+Result<std::vector<std::string>> get_strings(const Json& v, const std::string& key,
                                              const std::string& src) {
-  const auto* x = v.find(key);
+  const auto* x = find(v, key);
   if (!x || !x->is_array() || x->size() == 0)
     return error(Errc::kParseError, src + ": key '" + key + "' missing or empty");
   std::vector<std::string> out;
-  for (const auto& s : x->items()) {
+  for (const auto& s : *x) {
     if (!s.is_string()) return error(Errc::kParseError, src + ": '" + key + "' must hold strings");
-    out.push_back(s.str());
+    out.push_back(s.get<std::string>());
   }
   return out;
 }
@@ -119,7 +119,7 @@ Result<std::vector<std::string>> get_strings(const json::Value& v, const std::st
 Status Evaluator::save(const std::string& dir) const {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (auto st = json::write_file(dir + "/evaluator.json", config_json(impl_->cfg)); !st) return st;
+  if (auto st = write_json_file(dir + "/evaluator.json", config_json(impl_->cfg)); !st) return st;
   const std::vector<int64_t> shp{static_cast<int64_t>(impl_->cfg.mean.size())};
   if (auto st = npy::write(dir + "/mean.npy", shp, impl_->cfg.mean); !st) return st;
   if (auto st = npy::write(dir + "/std.npy", shp, impl_->cfg.std); !st) return st;
@@ -135,10 +135,10 @@ Status Evaluator::save(const std::string& dir) const {
 
 Result<Evaluator> Evaluator::load(const std::string& dir) {
   const std::string cfg_path = dir + "/evaluator.json";
-  auto v = json::parse_file(cfg_path);
+  auto v = read_json_file(cfg_path);
   if (!v) return v.status();
-  const auto* fmt = v->find("format");
-  if (!fmt || !fmt->is_string() || fmt->str() != "anim-evaluator-v1") {
+  const auto* fmt = find(*v, "format");
+  if (!fmt || !fmt->is_string() || fmt->get<std::string>() != "anim-evaluator-v1") {
     return error(Errc::kParseError, cfg_path + ": format must be \"anim-evaluator-v1\"");
   }
   EvaluatorConfig c;
@@ -155,7 +155,8 @@ Result<Evaluator> Evaluator::load(const std::string& dir) {
   if (!ss) return ss.status();
   c.contents = *cs;
   c.styles = *ss;
-  if (const auto* l = v->find("dataset_layout"); l && l->is_string()) c.dataset_layout = l->str();
+  if (const auto* l = find(*v, "dataset_layout"); l && l->is_string())
+    c.dataset_layout = l->get<std::string>();
   for (auto [name, dst] : {std::pair{"mean.npy", &c.mean}, std::pair{"std.npy", &c.std}}) {
     auto a = npy::read(dir + "/" + name);
     if (!a) return a.status();

@@ -105,7 +105,7 @@ std::string fmt_ci(const MeanCi& m) {
 
 }  // namespace
 
-Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log) {
+Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log) {
   const auto t_start = std::chrono::steady_clock::now();
   auto proto = load_protocol(o.protocol_path);
   if (!proto) return proto.status();
@@ -159,14 +159,14 @@ Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::
   log << "eval: reference sets: " << ref_seg.n << " real test clips, " << ref_tr.n
       << " real 30-frame crops\n";
 
-  auto report = json::Value::object();
-  report.set("protocol", proto->version);
-  report.set("model", o.model_dir);
-  report.set("quick", o.quick);
-  report.set("reps", o.reps);
-  report.set("j_avg", j_avg);
-  report.set("transition_len", tr_len);
-  auto rows = json::Value::array();
+  auto report = Json::object();
+  report["protocol"] = proto->version;
+  report["model"] = o.model_dir;
+  report["quick"] = o.quick;
+  report["reps"] = o.reps;
+  report["j_avg"] = j_avg;
+  report["transition_len"] = tr_len;
+  auto rows = Json::array();
   std::vector<render::Series> curves;
   std::map<std::string, std::vector<double>> curve_by_variant;
   std::map<std::string, int> curve_n;
@@ -347,31 +347,31 @@ Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::
         log << "eval: " << scenario << " " << row_name << " rep " << rep + 1 << "/" << o.reps
             << " done\n";
       }
-      auto row = json::Value::object();
-      row.set("scenario", scenario);
-      row.set("row", row_name);
-      row.set("variant", variant);
-      row.set("steps", steps);
-      row.set("seconds", acc.seconds);
+      auto row = Json::object();
+      row["scenario"] = scenario;
+      row["row"] = row_name;
+      row["variant"] = variant;
+      row["steps"] = steps;
+      row["seconds"] = acc.seconds;
       std::string cells[8];
       for (int m = 0; m < 8; ++m) {
         const auto it = acc.values.find(kMetrics[m]);
         const MeanCi ci = it == acc.values.end() ? MeanCi{} : mean_ci(it->second);
         cells[m] = fmt_ci(ci);
-        auto mv = json::Value::object();
-        mv.set("mean", ci.mean);
-        mv.set("ci95", ci.ci95);
-        mv.set("n", ci.n);
-        row.set(kMetrics[m], mv);
+        auto mv = Json::object();
+        mv["mean"] = ci.mean;
+        mv["ci95"] = ci.ci95;
+        mv["n"] = ci.n;
+        row[kMetrics[m]] = mv;
       }
       std::vector<double> mean_curve(acc.curve_sum.size());
-      auto cj = json::Value::array();
+      auto cj = Json::array();
       for (size_t k = 0; k < acc.curve_sum.size(); ++k) {
         mean_curve[k] = acc.curve_sum[k] / std::max(1, acc.curves);
-        cj.push(mean_curve[k]);
+        cj.push_back(mean_curve[k]);
       }
-      row.set("jerk_curve", cj);
-      rows.push(row);
+      row["jerk_curve"] = cj;
+      rows.push_back(row);
       auto& cv = curve_by_variant[row_name];
       if (cv.empty()) cv.assign(mean_curve.size(), 0.0);
       if (cv.size() == mean_curve.size()) {
@@ -385,10 +385,10 @@ Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::
       out << line << std::flush;
     }
   }
-  report.set("rows", rows);
+  report["rows"] = rows;
   const double total =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  report.set("seconds_total", total);
+  report["seconds_total"] = total;
   out << "\n(accuracy = evaluator recognition of generated segments; FID/diversity on the "
          "evaluator embedding;"
          " PJ/AUJ in m/frame^3, j_avg "
@@ -409,10 +409,10 @@ Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::
     auto img = render::line_plot(curves, po);
     if (!img) return img.status();
     if (auto st = render::write_png(o.plot_out, *img); !st) return st;
-    report.set("plot", o.plot_out);
+    report["plot"] = o.plot_out;
   }
   if (!o.json_out.empty()) {
-    if (auto st = json::write_file(o.json_out, report); !st) return st;
+    if (auto st = write_json_file(o.json_out, report); !st) return st;
   }
   return report;
 }

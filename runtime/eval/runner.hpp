@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "runtime/core/status.hpp"
-#include "runtime/eval/json.hpp"
+#include "runtime/eval/json_io.hpp"
 
 namespace anim::eval {
 
@@ -33,6 +33,6 @@ struct RunOptions {
 void apply_quick(RunOptions& o);
 
 // Runs everything, prints the table to `out`, progress to `log`; returns the report JSON.
-Result<json::Value> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log);
+Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log);
 
 }  // namespace anim::eval

@@ -215,9 +215,17 @@ class FakeGenerator final : public WindowGenerator {
       write_features(st, &out.features[static_cast<size_t>(i) * kF]);
     }
     decode(out.features, T, out.joints);
-    if (p_.delay_ms_per_frame > 0)
-      std::this_thread::sleep_for(std::chrono::microseconds(
-          static_cast<int64_t>(1000.0 * p_.delay_ms_per_frame * T * req.steps / 10.0)));
+    if (p_.delay_ms_per_frame > 0) {
+      // Sleeps in slices like a sampler's steps, so a cancel is seen as a real model would.
+      const auto until = std::chrono::steady_clock::now() +
+                         std::chrono::microseconds(static_cast<int64_t>(
+                             1000.0 * p_.delay_ms_per_frame * T * req.steps / 10.0));
+      while (std::chrono::steady_clock::now() < until) {
+        if (req.cancel && req.cancel->load()) return error(Errc::kUnavailable, "cancelled");
+        std::this_thread::sleep_until(
+            std::min(until, std::chrono::steady_clock::now() + std::chrono::milliseconds(2)));
+      }
+    }
     return Status::ok();
   }
 

@@ -93,12 +93,18 @@ CommandOutcome StreamCore::submit(const Command& c) {
   std::lock_guard<std::mutex> lk(mu_);
   pending_.push_back(cmd);
   pending_ids_.push_back(id);
+  // A normal cycle in flight would delay the interrupt by its remaining time and then commit
+  // frames of the old plan: abandon it (it has committed nothing yet).
+  if (cycle_running_ && !interrupt_running_ && interrupt_pending()) cancel_ = true;
   o.ok = true;
   o.segment_id = id;
   const double playhead = buf_.playhead.load();
   // The command takes effect at the commit boundary of the next cycle: the current end when the
-  // generator is idle, roughly one commit horizon later when a cycle is already running.
-  FrameIndex start = buf_.end() + (cycle_running_ ? lead_target_ : 0);
+  // generator is idle, roughly one commit horizon later when a cycle must finish first.
+  // (A running normal cycle is cancelled by an interrupt, so only an interrupt cycle in flight
+  // moves the boundary.)
+  const bool waits = cycle_running_ && (interrupt_running_ || !interrupt_pending());
+  FrameIndex start = buf_.end() + (waits ? lead_target_ : 0);
   if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && !stats_.upcoming.empty()) {
     const Segment& tail = stats_.upcoming.back();
     if (tail.end)
@@ -151,6 +157,21 @@ void StreamCore::apply_pending(FrameIndex commit) {
   stats_.commands_applied += cmds.size();
 }
 
+bool StreamCore::interrupt_pending() const {
+  if (p_.interrupt_horizon_frames <= 0) return false;
+  for (const auto& c : pending_)
+    if (c.op == Command::Op::kStop || c.mode == SayMode::kNow) return true;
+  return false;
+}
+
+void StreamCore::record_interrupt(double ms) {
+  auto& s = stats_;
+  ++s.interrupt_cycles;
+  s.last_interrupt_ms = ms;
+  s.ema_interrupt_ms = s.ema_interrupt_ms == 0 ? ms : 0.8 * s.ema_interrupt_ms + 0.2 * ms;
+  s.max_interrupt_ms = std::max(s.max_interrupt_ms, ms);
+}
+
 void StreamCore::degrade(double ms) {
   auto& s = stats_;
   s.last_cycle_ms = ms;
@@ -182,12 +203,17 @@ void StreamCore::degrade(double ms) {
 bool StreamCore::cycle(bool force) {
   if (!force && !due()) return false;
   StreamParams p;
-  int steps;
+  int steps, lead;
+  bool interrupt;
   {
     std::lock_guard<std::mutex> lk(mu_);
     cycle_running_ = true;
     p = p_;
     steps = steps_;
+    lead = lead_target_;
+    interrupt = interrupt_pending();
+    interrupt_running_ = interrupt;
+    cancel_ = false;
   }
   const FrameIndex C = buf_.end();
   apply_pending(C);
@@ -195,7 +221,14 @@ bool StreamCore::cycle(bool force) {
   const int J = sk.joint_count(), F = gen_.feature_dim();
   const int ctx =
       static_cast<int>(std::min<size_t>(static_cast<size_t>(p.context_frames), feat_hist_.size()));
-  const int H = p.horizon_frames, T = ctx + H;
+  // An interrupt cycle samples only what must be committed before the next normal cycle can
+  // finish: its cost is what the new segment waits for.
+  const int H =
+      interrupt ? std::clamp(std::max(p.interrupt_horizon_frames, lead + p.min_commit_frames + 1),
+                             p.min_commit_frames + 1, p.horizon_frames)
+                : p.horizon_frames;
+  const int T = ctx + H;
+  if (interrupt) steps = std::max(1, std::min(steps, p.interrupt_steps));
   const FrameIndex W0 = C - ctx;
 
   WindowRequest req;
@@ -203,6 +236,8 @@ bool StreamCore::cycle(bool force) {
   req.total_frames = T;
   req.steps = steps;
   req.seed = p.seed + stats_.cycles;
+  if (interrupt) req.guidance = p.interrupt_guidance;
+  req.cancel = interrupt ? nullptr : &cancel_;
   const auto segs = timeline_.covering(W0, W0 + T);
   req.frame_segment.assign(static_cast<size_t>(T), 0);
   for (size_t s = 0; s < segs.size(); ++s) {
@@ -229,6 +264,13 @@ bool StreamCore::cycle(bool force) {
   if (st.is_ok() && (res.features.size() != static_cast<size_t>(T) * F ||
                      res.joints.size() != static_cast<size_t>(T) * J * 3))
     st = error(Errc::kInternal, "generator returned a window of the wrong size");
+  if (!st.is_ok() && cancel_.load()) {
+    // Nothing was committed; the pending command runs as an interrupt cycle right away.
+    std::lock_guard<std::mutex> lk(mu_);
+    ++stats_.cancelled_cycles;
+    cycle_running_ = false;
+    return true;
+  }
   if (!st.is_ok()) {
     std::lock_guard<std::mutex> lk(mu_);
     ++stats_.generator_errors;
@@ -265,11 +307,6 @@ bool StreamCore::cycle(bool force) {
                                        "r_shoulder", "rightarm"});
 
   const double playhead = buf_.playhead.load();
-  int lead;
-  {
-    std::lock_guard<std::mutex> lk(mu_);
-    lead = lead_target_;
-  }
   const FrameIndex need = static_cast<FrameIndex>(std::ceil(playhead)) + lead;
   const FrameIndex commit_to = std::clamp(need, C + p.min_commit_frames, C + H);
 
@@ -309,6 +346,7 @@ bool StreamCore::cycle(bool force) {
     r.total_frames = T;
     r.pe_mode = req.pe_mode;
     r.steps = steps;
+    r.interrupt = interrupt;
     r.global_joints = global;
     observer_(r);
   }
@@ -319,7 +357,15 @@ bool StreamCore::cycle(bool force) {
   stats_.generation_s += ms / 1000.0;
   stats_.last_align_rms_m = rms;
   stats_.committed_end = commit_to;
-  degrade(ms);
+  stats_.last_mode = interrupt ? "interrupt" : "normal";
+  stats_.last_window_frames = T;
+  stats_.last_steps = steps;
+  // The commit horizon and degradation follow the normal cycles: those are what the lead must
+  // cover; interrupt cycles are shorter by construction and only measured.
+  if (interrupt)
+    record_interrupt(ms);
+  else
+    degrade(ms);
   const FrameIndex now_f = static_cast<FrameIndex>(playhead);
   stats_.upcoming.clear();
   for (const auto& s : timeline_.segments()) {

@@ -4,6 +4,7 @@
 // generator, places the result in the global frame and commits the frames the publisher will
 // need before the next cycle can finish. Everything before end() of the CommittedBuffer is
 // final. Single-threaded logic: GeneratorWorker drives cycle(); submit() is thread-safe.
+#include <atomic>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -22,12 +23,20 @@ namespace anim::stream {
 struct StreamParams {
   int context_frames = 30;    // committed frames given to the model as known context
   int horizon_frames = 60;    // upcoming frames re-sampled per cycle
-  int safety_frames = 6;      // committed lead kept on top of the measured cycle time
+  int safety_frames = 4;      // committed lead kept on top of the measured cycle time
+                              // (> publisher soft_frames, which slows the playhead below it)
   int min_commit_frames = 2;  // a cycle commits at least this many frames
   int max_lead_frames = 50;   // degradation cap of the commit horizon
   int steps = 10;             // sampler steps at full quality
   int min_steps = 3;          // degradation floor
   bool use_bpe = true;        // BPE (APE first steps) when a segment starts in the window
+  // Interrupt cycle: a pending `say now`/`stop` runs at once with a small window so the new
+  // segment's first frames are committed quickly; later normal cycles re-sample the rest.
+  // 0 disables it (every cycle uses horizon_frames/steps). The horizon is raised to what the
+  // commit horizon needs, so the following normal cycle never starves the publisher.
+  int interrupt_horizon_frames = 15;
+  int interrupt_steps = 4;          // capped by the current (possibly degraded) steps
+  double interrupt_guidance = 1.0;  // 1 = conditional only (one forward per step); <0 = model's
   uint64_t seed = 1;
   std::string idle_text = "respond";
   double queue_after_open_s = 3.0;  // an open segment plays this long before a queued one
@@ -60,7 +69,12 @@ struct StreamStats {
   uint64_t commands_applied = 0;
   uint64_t generator_errors = 0;
   std::string last_error;
-  double last_cycle_ms = 0, ema_cycle_ms = 0, max_cycle_ms = 0;
+  double last_cycle_ms = 0, ema_cycle_ms = 0, max_cycle_ms = 0;  // normal cycles
+  uint64_t interrupt_cycles = 0;
+  uint64_t cancelled_cycles = 0;  // normal cycles abandoned because a `say now` arrived
+  double last_interrupt_ms = 0, ema_interrupt_ms = 0, max_interrupt_ms = 0;
+  std::string last_mode;  // "normal" or "interrupt": which kind of cycle ran last
+  int last_window_frames = 0, last_steps = 0;
   double generated_frames = 0, generation_s = 0;  // real-time factor = frames/fps/seconds
   int steps = 0;
   int lead_target_frames = 0;
@@ -83,6 +97,7 @@ struct CycleRecord {
   int total_frames = 0;
   PeMode pe_mode = PeMode::kRpe;
   int steps = 0;
+  bool interrupt = false;  // short interrupt cycle (see StreamParams::interrupt_horizon_frames)
   std::vector<float> global_joints;  // [total * J * 3] after placement
 };
 
@@ -105,6 +120,8 @@ class StreamCore {
  private:
   void apply_pending(FrameIndex commit);
   void degrade(double cycle_ms);
+  void record_interrupt(double cycle_ms);
+  bool interrupt_pending() const;  // caller holds mu_
 
   StreamParams p_;
   WindowGenerator& gen_;
@@ -121,6 +138,8 @@ class StreamCore {
   uint64_t reserved_ids_ = 0;  // ids handed out by submit() before apply
   StreamStats stats_;
   bool cycle_running_ = false;
+  bool interrupt_running_ = false;
+  std::atomic<bool> cancel_{false};  // the running normal cycle's result is obsolete
   std::function<void(const CycleRecord&)> observer_;
 };
 

@@ -3,6 +3,7 @@
 // upcoming frames with per-frame text conditions) it returns features and joint positions of
 // the whole window. The real implementation wraps the FlowMDM bundle (runtime/engine); tests
 // use FakeWindowGenerator. Called from the generator thread only (non-RT, may be slow).
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -36,6 +37,10 @@ struct WindowRequest {
   std::vector<int> frame_segment;       // [total] index into segments per frame
   PeMode pe_mode = PeMode::kRpe;        // kBpe when a segment starts inside the upcoming part
   int steps = 10;                       // sampler steps (degradation lowers it)
+  double guidance = -1.0;               // CFG scale for this window; < 0: the generator's default
+  // Set by the stream when the result is no longer wanted (a `say now` arrived): generators
+  // should stop at the next sampler step and return an error; the window is then discarded.
+  const std::atomic<bool>* cancel = nullptr;
   uint64_t seed = 0;
 };
 

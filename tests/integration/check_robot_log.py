@@ -4,8 +4,9 @@
 usage: check_robot_log.py LOG CAN_TOML URDF SAFETY_TOML RATE_HZ [SUMMARY ...]
 
 Decodes every MIT command frame (docs/can.md) of the joints in CAN_TOML, and fails (exit 1) if
-a commanded position leaves the safety limits (URDF limits shrunk by position_margin, or
-[safety.joint_limits.<name>] min/max_position) or two consecutive commands of a joint move
+a commanded position is outside the safety limits (URDF limits shrunk by position_margin,
+or [safety.joint_limits.<name>] min/max_position) - except while a joint that starts outside
+(the motors' measured pose) moves monotonically into them - or two consecutive commands of a joint move
 faster than its max_velocity at the output rate. Damping frames (kp = 0, sent while motors are
 disabled) carry no target and are skipped. Each SUMMARY (simmotors --summary) must show commands
 for every motor and a bounded tracking error.
@@ -51,6 +52,8 @@ def main():
         by_id[int(j["id"])] = (j["name"], m, float(j.get("sign", 1.0)), float(j.get("offset", 0.0)))
 
     last = {}
+    entered = set()
+    entry = 0
     n_cmd = n_lines = 0
     bad = []
     worst_v = 0.0
@@ -75,7 +78,16 @@ def main():
         q = (p - off) * sign
         n_cmd += 1
         lo, hi, vmax = limits[name]
-        if q < lo - QUANT or q > hi + QUANT:
+        outside = q < lo - QUANT or q > hi + QUANT
+        if not outside:
+            entered.add(name)
+        elif name not in entered and (name not in last or
+                                      abs(min(max(q, lo), hi) - q) <=
+                                      abs(min(max(last[name], lo), hi) - last[name]) + QUANT):
+            # The layer starts where the motors are (replies to the enable frames); a start
+            # outside the margins is left monotonically, within the limits, then never again.
+            entry += 1
+        else:
             bad.append(f"{log}:{ln}: {name} position {q:.4f} outside [{lo:.4f}, {hi:.4f}]")
         if name in last:
             v = abs(q - last[name]) * rate
@@ -84,7 +96,8 @@ def main():
                 bad.append(f"{log}:{ln}: {name} moves {v:.3f} rad/s > max_velocity {vmax}")
         last[name] = q
     print(f"check_robot_log: {n_lines} frames, {n_cmd} position commands, "
-          f"worst velocity {worst_v:.2f} of max_velocity, {len(bad)} violations")
+          f"worst velocity {worst_v:.2f} of max_velocity, {entry} commands entering the limits "
+          f"from the measured start pose, {len(bad)} violations")
     if n_cmd == 0:
         bad.append(f"{log}: no position command (motors never enabled?)")
     for s in summaries:

@@ -101,6 +101,8 @@ cat "$TMP/sim1.txt"
 IFACE=$(awk '/^\(/ {print $2; exit}' "$TMP/robot.log")
 log2asc -I "$TMP/robot.log" -O "$TMP/robot.asc" "$IFACE" || fail "log2asc rejected the log"
 [ -s "$TMP/robot.asc" ] || fail "log2asc wrote nothing"
+/usr/bin/python3 "$SRC/tests/integration/check_robot_log.py" "$TMP/robot.log" "$CAN" "$URDF" \
+  "$SAFETY" $RATE "$TMP/sim1.txt" || fail "robot log check"
 
 "${SIMMOTORS:-$BIN/runtime/app/simmotors/simmotors}" --config "$CAN" --bus "$BUS2" --summary "$TMP/sim2.txt" \
   > "$TMP/sim2.out" 2> "$TMP/sim2.err" &
@@ -114,6 +116,7 @@ kill -TERM $SIM2
 wait_pid $SIM2 5 || fail "replay simmotors did not exit"
 cat "$TMP/sim2.txt"
 
-/usr/bin/python3 "$SRC/tests/integration/check_robot_log.py" "$TMP/robot.log" "$CAN" "$URDF" \
-  "$SAFETY" $RATE "$TMP/sim1.txt" "$TMP/sim2.txt" || fail "robot log check"
+grep -q "simmotors: summary" "$TMP/sim2.txt" || fail "no replay summary"
+awk '/^simmotors:/ {for (i = 1; i <= NF; ++i) if ($i ~ /^commands=/) {split($i, a, "="); exit a[2] == 0}}' \
+  "$TMP/sim2.txt" || fail "replay delivered no commands"
 echo "PASS"

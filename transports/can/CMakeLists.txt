@@ -15,4 +15,4 @@ target_link_libraries(anim_can_replay PUBLIC anim::can anim::safety PRIVATE anim
 add_library(anim_can_pose_replay STATIC pose_replay.cpp)
 add_library(anim::can_pose_replay ALIAS anim_can_pose_replay)
 target_link_libraries(anim_can_pose_replay PUBLIC anim::can anim::safety anim::retarget_robot
-                      PRIVATE anim_warnings)
+                      PRIVATE nlohmann_json::nlohmann_json anim_warnings)

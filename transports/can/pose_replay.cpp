@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <sstream>
+#include <nlohmann/json.hpp>
 
 #include "retarget/robot/retargeter.hpp"
 #include "runtime/core/npy.hpp"
@@ -16,34 +16,29 @@
 namespace anim::transports::can {
 namespace {
 
-// The sidecar is written by our own encoder (mpk::to_json); only two keys are needed, so a
-// small scanner is enough: "fps": <number> and "joint_names": ["a", "b", ...].
+// The sidecar is written by motionctl record (mpk::to_json); only "fps" and "joint_names" are
+// needed here.
 Status read_sidecar(const std::string& path, double* fps, std::vector<std::string>* names) {
   std::ifstream in(path);
   if (!in) return error(Errc::kNotFound, "pose replay: cannot open '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string s = ss.str();
-  const auto f = s.find("\"fps\"");
-  if (f == std::string::npos) return error(Errc::kParseError, path + ": no \"fps\" key");
-  const auto colon = s.find(':', f);
-  *fps = std::strtod(s.c_str() + colon + 1, nullptr);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    return error(Errc::kParseError, path + ": " + e.what());
+  }
+  if (!j.is_object()) return error(Errc::kParseError, path + ": top level must be an object");
+  const auto f = j.find("fps");
+  if (f == j.end()) return error(Errc::kParseError, path + ": no \"fps\" key");
+  *fps = f->is_number() ? f->get<double>() : 0.0;
   if (!(*fps > 0.0 && *fps < 10000.0)) return error(Errc::kParseError, path + ": bad \"fps\"");
-  const auto jn = s.find("\"joint_names\"");
-  if (jn == std::string::npos)
+  const auto jn = j.find("joint_names");
+  if (jn == j.end())
     return error(Errc::kParseError, path + ": no \"joint_names\" (record with a meta message)");
-  auto p = s.find('[', jn);
-  const auto end = s.find(']', p);
-  if (p == std::string::npos || end == std::string::npos)
-    return error(Errc::kParseError, path + ": \"joint_names\" is not an array");
-  while (true) {
-    const auto q1 = s.find('"', p + 1);
-    if (q1 == std::string::npos || q1 > end) break;
-    const auto q2 = s.find('"', q1 + 1);
-    if (q2 == std::string::npos || q2 > end)
-      return error(Errc::kParseError, path + ": unterminated name");
-    names->push_back(s.substr(q1 + 1, q2 - q1 - 1));
-    p = q2;
+  if (!jn->is_array()) return error(Errc::kParseError, path + ": \"joint_names\" is not an array");
+  for (const auto& n : *jn) {
+    if (!n.is_string()) return error(Errc::kParseError, path + ": joint names must be strings");
+    names->push_back(n.get<std::string>());
   }
   if (names->empty()) return error(Errc::kParseError, path + ": empty \"joint_names\"");
   return Status::ok();

@@ -12,12 +12,14 @@
 #include "runtime/eval/cli_util.hpp"
 #include "runtime/eval/evaluator.hpp"
 #include "runtime/eval/jerk.hpp"
-#include "runtime/eval/json.hpp"
+#include "runtime/eval/json_io.hpp"
 #include "runtime/eval/protocol.hpp"
 #include "runtime/eval/real_stats.hpp"
 #include "runtime/eval/runner.hpp"
 
 namespace {
+
+using anim::eval::find;
 
 [[noreturn]] void fail(const std::string& cmd, const std::string& msg) {
   std::cerr << "motion " << cmd << ": " << msg << "\n";
@@ -104,35 +106,36 @@ void run_stream(const std::string& file, int window, std::string j_avg) {
   if (json_path.size() > 4 && json_path.substr(json_path.size() - 4) == ".npy") {
     json_path = json_path.substr(0, json_path.size() - 4) + ".json";
   }
-  auto v = anim::eval::json::parse_file(json_path);
+  auto v = anim::eval::read_json_file(json_path);
   if (!v) fail(cmd, v.message());
-  const auto* fmt = v->find("format");
-  if (!fmt || !fmt->is_string() || fmt->str() != "flowmotion.stream_record") {
+  const auto* fmt = find(*v, "format");
+  if (!fmt || !fmt->is_string() || fmt->get<std::string>() != "flowmotion.stream_record") {
     fail(cmd, json_path + ": 'format' must be \"flowmotion.stream_record\"");
   }
   JerkArgs a;
   a.window = window;
   a.j_avg = std::move(j_avg);
-  const auto* npy = v->find("npy");
+  const auto* npy = find(*v, "npy");
   if (!npy || !npy->is_string()) fail(cmd, json_path + ": key 'npy' missing");
-  a.joints = (std::filesystem::path(json_path).parent_path() / npy->str()).string();
-  if (const auto* f = v->find("fps"); f && f->is_number() && f->number() > 0) a.fps = f->number();
+  a.joints = (std::filesystem::path(json_path).parent_path() / npy->get<std::string>()).string();
+  if (const auto* f = find(*v, "fps"); f && f->is_number() && f->get<double>() > 0)
+    a.fps = f->get<double>();
   std::string b;
-  if (const auto* segs = v->find("segments"); segs && segs->is_array()) {
-    for (const auto& sg : segs->items()) {
-      const auto* st = sg.find("start");
+  if (const auto* segs = find(*v, "segments"); segs && segs->is_array()) {
+    for (const auto& sg : *segs) {
+      const auto* st = find(sg, "start");
       if (!st || !st->is_number()) fail(cmd, json_path + ": every segment needs a numeric 'start'");
-      const auto tau = static_cast<long long>(st->number());
+      const auto tau = static_cast<long long>(st->get<double>());
       // Boundaries whose window does not fit in the recording are skipped, not errors: a
       // recording may start or stop mid-transition.
       if (tau - window / 2 < 0) continue;
-      if (const auto* fr = v->find("frames");
-          fr && fr->is_number() && tau + (window - window / 2) > fr->number())
+      if (const auto* fr = find(*v, "frames");
+          fr && fr->is_number() && tau + (window - window / 2) > fr->get<double>())
         continue;
       b += (b.empty() ? "" : ",") + std::to_string(tau);
     }
   }
-  if (const auto* ff = v->find("filled_frames"); ff && ff->is_array() && ff->size() > 0) {
+  if (const auto* ff = find(*v, "filled_frames"); ff && ff->is_array() && ff->size() > 0) {
     std::printf("# warning: %zu frames were interpolated by the recorder (dropped messages)\n",
                 ff->size());
   }
@@ -171,21 +174,21 @@ void run_train(const DatasetArgs& a) {
               r->content_acc_test_crop30, r->style_acc_test_crop30);
   std::printf("real train clips: %lld  content acc %.4f  style acc %.4f\n",
               static_cast<long long>(r->train_clips), r->content_acc_train, r->style_acc_train);
-  auto v = anim::eval::json::Value::object();
-  v.set("test_clips", static_cast<int64_t>(r->test_clips));
-  v.set("content_acc_test", r->content_acc_test);
-  v.set("style_acc_test", r->style_acc_test);
-  v.set("content_acc_test_crop30", r->content_acc_test_crop30);
-  v.set("style_acc_test_crop30", r->style_acc_test_crop30);
-  v.set("train_clips", static_cast<int64_t>(r->train_clips));
-  v.set("content_acc_train", r->content_acc_train);
-  v.set("style_acc_train", r->style_acc_train);
-  v.set("chance_content", r->chance_content);
-  v.set("chance_style", r->chance_style);
-  v.set("train_seconds", r->seconds);
-  v.set("steps", o.steps);
-  v.set("seed", static_cast<double>(o.seed));
-  if (auto st = anim::eval::json::write_file(a.out + "/evaluator_metrics.json", v); !st)
+  auto v = anim::eval::Json::object();
+  v["test_clips"] = static_cast<int64_t>(r->test_clips);
+  v["content_acc_test"] = r->content_acc_test;
+  v["style_acc_test"] = r->style_acc_test;
+  v["content_acc_test_crop30"] = r->content_acc_test_crop30;
+  v["style_acc_test_crop30"] = r->style_acc_test_crop30;
+  v["train_clips"] = static_cast<int64_t>(r->train_clips);
+  v["content_acc_train"] = r->content_acc_train;
+  v["style_acc_train"] = r->style_acc_train;
+  v["chance_content"] = r->chance_content;
+  v["chance_style"] = r->chance_style;
+  v["train_seconds"] = r->seconds;
+  v["steps"] = o.steps;
+  v["seed"] = o.seed;
+  if (auto st = anim::eval::write_json_file(a.out + "/evaluator_metrics.json", v); !st)
     fail(cmd, st.message());
 }
 

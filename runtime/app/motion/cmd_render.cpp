@@ -7,11 +7,13 @@
 #include "runtime/core/npy.hpp"
 #include "runtime/eval/cli_util.hpp"
 #include "runtime/eval/jerk.hpp"
-#include "runtime/eval/json.hpp"
+#include "runtime/eval/json_io.hpp"
 #include "runtime/render/png.hpp"
 #include "runtime/render/sheet.hpp"
 
 namespace {
+
+using anim::eval::find;
 
 struct RenderArgs {
   std::string joints, out, gif, boundaries, captions, parents, robot, robot_edges, title;
@@ -42,23 +44,22 @@ anim::render::Skeleton3 load_positions(const std::string& path) {
 // A JSON list of parent indices ([-1,0,1,...]), a list of [a,b] edges, or {"parents": [...]} /
 // {"edges": [[a,b],...]}.
 void load_topology(const std::string& path, anim::render::Skeleton3& s) {
-  auto v = anim::eval::json::parse_file(path);
+  auto v = anim::eval::read_json_file(path);
   if (!v) fail(v.message());
-  const anim::eval::json::Value* list = &*v;
+  const anim::eval::Json* list = &*v;
   if (v->is_object()) {
-    list = v->find("edges");
-    if (!list) list = v->find("parents");
+    list = find(*v, "edges");
+    if (!list) list = find(*v, "parents");
     if (!list) fail(path + ": object needs a 'parents' or 'edges' key");
   }
   if (!list->is_array()) fail(path + ": expected a JSON array");
   for (size_t i = 0; i < list->size(); ++i) {
-    const auto& x = list->items()[i];
+    const auto& x = list->at(i);
     if (x.is_number()) {
-      s.parents.push_back(static_cast<int>(x.number()));
-    } else if (x.is_array() && x.size() == 2 && x.items()[0].is_number() &&
-               x.items()[1].is_number()) {
-      s.edges.emplace_back(static_cast<int>(x.items()[0].number()),
-                           static_cast<int>(x.items()[1].number()));
+      s.parents.push_back(static_cast<int>(x.get<double>()));
+    } else if (x.is_array() && x.size() == 2 && x.at(0).is_number() && x.at(1).is_number()) {
+      s.edges.emplace_back(static_cast<int>(x.at(0).get<double>()),
+                           static_cast<int>(x.at(1).get<double>()));
     } else {
       fail(path + ": item " + std::to_string(i) + " must be a parent index or an [a,b] edge");
     }

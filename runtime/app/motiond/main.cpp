@@ -147,6 +147,8 @@ int main(int argc, char** argv) {
   if (runtime.generator().is_fake())
     log(kWarn, "running the FAKE generator (synthetic motion, not the model)");
   log(kInfo, "model: " + runtime.generator().describe());
+  if (runtime.params().robot.enabled())
+    log(kInfo, "robot path: " + runtime.status_line());  // says MOTORS BLOCKED when it must
   log(kInfo,
       "commands on " + (*server)->endpoint() + ", pose stream on " + runtime.stream_endpoint());
   anim::motiond::notify("READY=1\nSTATUS=streaming: " + runtime.status_line());

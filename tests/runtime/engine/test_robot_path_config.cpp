@@ -72,11 +72,10 @@ TEST(RobotPath, GpioFailureBlocksMotorsButRuns) {
   rp.safety = kSrc + "/config/safety/default.toml";
   rp.estop = "gpio";
   stream::SkeletonInfo sk;
-  sk.joint_names = {"Hips",       "Spine",      "Chest",      "Neck",       "Head",
-                    "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",     "Shoulder_R",
-                    "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L", "LowerLeg_L",
-                    "Foot_L",     "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",
-                    "Toes_R"};
+  sk.joint_names = {
+      "Hips",       "Spine",  "Chest",      "Neck",       "Head",       "Shoulder_L", "UpperArm_L",
+      "LowerArm_L", "Hand_L", "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L",
+      "LowerLeg_L", "Foot_L", "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",     "Toes_R"};
   sk.parents.assign(sk.joint_names.size(), 0);
   sk.parents[0] = -1;
   auto r = engine::RobotPath::create(rp, sk, 50.0);

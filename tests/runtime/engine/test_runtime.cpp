@@ -178,3 +178,16 @@ TEST(Config, ShippedConfigParsesAndErrorsNameTheLine) {
   ASSERT_FALSE(syntax);
   EXPECT_NE(syntax.message().find("w.toml:1"), std::string::npos) << syntax.message();
 }
+
+TEST(Config, InterruptCycleKeys) {
+  auto p = engine::parse_config(
+      "[stream]\ninterrupt_horizon_frames = 20\ninterrupt_steps = 2\ninterrupt_guidance = 1.0\n",
+      "i.toml");
+  ASSERT_TRUE(p) << p.message();
+  EXPECT_EQ(p->stream.interrupt_horizon_frames, 20);
+  EXPECT_EQ(p->stream.interrupt_steps, 2);
+  EXPECT_DOUBLE_EQ(p->stream.interrupt_guidance, 1.0);
+  auto bad = engine::parse_config("[stream]\n\ninterrupt_steps = 0\n", "j.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.message().find("interrupt_steps"), std::string::npos) << bad.message();
+}

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <random>
 
-#include "runtime/eval/json.hpp"
+#include "runtime/eval/json_io.hpp"
 #include "runtime/eval/stats.hpp"
 
 using namespace anim::eval;
@@ -64,25 +64,40 @@ TEST(Stats, MeanCi) {
 }
 
 TEST(Json, RoundTripAndErrors) {
-  auto v = json::Value::object();
-  v.set("a", 1);
-  v.set("b", "x\"y\n");
-  auto arr = json::Value::array();
-  arr.push(1.5);
-  arr.push(nullptr);
-  arr.push(true);
-  v.set("c", arr);
-  auto back = json::parse(v.dump(), "mem");
+  Json v = Json::object();
+  v["a"] = 1;
+  v["b"] = "x\"y\n";
+  v["c"] = Json::array({1.5, nullptr, true});
+  auto back = parse_json(v.dump(), "mem");
   ASSERT_TRUE(back.ok()) << back.message();
   EXPECT_EQ(back->dump(), v.dump());
-  EXPECT_EQ(back->find("b")->str(), "x\"y\n");
-  EXPECT_DOUBLE_EQ(back->find("c")->items()[0].number(), 1.5);
-  auto bad = json::parse("{\n  \"a\": [1, 2,\n}", "f.json");
+  EXPECT_EQ(find(*back, "b")->get<std::string>(), "x\"y\n");
+  EXPECT_DOUBLE_EQ(find(*back, "c")->at(0).get<double>(), 1.5);
+  EXPECT_EQ(find(*back, "missing"), nullptr);
+  auto bad = parse_json("{\n  \"a\": [1, 2,\n}", "f.json");
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.message().find("f.json:3:"), std::string::npos) << bad.message();
-  EXPECT_FALSE(json::parse("[1] x", "t").ok());
-  EXPECT_FALSE(json::parse("\"abc", "t").ok());
-  EXPECT_FALSE(json::parse(std::string(200, '['), "t").ok());  // nesting bound
+  EXPECT_FALSE(parse_json("[1] x", "t").ok());
+  EXPECT_FALSE(parse_json("\"abc", "t").ok());
+  EXPECT_FALSE(parse_json(std::string(200, '['), "t").ok());
+  // Well-formed but deeper than the bound.
+  auto deep = parse_json(std::string(100, '[') + std::string(100, ']'), "d.json");
+  ASSERT_FALSE(deep.ok());
+  EXPECT_NE(deep.message().find("d.json"), std::string::npos) << deep.message();
+}
+
+TEST(Json, FilesNameThePath) {
+  const std::string p = std::string(ANIM_BINARY_DIR) + "/test_tmp_json_io.json";
+  Json v = Json::object();
+  v["z"] = 1;
+  v["a"] = 2;  // insertion order must survive writing
+  ASSERT_TRUE(write_json_file(p, v).is_ok());
+  auto r = read_json_file(p);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->dump(), "{\"z\":1,\"a\":2}");
+  auto missing = read_json_file(p + ".nope");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.message().find(".nope"), std::string::npos);
 }
 
 }  // namespace

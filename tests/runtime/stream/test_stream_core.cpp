@@ -2,8 +2,11 @@
 // simulated clock (cycles run synchronously between publisher ticks).
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <map>
+#include <thread>
 
 #include "runtime/stream/fake_generator.hpp"
 #include "runtime/stream/publisher.hpp"
@@ -220,4 +223,166 @@ TEST(Publisher, PosesPassThroughCommittedFramesAndSettle) {
   h.run_ticks(5);
   EXPECT_EQ(h.poses.back().frame, f);
   EXPECT_TRUE(h.poses.back().holding);
+}
+
+namespace {
+
+// First model frame of segment `id` as handed to the publisher (-1 when none).
+FrameIndex first_frame_of(const Harness& h, uint64_t id) {
+  for (const auto& [f, s] : h.published_seg)
+    if (s == id) return f;
+  return -1;
+}
+
+}  // namespace
+
+TEST(StreamCore, SayNowRunsAShortInterruptCycleAtTheCommitBoundary) {
+  StreamParams sp;
+  sp.interrupt_horizon_frames = 12;
+  sp.interrupt_steps = 3;
+  Harness h(sp);
+  h.run_ticks(80);
+  const size_t before = h.cycles.size();
+  const FrameIndex end_before = h.buf.end();
+  const auto out = h.core->submit({Command::Op::kSay, "run", std::nullopt, SayMode::kNow});
+  ASSERT_TRUE(out.ok);
+  h.run_ticks(1);
+  ASSERT_GT(h.cycles.size(), before);
+  const CycleRecord& r = h.cycles[before];
+  EXPECT_TRUE(r.interrupt);
+  EXPECT_EQ(r.commit_start, end_before);
+  EXPECT_EQ(r.steps, 3);
+  EXPECT_LT(r.total_frames - r.context_frames, sp.horizon_frames);
+  EXPECT_GE(r.total_frames - r.context_frames, 12);
+  EXPECT_EQ(h.core->stats().last_mode, "interrupt");
+  EXPECT_EQ(h.core->stats().interrupt_cycles, 1u);
+  h.run_ticks(150);
+  // The new segment starts exactly at the boundary that was committed when the command came.
+  EXPECT_EQ(first_frame_of(h, out.segment_id), end_before);
+  // Later cycles are normal again and use the full horizon.
+  ASSERT_GT(h.cycles.size(), before + 2);
+  EXPECT_FALSE(h.cycles.back().interrupt);
+  EXPECT_EQ(h.cycles.back().total_frames - h.cycles.back().context_frames, sp.horizon_frames);
+  EXPECT_EQ(h.core->stats().last_mode, "normal");
+}
+
+TEST(StreamCore, InterruptDisabledKeepsFullCycles) {
+  StreamParams sp;
+  sp.interrupt_horizon_frames = 0;
+  Harness h(sp);
+  h.run_ticks(60);
+  ASSERT_TRUE(h.core->submit({Command::Op::kSay, "wave", std::nullopt, SayMode::kNow}).ok);
+  h.run_ticks(60);
+  for (const auto& c : h.cycles) {
+    EXPECT_FALSE(c.interrupt);
+    EXPECT_EQ(c.total_frames - c.context_frames, sp.horizon_frames);
+  }
+  EXPECT_EQ(h.core->stats().interrupt_cycles, 0u);
+}
+
+TEST(StreamCore, QueuedCommandDoesNotInterrupt) {
+  Harness h;
+  h.run_ticks(60);
+  const size_t before = h.cycles.size();
+  ASSERT_TRUE(h.core->submit({Command::Op::kSay, "wave", 2.0, SayMode::kQueue}).ok);
+  h.run_ticks(1);
+  ASSERT_GT(h.cycles.size(), before);
+  EXPECT_FALSE(h.cycles[before].interrupt);
+}
+
+// Many interrupts in a row with a short lead: committed frames still never change, every
+// new segment starts where the committed frames ended when it was applied (latency = the
+// committed lead, no more), and the publisher never has to slow down.
+TEST(StreamCore, RapidInterruptsKeepCommittedFramesAndNeverStarve) {
+  StreamParams sp;
+  sp.safety_frames = 4;
+  Harness h(sp);
+  h.run_ticks(60);
+  const char* texts[] = {"walk forward", "wave", "run", "turn left"};
+  std::vector<std::pair<uint64_t, FrameIndex>> sent;
+  for (int i = 0; i < 12; ++i) {
+    const FrameIndex end_before = h.buf.end();
+    const auto o = h.core->submit({Command::Op::kSay, texts[i % 4], std::nullopt, SayMode::kNow});
+    ASSERT_TRUE(o.ok);
+    sent.emplace_back(o.segment_id, end_before);
+    h.run_ticks(25 + 7 * (i % 3));
+  }
+  h.run_ticks(60);
+  const int J3 = h.gen->skeleton().joint_count() * 3;
+  size_t interrupts = 0;
+  for (const auto& r : h.cycles) {
+    interrupts += r.interrupt ? 1 : 0;
+    for (FrameIndex f = r.commit_start; f < r.commit_end; ++f) {
+      auto it = h.published.find(f);
+      if (it == h.published.end()) continue;
+      const size_t w = static_cast<size_t>(f - r.window_start);
+      for (int k = 0; k < J3; ++k)
+        ASSERT_EQ(it->second[k], r.global_joints[w * J3 + k]) << "frame " << f;
+    }
+  }
+  EXPECT_EQ(interrupts, sent.size());
+  for (const auto& [id, end_before] : sent) EXPECT_EQ(first_frame_of(h, id), end_before);
+  for (const auto& p : h.poses) ASSERT_FALSE(p.holding) << "publisher slowed at frame " << p.frame;
+}
+
+namespace {
+
+// Wraps the fake; its first normal (cancellable) window blocks until cancelled, so the test
+// can submit a command exactly while a normal cycle is in flight, without timing.
+class BlockingGenerator final : public WindowGenerator {
+ public:
+  std::unique_ptr<WindowGenerator> inner = make_fake_generator();
+  std::atomic<bool> block{false}, entered{false}, saw_cancel{false};
+  int feature_dim() const override { return inner->feature_dim(); }
+  double fps() const override { return inner->fps(); }
+  const SkeletonInfo& skeleton() const override { return inner->skeleton(); }
+  std::string describe() const override { return "blocking fake"; }
+  bool is_fake() const override { return true; }
+  anim::Result<Understanding> understand(const std::string& t) override {
+    return inner->understand(t);
+  }
+  std::vector<std::string> known_actions() const override { return inner->known_actions(); }
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    if (block && req.cancel) {
+      entered = true;
+      for (int i = 0; i < 5000 && !req.cancel->load(); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      block = false;
+      if (req.cancel->load()) {
+        saw_cancel = true;
+        return anim::error(anim::Errc::kUnavailable, "cancelled");
+      }
+    }
+    return inner->generate(req, out);
+  }
+};
+
+}  // namespace
+
+TEST(StreamCore, SayNowCancelsTheNormalCycleInFlight) {
+  BlockingGenerator gen;
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamCore core(StreamParams{}, gen, buf);
+  std::vector<CycleRecord> cycles;
+  core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
+  ASSERT_TRUE(core.cycle(true));
+  const FrameIndex end_before = buf.end();
+  gen.block = true;
+  std::thread th([&] { core.cycle(true); });
+  for (int i = 0; i < 5000 && !gen.entered; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_TRUE(gen.entered);
+  const auto o = core.submit({Command::Op::kSay, "wave", std::nullopt, SayMode::kNow});
+  ASSERT_TRUE(o.ok);
+  th.join();
+  EXPECT_TRUE(gen.saw_cancel);
+  EXPECT_EQ(buf.end(), end_before) << "a cancelled cycle must commit nothing";
+  EXPECT_EQ(core.stats().cancelled_cycles, 1u);
+  EXPECT_EQ(core.stats().generator_errors, 0u);
+  EXPECT_EQ(o.start_frame, end_before);
+  ASSERT_TRUE(core.cycle());  // due: the command is pending
+  ASSERT_EQ(cycles.size(), 2u);
+  EXPECT_TRUE(cycles.back().interrupt);
+  EXPECT_EQ(cycles.back().commit_start, end_before);
+  EXPECT_GT(buf.end(), end_before);
 }

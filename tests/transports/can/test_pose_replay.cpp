@@ -96,3 +96,25 @@ TEST(PoseReplay, BandaiClipThroughG1RetargetAndSafetyOntoSimMotors) {
   EXPECT_EQ(rep->safety_state, "running");
   std::filesystem::remove_all(dir);
 }
+
+TEST(PoseReplay, BadSidecarsAreRejectedNamingTheFile) {
+  const std::string base = std::string(ANIM_BINARY_DIR) + "/tests/transports/can/bad_sidecar";
+  const RobotCanConfig robot;
+  const std::pair<const char*, const char*> cases[] = {
+      {"{\"fps\": 30, \"joint_names\": [\"a\",", "parse error"},
+      {"[1, 2]", "top level"},
+      {"{\"joint_names\": [\"a\"]}", "\"fps\""},
+      {"{\"fps\": \"fast\", \"joint_names\": [\"a\"]}", "bad \"fps\""},
+      {"{\"fps\": 30, \"joint_names\": \"a\"}", "not an array"},
+      {"{\"fps\": 30, \"joint_names\": [1]}", "strings"},
+      {"{\"fps\": 30, \"joint_names\": []}", "empty"}};
+  for (const auto& [text, want] : cases) {
+    std::ofstream(base + ".json") << text;
+    PoseReplayOptions o;
+    o.base = base;
+    auto r = replay_pose_recording(o, robot);
+    ASSERT_FALSE(r.ok()) << text;
+    EXPECT_NE(r.message().find("bad_sidecar.json"), std::string::npos) << r.message();
+    EXPECT_NE(r.message().find(want), std::string::npos) << text << " -> " << r.message();
+  }
+}

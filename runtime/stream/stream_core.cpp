@@ -95,7 +95,14 @@ CommandOutcome StreamCore::submit(const Command& c) {
   pending_ids_.push_back(id);
   // A normal cycle in flight would delay the interrupt by its remaining time and then commit
   // frames of the old plan: abandon it (it has committed nothing yet).
-  if (cycle_running_ && !interrupt_running_ && interrupt_pending()) cancel_ = true;
+  // Only when the frames already committed cover an interrupt cycle; otherwise cancelling
+  // would leave the publisher without frames (it then waits for the normal cycle's commit).
+  if (cycle_running_ && !interrupt_running_ && interrupt_pending()) {
+    const double lead = static_cast<double>(buf_.end()) - buf_.playhead.load();
+    const double need = std::ceil(1.3 * stats_.ema_interrupt_ms / 1000.0 * fps) +
+                        p.safety_frames + p.min_commit_frames;
+    if (lead > need) cancel_ = true;
+  }
   o.ok = true;
   o.segment_id = id;
   const double playhead = buf_.playhead.load();
@@ -103,7 +110,7 @@ CommandOutcome StreamCore::submit(const Command& c) {
   // generator is idle, roughly one commit horizon later when a cycle must finish first.
   // (A running normal cycle is cancelled by an interrupt, so only an interrupt cycle in flight
   // moves the boundary.)
-  const bool waits = cycle_running_ && (interrupt_running_ || !interrupt_pending());
+  const bool waits = cycle_running_ && !cancel_.load();
   FrameIndex start = buf_.end() + (waits ? lead_target_ : 0);
   if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && !stats_.upcoming.empty()) {
     const Segment& tail = stats_.upcoming.back();
@@ -128,8 +135,11 @@ bool StreamCore::due() const {
   std::lock_guard<std::mutex> lk(mu_);
   if (!pending_.empty()) return true;
   const double lead = static_cast<double>(buf_.end()) - buf_.playhead.load();
+  // Run as soon as a cycle could commit min_commit_frames without overshooting the commit
+  // horizon: a larger slack only adds to every command's latency.
   const double cycle_frames = stats_.ema_cycle_ms / 1000.0 * gen_.fps();
-  return lead < std::ceil(cycle_frames) + p_.safety_frames + 2;
+  return lead < std::max<double>(std::ceil(cycle_frames) + p_.safety_frames,
+                                 lead_target_ - p_.min_commit_frames + 2);
 }
 
 void StreamCore::apply_pending(FrameIndex commit) {

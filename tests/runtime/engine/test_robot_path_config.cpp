@@ -92,6 +92,7 @@ TEST(RobotPath, GpioFailureBlocksMotorsButRuns) {
   EXPECT_TRUE(o.has_flag(transports::kFlagEstop));
   EXPECT_FALSE((*r)->motors_enabled());
   // Without /dev/gpiochip* the backend fails and the path says motors are blocked.
-  if (access("/dev/gpiochip0", F_OK) != 0)
+  if (access("/dev/gpiochip0", F_OK) != 0) {
     EXPECT_NE((*r)->summary().find("MOTORS BLOCKED"), std::string::npos) << (*r)->summary();
+  }
 }

@@ -45,29 +45,31 @@ TEST(EvalQuick, ReportStructureAndSaneGtRows) {
   std::ostringstream out, log;
   auto r = run_evaluation(o, out, log);
   ASSERT_TRUE(r.ok()) << r.message() << "\n" << log.str();
-  const auto* rows = r->find("rows");
-  ASSERT_NE(rows, nullptr);
+  const Json& report = r.value();
+  ASSERT_TRUE(report.contains("rows"));
+  const Json& rows = report.at("rows");
+  ASSERT_TRUE(rows.is_array());
   // 3 scenarios x (GT + 2 variants).
-  ASSERT_EQ(rows->size(), 9u) << out.str();
+  ASSERT_EQ(rows.size(), 9u) << out.str();
   auto ev = Evaluator::load(o.evaluator_dir);
   ASSERT_TRUE(ev.ok());
   const double chance = 1.0 / static_cast<double>(ev->config().contents.size());
-  for (size_t i = 0; i < rows->size(); ++i) {
-    const auto& row = rows->items()[i];
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Json& row = rows.at(i);
     if (i % 3 == 0) {
-      EXPECT_EQ(row.find("row")->str(), "GT");  // GT first in every scenario
-      const double acc = row.find("acc_content")->find("mean")->number();
-      if (row.find("scenario")->str() != "extrapolation") {
+      EXPECT_EQ(row.at("row").get<std::string>(), "GT");  // GT first in every scenario
+      const double acc = row.at("acc_content").at("mean").get<double>();
+      if (row.at("scenario").get<std::string>() != "extrapolation") {
         EXPECT_GT(acc, 3 * chance) << out.str();
       }
-      EXPECT_GT(row.find("pj")->find("mean")->number(), 0.0);
+      EXPECT_GT(row.at("pj").at("mean").get<double>(), 0.0);
     }
     for (const char* k :
          {"acc_content", "acc_style", "fid", "diversity", "tr_fid", "tr_diversity", "pj", "auj"}) {
-      ASSERT_NE(row.find(k), nullptr) << k;
-      EXPECT_TRUE(std::isfinite(row.find(k)->find("mean")->number())) << k;
+      ASSERT_TRUE(row.contains(k)) << k;
+      EXPECT_TRUE(std::isfinite(row.at(k).at("mean").get<double>())) << k;
     }
-    EXPECT_EQ(row.find("jerk_curve")->size(), 27u);
+    EXPECT_EQ(row.at("jerk_curve").size(), 27u);
   }
   EXPECT_TRUE(fs::exists(o.json_out));
   EXPECT_GT(fs::file_size(o.plot_out), 1000u);

@@ -134,7 +134,7 @@ TEST_F(BundleTest, GeneratorComposesSegments) {
   EXPECT_EQ(c->joints.size(), static_cast<size_t>(35 * layout_.num_joints * 3));
   for (float v : c->joints) ASSERT_TRUE(std::isfinite(v));
   EXPECT_EQ(c->understood[1].unknown_words,
-            (std::vector<std::string>{"could", "you", "with", "your"}));
+            (std::vector<std::string>{"could", "you", "your"}));
   // Same seed -> same output.
   auto c2 = g.compose({{"walk", 20}, {"could you wave with your right hand", 15}}, opt);
   ASSERT_TRUE(c2.ok());

@@ -142,6 +142,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("stream", "context_frames", s.context_frames);
   r.get("stream", "horizon_frames", s.horizon_frames);
   r.get("stream", "safety_frames", s.safety_frames);
+  r.get("stream", "lookahead_frames", s.lookahead_frames);
   r.get("stream", "min_commit_frames", s.min_commit_frames);
   r.get("stream", "max_lead_frames", s.max_lead_frames);
   r.get("stream", "steps", s.steps);
@@ -158,6 +159,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.range("stream", "context_frames", s.context_frames, 0, 300);
   r.range("stream", "horizon_frames", s.horizon_frames, 8, 600);
   r.range("stream", "safety_frames", s.safety_frames, 1, 120);
+  r.range("stream", "lookahead_frames", s.lookahead_frames, 0, 600);
   r.range("stream", "min_commit_frames", s.min_commit_frames, 1, 120);
   r.range("stream", "max_lead_frames", s.max_lead_frames, 2, 600);
   r.range("stream", "steps", s.steps, 1, 1000);

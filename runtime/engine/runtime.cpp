@@ -256,6 +256,8 @@ mpk::Value Runtime::status_value() const {
   m.emplace_back("playhead_frame", mpk::Value(ps.playhead));
   m.emplace_back("committed_end", mpk::Value(static_cast<int64_t>(cs.committed_end)));
   m.emplace_back("lead_frames", mpk::Value(static_cast<double>(cs.committed_end) - ps.playhead));
+  m.emplace_back("plan_end", mpk::Value(static_cast<int64_t>(cs.plan_end)));
+  m.emplace_back("plan_lead_frames", mpk::Value(static_cast<double>(cs.plan_end) - ps.playhead));
   mpk::Map cur;
   cur.emplace_back("segment_id", mpk::Value(cs.current_segment_id));
   cur.emplace_back("text", mpk::Value(cs.current_text));

@@ -9,28 +9,74 @@ CommittedBuffer::CommittedBuffer(int joints, size_t capacity)
   for (auto& f : ring_) f.joints.assign(static_cast<size_t>(joints) * 3, 0.f);
 }
 
+void CommittedBuffer::put(FrameIndex at, const ModelFrame& f) {
+  ModelFrame& slot = ring_[static_cast<size_t>(at % static_cast<FrameIndex>(cap_))];
+  slot.index = at;
+  slot.segment_id = f.segment_id;
+  slot.joints.assign(f.joints.begin(), f.joints.end());
+  slot.root_pos = f.root_pos;
+  slot.root_yaw = f.root_yaw;
+}
+
+void CommittedBuffer::drop_old_texts() {
+  // Segment texts no longer referenced by any held frame are dropped to bound memory.
+  if (texts_.size() <= 256) return;
+  const FrameIndex b = begin_.load();
+  const uint64_t min_id = ring_[static_cast<size_t>(b % static_cast<FrameIndex>(cap_))].segment_id;
+  for (auto it = texts_.begin(); it != texts_.end();)
+    it = it->first < min_id ? texts_.erase(it) : std::next(it);
+}
+
 void CommittedBuffer::append(const std::vector<ModelFrame>& frames) {
   std::lock_guard<std::mutex> lk(mu_);
-  FrameIndex e = end_.load();
+  FrameIndex e = plan_end_.load();
   FrameIndex b = begin_.load();
   for (const auto& f : frames) {
-    ModelFrame& slot = ring_[static_cast<size_t>(e % static_cast<FrameIndex>(cap_))];
-    slot.index = e;
-    slot.segment_id = f.segment_id;
-    slot.joints.assign(f.joints.begin(), f.joints.end());
-    slot.root_pos = f.root_pos;
-    slot.root_yaw = f.root_yaw;
+    put(e, f);
     ++e;
     if (e - b > static_cast<FrameIndex>(cap_)) b = e - static_cast<FrameIndex>(cap_);
   }
-  // Segment texts no longer referenced by any held frame are dropped to bound memory.
-  if (texts_.size() > 256) {
-    uint64_t min_id = ring_[static_cast<size_t>(b % static_cast<FrameIndex>(cap_))].segment_id;
-    for (auto it = texts_.begin(); it != texts_.end();)
-      it = it->first < min_id ? texts_.erase(it) : std::next(it);
+  begin_.store(b, std::memory_order_release);
+  plan_end_.store(e, std::memory_order_release);
+  end_.store(e, std::memory_order_release);
+  limit_.store(kNoLimit, std::memory_order_release);
+  drop_old_texts();
+}
+
+bool CommittedBuffer::replace_plan(FrameIndex from, const std::vector<ModelFrame>& frames) {
+  std::lock_guard<std::mutex> lk(mu_);
+  if (from < end_.load() || from > plan_end_.load()) return false;
+  FrameIndex e = from;
+  FrameIndex b = begin_.load();
+  // The ring must never overwrite a frame the reader may still need: keep the committed
+  // frames and the new plan inside the capacity by dropping the oldest committed ones.
+  for (const auto& f : frames) {
+    put(e, f);
+    ++e;
+    if (e - b > static_cast<FrameIndex>(cap_)) b = e - static_cast<FrameIndex>(cap_);
   }
   begin_.store(b, std::memory_order_release);
-  end_.store(e, std::memory_order_release);
+  plan_end_.store(e, std::memory_order_release);
+  limit_.store(kNoLimit, std::memory_order_release);
+  drop_old_texts();
+  return true;
+}
+
+FrameIndex CommittedBuffer::freeze_at(FrameIndex want) {
+  std::lock_guard<std::mutex> lk(mu_);
+  const FrameIndex f = std::clamp(want, end_.load(), plan_end_.load());
+  limit_.store(f, std::memory_order_release);
+  return f;
+}
+
+void CommittedBuffer::unfreeze() {
+  std::lock_guard<std::mutex> lk(mu_);
+  limit_.store(kNoLimit, std::memory_order_release);
+}
+
+FrameIndex CommittedBuffer::readable_end() const noexcept {
+  return std::min(plan_end_.load(std::memory_order_acquire),
+                  limit_.load(std::memory_order_acquire));
 }
 
 void CommittedBuffer::register_segment(uint64_t id, const std::string& text) {
@@ -42,7 +88,9 @@ bool CommittedBuffer::read(FrameIndex i, ModelFrame& out,
                            std::shared_ptr<const std::string>* text) noexcept {
   std::unique_lock<std::mutex> lk(mu_, std::try_to_lock);
   if (!lk.owns_lock()) return false;
-  if (i < begin_.load() || i >= end_.load()) return false;
+  if (i < begin_.load() || i >= std::min(plan_end_.load(), limit_.load())) return false;
+  // Taking a frame promises it (and everything before it) to the outside world.
+  if (i >= end_.load()) end_.store(i + 1, std::memory_order_release);
   const ModelFrame& f = ring_[static_cast<size_t>(i % static_cast<FrameIndex>(cap_))];
   out.index = f.index;
   out.segment_id = f.segment_id;

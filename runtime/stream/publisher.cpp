@@ -74,7 +74,9 @@ bool Publisher::fetch(FrameIndex i, int slot) noexcept {
 }
 
 void Publisher::tick(int64_t mono, int64_t wall) noexcept {
-  const FrameIndex b = buf_.begin(), e = buf_.end();
+  // The publisher may use the provisional plan up to the writer's freeze point; reading a frame
+  // commits it.
+  const FrameIndex b = buf_.begin(), e = buf_.readable_end();
   {
     std::lock_guard<std::mutex> lk(stats_mu_);
     ++stats_.ticks;

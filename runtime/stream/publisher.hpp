@@ -19,9 +19,9 @@
 namespace anim::stream {
 
 struct PublisherParams {
-  double rate_hz = 50.0;     // output rate
-  double fps = 30.0;         // model rate
-  double soft_frames = 3.0;  // lead [frames] below which the playhead slows towards a hold
+  double rate_hz = 50.0;      // output rate
+  double fps = 30.0;          // model rate
+  double soft_frames = 1.25;  // lead [frames] below which the playhead slows towards a hold
   // Ask for SCHED_FIFO on the publisher thread (falls back to normal scheduling when not
   // permitted; PublisherStats::realtime says which one runs).
   bool realtime = true;

@@ -93,25 +93,24 @@ CommandOutcome StreamCore::submit(const Command& c) {
   std::lock_guard<std::mutex> lk(mu_);
   pending_.push_back(cmd);
   pending_ids_.push_back(id);
-  // A normal cycle in flight would delay the interrupt by its remaining time and then commit
-  // frames of the old plan: abandon it (it has committed nothing yet).
-  // Only when the frames already committed cover an interrupt cycle; otherwise cancelling
-  // would leave the publisher without frames (it then waits for the normal cycle's commit).
-  if (cycle_running_ && !interrupt_running_ && interrupt_pending()) {
-    const double lead = static_cast<double>(buf_.end()) - buf_.playhead.load();
-    const double need = std::ceil(1.3 * stats_.ema_interrupt_ms / 1000.0 * fps) +
-                        p.safety_frames + p.min_commit_frames;
-    if (lead > need) cancel_ = true;
-  }
+  const double playhead = buf_.playhead.load();
+  const FrameIndex ahead = static_cast<FrameIndex>(std::ceil(playhead));
+  const bool interrupts = interrupt_pending();
+  // A normal cycle in flight would delay the interrupt by its remaining time: abandon it. Its
+  // plan is not in the buffer yet, and lifting its freeze lets the publisher go on with the
+  // current plan while the interrupt runs, so nothing is lost and nothing starves.
+  if (cycle_running_ && !interrupt_running_ && interrupts) cancel_ = true;
   o.ok = true;
   o.segment_id = id;
-  const double playhead = buf_.playhead.load();
-  // The command takes effect at the commit boundary of the next cycle: the current end when the
-  // generator is idle, roughly one commit horizon later when a cycle must finish first.
-  // (A running normal cycle is cancelled by an interrupt, so only an interrupt cycle in flight
-  // moves the boundary.)
-  const bool waits = cycle_running_ && !cancel_.load();
-  FrameIndex start = buf_.end() + (waits ? lead_target_ : 0);
+  // Estimated boundary of the cycle that applies the command: an interrupt cycle starts a few
+  // frames after the playhead (more if another interrupt is still running), a normal cycle one
+  // commit horizon after it (two when a normal cycle must finish first).
+  FrameIndex start;
+  if (interrupts)
+    start = ahead + interrupt_lead_frames(p) * (interrupt_running_ ? 2 : 1);
+  else
+    start = ahead + lead_target_ * (cycle_running_ ? 2 : 1);
+  start = std::max(start, buf_.end());
   if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && !stats_.upcoming.empty()) {
     const Segment& tail = stats_.upcoming.back();
     if (tail.end)
@@ -125,6 +124,14 @@ CommandOutcome StreamCore::submit(const Command& c) {
   return o;
 }
 
+int StreamCore::interrupt_lead_frames(const StreamParams& p) const {
+  // Before the first interrupt has been timed, half a normal cycle is a safe guess (an
+  // interrupt window is smaller and cheaper by construction).
+  const double ms =
+      stats_.ema_interrupt_ms > 0 ? stats_.ema_interrupt_ms : 0.5 * stats_.ema_cycle_ms;
+  return static_cast<int>(std::ceil(1.3 * ms / 1000.0 * gen_.fps())) + p.safety_frames;
+}
+
 void StreamCore::update_params(const StreamParams& p) {
   std::lock_guard<std::mutex> lk(mu_);
   p_ = p;
@@ -134,12 +141,12 @@ void StreamCore::update_params(const StreamParams& p) {
 bool StreamCore::due() const {
   std::lock_guard<std::mutex> lk(mu_);
   if (!pending_.empty()) return true;
-  const double lead = static_cast<double>(buf_.end()) - buf_.playhead.load();
-  // Run as soon as a cycle could commit min_commit_frames without overshooting the commit
-  // horizon: a larger slack only adds to every command's latency.
-  const double cycle_frames = stats_.ema_cycle_ms / 1000.0 * gen_.fps();
-  return lead < std::max<double>(std::ceil(cycle_frames) + p_.safety_frames,
-                                 lead_target_ - p_.min_commit_frames + 2);
+  // Re-plan once the plan ahead of the commit horizon is down to the look-ahead: the new
+  // window then starts at the horizon and re-samples exactly the frames kept as look-ahead.
+  const double plan_lead = static_cast<double>(buf_.plan_end()) - buf_.playhead.load();
+  const int lookahead =
+      std::clamp(p_.lookahead_frames, 0, std::max(0, p_.horizon_frames - p_.min_commit_frames));
+  return plan_lead < lead_target_ + lookahead;
 }
 
 void StreamCore::apply_pending(FrameIndex commit) {
@@ -213,7 +220,7 @@ void StreamCore::degrade(double ms) {
 bool StreamCore::cycle(bool force) {
   if (!force && !due()) return false;
   StreamParams p;
-  int steps, lead;
+  int steps, lead, ilead;
   bool interrupt;
   {
     std::lock_guard<std::mutex> lk(mu_);
@@ -223,23 +230,30 @@ bool StreamCore::cycle(bool force) {
     lead = lead_target_;
     interrupt = interrupt_pending();
     interrupt_running_ = interrupt;
+    ilead = interrupt_lead_frames(p);
     cancel_ = false;
   }
-  const FrameIndex C = buf_.end();
-  apply_pending(C);
+  const FrameIndex committed_at_start = buf_.end();
+  // The boundary B: frames before it (taken or still provisional) are the context and stay;
+  // the reader is frozen at B so that nothing after it is promised while the window runs.
+  const double playhead0 = buf_.playhead.load();
+  const FrameIndex ahead = static_cast<FrameIndex>(std::ceil(playhead0));
+  const FrameIndex B = buf_.freeze_at(ahead + (interrupt ? ilead : lead));
+  apply_pending(B);
   const auto& sk = gen_.skeleton();
   const int J = sk.joint_count(), F = gen_.feature_dim();
   const int ctx =
-      static_cast<int>(std::min<size_t>(static_cast<size_t>(p.context_frames), feat_hist_.size()));
-  // An interrupt cycle samples only what must be committed before the next normal cycle can
-  // finish: its cost is what the new segment waits for.
+      static_cast<int>(std::clamp<FrameIndex>(B - rows_first_, 0, std::max(p.context_frames, 0)));
+  // An interrupt cycle samples only what the publisher needs until the next normal cycle can
+  // have finished: its cost is what the new segment waits for.
   const int H =
       interrupt ? std::clamp(std::max(p.interrupt_horizon_frames, lead + p.min_commit_frames + 1),
                              p.min_commit_frames + 1, p.horizon_frames)
                 : p.horizon_frames;
   const int T = ctx + H;
   if (interrupt) steps = std::max(1, std::min(steps, p.interrupt_steps));
-  const FrameIndex W0 = C - ctx;
+  const FrameIndex W0 = B - ctx;
+  const size_t r0 = static_cast<size_t>(W0 - rows_first_);
 
   WindowRequest req;
   req.context_frames = ctx;
@@ -264,7 +278,10 @@ bool StreamCore::cycle(bool force) {
   }
   req.pe_mode = (p.use_bpe && segs.size() > 1) ? PeMode::kBpe : PeMode::kRpe;
   req.known.reserve(static_cast<size_t>(ctx) * F);
-  for (const auto& row : feat_hist_) req.known.insert(req.known.end(), row.begin(), row.end());
+  for (int k = 0; k < ctx; ++k) {
+    const auto& row = rows_[r0 + static_cast<size_t>(k)].features;
+    req.known.insert(req.known.end(), row.begin(), row.end());
+  }
 
   WindowResult res;
   const auto t0 = std::chrono::steady_clock::now();
@@ -274,18 +291,18 @@ bool StreamCore::cycle(bool force) {
   if (st.is_ok() && (res.features.size() != static_cast<size_t>(T) * F ||
                      res.joints.size() != static_cast<size_t>(T) * J * 3))
     st = error(Errc::kInternal, "generator returned a window of the wrong size");
-  if (!st.is_ok() && cancel_.load()) {
-    // Nothing was committed; the pending command runs as an interrupt cycle right away.
-    std::lock_guard<std::mutex> lk(mu_);
-    ++stats_.cancelled_cycles;
-    cycle_running_ = false;
-    return true;
-  }
   if (!st.is_ok()) {
+    // The old plan stays valid (it is continuous with everything before it): let the
+    // publisher go on with it. A cancelled cycle is followed at once by the interrupt.
+    buf_.unfreeze();
     std::lock_guard<std::mutex> lk(mu_);
-    ++stats_.generator_errors;
-    stats_.last_error = st.message();
-    ++stats_.cycles;
+    if (cancel_.load()) {
+      ++stats_.cancelled_cycles;
+    } else {
+      ++stats_.generator_errors;
+      stats_.last_error = st.message();
+      ++stats_.cycles;
+    }
     cycle_running_ = false;
     return true;
   }
@@ -294,8 +311,10 @@ bool StreamCore::cycle(bool force) {
   std::vector<float> global(res.joints.size());
   std::vector<float> known_global;
   known_global.reserve(static_cast<size_t>(ctx) * J * 3);
-  for (const auto& row : joint_hist_)
+  for (int k = 0; k < ctx; ++k) {
+    const auto& row = rows_[r0 + static_cast<size_t>(k)].joints;
     known_global.insert(known_global.end(), row.begin(), row.end());
+  }
   float rms = 0;
   const GroundTransform g =
       fit_ground_transform(res.joints.data(), known_global.data(), ctx * J, &rms);
@@ -316,13 +335,13 @@ bool StreamCore::cycle(bool force) {
                      : find_joint(sk, {"upperarm_r", "right_shoulder", "rightshoulder",
                                        "r_shoulder", "rightarm"});
 
-  const double playhead = buf_.playhead.load();
-  const FrameIndex need = static_cast<FrameIndex>(std::ceil(playhead)) + lead;
-  const FrameIndex commit_to = std::clamp(need, C + p.min_commit_frames, C + H);
-
+  // The new plan replaces everything from B on (rows and buffer alike).
+  rows_.resize(static_cast<size_t>(B - rows_first_));
+  bool have_yaw = !rows_.empty();
+  float prev_yaw = have_yaw ? rows_.back().yaw : 0.f;
   std::vector<ModelFrame> frames;
-  frames.reserve(static_cast<size_t>(commit_to - C));
-  for (FrameIndex f = C; f < commit_to; ++f) {
+  frames.reserve(static_cast<size_t>(H));
+  for (FrameIndex f = B; f < B + H; ++f) {
     const size_t w = static_cast<size_t>(f - W0);
     ModelFrame m;
     m.index = f;
@@ -331,27 +350,34 @@ bool StreamCore::cycle(bool force) {
                     global.begin() + static_cast<std::ptrdiff_t>((w + 1) * J * 3));
     m.root_pos = {m.joints[0], m.joints[1], m.joints[2]};
     const float h = heading_from_joints(m.joints.data(), lh, rh, ls, rs);
-    m.root_yaw = (f == 0) ? h : last_yaw_ + wrap_pi(h - last_yaw_);
-    last_yaw_ = m.root_yaw;
+    m.root_yaw = have_yaw ? prev_yaw + wrap_pi(h - prev_yaw) : h;
+    prev_yaw = m.root_yaw;
+    have_yaw = true;
+    PlanRow row;
+    row.features.assign(res.features.begin() + static_cast<std::ptrdiff_t>(w * F),
+                        res.features.begin() + static_cast<std::ptrdiff_t>((w + 1) * F));
+    row.joints = m.joints;
+    row.yaw = m.root_yaw;
+    rows_.push_back(std::move(row));
     frames.push_back(std::move(m));
-    feat_hist_.emplace_back(res.features.begin() + static_cast<std::ptrdiff_t>(w * F),
-                            res.features.begin() + static_cast<std::ptrdiff_t>((w + 1) * F));
-    joint_hist_.emplace_back(frames.back().joints);
   }
   for (const auto& s : segs) buf_.register_segment(s.id, s.text);
-  buf_.append(frames);
-  while (feat_hist_.size() > static_cast<size_t>(std::max(p.context_frames, 1))) {
-    feat_hist_.pop_front();
-    joint_hist_.pop_front();
+  const bool placed = buf_.replace_plan(B, frames);
+  // Context for any later boundary (never before the frames already taken) is all we keep.
+  const FrameIndex keep_from = buf_.end() - std::max(p.context_frames, 1);
+  while (!rows_.empty() && rows_first_ < keep_from) {
+    rows_.pop_front();
+    ++rows_first_;
   }
-  timeline_.prune(W0 - 1);
+  timeline_.prune(std::min(W0, keep_from) - 1);
 
-  if (observer_) {
+  if (observer_ && placed) {
     CycleRecord r;
     r.cycle = stats_.cycles;
     r.window_start = W0;
-    r.commit_start = C;
-    r.commit_end = commit_to;
+    r.commit_start = B;
+    r.commit_end = B + H;
+    r.committed_at_start = committed_at_start;
     r.context_frames = ctx;
     r.total_frames = T;
     r.pe_mode = req.pe_mode;
@@ -363,10 +389,17 @@ bool StreamCore::cycle(bool force) {
 
   std::lock_guard<std::mutex> lk(mu_);
   ++stats_.cycles;
+  if (!placed) {
+    // Cannot happen while the freeze holds; if it ever does, the old plan is kept intact.
+    ++stats_.generator_errors;
+    stats_.last_error = "internal: plan boundary already taken by the publisher";
+    buf_.unfreeze();
+  }
   stats_.generated_frames += H;
   stats_.generation_s += ms / 1000.0;
   stats_.last_align_rms_m = rms;
-  stats_.committed_end = commit_to;
+  stats_.committed_end = buf_.end();
+  stats_.plan_end = buf_.plan_end();
   stats_.last_mode = interrupt ? "interrupt" : "normal";
   stats_.last_window_frames = T;
   stats_.last_steps = steps;
@@ -376,14 +409,14 @@ bool StreamCore::cycle(bool force) {
     record_interrupt(ms);
   else
     degrade(ms);
-  const FrameIndex now_f = static_cast<FrameIndex>(playhead);
+  const FrameIndex now_f = static_cast<FrameIndex>(buf_.playhead.load());
   stats_.upcoming.clear();
   for (const auto& s : timeline_.segments()) {
     if (s.start <= now_f && s.end.value_or(INT64_MAX) > now_f) {
       stats_.current_segment_id = s.id;
       stats_.current_text = s.text;
     }
-    if (s.end.value_or(INT64_MAX) > C) stats_.upcoming.push_back(s);
+    if (s.end.value_or(INT64_MAX) > B) stats_.upcoming.push_back(s);
   }
   cycle_running_ = false;
   return true;
@@ -393,6 +426,7 @@ StreamStats StreamCore::stats() const {
   std::lock_guard<std::mutex> lk(mu_);
   StreamStats s = stats_;
   s.committed_end = buf_.end();
+  s.plan_end = buf_.plan_end();
   return s;
 }
 

@@ -1,9 +1,11 @@
 #pragma once
-// The planner of the rolling window: applies commands to the timeline at the commit boundary,
-// builds each window (committed context + upcoming frames with per-frame conditions), runs the
-// generator, places the result in the global frame and commits the frames the publisher will
-// need before the next cycle can finish. Everything before end() of the CommittedBuffer is
-// final. Single-threaded logic: GeneratorWorker drives cycle(); submit() is thread-safe.
+// The planner of the rolling window: applies commands to the timeline at the cycle's boundary,
+// builds each window (context before the boundary + upcoming frames with per-frame
+// conditions), runs the generator, places the result in the global frame and hands it to the
+// CommittedBuffer as the new provisional plan. Frames the publisher has taken (end() of the
+// buffer) are final; the plan after them may still be replaced, which is what lets a `say now`
+// start a few frames after the playhead. Single-threaded logic: GeneratorWorker drives
+// cycle(); submit() is thread-safe.
 #include <atomic>
 #include <cstdint>
 #include <deque>
@@ -21,10 +23,15 @@
 namespace anim::stream {
 
 struct StreamParams {
-  int context_frames = 30;    // committed frames given to the model as known context
-  int horizon_frames = 60;    // upcoming frames re-sampled per cycle
-  int safety_frames = 4;      // committed lead kept on top of the measured cycle time
-                              // (> publisher soft_frames, which slows the playhead below it)
+  int context_frames = 30;  // committed frames given to the model as known context
+  int horizon_frames = 60;  // upcoming frames re-sampled per cycle
+  // The last lookahead_frames of each window are normally not played: the next cycle starts
+  // before them and re-samples them with a future of their own in view (the model denoises a
+  // window jointly, so frames near its end are the least settled). Larger = more cycles.
+  int lookahead_frames = 30;
+  int safety_frames = 3;      // frames kept between the playhead and a cycle's boundary on top
+                              // of the measured cycle time; must cover the publisher's
+                              // interpolation look-ahead (2 frames) plus its soft_frames
   int min_commit_frames = 2;  // a cycle commits at least this many frames
   int max_lead_frames = 50;   // degradation cap of the commit horizon
   int steps = 10;             // sampler steps at full quality
@@ -81,7 +88,8 @@ struct StreamStats {
   bool degraded = false;
   std::string degradation;  // human-readable reason, empty when at full quality
   float last_align_rms_m = 0;
-  FrameIndex committed_end = 0;
+  FrameIndex committed_end = 0;  // frames the publisher has taken
+  FrameIndex plan_end = 0;       // end of the provisional plan
   uint64_t current_segment_id = 0;
   std::string current_text;
   std::vector<Segment> upcoming;  // timeline from the commit boundary on
@@ -90,9 +98,10 @@ struct StreamStats {
 // What one cycle saw: for the committed-frames test and debugging.
 struct CycleRecord {
   uint64_t cycle = 0;
-  FrameIndex window_start = 0;  // global index of window frame 0
-  FrameIndex commit_start = 0;  // first frame this cycle commits (= old end())
-  FrameIndex commit_end = 0;    // one past the last it commits
+  FrameIndex window_start = 0;        // global index of window frame 0
+  FrameIndex commit_start = 0;        // the cycle's boundary: first frame of the plan it wrote
+  FrameIndex commit_end = 0;          // one past the last frame of that plan
+  FrameIndex committed_at_start = 0;  // buffer end() (frames taken) when the cycle started
   int context_frames = 0;
   int total_frames = 0;
   PeMode pe_mode = PeMode::kRpe;
@@ -109,7 +118,7 @@ class StreamCore {
   CommandOutcome submit(const Command& c);
   // Runs one cycle if one is due (or `force`); returns true when it ran.
   bool cycle(bool force = false);
-  // Whether a cycle is due now: a command is pending or the committed lead is running low.
+  // Whether a cycle is due now: a command is pending or the plan is running low.
   bool due() const;
   StreamStats stats() const;
   void set_cycle_observer(std::function<void(const CycleRecord&)> f) { observer_ = std::move(f); }
@@ -122,14 +131,23 @@ class StreamCore {
   void degrade(double cycle_ms);
   void record_interrupt(double cycle_ms);
   bool interrupt_pending() const;  // caller holds mu_
+  // Frames between the playhead and an interrupt cycle's boundary (caller holds mu_).
+  int interrupt_lead_frames(const StreamParams& p) const;
+
+  // Features and placed joints of the plan, kept from context_frames before the committed
+  // end to the plan end: the context of any later boundary.
+  struct PlanRow {
+    std::vector<float> features;
+    std::vector<float> joints;
+    float yaw = 0;
+  };
 
   StreamParams p_;
   WindowGenerator& gen_;
   CommittedBuffer& buf_;
   Timeline timeline_;
-  std::deque<std::vector<float>> feat_hist_;   // features of the last committed frames
-  std::deque<std::vector<float>> joint_hist_;  // their global joints
-  float last_yaw_ = 0;
+  std::deque<PlanRow> rows_;
+  FrameIndex rows_first_ = 0;  // global index of rows_[0]
   int steps_;
   int lead_target_;
   mutable std::mutex mu_;  // guards pending_, stats_, p_ copy for submit

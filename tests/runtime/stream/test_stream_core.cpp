@@ -65,17 +65,26 @@ TEST(StreamCore, CommittedFramesNeverChange) {
   ASSERT_GT(h.published.size(), 200u);
   const int J3 = h.gen->skeleton().joint_count() * 3;
   size_t checked = 0, replanned_diffs = 0;
+  // The plan a frame was last written by, cycle by cycle (later cycles replace the tail of
+  // earlier plans, never a frame the publisher had already taken).
+  std::map<FrameIndex, std::pair<size_t, size_t>> last_writer;  // frame -> (cycle, window row)
   for (size_t c = 0; c < h.cycles.size(); ++c) {
     const auto& r = h.cycles[c];
-    // (a) what the cycle committed is exactly what the publisher handed out.
-    for (FrameIndex f = r.commit_start; f < r.commit_end; ++f) {
-      auto it = h.published.find(f);
-      if (it == h.published.end()) continue;  // not yet played at the end of the run
-      const size_t w = static_cast<size_t>(f - r.window_start);
-      for (int k = 0; k < J3; ++k)
-        ASSERT_EQ(it->second[k], r.global_joints[w * J3 + k]) << "frame " << f;
-      ++checked;
-    }
+    ASSERT_GE(r.commit_start, r.committed_at_start) << "cycle " << c << " replaced taken frames";
+    for (FrameIndex f = r.commit_start; f < r.commit_end; ++f)
+      last_writer[f] = {c, static_cast<size_t>(f - r.window_start)};
+  }
+  for (const auto& [f, joints] : h.published) {
+    // (a) what the publisher handed out is exactly the last plan written for that frame.
+    auto it = last_writer.find(f);
+    ASSERT_NE(it, last_writer.end()) << "frame " << f << " published but never planned";
+    const auto& r = h.cycles[it->second.first];
+    const size_t w = it->second.second;
+    for (int k = 0; k < J3; ++k) ASSERT_EQ(joints[k], r.global_joints[w * J3 + k]) << "frame " << f;
+    ++checked;
+  }
+  for (size_t c = 0; c < h.cycles.size(); ++c) {
+    const auto& r = h.cycles[c];
     // (b) the cycle's context is the committed past (placed in the global frame again).
     for (FrameIndex f = r.window_start; f < r.commit_start; ++f) {
       auto it = h.published.find(f);
@@ -83,11 +92,11 @@ TEST(StreamCore, CommittedFramesNeverChange) {
       const size_t w = static_cast<size_t>(f - r.window_start);
       for (int k = 0; k < J3; ++k) ASSERT_NEAR(it->second[k], r.global_joints[w * J3 + k], 1e-4);
     }
-    // Re-planning really changes the uncommitted future (else (a) would prove nothing).
+    // Re-planning really changes the frames it replaces (else (a) would prove nothing).
     if (c + 1 < h.cycles.size()) {
       const auto& n = h.cycles[c + 1];
-      for (FrameIndex f = std::max(r.commit_end, n.commit_start);
-           f < std::min<FrameIndex>(n.commit_end, r.window_start + r.total_frames); ++f) {
+      for (FrameIndex f = n.commit_start; f < std::min(r.commit_end, n.commit_end); ++f) {
+        if (f < r.commit_start) continue;
         const size_t w1 = static_cast<size_t>(f - r.window_start),
                      w2 = static_cast<size_t>(f - n.window_start);
         for (int k = 0; k < J3; ++k)
@@ -244,21 +253,26 @@ TEST(StreamCore, SayNowRunsAShortInterruptCycleAtTheCommitBoundary) {
   h.run_ticks(80);
   const size_t before = h.cycles.size();
   const FrameIndex end_before = h.buf.end();
+  const double playhead = h.buf.playhead.load();
   const auto out = h.core->submit({Command::Op::kSay, "run", std::nullopt, SayMode::kNow});
   ASSERT_TRUE(out.ok);
   h.run_ticks(1);
   ASSERT_GT(h.cycles.size(), before);
-  const CycleRecord& r = h.cycles[before];
+  const CycleRecord r = h.cycles[before];  // a copy: later ticks grow (reallocate) h.cycles
   EXPECT_TRUE(r.interrupt);
-  EXPECT_EQ(r.commit_start, end_before);
+  // The boundary is a few frames after the playhead (safety_frames plus the interrupt's own
+  // cost, ~0 for the fake), not after a whole planned horizon, and never before taken frames.
+  EXPECT_GE(r.commit_start, end_before);
+  EXPECT_LE(static_cast<double>(r.commit_start) - playhead, sp.safety_frames + 2.0);
+  EXPECT_EQ(r.commit_start, out.start_frame) << "the reply's estimate is exact here";
   EXPECT_EQ(r.steps, 3);
   EXPECT_LT(r.total_frames - r.context_frames, sp.horizon_frames);
   EXPECT_GE(r.total_frames - r.context_frames, 12);
   EXPECT_EQ(h.core->stats().last_mode, "interrupt");
   EXPECT_EQ(h.core->stats().interrupt_cycles, 1u);
   h.run_ticks(150);
-  // The new segment starts exactly at the boundary that was committed when the command came.
-  EXPECT_EQ(first_frame_of(h, out.segment_id), end_before);
+  // The new segment starts exactly at the interrupt's boundary.
+  EXPECT_EQ(first_frame_of(h, out.segment_id), r.commit_start);
   // Later cycles are normal again and use the full horizon.
   ASSERT_GT(h.cycles.size(), before + 2);
   EXPECT_FALSE(h.cycles.back().interrupt);
@@ -290,9 +304,9 @@ TEST(StreamCore, QueuedCommandDoesNotInterrupt) {
   EXPECT_FALSE(h.cycles[before].interrupt);
 }
 
-// Many interrupts in a row with a short lead: committed frames still never change, every
-// new segment starts where the committed frames ended when it was applied (latency = the
-// committed lead, no more), and the publisher never has to slow down.
+// Many interrupts in a row: committed frames still never change, every new segment starts at
+// the boundary announced in the reply (a few frames after the playhead), and the publisher
+// never has to slow down.
 TEST(StreamCore, RapidInterruptsKeepCommittedFramesAndNeverStarve) {
   StreamParams sp;
   sp.safety_frames = 4;
@@ -301,27 +315,29 @@ TEST(StreamCore, RapidInterruptsKeepCommittedFramesAndNeverStarve) {
   const char* texts[] = {"walk forward", "wave", "run", "turn left"};
   std::vector<std::pair<uint64_t, FrameIndex>> sent;
   for (int i = 0; i < 12; ++i) {
-    const FrameIndex end_before = h.buf.end();
     const auto o = h.core->submit({Command::Op::kSay, texts[i % 4], std::nullopt, SayMode::kNow});
     ASSERT_TRUE(o.ok);
-    sent.emplace_back(o.segment_id, end_before);
+    sent.emplace_back(o.segment_id, o.start_frame);
     h.run_ticks(25 + 7 * (i % 3));
   }
   h.run_ticks(60);
   const int J3 = h.gen->skeleton().joint_count() * 3;
   size_t interrupts = 0;
-  for (const auto& r : h.cycles) {
+  std::map<FrameIndex, std::pair<size_t, size_t>> last_writer;
+  for (size_t c = 0; c < h.cycles.size(); ++c) {
+    const auto& r = h.cycles[c];
     interrupts += r.interrupt ? 1 : 0;
-    for (FrameIndex f = r.commit_start; f < r.commit_end; ++f) {
-      auto it = h.published.find(f);
-      if (it == h.published.end()) continue;
-      const size_t w = static_cast<size_t>(f - r.window_start);
-      for (int k = 0; k < J3; ++k)
-        ASSERT_EQ(it->second[k], r.global_joints[w * J3 + k]) << "frame " << f;
-    }
+    ASSERT_GE(r.commit_start, r.committed_at_start);
+    for (FrameIndex f = r.commit_start; f < r.commit_end; ++f)
+      last_writer[f] = {c, static_cast<size_t>(f - r.window_start)};
+  }
+  for (const auto& [f, joints] : h.published) {
+    const auto [c, w] = last_writer.at(f);
+    for (int k = 0; k < J3; ++k)
+      ASSERT_EQ(joints[k], h.cycles[c].global_joints[w * J3 + k]) << "frame " << f;
   }
   EXPECT_EQ(interrupts, sent.size());
-  for (const auto& [id, end_before] : sent) EXPECT_EQ(first_frame_of(h, id), end_before);
+  for (const auto& [id, start] : sent) EXPECT_EQ(first_frame_of(h, id), start);
   for (const auto& p : h.poses) ASSERT_FALSE(p.holding) << "publisher slowed at frame " << p.frame;
 }
 
@@ -367,6 +383,9 @@ TEST(StreamCore, SayNowCancelsTheNormalCycleInFlight) {
   core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
   ASSERT_TRUE(core.cycle(true));
   const FrameIndex end_before = buf.end();
+  const FrameIndex plan_before = buf.plan_end();
+  ModelFrame probe_before, probe_after;
+  ASSERT_TRUE(buf.read(5, probe_before, nullptr));
   gen.block = true;
   std::thread th([&] { core.cycle(true); });
   for (int i = 0; i < 5000 && !gen.entered; ++i)
@@ -376,13 +395,119 @@ TEST(StreamCore, SayNowCancelsTheNormalCycleInFlight) {
   ASSERT_TRUE(o.ok);
   th.join();
   EXPECT_TRUE(gen.saw_cancel);
-  EXPECT_EQ(buf.end(), end_before) << "a cancelled cycle must commit nothing";
+  EXPECT_EQ(buf.plan_end(), plan_before) << "a cancelled cycle must change nothing";
+  ASSERT_TRUE(buf.read(5, probe_after, nullptr));
+  EXPECT_EQ(probe_after.joints, probe_before.joints);
+  EXPECT_EQ(buf.readable_end(), plan_before) << "the cancelled cycle's freeze was lifted";
   EXPECT_EQ(core.stats().cancelled_cycles, 1u);
   EXPECT_EQ(core.stats().generator_errors, 0u);
-  EXPECT_EQ(o.start_frame, end_before);
   ASSERT_TRUE(core.cycle());  // due: the command is pending
   ASSERT_EQ(cycles.size(), 2u);
   EXPECT_TRUE(cycles.back().interrupt);
-  EXPECT_EQ(cycles.back().commit_start, end_before);
-  EXPECT_GT(buf.end(), end_before);
+  EXPECT_EQ(cycles.back().commit_start, o.start_frame);
+  EXPECT_GE(cycles.back().commit_start, end_before);
+}
+
+namespace {
+
+// The fake, but every normal (cancellable) window takes `normal_ms` of real time, so the
+// planner measures a slow normal cycle while the harness clock stays simulated.
+class SlowNormalGenerator final : public WindowGenerator {
+ public:
+  explicit SlowNormalGenerator(int normal_ms) : ms_(normal_ms) {}
+  std::unique_ptr<WindowGenerator> inner = make_fake_generator();
+  int feature_dim() const override { return inner->feature_dim(); }
+  double fps() const override { return inner->fps(); }
+  const SkeletonInfo& skeleton() const override { return inner->skeleton(); }
+  std::string describe() const override { return "slow fake"; }
+  bool is_fake() const override { return true; }
+  anim::Result<Understanding> understand(const std::string& t) override {
+    return inner->understand(t);
+  }
+  std::vector<std::string> known_actions() const override { return inner->known_actions(); }
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    if (req.cancel) std::this_thread::sleep_for(std::chrono::milliseconds(ms_));
+    return inner->generate(req, out);
+  }
+
+ private:
+  int ms_;
+};
+
+}  // namespace
+
+// The point of the provisional plan: a `say now` does not wait for the commit horizon that a
+// slow normal cycle needs, only for the (cheap) interrupt cycle plus safety_frames.
+TEST(StreamCore, SayNowLatencyDoesNotIncludeTheNormalCycle) {
+  SlowNormalGenerator gen(200);  // 200 ms = 6 frames per normal cycle -> horizon ~11 frames
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamParams sp;
+  StreamCore core(sp, gen, buf);
+  std::vector<CycleRecord> cycles;
+  core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
+  PublisherParams pp;
+  Publisher pub(pp, buf);
+  int64_t t = 0;
+  auto ticks = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      core.cycle();
+      t += 20'000'000;
+      pub.tick(t, t);
+    }
+  };
+  ticks(40);
+  // The first interrupt is planned with a guess (half a normal cycle); the second with its
+  // measured cost, which is what steady operation sees.
+  ASSERT_TRUE(core.submit({Command::Op::kSay, "walk", std::nullopt, SayMode::kNow}).ok);
+  ticks(30);
+  const auto st = core.stats();
+  ASSERT_EQ(st.interrupt_cycles, 1u);
+  ASSERT_GE(st.lead_target_frames, 9) << "the normal cycle should look slow to the planner";
+  const double playhead = buf.playhead.load();
+  const auto o = core.submit({Command::Op::kSay, "wave", std::nullopt, SayMode::kNow});
+  ASSERT_TRUE(o.ok);
+  ticks(1);
+  ASSERT_FALSE(cycles.empty());
+  ASSERT_TRUE(cycles.back().interrupt || cycles[cycles.size() - 2].interrupt);
+  const double delay = static_cast<double>(o.start_frame) - playhead;
+  EXPECT_LE(delay, sp.safety_frames + 2.0);
+  EXPECT_LT(delay, st.lead_target_frames);
+  ticks(60);
+  FrameIndex last_interrupt = -1;
+  for (const auto& c : cycles)
+    if (c.interrupt) last_interrupt = c.commit_start;
+  EXPECT_EQ(last_interrupt, o.start_frame);
+  EXPECT_EQ(pub.stats().underrun_events, 0u);
+}
+
+TEST(CommittedBuffer, ReadingCommitsAndThePlanAfterItCanBeReplaced) {
+  CommittedBuffer buf(2);
+  std::vector<ModelFrame> plan(10);
+  for (int i = 0; i < 10; ++i) {
+    plan[static_cast<size_t>(i)].joints.assign(6, static_cast<float>(i));
+    plan[static_cast<size_t>(i)].segment_id = 1;
+  }
+  ASSERT_TRUE(buf.replace_plan(0, plan));
+  EXPECT_EQ(buf.end(), 0);  // nothing taken yet
+  EXPECT_EQ(buf.plan_end(), 10);
+  ModelFrame f;
+  ASSERT_TRUE(buf.read(3, f, nullptr));
+  EXPECT_EQ(buf.end(), 4);
+  EXPECT_FALSE(buf.replace_plan(2, plan)) << "frames 2 and 3 were taken";
+  EXPECT_FALSE(buf.replace_plan(11, plan)) << "a plan cannot leave a hole";
+  // Freezing stops the reader at the boundary, but never before what it already took.
+  EXPECT_EQ(buf.freeze_at(1), 4);
+  EXPECT_EQ(buf.freeze_at(6), 6);
+  EXPECT_EQ(buf.readable_end(), 6);
+  EXPECT_FALSE(buf.read(6, f, nullptr));
+  ASSERT_TRUE(buf.read(5, f, nullptr));
+  std::vector<ModelFrame> repl(3);
+  for (auto& r : repl) r.joints.assign(6, 100.f);
+  ASSERT_TRUE(buf.replace_plan(6, repl));
+  EXPECT_EQ(buf.plan_end(), 9);
+  EXPECT_EQ(buf.readable_end(), 9);
+  ASSERT_TRUE(buf.read(5, f, nullptr));
+  EXPECT_EQ(f.joints[0], 5.f) << "taken frames keep their values";
+  ASSERT_TRUE(buf.read(6, f, nullptr));
+  EXPECT_EQ(f.joints[0], 100.f);
 }

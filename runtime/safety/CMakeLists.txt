@@ -4,6 +4,7 @@ add_library(anim_safety STATIC
   joint_limits.cpp
   safety_params.cpp
   jerk_monitor.cpp
+  braking.cpp
   limiter.cpp
   state_machine.cpp
   gpiod_backend.cpp

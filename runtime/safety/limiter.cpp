@@ -10,20 +10,17 @@
 // of the run from x, so: x safe  =>  f(x, beta(x)) safe. Each frame we therefore
 //   1. compute a tracking acceleration (deadbeat when the target is reachable this frame, else
 //      the acceleration whose full-braking continuation stops exactly on the target), then
-//   2. accept it only if the state it leads to is safe (checked by running beta, mostly in
-//      closed form), otherwise the jerk closest to it on the segment towards beta(x) that is safe.
+//   2. accept it only if the state it leads to is safe (checked by running beta, in closed
+//      form), otherwise the jerk closest to it on the segment towards beta(x) that is safe.
 // The start state (rest inside the limits) is safe, hence every later state is, hence every
 // emitted frame respects every limit. The "distance to stop under jerk and acceleration limits"
 // is exactly what running beta measures, so the filter brakes in time for position limits and
 // for the velocity limit (an acceleration that cannot be ramped to zero before v would exceed
 // vmax is rejected).
 //
-// beta: with delta = jmax*h, ramping an acceleration a to zero at full jerk adds
-//   h * g(a),  g(a) = sum_{i>=0} max(|a| - i*delta, 0) * sign(a)
-// to the velocity (g is odd, continuous, strictly increasing). beta picks a* = g^-1(-v/h), the
-// acceleration from which a full-jerk ramp to zero lands exactly on v = 0, clamped to what one
-// frame's jerk and amax allow. Once a* is reachable the rest of the stop follows the curve with
-// v monotone to 0, so its end position has a closed form (no loop).
+// beta and its stopping plan live in braking.{hpp,cpp}: every phase of the stop (jerk ramp,
+// saturated deceleration, final ramp onto v = 0) is summed in closed form, so checking a
+// candidate costs O(1) per joint whatever the rate (no step-by-step replay of the horizon).
 #include "runtime/safety/limiter.hpp"
 
 #include <algorithm>
@@ -31,144 +28,15 @@
 #include <limits>
 #include <string>
 
+#include "runtime/safety/braking.hpp"
+
 namespace anim::safety {
-namespace {
 
-constexpr double kVelTol = 1e-12;  // relative slack for rounding in |v| <= vmax
-
-// floor/ceil for x >= 0 without a libm call (baseline x86-64 has no SSE4.1 roundsd, and these
-// sit in the innermost loop). Values here are small step counts; huge ones fall back to libm.
-inline double floor_pos(double x) noexcept {
-  if (!(x < 4.0e15)) return std::floor(x);
-  return static_cast<double>(static_cast<long long>(x));
-}
-inline double ceil_pos(double x) noexcept {
-  if (!(x < 4.0e15)) return std::ceil(x);
-  const double t = static_cast<double>(static_cast<long long>(x));
-  return t < x ? t + 1.0 : t;
-}
-
-// Number n >= 0 of extra positive terms when ramping |a| to zero in steps of delta.
-inline double ramp_terms(double abs_a, double inv_delta) noexcept {
-  const double n = ceil_pos(abs_a * inv_delta) - 1.0;
-  return n < 0.0 ? 0.0 : n;
-}
-
-// g^-1(y) for any sign of y.
-inline double ginv(double y, double delta) noexcept {
-  const double ay = std::fabs(y);
-  if (ay == 0.0) return 0.0;
-  const double r = ay / delta;
-  double n = floor_pos((std::sqrt(8.0 * r + 1.0) - 1.0) * 0.5);
-  // Fix rounding at the segment borders: need n(n+1)/2 <= r < (n+1)(n+2)/2.
-  if (n > 0.0 && n * (n + 1.0) * 0.5 > r) n -= 1.0;
-  if ((n + 1.0) * (n + 2.0) * 0.5 <= r) n += 1.0;
-  const double a = (ay + delta * n * (n + 1.0) * 0.5) / (n + 1.0);
-  return y < 0.0 ? -a : a;
-}
-
-// g(a) itself (no square root): used to decide on which side of [lo, hi] a* lies.
-inline double gfun(double a, double delta, double inv_delta) noexcept {
-  const double aa = std::fabs(a);
-  double n = ceil_pos(aa * inv_delta) - 1.0;
-  if (n < 0.0) n = 0.0;
-  const double g = (n + 1.0) * aa - delta * n * (n + 1.0) * 0.5;
-  return a < 0.0 ? -g : g;
-}
-
-struct Lim {
-  double pmin, pmax, vmax, amax, delta, h;
-  bool has_pos;
-  // Rounding slack: a plan that ends exactly on a limit (the tracker aims there when the target
-  // is clamped to it) must not flip to "unsafe" because the next frame's replay of the same plan
-  // rounds 1 ulp differently. The emitted position is still clamped exactly into the limits.
-  double ptol;
-  double inv_h, inv_delta;
-};
-
-inline bool pos_ok(double p, const Lim& l) noexcept {
-  return !l.has_pos || (p >= l.pmin - l.ptol && p <= l.pmax + l.ptol);
-}
-inline bool vel_ok(double v, const Lim& l) noexcept {
-  return std::fabs(v) <= l.vmax * (1.0 + kVelTol);
-}
-
-// beta(x): next acceleration. `on_curve` = the unclamped a* was reachable.
-inline double backup_accel(double v, double a, const Lim& l, bool& on_curve) noexcept {
-  const double y = -v * l.inv_h;  // we need g(a*) = y
-  const double lo = std::max(-l.amax, a - l.delta);
-  const double hi = std::min(l.amax, a + l.delta);
-  // g is increasing, so comparing y with g(lo), g(hi) tells whether a* is reachable without
-  // computing it (the square root is only needed once the plan is on the curve).
-  if (y < gfun(lo, l.delta, l.inv_delta)) {
-    on_curve = false;
-    return lo;
-  }
-  if (y > gfun(hi, l.delta, l.inv_delta)) {
-    on_curve = false;
-    return hi;
-  }
-  on_curve = true;
-  return std::clamp(ginv(y, l.delta), lo, hi);
-}
-
-// Runs beta from (p, v, a) until rest. Returns where it stops; `ok` = every visited state kept
-// |v| <= vmax and the position limits, i.e. (p, v, a) is safe (see top of file). The on-curve
-// remainder is in closed form, so this is a handful of iterations in practice.
-double brake_end(double p, double v, double a, const Lim& l, int max_steps, bool& ok) noexcept {
-  ok = vel_ok(v, l) && pos_ok(p, l) && std::fabs(a) <= l.amax * (1.0 + kVelTol);
-  const double h = l.h;
-  // g(amax): the velocity a full-jerk ramp from amax to zero adds, divided by h.
-  const double n_a = ramp_terms(l.amax, l.inv_delta);
-  const double g_amax = (n_a + 1.0) * l.amax - l.delta * n_a * (n_a + 1.0) * 0.5;
-  for (int k = 0; k < max_steps; ++k) {
-    // Saturated braking (a = -amax against v > 0, or mirrored) lasts until a full-jerk ramp
-    // from amax lands at v = 0, i.e. until |v| <= h*g(amax): jump over it in closed form
-    // (|v| falls and p is monotone there, so checking the end point suffices).
-    if (std::fabs(a) >= l.amax && a * v < 0.0 && std::fabs(v) > h * g_amax) {
-      const double s = v > 0.0 ? 1.0 : -1.0;
-      const double steps = ceil_pos((std::fabs(v) - h * g_amax) / (l.amax * h)) - 1.0;
-      if (steps >= 1.0) {
-        const double dv = l.amax * h;
-        p += s * h * (steps * std::fabs(v) - dv * steps * (steps + 1.0) * 0.5);
-        v -= s * steps * dv;
-        if (!pos_ok(p, l)) ok = false;
-        k += static_cast<int>(steps) - 1;
-        continue;
-      }
-    }
-    bool on_curve = false;
-    const double an = backup_accel(v, a, l, on_curve);
-    const double vn = v + an * h;
-    const double pn = p + vn * h;
-    // Keep going after a violation so the stop position stays meaningful for the tracker.
-    if (!vel_ok(vn, l) || !pos_ok(pn, l)) ok = false;
-    if (on_curve) {
-      // Remaining steps use accelerations an - s*i*delta (i = 1..n), then 0; v goes
-      // monotonically to 0, so the end position is the extreme one.
-      const double s = an > 0.0 ? 1.0 : (an < 0.0 ? -1.0 : 0.0);
-      const double n = ramp_terms(std::fabs(an), l.inv_delta);
-      const double sum_a =
-          an * n * (n + 1.0) * 0.5 - s * l.delta * n * (n + 1.0) * (n + 2.0) * (1.0 / 6.0);
-      const double pend = pn + h * (n * vn + h * sum_a);
-      ok = ok && pos_ok(pend, l);
-      return pend;
-    }
-    p = pn;
-    v = vn;
-    a = an;
-  }
-  ok = false;  // did not reach rest within the horizon: treat as unsafe
-  return p;
-}
-
-inline bool is_safe(double p, double v, double a, const Lim& l, int max_steps) noexcept {
-  bool ok = false;
-  brake_end(p, v, a, l, max_steps, ok);
-  return ok;
-}
-
-}  // namespace
+using braking::backup_accel;
+using braking::brake_end;
+using braking::ginv;
+using braking::is_safe;
+using braking::Lim;
 
 Status Limiter::configure(std::span<const JointLimits> joints, double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt)) {
@@ -179,7 +47,6 @@ Status Limiter::configure(std::span<const JointLimits> joints, double dt) {
   n_ = joints.size();
   h_ = dt;
   jl_.resize(n_);
-  double worst = 0.0;
   for (std::size_t i = 0; i < n_; ++i) {
     const auto& j = joints[i];
     Joint& q = jl_[i];
@@ -191,10 +58,7 @@ Status Limiter::configure(std::span<const JointLimits> joints, double dt) {
     q.jmax = j.max_jerk;
     q.delta = j.max_jerk * dt;
     q.ptol = 1e-12 * (1.0 + std::max(std::fabs(q.pmin), std::fabs(q.pmax)));
-    // Frames to stop from the worst state: reverse a full acceleration, then brake from vmax.
-    worst = std::max(worst, 2.0 * q.amax / q.delta + 2.0 * q.vmax / (q.amax * dt) + 8.0);
   }
-  max_sim_steps_ = static_cast<int>(std::min(worst, 1e6));
   for (auto* vec : {&p_, &v_, &a_, &j_, &pmin_eff_, &pmax_eff_, &last_target_, &prev_target_}) {
     vec->assign(n_, 0.0);
   }
@@ -318,7 +182,7 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
       if (lo_v > hi_v) lo_v = hi_v = a_brake;
       auto end_with = [&](double an, bool& ok) noexcept {
         const double vn = v + an * h;
-        return brake_end(p + vn * h, vn, an, l, max_sim_steps_, ok);
+        return brake_end(p + vn * h, vn, an, l, ok);
       };
       const double e = tgt - p;
       // The plan is re-solved every frame, so a loose tolerance only costs a tiny, later
@@ -358,7 +222,7 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
           }
           bool unused = false;
           const double vn = v + an * h;
-          return brake_end(p + vn * h - tgt, vn - v_ff, an, lr, max_sim_steps_, unused);
+          return brake_end(p + vn * h - tgt, vn - v_ff, an, lr, unused);
         };
         // Illinois regula falsi on a bracket [x0, x1] with g(x0) < 0 < g(x1).
         auto solve = [&](double x0, double x1, double g0, double g1) noexcept {
@@ -420,7 +284,7 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
       // ---- safety filter.
       auto safe_with = [&](double an) noexcept {
         const double vn = v + an * h;
-        return is_safe(p + vn * h, vn, an, l, max_sim_steps_);
+        return is_safe(p + vn * h, vn, an, l);
       };
       // `ok` is the absolute safety verdict of a_track's plan (deadbeat or approach).
       if (ok) {
@@ -441,7 +305,7 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
         a_next = a_brake + s_lo * (a_track - a_brake);
         if (s_lo == 0.0 && !safe_with(a_brake)) ++info.fallbacks;
       }
-    } else if (!is_safe(p + (v + a_brake * h) * h, v + a_brake * h, a_brake, l, max_sim_steps_)) {
+    } else if (!is_safe(p + (v + a_brake * h) * h, v + a_brake * h, a_brake, l)) {
       ++info.fallbacks;  // only reachable if an invariant was broken (rounding); still brake
     }
 
@@ -464,7 +328,7 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
       Lim l2 = l;
       l2.pmin = std::min(q.pmin, std::max(pmin_eff_[i], pn));
       l2.pmax = std::max(q.pmax, std::min(pmax_eff_[i], pn));
-      if (is_safe(pn, vn, a_next, l2, max_sim_steps_)) {
+      if (is_safe(pn, vn, a_next, l2)) {
         pmin_eff_[i] = l2.pmin;
         pmax_eff_[i] = l2.pmax;
       }

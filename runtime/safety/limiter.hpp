@@ -70,7 +70,6 @@ class Limiter {
   };
   std::size_t n_ = 0;
   double h_ = 0.02;
-  int max_sim_steps_ = 0;
   std::vector<Joint> jl_;
   std::vector<double> p_, v_, a_, j_;
   std::vector<double> pmin_eff_, pmax_eff_;  // widened when reset outside the limits

@@ -1,5 +1,5 @@
-foreach(t limiter jerk_monitor state_machine safety_layer safety_config gpiod_backend real_motion
-          offline_filter)
+foreach(t braking limiter jerk_monitor state_machine safety_layer safety_config gpiod_backend
+          real_motion offline_filter)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.cpp)
     anim_add_test(test_safety_${t} SOURCES test_${t}.cpp LIBS anim::safety anim::core
                   PkgConfig::URDFDOM Eigen3::Eigen LABELS unit)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <random>
@@ -216,6 +217,109 @@ TEST(SafetyLimiter, RandomisedSequencesNeverViolate) {
     EXPECT_EQ(r.fallbacks, 0u) << "seed " << seed;
   }
 }
+
+// The braking plan is a closed form whose length in frames grows with the rate; at 1 kHz a plan
+// spans hundreds of frames, so the same fault injection runs at high rates too.
+TEST(SafetyLimiter, RandomisedSequencesAtHighRatesNeverViolate) {
+  for (unsigned seed = 1; seed <= 12; ++seed) {
+    std::mt19937 rng(100 + seed);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    const double dt = (seed % 3 == 0) ? 1e-3 : (seed % 3 == 1 ? 2e-3 : 1.0 / 250.0);
+    auto limits = make_limits(3, -0.5 - u01(rng), 0.5 + u01(rng), 0.5 + 4 * u01(rng),
+                              5 + 50 * u01(rng), 50 + 2000 * u01(rng));
+    Fixture fx(3, dt, limits);
+    std::vector<double> tgt(3, 0.0);
+    RunLog r = drive(fx.lim, fx.chk, 1500, [&](int, std::size_t i) {
+      const double x = u01(rng);
+      if (x < 0.005)
+        tgt[i] = -3 + 6 * u01(rng);  // step, maybe out of range
+      else if (x < 0.01)
+        return kNaN;
+      else if (x < 0.3)
+        tgt[i] += 0.01 * (u01(rng) - 0.5);  // jitter
+      return tgt[i];
+    });
+    ASSERT_EQ(r.frames, 1500) << "seed " << seed;
+    EXPECT_EQ(r.fallbacks, 0u) << "seed " << seed;
+  }
+}
+
+TEST(SafetyLimiter, StepAt1kHzIsReachedWithoutOvershoot) {
+  Fixture fx(2, 1e-3);
+  RunLog r = drive(fx.lim, fx.chk, 1500, [](int, std::size_t i) { return i ? -0.95 : 0.8; });
+  ASSERT_EQ(r.frames, 1500);
+  EXPECT_EQ(r.fallbacks, 0u);
+  EXPECT_NEAR(r.pos.back()[0], 0.8, 1e-9);
+  EXPECT_NEAR(r.pos.back()[1], -0.95, 1e-9);
+  double peak = 0.0, trough = 0.0;
+  for (const auto& p : r.pos) {
+    peak = std::max(peak, p[0]);
+    trough = std::min(trough, p[1]);
+  }
+  EXPECT_LE(peak - 0.8, 0.016);
+  EXPECT_GE(trough + 0.95, -0.019);
+}
+
+// Cruising at max velocity, then brake(): every frame within the limits, and the stop no longer
+// than the continuous-time jerk-limited optimum (the O(1) plan must not buy its speed with a
+// conservative stopping distance): d = v/2 * (v/amax + amax/jmax) for v >= amax^2/jmax. In the
+// backward-difference model the first braking frame's velocity is already the mean over that
+// frame, so the same optimal profile covers one frame of cruise less: d_h = d - v*h.
+void brake_from_max_velocity(double rate) {
+  const double vmax = 20.0, amax = 60.0, jmax = 1500.0;
+  auto limits = make_limits(1, -50.0, 50.0, vmax, amax, jmax);
+  Fixture fx(1, 1.0 / rate, limits);
+  int cruise = 0;
+  std::vector<double> tgt = {45.0};
+  for (int f = 0; f < 20 * static_cast<int>(rate) && cruise < 5; ++f) {
+    fx.lim.step(tgt.data());
+    ASSERT_TRUE(fx.chk.check(fx.lim.positions(), fx.lim.velocities(), fx.lim.accelerations()));
+    const bool at_vmax = std::fabs(fx.lim.velocities()[0] - vmax) <= 1e-9 * vmax &&
+                         std::fabs(fx.lim.accelerations()[0]) <= 1e-9 * amax;
+    cruise = at_vmax ? cruise + 1 : 0;
+  }
+  ASSERT_EQ(cruise, 5) << "never cruised at vmax";
+  const double p0 = fx.lim.positions()[0];
+  bool rest = false;
+  int frames = 0;
+  for (; frames < 10 * static_cast<int>(rate) && !rest; ++frames) {
+    const auto info = fx.lim.brake();
+    EXPECT_EQ(info.fallbacks, 0u);
+    rest = info.at_rest;
+    ASSERT_TRUE(fx.chk.check(fx.lim.positions(), fx.lim.velocities(), fx.lim.accelerations()))
+        << "braking frame " << frames;
+  }
+  ASSERT_TRUE(rest);
+  const double d = fx.lim.positions()[0] - p0;
+  const double ideal = 0.5 * vmax * (vmax / amax + amax / jmax);
+  const double t_ideal = vmax / amax + amax / jmax;
+  std::printf(
+      "%.0f Hz: braking from %.0f rad/s took %.4f rad in %d frames (ideal %.4f rad, %.3f s)\n",
+      rate, vmax, d, frames, ideal, t_ideal);
+  EXPECT_NEAR(d, ideal - vmax / rate, 0.1 * ideal);
+  EXPECT_LE(d, ideal);
+  EXPECT_LE(frames * (1.0 / rate), 1.1 * t_ideal + 2.0 / rate);
+
+  // Rest to rest over D: the tracker brakes on the plan's stopping distance, so an overestimate
+  // would show up as a slow arrival. Optimum D/v + v/amax + amax/jmax (cruise is reached).
+  tgt[0] = -40.0;
+  const double D = fx.lim.positions()[0] - tgt[0];
+  int arrive = -1;
+  for (int f = 0; f < 20 * static_cast<int>(rate) && arrive < 0; ++f) {
+    fx.lim.step(tgt.data());
+    ASSERT_TRUE(fx.chk.check(fx.lim.positions(), fx.lim.velocities(), fx.lim.accelerations()));
+    if (std::fabs(fx.lim.positions()[0] - tgt[0]) <= 1e-9 && fx.lim.velocities()[0] == 0.0)
+      arrive = f + 1;
+  }
+  const double t_move = D / vmax + vmax / amax + amax / jmax;
+  std::printf("%.0f Hz: %.2f rad rest to rest in %d frames (optimum %.3f s)\n", rate, D, arrive,
+              t_move);
+  ASSERT_GT(arrive, 0);
+  EXPECT_LE(arrive / rate, 1.02 * t_move + 3.0 / rate);
+}
+
+TEST(SafetyLimiter, BrakeFromMaxVelocityAt1kHz) { brake_from_max_velocity(1000.0); }
+TEST(SafetyLimiter, BrakeFromMaxVelocityAt50Hz) { brake_from_max_velocity(50.0); }
 
 TEST(SafetyLimiter, SmoothFeasibleMotionPassesThroughExactly) {
   Fixture fx(2, 0.02, make_limits(2, -2, 2, 10, 100, 5000));

@@ -123,6 +123,20 @@ int main(int argc, char** argv) {
       pose_ns.push_back(f->t_mono_ns);
     }
   });
+  // Model frames as handed out, and every cycle's boundary: jerk where a new plan begins is
+  // compared with jerk elsewhere ("no discontinuity at cycle boundaries").
+  std::mutex fmu;
+  std::map<int64_t, std::pair<uint64_t, std::vector<float>>> model_frames;  // index -> seg, joints
+  std::vector<std::pair<int64_t, bool>> boundaries;                         // frame, interrupt
+  R.publisher().add_frame_consumer(
+      [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
+        std::lock_guard<std::mutex> lk(fmu);
+        model_frames[f.index] = {f.segment_id, f.joints};
+      });
+  R.core().set_cycle_observer([&](const stream::CycleRecord& r) {
+    std::lock_guard<std::mutex> lk(fmu);
+    boundaries.emplace_back(r.commit_start, r.interrupt);
+  });
   R.activate();
   std::this_thread::sleep_for(std::chrono::seconds(2));  // warm-up
   const auto actions = R.generator().known_actions();
@@ -206,5 +220,56 @@ int main(int argc, char** argv) {
   if (!rss.empty())
     std::printf("RSS: first %.1f MB, last %.1f MB, max %.1f MB\n", rss.front() / 1e6,
                 rss.back() / 1e6, *std::max_element(rss.begin(), rss.end()) / 1e6);
+
+  // Jerk (paper's definition: third forward difference in m/frame^3, L1 over xyz, max over
+  // joints) of the model-rate stream. "At a boundary" = the three differences that mix frames
+  // of the old and the new plan of a normal cycle; frames within 15 of a segment change are
+  // left out of both sets, since transitions between actions are expected to differ.
+  {
+    std::lock_guard<std::mutex> lk(fmu);
+    std::map<int64_t, bool> seg_change;
+    int64_t prev_idx = -2;
+    uint64_t prev_seg = 0;
+    for (const auto& [i, v] : model_frames) {
+      if (i == prev_idx + 1 && v.first != prev_seg)
+        for (int64_t k = i - 15; k <= i + 15; ++k) seg_change[k] = true;
+      prev_idx = i;
+      prev_seg = v.first;
+    }
+    std::map<int64_t, bool> at_boundary;
+    for (const auto& [b, intr] : boundaries)
+      if (!intr)
+        for (int64_t k = b - 3; k < b; ++k) at_boundary[k] = true;
+    std::vector<double> jb, je;
+    for (auto it = model_frames.begin(); it != model_frames.end(); ++it) {
+      const int64_t k = it->first;
+      auto f1 = model_frames.find(k + 1), f2 = model_frames.find(k + 2),
+           f3 = model_frames.find(k + 3);
+      if (f1 == model_frames.end() || f2 == model_frames.end() || f3 == model_frames.end())
+        continue;
+      if (seg_change.count(k)) continue;
+      const auto &x0 = it->second.second, &x1 = f1->second.second, &x2 = f2->second.second,
+                 &x3 = f3->second.second;
+      double m = 0;
+      for (size_t j = 0; j + 2 < x0.size(); j += 3) {
+        double l1 = 0;
+        for (size_t c = 0; c < 3; ++c)
+          l1 += std::fabs(x3[j + c] - 3 * x2[j + c] + 3 * x1[j + c] - x0[j + c]);
+        m = std::max(m, l1);
+      }
+      (at_boundary.count(k) ? jb : je).push_back(m);
+    }
+    auto mean = [](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x;
+      return v.empty() ? NAN : s / static_cast<double>(v.size());
+    };
+    std::printf(
+        "jerk at normal-cycle boundaries vs elsewhere (m/frame^3, away from segment changes): "
+        "boundary n=%zu mean %.5f p95 %.5f max %.5f | elsewhere n=%zu mean %.5f p95 %.5f max "
+        "%.5f | ratio of means %.2f\n",
+        jb.size(), mean(jb), pct(jb, 0.95), pct(jb, 1.0), je.size(), mean(je), pct(je, 0.95),
+        pct(je, 1.0), mean(jb) / mean(je));
+  }
   return 0;
 }

@@ -3,4 +3,4 @@ add_library(anim_data STATIC phrases.cpp splits.cpp cache_format.cpp dataset_loa
                              dataset_build.cpp bandai.cpp)
 add_library(anim::data ALIAS anim_data)
 target_link_libraries(anim_data PUBLIC anim::skeleton anim::core Threads::Threads
-                      PRIVATE anim_warnings)
+                      PRIVATE anim_warnings nlohmann_json::nlohmann_json)

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
 
@@ -39,18 +41,15 @@ std::vector<std::string> read_lines(const fs::path& p) {
   return out;
 }
 
-// Reads an integer field from a tiny flat JSON object ({"content": 0, "style": 3}).
-bool json_int(const std::string& text, const std::string& key, int& out) {
-  const size_t k = text.find("\"" + key + "\"");
-  if (k == std::string::npos) return false;
-  size_t p = text.find(':', k);
-  if (p == std::string::npos) return false;
-  ++p;
-  while (p < text.size() && std::isspace(static_cast<unsigned char>(text[p]))) ++p;
-  size_t e = p;
-  while (e < text.size() && std::isdigit(static_cast<unsigned char>(text[e]))) ++e;
-  if (e == p) return false;
-  out = std::stoi(text.substr(p, e - p));
+// Reads a non-negative integer field of the label JSON ({"content": 0, "style": 3}); anything
+// else (not JSON, missing key, wrong type, out of int range) is reported as a bad label.
+bool json_int(const nlohmann::json& doc, const std::string& key, int& out) {
+  if (!doc.is_object()) return false;
+  const auto it = doc.find(key);
+  if (it == doc.end() || !it->is_number_integer()) return false;
+  const auto v = it->get<int64_t>();
+  if (v < 0 || v > std::numeric_limits<int>::max()) return false;
+  out = static_cast<int>(v);
   return true;
 }
 
@@ -126,9 +125,11 @@ Result<std::vector<BandaiClip>> list_clips(const std::string& work_dir) {
       if (jin) {
         std::stringstream js;
         js << jin.rdbuf();
+        const nlohmann::json doc =
+            nlohmann::json::parse(js.str(), nullptr, /*allow_exceptions=*/false);
         int ci = -1, si = -1;
-        if (!json_int(js.str(), "content", ci) || !json_int(js.str(), "style", si) || ci < 0 ||
-            si < 0 || static_cast<size_t>(ci) >= contents.size() ||
+        if (!json_int(doc, "content", ci) || !json_int(doc, "style", si) || ci < 0 || si < 0 ||
+            static_cast<size_t>(ci) >= contents.size() ||
             static_cast<size_t>(si) >= styles.size()) {
           return error(Errc::kParseError, json.string() + ": bad or out-of-range label indices");
         }

@@ -27,10 +27,11 @@ void CommittedBuffer::drop_old_texts() {
     it = it->first < min_id ? texts_.erase(it) : std::next(it);
 }
 
-void CommittedBuffer::append(const std::vector<ModelFrame>& frames) {
-  std::lock_guard<std::mutex> lk(mu_);
-  FrameIndex e = plan_end_.load();
+void CommittedBuffer::write_plan(FrameIndex from, const std::vector<ModelFrame>& frames) {
+  FrameIndex e = from;
   FrameIndex b = begin_.load();
+  // The ring keeps the newest `cap_` frames: the oldest committed ones are dropped, never a
+  // frame the reader may still need.
   for (const auto& f : frames) {
     put(e, f);
     ++e;
@@ -38,27 +39,20 @@ void CommittedBuffer::append(const std::vector<ModelFrame>& frames) {
   }
   begin_.store(b, std::memory_order_release);
   plan_end_.store(e, std::memory_order_release);
-  end_.store(e, std::memory_order_release);
   limit_.store(kNoLimit, std::memory_order_release);
   drop_old_texts();
+}
+
+void CommittedBuffer::append(const std::vector<ModelFrame>& frames) {
+  std::lock_guard<std::mutex> lk(mu_);
+  write_plan(plan_end_.load(), frames);
+  end_.store(plan_end_.load(), std::memory_order_release);
 }
 
 bool CommittedBuffer::replace_plan(FrameIndex from, const std::vector<ModelFrame>& frames) {
   std::lock_guard<std::mutex> lk(mu_);
   if (from < end_.load() || from > plan_end_.load()) return false;
-  FrameIndex e = from;
-  FrameIndex b = begin_.load();
-  // The ring must never overwrite a frame the reader may still need: keep the committed
-  // frames and the new plan inside the capacity by dropping the oldest committed ones.
-  for (const auto& f : frames) {
-    put(e, f);
-    ++e;
-    if (e - b > static_cast<FrameIndex>(cap_)) b = e - static_cast<FrameIndex>(cap_);
-  }
-  begin_.store(b, std::memory_order_release);
-  plan_end_.store(e, std::memory_order_release);
-  limit_.store(kNoLimit, std::memory_order_release);
-  drop_old_texts();
+  write_plan(from, frames);
   return true;
 }
 

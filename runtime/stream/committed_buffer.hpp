@@ -62,7 +62,9 @@ class CommittedBuffer {
 
  private:
   void put(FrameIndex at, const ModelFrame& f);  // caller holds mu_
-  void drop_old_texts();                         // caller holds mu_
+  // Writes `frames` from `from` on as the new plan end and lifts the freeze (caller holds mu_).
+  void write_plan(FrameIndex from, const std::vector<ModelFrame>& frames);
+  void drop_old_texts();  // caller holds mu_
 
   int joints_;
   size_t cap_;

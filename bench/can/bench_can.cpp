@@ -214,11 +214,14 @@ int main() {
       log.push_back(e);
       t += (200 + (i * 7919) % 14800) * 1000LL;
     }
-    for (bool rt : {false, true}) {
+    // spin 0 = the previous sleep-only replayer, for comparison.
+    for (auto [rt, spin] :
+         {std::pair{false, 0}, std::pair{false, 2000}, std::pair{true, 0}, std::pair{true, 2000}}) {
       ReplayOptions o;
       o.to = spec;
       o.raw = true;
       o.realtime = rt;
+      o.spin_us = spin;
       std::atomic<bool> stop{false};
       std::vector<std::int64_t> hdr;
       hdr.reserve(1000);
@@ -235,21 +238,27 @@ int main() {
       std::this_thread::sleep_for(50ms);
       stop.store(true);
       th.join();
-      std::vector<double> err;
-      for (std::size_t i = 1; i < hdr.size() && i < log.size(); ++i)
+      std::vector<double> err, clean;
+      for (std::size_t i = 1; i < hdr.size() && i < log.size(); ++i) {
         err.push_back(
             std::abs(static_cast<double>((hdr[i] - hdr[i - 1]) - (log[i].t_ns - log[i - 1].t_ns))) /
             1000.0);
+        if (rep && i < rep->stall_ns.size() && rep->stall_ns[i] <= kStallNs &&
+            rep->stall_ns[i - 1] <= kStallNs)
+          clean.push_back(err.back());
+      }
       std::size_t within = 0;
       for (double e : err) within += e < 1000.0 ? 1 : 0;
       std::printf(
-          "replay timing (SCHED_FIFO %s): %zu frames over %.1f s, inter-frame error p50 %.1f us "
-          "p95 %.1f us p99 %.1f us max %.1f us, %.1f%% within 1 ms\n",
-          rep && rep->realtime ? "on" : "off", hdr.size(),
+          "replay timing (SCHED_FIFO %s, spin %d us): %zu frames over %.1f s, inter-frame error "
+          "p50 %.1f us p95 %.1f us p99 %.1f us max %.1f us, %.1f%% within 1 ms; stalled frames "
+          "%llu (max %.0f us); %zu intervals without a stall: p99 %.1f us max %.1f us\n",
+          rep && rep->realtime ? "on" : "off", rep ? rep->spin_us : -1, hdr.size(),
           static_cast<double>(log.back().t_ns) * 1e-9, pct(err, 0.5), pct(err, 0.95),
           pct(err, 0.99), pct(err, 1.0),
-          err.empty() ? 0.0
-                      : 100.0 * static_cast<double>(within) / static_cast<double>(err.size()));
+          err.empty() ? 0.0 : 100.0 * static_cast<double>(within) / static_cast<double>(err.size()),
+          rep ? static_cast<unsigned long long>(rep->frames_stalled) : 0ULL,
+          rep ? rep->max_stall_us : 0.0, clean.size(), pct(clean, 0.99), pct(clean, 1.0));
     }
     // Baseline: how late does the OS wake a sleeping thread here?
     std::vector<double> wake;

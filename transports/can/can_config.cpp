@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace anim::transports::can {
@@ -23,7 +24,8 @@ Status get_float(const toml::table& t, std::string_view source, const std::strin
   const toml::node* n = t.get(key);
   if (n == nullptr) return Status::ok();
   std::optional<double> v = n->value<double>();
-  if (!v || !std::isfinite(*v))
+  // The value is stored as float: larger magnitudes would become infinite ranges or gains.
+  if (!v || !std::isfinite(*v) || std::fabs(*v) > std::numeric_limits<float>::max())
     return error(Errc::kInvalidArgument, where(source, *n, path + key) + ": expected a number");
   *out = static_cast<float>(*v);
   return Status::ok();
@@ -38,7 +40,8 @@ Status get_id(const toml::table& t, std::string_view source, const std::string& 
                    std::string(source) + ": " + path + key + " is required");
     return Status::ok();
   }
-  std::optional<std::int64_t> v = n->value<std::int64_t>();
+  // value_exact: toml++'s converting value<int64_t>() casts floats like 1e34 unchecked (UB).
+  std::optional<std::int64_t> v = n->value_exact<std::int64_t>();
   if (!v || *v < 0 || *v > 0x1FFFFFFF)
     return error(Errc::kInvalidArgument,
                  where(source, *n, path + key) + ": expected a CAN id 0..0x1FFFFFFF");
@@ -86,9 +89,10 @@ Status read_ranges(const toml::table& t, std::string_view source, const std::str
 
 Status check_ranges(const MitRanges& r, std::string_view source, const std::string& what) {
   auto bad = [&](const char* n, float lo, float hi) -> Status {
-    if (lo < hi) return Status::ok();
-    return error(Errc::kInvalidArgument,
-                 std::string(source) + ": " + what + ": " + n + "_min must be < " + n + "_max");
+    // The codec divides by hi - lo in float, so the span itself must be finite.
+    if (lo < hi && std::isfinite(hi - lo)) return Status::ok();
+    return error(Errc::kInvalidArgument, std::string(source) + ": " + what + ": " + n +
+                                             "_min must be < " + n + "_max (finite span)");
   };
   for (auto st :
        {bad("p", r.p_min, r.p_max), bad("v", r.v_min, r.v_max), bad("t", r.t_min, r.t_max),

@@ -15,6 +15,9 @@ inline constexpr std::uint32_t kSffMask = 0x000007FFU;
 inline constexpr std::uint32_t kEffMask = 0x1FFFFFFFU;
 inline constexpr std::uint8_t kFdBrs = 0x01;  // CAN FD bit-rate switch
 inline constexpr std::uint8_t kFdEsi = 0x02;  // CAN FD error state indicator
+// CANFD_FDF: Linux (6.x) sets it on every received CAN FD frame and candump prints it ("##5").
+// It only says "this is FD", which CanFrame::fd already does, so readers strip it from fd_flags.
+inline constexpr std::uint8_t kFdFdf = 0x04;
 
 struct CanFrame {
   std::uint32_t id = 0;       // arbitration id | kEffFlag/kRtrFlag/kErrFlag

@@ -41,6 +41,8 @@ std::size_t put_frame(char* p, const CanFrame& f) {
     *p++ = kHex[f.fd_flags & 0xF];
   } else if (f.rtr()) {
     *p++ = 'R';
+    // The requested length, as candump prints it ("123#R8"); the reader takes it back.
+    if (f.len > 0 && f.len <= 8) *p++ = kHex[f.len];
     return static_cast<std::size_t>(p - start);
   }
   const unsigned n = f.fd ? (f.len > 64 ? 64u : f.len) : (f.len > 8 ? 8u : f.len);
@@ -116,7 +118,7 @@ Result<CanFrame> parse_frame(std::string_view s) {
     rest.remove_prefix(1);
     if (rest.empty() || hex_value(rest.front()) < 0)
       return error(Errc::kParseError, "CAN FD frame needs a flags nibble after '##'");
-    f.fd_flags = static_cast<std::uint8_t>(hex_value(rest.front()));
+    f.fd_flags = static_cast<std::uint8_t>(hex_value(rest.front()) & (kFdBrs | kFdEsi));
     rest.remove_prefix(1);
   } else if (!rest.empty() && (rest.front() == 'R' || rest.front() == 'r')) {
     f.id |= kRtrFlag;
@@ -189,6 +191,11 @@ Result<LogEntry> parse_candump_line(std::string_view line) {
   LogEntry e;
   e.t_ns = sec * 1'000'000'000 + ns;
   e.iface = std::string(rest.substr(0, sp));
+  // Control characters (NUL above all) cannot be part of an interface name and would not
+  // survive being written back.
+  for (char ch : e.iface)
+    if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f)
+      return error(Errc::kParseError, "control character in interface name");
   rest = trim(rest.substr(sp));
   // Drop a trailing direction field (candump -x: " R" / " T").
   const auto sp2 = rest.find_first_of(" \t");

@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/prctl.h>
 #include <time.h>
 
 #include <algorithm>
@@ -19,6 +20,72 @@ void sleep_until_mono(std::int64_t t_ns) {
   while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
 }
+
+inline void cpu_relax() noexcept {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield");
+#endif
+}
+
+// Waits until `due` on CLOCK_MONOTONIC. A plain clock_nanosleep to the due time wakes late:
+// timer slack (50 us by default for SCHED_OTHER threads) plus the scheduler / VM wake-up
+// latency, measured on the shared CI VM at p50 0.1 ms, p99 4 ms, max 12 ms, which alone breaks
+// the 1 ms inter-frame budget. So sleep only until `spin_ns` before the due time and busy-wait
+// the rest on the clock. The spin is bounded: at most spin_ns of CPU per frame, and none when
+// the sleep already overshot; spin_ns = 0 (the choice without real-time priority, see
+// ReplayOptions::spin_us) only sleeps. Long gaps are slept in chunks so a stop request is seen
+// within ~50 ms. Also measures how much CPU time the thread demonstrably lost to the OS /
+// hypervisor around the due time (woken after it, or a clock jump while spinning), see
+// ReplayReport.
+struct WaitResult {
+  bool stopped = false;
+  std::int64_t lost_ns = 0;
+  std::int64_t woke_ns = 0;  // when the wait returned
+};
+
+WaitResult wait_until_mono(std::int64_t due, std::int64_t spin_ns, const std::atomic<bool>* stop) {
+  constexpr std::int64_t kChunkNs = 50'000'000;
+  WaitResult r;
+  std::int64_t now = now_mono_ns();
+  for (;;) {
+    if (stop != nullptr && stop->load(std::memory_order_relaxed)) {
+      r.stopped = true;
+      return r;
+    }
+    const std::int64_t wake = due - spin_ns;
+    if (now >= wake) break;
+    sleep_until_mono(std::min(wake, now + kChunkNs));
+    now = now_mono_ns();
+  }
+  r.lost_ns = std::max<std::int64_t>(0, now - due);
+  std::int64_t prev = now;
+  while (now < due) {
+    cpu_relax();
+    now = now_mono_ns();
+    r.lost_ns = std::max(r.lost_ns, now - prev);  // a gap between two reads: descheduled
+    prev = now;
+  }
+  r.woke_ns = now;
+  return r;
+}
+
+// Minimal timer slack for the replay thread (restored afterwards): with the default 50 us the
+// kernel may coalesce our wake-up that much later, eating into the spin window. SCHED_FIFO
+// threads ignore slack, but the SCHED_OTHER fallback does not.
+struct TimerSlackScope {
+  int old = -1;
+  TimerSlackScope() {
+    old = ::prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0);
+    if (old >= 0) ::prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
+  }
+  ~TimerSlackScope() {
+    if (old > 0) ::prctl(PR_SET_TIMERSLACK, static_cast<unsigned long>(old), 0, 0, 0);
+  }
+  TimerSlackScope(const TimerSlackScope&) = delete;
+  TimerSlackScope& operator=(const TimerSlackScope&) = delete;
+};
 
 // Per log entry: which bus it goes to and what it is for the robot.
 struct Plan {
@@ -89,6 +156,7 @@ struct RealtimeScope {
 Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& o) {
   ReplayReport rep;
   if (!(o.speed > 0.0)) return error(Errc::kInvalidArgument, "replay: speed must be > 0");
+  if (o.spin_us < -1) return error(Errc::kInvalidArgument, "replay: spin_us must be >= -1");
   if (o.to.empty() && o.map.empty())
     return error(Errc::kInvalidArgument,
                  "replay: no destination (give --to BUS or a DST=SRC mapping)");
@@ -220,6 +288,9 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
 
   RealtimeScope rt(o.realtime);
   rep.realtime = rt.active;
+  rep.spin_us = o.spin_us >= 0 ? o.spin_us : (rt.active ? 2000 : 0);
+  const std::int64_t spin_ns = static_cast<std::int64_t>(rep.spin_us) * 1000;
+  TimerSlackScope slack;
   for (int loop = 0; o.loops <= 0 || loop < o.loops; ++loop) {
     const std::int64_t start = now_mono_ns();
     const std::int64_t t0 = log.empty() ? 0 : log.front().t_ns;
@@ -289,8 +360,12 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
         }
         f = encode_command(jc.can_id, c, jc.ranges).frame;
       }
-      sleep_until_mono(sched);
-      const std::int64_t now = now_mono_ns();
+      const WaitResult w = wait_until_mono(sched, spin_ns, o.stop);
+      if (w.stopped) {
+        loop = o.loops;
+        break;
+      }
+      const std::int64_t now = w.woke_ns;
       const double late_us = static_cast<double>(now - sched) / 1000.0;
       rep.max_late_us = std::max(rep.max_late_us, late_us);
       late_sum += late_us;
@@ -303,9 +378,17 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
         ++rep.frames_sent;
       else
         ++rep.frames_not_sent;
+      // A send that took this long was descheduled too (a sendto() takes a few microseconds).
+      const std::int64_t lost = std::max(w.lost_ns, now_mono_ns() - now);
+      if (lost > kStallNs) ++rep.frames_stalled;
+      rep.max_stall_us = std::max(rep.max_stall_us, static_cast<double>(lost) / 1000.0);
+      if (loop == 0) rep.stall_ns.push_back(lost);
     }
     if (o.stop != nullptr && o.stop->load()) break;
-    sleep_until_mono(now_mono_ns() + static_cast<std::int64_t>(o.gap_ms * 1e6));
+    if (o.loops > 0 && loop + 1 >= o.loops) break;  // no gap after the last loop
+    if (wait_until_mono(now_mono_ns() + static_cast<std::int64_t>(o.gap_ms * 1e6), 0, o.stop)
+            .stopped)
+      break;
   }
   rep.mean_late_us = late_n ? late_sum / static_cast<double>(late_n) : 0.0;
   if (o.safety != nullptr) rep.safety_state = anim::safety::to_string(o.safety->state());

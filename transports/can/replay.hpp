@@ -42,7 +42,18 @@ struct ReplayOptions {
   // Try SCHED_FIFO (priority 50) for the sending thread during the replay; silently falls back
   // when not permitted (report.realtime says which). Timing on a loaded machine needs it.
   bool realtime = false;
+  // Sleep until spin_us before each frame's due time, then busy-wait on the clock: OS wake-up
+  // latency on a loaded machine is otherwise larger than the 1 ms timing budget. Costs up to
+  // spin_us of CPU per frame (a full core for logs denser than one frame per spin_us; under
+  // SCHED_FIFO the kernel's RT throttling then pauses the thread ~50 ms per second).
+  // -1 = auto: 2000 when SCHED_FIFO was obtained, else 0 (sleep only), because a normal-priority
+  // thread that spins is woken later by the fair scheduler afterwards (measured: more frames
+  // > 1 ms late than sleeping alone, docs/can.md).
+  int spin_us = -1;
 };
+
+// A frame counts as stalled when the sending thread lost at least this much CPU time around it.
+inline constexpr std::int64_t kStallNs = 200'000;
 
 struct ReplayReport {
   std::uint64_t frames_in = 0;  // log entries considered (per loop)
@@ -57,8 +68,15 @@ struct ReplayReport {
   double rate_hz = 0.0;                     // command cycle rate found in the log
   std::string safety_state;                 // state at the end
   bool realtime = false;                    // SCHED_FIFO was obtained
+  int spin_us = 0;                          // busy-wait window used
   std::vector<std::int64_t> send_mono_ns;   // actual send times (first loop), for timing checks
   std::vector<std::int64_t> sched_mono_ns;  // when those frames were scheduled
+  // CPU time the sending thread demonstrably lost to the OS / hypervisor around each frame
+  // (first loop, parallel to send_mono_ns): woken after the due time, a clock jump while
+  // busy-waiting, or a send that took this long. Lateness the replayer could not prevent.
+  std::vector<std::int64_t> stall_ns;
+  std::uint64_t frames_stalled = 0;  // frames with a stall > kStallNs (all loops)
+  double max_stall_us = 0.0;
 };
 
 Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& opts);

@@ -42,7 +42,7 @@ bool from_kernel_frame(const void* buf, std::size_t n, CanFrame* out) {
     std::memcpy(&k, buf, sizeof k);
     f.id = k.can_id;
     f.fd = true;
-    f.fd_flags = k.flags;
+    f.fd_flags = static_cast<std::uint8_t>(k.flags & (kFdBrs | kFdEsi));
     f.len = k.len > 64 ? 64 : k.len;
     std::memcpy(f.data.data(), k.data, f.len);
   } else if (n == CAN_MTU) {
@@ -95,6 +95,9 @@ Result<std::unique_ptr<SocketCanBus>> SocketCanBus::open(const std::string& ifac
   std::memcpy(ifr.ifr_name, iface.c_str(), iface.size() + 1);
   if (::ioctl(s, SIOCGIFINDEX, &ifr) != 0)
     return fail("no such interface (is it up? `ip link show " + iface + "`)");
+  // ifr_ifindex and ifr_mtu share a union: keep the index before SIOCGIFMTU overwrites it
+  // (found by the qemu vcan test: bind() failed with ENODEV for CAN FD).
+  const int ifindex = ifr.ifr_ifindex;
   if (opts.fd_frames) {
     const int on = 1;
     if (::setsockopt(s, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on) != 0)
@@ -120,7 +123,7 @@ Result<std::unique_ptr<SocketCanBus>> SocketCanBus::open(const std::string& ifac
   ::setsockopt(s, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
-  addr.can_ifindex = ifr.ifr_ifindex;
+  addr.can_ifindex = ifindex;
   if (::bind(s, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return fail("bind");
   return std::unique_ptr<SocketCanBus>(new SocketCanBus(s, iface, opts));
 }

@@ -5,8 +5,9 @@
 // decoded into the bus state (bus-off is reported, not hidden).
 //
 // On machines without AF_CAN (our build machines: EAFNOSUPPORT) open() fails with a message
-// saying so; everything except the socket()/bind() calls is exercised in tests through adopt()
-// with a SOCK_SEQPACKET socketpair that carries struct can_frame / canfd_frame records.
+// saying so. Unit tests use adopt() with a SOCK_SEQPACKET socketpair that carries struct
+// can_frame / canfd_frame records; the real kernel path (vcan, CAN FD, error frames, ENOBUFS
+// from a qdisc) is tested under qemu with a Debian kernel (tests/transports/can/qemu/).
 #include <memory>
 #include <string>
 

@@ -14,3 +14,4 @@ if(TARGET test_can_e2e)
 endif()
 anim_add_test(test_pose_replay SOURCES test_pose_replay.cpp
               LIBS anim::can_pose_replay anim::skeleton LABELS integration)
+add_subdirectory(qemu)

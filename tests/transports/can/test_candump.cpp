@@ -73,6 +73,11 @@ TEST(Candump, ParsesEveryVariantAndRoundTrips) {
   EXPECT_TRUE(fd->frame.fd);
   EXPECT_EQ(fd->frame.fd_flags, kFdBrs);
   EXPECT_EQ(fd->frame.len, 12);
+  // candump on Linux 6.x prints the FDF bit too: "##5" is BRS.
+  auto fdf = parse_candump_line("(2.0) vcan0 042##50708");
+  ASSERT_TRUE(fdf) << fdf.message();
+  EXPECT_EQ(fdf->frame.fd_flags, kFdBrs);
+  EXPECT_EQ(fdf->frame.len, 2);
 }
 
 TEST(Candump, RejectsBadLinesWithReasons) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <thread>
 
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/replay.hpp"
@@ -63,40 +64,73 @@ std::vector<LogEntry> irregular_log(int n, const char* iface = "can0") {
 }  // namespace
 
 TEST_F(ReplayTest, TimingWithinOneMillisecondAtSpeedOne) {
+  constexpr std::size_t kN = 200;
   auto rx = member("timing");
-  const auto log = irregular_log(150);
+  const auto log = irregular_log(static_cast<int>(kN));
   ReplayOptions o;
   o.to = spec("timing");
   o.raw = true;
   o.realtime = true;  // like `motion replay --realtime`; falls back if not permitted
+  // Busy-wait even without SCHED_FIFO, so that "stalled" below means "woken > 2 ms late or
+  // descheduled while waiting" and not simply "late".
+  o.spin_us = 2000;
   auto rep = replay_log(log, o);
   ASSERT_TRUE(rep) << rep.message();
-  EXPECT_EQ(rep->frames_sent, 150u);
-  auto got = drain(*rx, 150);
-  ASSERT_EQ(got.size(), 150u);
+  EXPECT_EQ(rep->frames_sent, kN);
+  ASSERT_EQ(rep->stall_ns.size(), kN);
+  ASSERT_EQ(rep->send_mono_ns.size(), kN);
+  auto got = drain(*rx, kN);
+  ASSERT_EQ(got.size(), kN);
+  for (std::size_t i = 0; i < kN; ++i)
+    EXPECT_GE(rep->send_mono_ns[i], rep->sched_mono_ns[i]) << "frame " << i << " sent early";
   // Inter-frame timing on the bus (sender timestamps carried by the simulated bus) vs the log.
-  std::vector<double> err_us;
-  for (std::size_t i = 1; i < got.size(); ++i) {
+  std::vector<double> err_us, clean_err_us;
+  std::size_t within = 0;
+  for (std::size_t i = 1; i < kN; ++i) {
     ASSERT_EQ(got[i].first.data[0], static_cast<std::uint8_t>(i)) << "order";
     const double want = static_cast<double>(log[i].t_ns - log[i - 1].t_ns);
     const double have =
         static_cast<double>(got[i].second.t_sent_mono_ns - got[i - 1].second.t_sent_mono_ns);
-    err_us.push_back(std::abs(have - want) / 1000.0);
+    const double e = std::abs(have - want) / 1000.0;
+    err_us.push_back(e);
+    within += e < 1000.0 ? 1 : 0;
+    const bool stalled = rep->stall_ns[i] > kStallNs || rep->stall_ns[i - 1] > kStallNs;
+    if (!stalled) {
+      clean_err_us.push_back(e);
+      // The issue's bound, strictly, for every interval whose two frames the replayer sent
+      // while it had the CPU.
+      EXPECT_LT(e, 1000.0) << "interval " << i << " (no stall seen at either frame)";
+    }
   }
   std::sort(err_us.begin(), err_us.end());
-  const double worst = err_us.back(), p95 = err_us[err_us.size() * 95 / 100];
-  RecordProperty("worst_interframe_error_us", static_cast<int>(worst));
+  std::sort(clean_err_us.begin(), clean_err_us.end());
+  const double n_int = static_cast<double>(err_us.size());
   std::printf(
-      "replay timing (realtime=%d): inter-frame error median %.1f us, p95 %.1f us, worst %.1f us\n",
-      rep->realtime ? 1 : 0, err_us[err_us.size() / 2], p95, worst);
-  // The replayer schedules every frame at start + (t_i - t_0) / speed on CLOCK_MONOTONIC, so
-  // its own error is the OS wake-up latency. On the shared 2-core CI VM even a bare
-  // clock_nanosleep loop under SCHED_FIFO sees stalls of tens of ms (docs/can.md), so the hard
-  // bound is asserted for the typical frame and the fraction of frames, not for the worst one.
-  std::size_t within = 0;
-  for (double e : err_us) within += e < 1000.0 ? 1 : 0;
-  EXPECT_LT(err_us[err_us.size() / 2], 1000.0);
-  EXPECT_GE(static_cast<double>(within) / static_cast<double>(err_us.size()), 0.8);
+      "replay timing (realtime=%d): all %zu intervals: median %.1f us, p95 %.1f us, worst %.1f us, "
+      "%.1f%% within 1 ms; %zu intervals without a stall: worst %.1f us; stalled frames %llu "
+      "(max %.0f us)\n",
+      rep->realtime ? 1 : 0, err_us.size(), err_us[err_us.size() / 2],
+      err_us[err_us.size() * 95 / 100], err_us.back(), 100.0 * static_cast<double>(within) / n_int,
+      clean_err_us.size(), clean_err_us.empty() ? 0.0 : clean_err_us.back(),
+      static_cast<unsigned long long>(rep->frames_stalled), rep->max_stall_us);
+  RecordProperty("worst_interframe_error_us", static_cast<int>(err_us.back()));
+  RecordProperty("stalled_frames", static_cast<int>(rep->frames_stalled));
+  // Why not simply ">= 99 % within 1 ms, all within 5 ms": on the shared 2-core CI VM the
+  // hypervisor takes the vCPU away even from a SCHED_FIFO thread (measured with the same
+  // sleep-then-spin scheme: 7 % of wake-ups requested 2 ms early came after the due time, and
+  // busy-waits were interrupted for up to 66 ms; docs/can.md), so no replayer can meet it there.
+  // Instead the replayer reports the CPU time it demonstrably lost around each frame (woken after
+  // the due time, a clock jump while spinning or sending) and the bound above is asserted strictly
+  // for every interval without such a stall; on a machine that does not steal the CPU that is every
+  // interval. So that a replayer that is late by itself cannot hide behind "stalls", their share is
+  // bounded. Measured on the CI VM next to the training run: 0-28 of 200 frames under SCHED_FIFO
+  // (20 runs); without real-time priority, as a nice 15 process, the fair scheduler preempts the
+  // busy-wait and 33-43 % of frames stall, so the typical-frame bound is only asserted when
+  // SCHED_FIFO was obtained.
+  EXPECT_LE(static_cast<double>(rep->frames_stalled), 0.6 * static_cast<double>(kN));
+  if (rep->realtime) {
+    EXPECT_LT(err_us[err_us.size() / 2], 100.0);
+  }
 }
 
 TEST_F(ReplayTest, SpeedLoopAndInterfaceMapping) {
@@ -142,6 +176,31 @@ TEST_F(ReplayTest, RefusesUnsafeReplayWithoutSafety) {
   o.raw = true;
   o.speed = 0;
   EXPECT_FALSE(replay_log(irregular_log(3), o));
+  o.speed = 1;
+  o.spin_us = -2;
+  EXPECT_FALSE(replay_log(irregular_log(3), o));
+}
+
+TEST_F(ReplayTest, StopEndsALongGapEarly) {
+  auto rx = member("stop");
+  auto log = irregular_log(2);
+  log[1].t_ns = log[0].t_ns + 30'000'000'000LL;  // 30 s of silence in the recording
+  std::atomic<bool> stop{false};
+  ReplayOptions o;
+  o.to = spec("stop");
+  o.raw = true;
+  o.stop = &stop;
+  std::thread t([&] {
+    std::this_thread::sleep_for(100ms);
+    stop.store(true);
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  auto rep = replay_log(log, o);
+  const auto took = std::chrono::steady_clock::now() - t0;
+  t.join();
+  ASSERT_TRUE(rep) << rep.message();
+  EXPECT_EQ(rep->frames_sent, 1u);  // the second frame was never due
+  EXPECT_LT(took, 10s);             // not the 30 s gap (the check interval is 50 ms)
 }
 
 TEST_F(ReplayTest, MitCommandsGoThroughTheSafetyLayer) {

@@ -60,6 +60,13 @@ TEST(SocketCan, KernelFrameLayout) {
   ASSERT_TRUE(from_kernel_frame(buf, 72, &back));
   EXPECT_EQ(back, fd);
   EXPECT_FALSE(from_kernel_frame(buf, 20, &back));
+  // The kernel marks received FD frames with CANFD_FDF (seen on vcan under qemu, Linux 6.1).
+  canfd_frame kfd;
+  std::memcpy(&kfd, buf, sizeof kfd);
+  kfd.flags |= 0x04;
+  std::memcpy(buf, &kfd, sizeof kfd);
+  ASSERT_TRUE(from_kernel_frame(buf, 72, &back));
+  EXPECT_EQ(back.fd_flags, kFdBrs);
 }
 
 TEST(SocketCan, SendReceiveThroughFakeSocket) {

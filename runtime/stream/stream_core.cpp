@@ -111,14 +111,23 @@ CommandOutcome StreamCore::submit(const Command& c) {
   else
     start = ahead + lead_target_ * (cycle_running_ ? 2 : 1);
   start = std::max(start, buf_.end());
-  if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && !stats_.upcoming.empty()) {
-    const Segment& tail = stats_.upcoming.back();
-    if (tail.end)
-      start = std::max(start, *tail.end);
-    else if (!tail.idle)
+  // A queued segment follows the newest command not yet applied, else the timeline's tail.
+  const Segment* tail = pending_tail_
+                            ? &*pending_tail_
+                            : (stats_.upcoming.empty() ? nullptr : &stats_.upcoming.back());
+  if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && tail) {
+    if (tail->end)
+      start = std::max(start, *tail->end);
+    else if (!tail->idle)
       start = std::max(
-          start, tail.start + static_cast<FrameIndex>(std::lround(p.queue_after_open_s * fps)));
+          start, tail->start + static_cast<FrameIndex>(std::lround(p.queue_after_open_s * fps)));
   }
+  Segment t;
+  t.start = start;
+  t.idle = cmd.op == Command::Op::kStop;
+  if (cmd.op == Command::Op::kSay && cmd.seconds)
+    t.end = start + std::max<FrameIndex>(1, std::lround(*cmd.seconds * fps));
+  pending_tail_ = t;
   o.start_frame = start;
   o.starts_in_s = std::max(0.0, (static_cast<double>(start) - playhead) / fps);
   return o;
@@ -155,6 +164,7 @@ void StreamCore::apply_pending(FrameIndex commit) {
   {
     std::lock_guard<std::mutex> lk(mu_);
     cmds.swap(pending_);
+    pending_tail_.reset();
     ids.swap(pending_ids_);
     timeline_.set_idle_text(p_.idle_text);
   }

@@ -153,7 +153,8 @@ class StreamCore {
   mutable std::mutex mu_;  // guards pending_, stats_, p_ copy for submit
   std::vector<Command> pending_;
   std::vector<uint64_t> pending_ids_;
-  uint64_t reserved_ids_ = 0;  // ids handed out by submit() before apply
+  uint64_t reserved_ids_ = 0;            // ids handed out by submit() before apply
+  std::optional<Segment> pending_tail_;  // estimate of the newest pending command's segment
   StreamStats stats_;
   bool cycle_running_ = false;
   bool interrupt_running_ = false;

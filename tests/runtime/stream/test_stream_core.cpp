@@ -304,6 +304,20 @@ TEST(StreamCore, QueuedCommandDoesNotInterrupt) {
   EXPECT_FALSE(h.cycles[before].interrupt);
 }
 
+// A queue sent right after a `say now` (before any cycle applied it) is estimated to start when
+// the said segment ends, and really starts there.
+TEST(StreamCore, QueueAfterAPendingSayIsEstimatedAfterIt) {
+  Harness h;
+  h.run_ticks(60);
+  const auto a = h.core->submit({Command::Op::kSay, "walk", 2.0, SayMode::kNow});
+  const auto b = h.core->submit({Command::Op::kSay, "wave", 1.0, SayMode::kQueue});
+  ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_EQ(b.start_frame, a.start_frame + 60);
+  h.run_ticks(200);
+  EXPECT_EQ(first_frame_of(h, a.segment_id), a.start_frame);
+  EXPECT_EQ(first_frame_of(h, b.segment_id), b.start_frame);
+}
+
 // Many interrupts in a row: committed frames still never change, every new segment starts at
 // the boundary announced in the reply (a few frames after the playhead), and the publisher
 // never has to slow down.

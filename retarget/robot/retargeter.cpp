@@ -161,7 +161,9 @@ Status Retargeter::bind() {
   w_ = Eigen::VectorXd::Zero(rows);
   g_ = Eigen::VectorXd::Zero(cols);
   dx_ = Eigen::VectorXd::Zero(cols);
-  ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(cols);
+  // Sizes the factorisation's storage here, off the per-frame path. Not by assigning
+  // LDLT(cols): that constructor leaves its info field unset and the move then reads it (UBSan).
+  ldlt_.compute(H_);
   human_ = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(human_names_.size()));
   poses_.resize(model_.links().size());
   task_results_.resize(tasks_.size());

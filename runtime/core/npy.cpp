@@ -1,7 +1,9 @@
 #include "runtime/core/npy.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace anim::npy {
@@ -91,6 +93,7 @@ double Array::at(int64_t i) const {
 
 std::vector<float> Array::to_float() const {
   std::vector<float> out(static_cast<size_t>(numel()));
+  if (out.empty()) return out;  // memcpy from an empty vector's null data() is undefined
   if (dtype == DType::kFloat32) {
     std::memcpy(out.data(), bytes.data(), out.size() * 4);
   } else {
@@ -107,11 +110,22 @@ std::vector<double> Array::to_double() const {
 
 std::vector<int64_t> Array::to_int64() const {
   std::vector<int64_t> out(static_cast<size_t>(numel()));
+  if (out.empty()) return out;
   if (dtype == DType::kInt64) {
     std::memcpy(out.data(), bytes.data(), out.size() * 8);
   } else {
-    for (size_t i = 0; i < out.size(); ++i)
-      out[i] = static_cast<int64_t>(at(static_cast<int64_t>(i)));
+    for (size_t i = 0; i < out.size(); ++i) {
+      // Float files: a plain cast of NaN or of |x| >= 2^63 is undefined, so saturate instead.
+      const double v = at(static_cast<int64_t>(i));
+      if (std::isnan(v))
+        out[i] = 0;
+      else if (v >= 9223372036854775808.0)
+        out[i] = std::numeric_limits<int64_t>::max();
+      else if (v < -9223372036854775808.0)
+        out[i] = std::numeric_limits<int64_t>::min();
+      else
+        out[i] = static_cast<int64_t>(v);
+    }
   }
   return out;
 }
@@ -164,26 +178,35 @@ Result<Array> parse(const std::string& path, const std::string& c) {
     a.dtype = DType::kBool;
   else
     return fail(path, "dtype '" + descr + "' (want <f4, <f8, <i8, <i4, |u1 or |b1)");
-  // shape "(a, b, )"
+  // shape "(a, b, )": a tuple of non-negative integers. The element count is checked for
+  // overflow in the order numel() multiplies, so numel() of an accepted array is exact.
+  if (shape_s.size() < 2 || shape_s.front() != '(' || shape_s.back() != ')')
+    return fail(path, "shape '" + shape_s + "' is not a tuple");
   std::string inner = shape_s.substr(1, shape_s.size() - 2);
   std::stringstream ss(inner);
   std::string tok;
+  int64_t count = 1;
   while (std::getline(ss, tok, ',')) {
-    size_t b = tok.find_first_not_of(' ');
+    const size_t b = tok.find_first_not_of(' ');
     if (b == std::string::npos) continue;
-    try {
-      long long v = std::stoll(tok.substr(b));
-      if (v < 0) return fail(path, "negative dimension");
-      a.shape.push_back(v);
-    } catch (...) {
-      return fail(path, "bad shape '" + shape_s + "'");
+    const size_t e = tok.find_last_not_of(' ');
+    if (tok[b] == '-') return fail(path, "negative dimension");
+    int64_t v = 0;
+    for (size_t i = b; i <= e; ++i) {
+      if (tok[i] < '0' || tok[i] > '9' || __builtin_mul_overflow(v, 10, &v) ||
+          __builtin_add_overflow(v, tok[i] - '0', &v))
+        return fail(path, "bad shape '" + shape_s + "'");
     }
+    if (__builtin_mul_overflow(count, v, &count)) return fail(path, "shape too large");
+    a.shape.push_back(v);
   }
   const size_t data_off = offset + header_len;
-  const double want = static_cast<double>(a.numel()) * static_cast<double>(item_size(a.dtype));
-  if (want > static_cast<double>(c.size() - data_off))
+  int64_t want = 0;
+  if (__builtin_mul_overflow(count, static_cast<int64_t>(item_size(a.dtype)), &want))
+    return fail(path, "shape too large");
+  if (static_cast<uint64_t>(want) > c.size() - data_off)
     return fail(path, "data truncated: shape " + shape_to_string(a.shape) + " needs " +
-                          std::to_string(static_cast<long long>(want)) + " bytes, file has " +
+                          std::to_string(want) + " bytes, file has " +
                           std::to_string(c.size() - data_off));
   a.bytes.assign(c.begin() + static_cast<std::ptrdiff_t>(data_off),
                  c.begin() + static_cast<std::ptrdiff_t>(data_off + static_cast<size_t>(want)));

@@ -18,7 +18,8 @@ struct Array {
   std::vector<unsigned char> bytes;  // raw little-endian C-order data
 
   int64_t numel() const;
-  // Element i converted to double / float, whatever the stored dtype.
+  // Element i converted to double / float, whatever the stored dtype. to_int64 truncates float
+  // data toward zero; NaN gives 0 and values beyond the int64 range saturate.
   double at(int64_t i) const;
   std::vector<float> to_float() const;
   std::vector<double> to_double() const;

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -39,6 +40,9 @@ struct Ctx {
     const toml::node* n = t.get(key);
     if (!n) return true;
     if (auto v = n->value_exact<int64_t>()) {
+      // A plain cast would wrap (e.g. estop_line = 4294967313 -> 17) instead of failing.
+      if (*v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max())
+        return fail(*n, prefix + key, "integer out of range");
       out = static_cast<int>(*v);
       return true;
     }
@@ -189,10 +193,14 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       }
       JointLimits j;
       j.name = *name;
+      bool in_urdf = false;
       for (const auto& d : urdf_defaults) {
-        if (d.name == *name) j = d;
+        if (d.name == *name) {
+          j = d;
+          in_urdf = true;
+        }
       }
-      if (!urdf_defaults.empty() && j.name != *name) {
+      if (!urdf_defaults.empty() && !in_urdf) {
         return c.fail(el, pre + "joint_order", "joint '" + *name + "' is not in the URDF"), c.st;
       }
       ordered.push_back(j);

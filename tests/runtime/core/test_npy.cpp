@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 
 #include "runtime/core/npy.hpp"
 
@@ -44,4 +47,38 @@ TEST(Npy, RejectsGarbageAndTruncation) {
   auto r = npy::parse("trunc.npy", hdr);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.message().find("truncated"), std::string::npos);
+}
+
+// Headers found by fuzz_npy: a shape that is not a tuple used to throw out of parse(), and
+// dimensions whose product overflows int64 used to pass the size check.
+TEST(Npy, RejectsBadShapesWithoutThrowing) {
+  auto make = [](const std::string& shape) {
+    std::string dict = "{'descr': '<f4', 'fortran_order': False, 'shape': " + shape + ", }";
+    std::string c = "\x93NUMPY\x01";
+    c += '\0';
+    c += static_cast<char>(dict.size());
+    c += '\0';
+    return c + dict + std::string(16, '\0');
+  };
+  for (const char* shape : {"4", "(4", "(2, x)", "(1e3,)", "(-1,)",
+                            "(4294967296, 4294967296, 4294967296)", "(4611686018427387904, 2)"}) {
+    auto r = npy::parse("bad.npy", make(shape));
+    EXPECT_FALSE(r.ok()) << shape;
+    EXPECT_NE(r.message().find("bad.npy"), std::string::npos) << r.message();
+  }
+  auto ok = npy::parse("ok.npy", make("(2, 2)"));
+  ASSERT_TRUE(ok.ok()) << ok.message();
+  EXPECT_EQ(ok->numel(), 4);
+}
+
+TEST(Npy, ToInt64SaturatesFloats) {
+  npy::Array a;
+  a.dtype = npy::DType::kFloat64;
+  a.shape = {4};
+  const double v[4] = {1e300, -1e300, std::nan(""), -2.7};
+  a.bytes.resize(sizeof v);
+  std::memcpy(a.bytes.data(), v, sizeof v);
+  const auto i = a.to_int64();
+  EXPECT_EQ(i, (std::vector<int64_t>{std::numeric_limits<int64_t>::max(),
+                                     std::numeric_limits<int64_t>::min(), 0, -2}));
 }

@@ -155,6 +155,10 @@ TEST(SafetyConfig, ErrorsNameKeyAndLine) {
       {"[safety]\njoint_order=[\"a\"]\n[safety.gpio]\nenabled = true\n[safety.default_limits]\n"
        "max_velocity=1\nmax_acceleration=1\nmax_jerk=1\n",
        {"safety.gpio", "estop_line", ""}},
+      // Used to wrap to 17 instead of failing.
+      {"[safety]\njoint_order=[\"a\"]\n[safety.default_limits]\n"
+       "max_velocity=1\nmax_acceleration=1\nmax_jerk=1\n[safety.gpio]\nestop_line = 4294967313\n",
+       {"bad.toml:8", "safety.gpio.estop_line", "out of range"}},
   };
   for (const auto& c : cases) {
     auto r = parse_safety_config(c.toml, "bad.toml");
@@ -174,6 +178,18 @@ TEST(SafetyConfig, HasFlagFalseDisablesAUrdfLimit) {
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.message().find("joint 'wheel'"), std::string::npos) << r.message();
   EXPECT_NE(r.message().find("max_velocity"), std::string::npos) << r.message();
+}
+
+// A joint_order entry the URDF does not have (a typo) used to be accepted without its URDF
+// limits; found by fuzz_safety_config.
+TEST(SafetyConfig, JointOrderNameMustBeInTheUrdf) {
+  const char* t =
+      "[safety]\njoint_order = [\"hip\", \"wheeel\"]\n"
+      "[safety.default_limits]\nmax_velocity=1\nmax_acceleration=1\nmax_jerk=1\n";
+  auto r = parse_safety_config(t, "f.toml", mini_limits());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("f.toml:2"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("'wheeel' is not in the URDF"), std::string::npos) << r.message();
 }
 
 TEST(SafetyConfig, ArraysConstructor) {

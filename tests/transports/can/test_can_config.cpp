@@ -96,6 +96,10 @@ TEST(CanConfig, ErrorsNameTheProblem) {
       {"master_id = 1\n[[joints]]\nname = \"a\"\nid = 1\n", "collides"},
       {"robot = \n", "bad.toml:1"},
       {"robot = \"x\"\n", "at least one [[joints]]"},
+      // Found by fuzz_can_config: values beyond float range, spans that overflow, float ids.
+      {"[[joints]]\nname = \"a\"\nid = 1\np = 1e39\n", "joints[0].p (line 4): expected a number"},
+      {"[[joints]]\nname = \"a\"\nid = 1\np_min = -3e38\np_max = 3e38\n", "finite span"},
+      {"[[joints]]\nname = \"a\"\nid = 1e34\n", "joints[0].id"},
   };
   for (const auto& c : cases) {
     auto r = parse_robot_can_config(c.text, "bad.toml");

@@ -67,6 +67,11 @@ TEST(Candump, ParsesEveryVariantAndRoundTrips) {
   EXPECT_EQ(ns->t_ns, 1000000001LL);
   auto rtr = parse_candump_line("(1.5) can1 123#R");
   EXPECT_TRUE(rtr->frame.rtr());
+  // The requested length of a remote frame survives writing back (found by fuzz_candump).
+  auto rtr8 = parse_candump_line("(1.5) can1 7FF#R8");
+  ASSERT_TRUE(rtr8);
+  EXPECT_EQ(rtr8->frame.len, 8);
+  EXPECT_EQ(format_frame(rtr8->frame), "7FF#R8");
   auto err = parse_candump_line("(3.0) can0 20000040#0000000000000000");
   EXPECT_TRUE(err->frame.error());
   auto fd = parse_candump_line("(2.0) can0 7FF##1000102030405060708090A0B");
@@ -92,6 +97,9 @@ TEST(Candump, RejectsBadLinesWithReasons) {
     EXPECT_FALSE(e) << bad;
     EXPECT_EQ(e.status().code(), anim::Errc::kParseError) << bad;
   }
+  // A NUL in the interface name could not be written back (found by fuzz_candump).
+  const std::string nul("(1.0) ca\0n0 123#00", 18);
+  EXPECT_EQ(parse_candump_line(nul).status().code(), anim::Errc::kParseError);
 }
 
 TEST(Candump, FileRoundTripAndLineNumbersInErrors) {

@@ -136,9 +136,16 @@ int on_message(const char* path, const char* types, lo_arg** argv, int argc, lo_
   c->types.push_back(types);
   std::vector<float> f;
   std::string name;
+  // liblo points argv into the packet, which OSC aligns to 4 bytes only, while lo_arg has 8-byte
+  // members: reading through the union is misaligned (UBSan), so copy the bytes out instead.
   for (int i = 0; i < argc; ++i) {
-    if (types[i] == 'f') f.push_back(argv[i]->f);
-    if (types[i] == 's') name = &argv[i]->s;
+    const auto* raw = reinterpret_cast<const char*>(argv[i]);
+    if (types[i] == 'f') {
+      float v = 0;
+      std::memcpy(&v, raw, sizeof v);
+      f.push_back(v);
+    }
+    if (types[i] == 's') name = raw;
   }
   c->floats.push_back(f);
   c->names.push_back(name);

@@ -177,6 +177,9 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       c.boolean(*s, pre, "fault_on_pj_violation", p.fault_on_pj_violation) &&
       c.number(*s, pre, "position_margin", margin);
   if (!c.st) return c.st;
+  // The margin only ever narrows the limits: a negative one would widen the URDF's range.
+  if (!(margin >= 0.0))
+    return c.fail(*s->get("position_margin"), pre + "position_margin", "must be >= 0"), c.st;
 
   // Joint order: the URDF's (as given by the caller), else safety.joint_order.
   std::vector<JointLimits> joints = urdf_defaults;

@@ -152,6 +152,10 @@ TEST(SafetyConfig, ErrorsNameKeyAndLine) {
        "2\n[safety.default_limits]\nmax_velocity=1\n"
        "max_acceleration=1\nmax_jerk=1\n[safety.joint_limits.a]\nmin_position=-1\nmax_position=1\n",
        {"bad.toml:3", "position_margin", "no range"}},
+      // A negative margin would widen the URDF's position limits.
+      {"[safety]\njoint_order=[\"a\"]\nposition_margin = -0.1\n[safety.default_limits]\n"
+       "max_velocity=1\nmax_acceleration=1\nmax_jerk=1\n",
+       {"bad.toml:3", "position_margin", ">= 0"}},
       {"[safety]\njoint_order=[\"a\"]\n[safety.gpio]\nenabled = true\n[safety.default_limits]\n"
        "max_velocity=1\nmax_acceleration=1\nmax_jerk=1\n",
        {"safety.gpio", "estop_line", ""}},

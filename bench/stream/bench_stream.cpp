@@ -76,6 +76,9 @@ int main(int argc, char** argv) {
   app.add_option("--interrupt-guidance", iguidance)->capture_default_str();
   app.add_option("--fake-delay", fake_delay, "fake: ms per window frame at 10 steps")
       ->capture_default_str();
+  bool no_jerk = false;
+  app.add_flag("--no-jerk", no_jerk,
+               "do not keep the model frames for the boundary-jerk figure (they grow the RSS)");
   CLI11_PARSE(app, argc, argv);
 
   auto p = engine::default_params();
@@ -128,11 +131,12 @@ int main(int argc, char** argv) {
   std::mutex fmu;
   std::map<int64_t, std::pair<uint64_t, std::vector<float>>> model_frames;  // index -> seg, joints
   std::vector<std::pair<int64_t, bool>> boundaries;                         // frame, interrupt
-  R.publisher().add_frame_consumer(
-      [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
-        std::lock_guard<std::mutex> lk(fmu);
-        model_frames[f.index] = {f.segment_id, f.joints};
-      });
+  if (!no_jerk)
+    R.publisher().add_frame_consumer(
+        [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
+          std::lock_guard<std::mutex> lk(fmu);
+          model_frames[f.index] = {f.segment_id, f.joints};
+        });
   R.core().set_cycle_observer([&](const stream::CycleRecord& r) {
     std::lock_guard<std::mutex> lk(fmu);
     boundaries.emplace_back(r.commit_start, r.interrupt);
@@ -225,7 +229,7 @@ int main(int argc, char** argv) {
   // joints) of the model-rate stream. "At a boundary" = the three differences that mix frames
   // of the old and the new plan of a normal cycle; frames within 15 of a segment change are
   // left out of both sets, since transitions between actions are expected to differ.
-  {
+  if (!no_jerk) {
     std::lock_guard<std::mutex> lk(fmu);
     std::map<int64_t, bool> seg_change;
     int64_t prev_idx = -2;

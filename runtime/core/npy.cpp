@@ -97,7 +97,8 @@ std::vector<float> Array::to_float() const {
   if (dtype == DType::kFloat32) {
     std::memcpy(out.data(), bytes.data(), out.size() * 4);
   } else {
-    for (size_t i = 0; i < out.size(); ++i) out[i] = static_cast<float>(at(static_cast<int64_t>(i)));
+    for (size_t i = 0; i < out.size(); ++i)
+      out[i] = static_cast<float>(at(static_cast<int64_t>(i)));
   }
   return out;
 }
@@ -243,7 +244,8 @@ Status write_raw(const std::string& path, const std::vector<int64_t>& shape, con
   f.put(static_cast<char>(hl & 0xff));
   f.put(static_cast<char>(hl >> 8));
   f.write(dict.data(), static_cast<std::streamsize>(dict.size()));
-  f.write(static_cast<const char*>(data), static_cast<std::streamsize>(n * static_cast<int64_t>(item)));
+  f.write(static_cast<const char*>(data),
+          static_cast<std::streamsize>(n * static_cast<int64_t>(item)));
   if (!f) return error(Errc::kIoError, path + ": write failed");
   return Status::ok();
 }

@@ -27,7 +27,8 @@ TEST(Npy, ReadsSharedHumanML3DSample) {
 }
 
 TEST(Npy, ReadsFloat64DiffusionArrays) {
-  auto a = npy::read(std::string(ANIM_SHARED_DIR) + "/fixtures/flowmdm-reference/diffusion/betas.npy");
+  auto a =
+      npy::read(std::string(ANIM_SHARED_DIR) + "/fixtures/flowmdm-reference/diffusion/betas.npy");
   ASSERT_TRUE(a.ok()) << a.message();
   EXPECT_EQ(a->dtype, npy::DType::kFloat64);
   EXPECT_EQ(a->numel(), 1000);

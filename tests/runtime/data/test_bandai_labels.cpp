@@ -47,10 +47,10 @@ TEST(BandaiLabels, AGoodLabelIsListed) {
 }
 
 TEST(BandaiLabels, BrokenLabelsAreErrorsNamingTheFile) {
-  for (const char* bad : {"", "{", "not json", R"({"content": "0", "style": 0})",
-                          R"({"content": 0})", R"({"content": -1, "style": 0})",
-                          R"({"content": 99999999999999999999, "style": 0})",
-                          R"({"content": 5, "style": 0})", R"([0, 0])", "\x01\xff\xfe"}) {
+  for (const char* bad :
+       {"", "{", "not json", R"({"content": "0", "style": 0})", R"({"content": 0})",
+        R"({"content": -1, "style": 0})", R"({"content": 99999999999999999999, "style": 0})",
+        R"({"content": 5, "style": 0})", R"([0, 0])", "\x01\xff\xfe"}) {
     Corpus c;
     c.label(bad);
     auto clips = anim::data::list_clips(c.root.string());

@@ -359,19 +359,24 @@ namespace {
 
 // Wraps the fake; its first normal (cancellable) window blocks until cancelled, so the test
 // can submit a command exactly while a normal cycle is in flight, without timing.
-class BlockingGenerator final : public WindowGenerator {
+// The fake generator behind a WindowGenerator whose generate() a test can alter.
+class WrappedFake : public WindowGenerator {
  public:
   std::unique_ptr<WindowGenerator> inner = make_fake_generator();
-  std::atomic<bool> block{false}, entered{false}, saw_cancel{false};
   int feature_dim() const override { return inner->feature_dim(); }
   double fps() const override { return inner->fps(); }
   const SkeletonInfo& skeleton() const override { return inner->skeleton(); }
-  std::string describe() const override { return "blocking fake"; }
+  std::string describe() const override { return "wrapped fake"; }
   bool is_fake() const override { return true; }
   anim::Result<Understanding> understand(const std::string& t) override {
     return inner->understand(t);
   }
   std::vector<std::string> known_actions() const override { return inner->known_actions(); }
+};
+
+class BlockingGenerator final : public WrappedFake {
+ public:
+  std::atomic<bool> block{false}, entered{false}, saw_cancel{false};
   anim::Status generate(const WindowRequest& req, WindowResult& out) override {
     if (block && req.cancel) {
       entered = true;
@@ -426,19 +431,9 @@ namespace {
 
 // The fake, but every normal (cancellable) window takes `normal_ms` of real time, so the
 // planner measures a slow normal cycle while the harness clock stays simulated.
-class SlowNormalGenerator final : public WindowGenerator {
+class SlowNormalGenerator final : public WrappedFake {
  public:
   explicit SlowNormalGenerator(int normal_ms) : ms_(normal_ms) {}
-  std::unique_ptr<WindowGenerator> inner = make_fake_generator();
-  int feature_dim() const override { return inner->feature_dim(); }
-  double fps() const override { return inner->fps(); }
-  const SkeletonInfo& skeleton() const override { return inner->skeleton(); }
-  std::string describe() const override { return "slow fake"; }
-  bool is_fake() const override { return true; }
-  anim::Result<Understanding> understand(const std::string& t) override {
-    return inner->understand(t);
-  }
-  std::vector<std::string> known_actions() const override { return inner->known_actions(); }
   anim::Status generate(const WindowRequest& req, WindowResult& out) override {
     if (req.cancel) std::this_thread::sleep_for(std::chrono::milliseconds(ms_));
     return inner->generate(req, out);

@@ -45,6 +45,12 @@ class Reader {
         fail(n, table, key, "an integer");
     }
   }
+  // get() and range() of one key: the bound sits with the key it guards.
+  template <typename T>
+  void get_in(const char* table, const char* key, T& out, double lo, double hi) {
+    get(table, key, out);
+    range(table, key, out, lo, hi);
+  }
   template <typename T>
   void range(const char* table, const char* key, T v, double lo, double hi) {
     if (!err_.is_ok()) return;
@@ -131,60 +137,40 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   auto& m = p.model;
   r.get("model", "bundle", m.bundle);
   r.get("model", "fake", m.fake);
-  r.get("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame);
-  r.get("model", "torch_threads", m.torch_threads);
-  r.get("model", "guidance", m.guidance);
+  r.get_in("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame, 0, 1000);
+  r.get_in("model", "torch_threads", m.torch_threads, 1, 64);
+  r.get_in("model", "guidance", m.guidance, 0, 20);
   r.get("model", "bpe_denoising_step", m.bpe_denoising_step);
-  r.range("model", "torch_threads", m.torch_threads, 1, 64);
-  r.range("model", "guidance", m.guidance, 0, 20);
-  r.range("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame, 0, 1000);
   auto& s = p.stream;
-  r.get("stream", "context_frames", s.context_frames);
-  r.get("stream", "horizon_frames", s.horizon_frames);
-  r.get("stream", "safety_frames", s.safety_frames);
-  r.get("stream", "lookahead_frames", s.lookahead_frames);
-  r.get("stream", "min_commit_frames", s.min_commit_frames);
-  r.get("stream", "max_lead_frames", s.max_lead_frames);
-  r.get("stream", "steps", s.steps);
-  r.get("stream", "min_steps", s.min_steps);
+  r.get_in("stream", "context_frames", s.context_frames, 0, 300);
+  r.get_in("stream", "horizon_frames", s.horizon_frames, 8, 600);
+  r.get_in("stream", "safety_frames", s.safety_frames, 1, 120);
+  r.get_in("stream", "lookahead_frames", s.lookahead_frames, 0, 600);
+  r.get_in("stream", "min_commit_frames", s.min_commit_frames, 1, 120);
+  r.get_in("stream", "max_lead_frames", s.max_lead_frames, 2, 600);
+  r.get_in("stream", "steps", s.steps, 1, 1000);
+  r.get_in("stream", "min_steps", s.min_steps, 1, s.steps);
   r.get("stream", "use_bpe", s.use_bpe);
   r.get("stream", "seed", s.seed);
   r.get("stream", "idle_text", s.idle_text);
   r.get("stream", "queue_after_open_s", s.queue_after_open_s);
   r.get("stream", "max_segment_s", s.max_segment_s);
-  r.get("stream", "max_text_chars", s.max_text_chars);
-  r.get("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames);
-  r.get("stream", "interrupt_steps", s.interrupt_steps);
-  r.get("stream", "interrupt_guidance", s.interrupt_guidance);
-  r.range("stream", "context_frames", s.context_frames, 0, 300);
-  r.range("stream", "horizon_frames", s.horizon_frames, 8, 600);
-  r.range("stream", "safety_frames", s.safety_frames, 1, 120);
-  r.range("stream", "lookahead_frames", s.lookahead_frames, 0, 600);
-  r.range("stream", "min_commit_frames", s.min_commit_frames, 1, 120);
-  r.range("stream", "max_lead_frames", s.max_lead_frames, 2, 600);
-  r.range("stream", "steps", s.steps, 1, 1000);
-  r.range("stream", "min_steps", s.min_steps, 1, s.steps);
-  r.range("stream", "max_text_chars", s.max_text_chars, 1, 4096);
-  r.range("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames, 0, 600);
-  r.range("stream", "interrupt_steps", s.interrupt_steps, 1, 1000);
-  r.range("stream", "interrupt_guidance", s.interrupt_guidance, -1.0, 20.0);
+  r.get_in("stream", "max_text_chars", s.max_text_chars, 1, 4096);
+  r.get_in("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames, 0, 600);
+  r.get_in("stream", "interrupt_steps", s.interrupt_steps, 1, 1000);
+  r.get_in("stream", "interrupt_guidance", s.interrupt_guidance, -1.0, 20.0);
   auto& pb = p.publish;
-  r.get("publish", "rate_hz", pb.rate_hz);
+  r.get_in("publish", "rate_hz", pb.rate_hz, 1, 1000);
   r.get("publish", "soft_frames", pb.soft_frames);
   r.get("publish", "realtime", pb.realtime);
-  r.get("publish", "rt_priority", pb.rt_priority);
-  r.range("publish", "rt_priority", pb.rt_priority, 1, 99);
-  r.get("publish", "meta_period_s", p.meta_period_s);
-  r.get("publish", "status_period_s", p.status_period_s);
-  r.get("publish", "settle_s", p.settle_s);
-  r.range("publish", "rate_hz", pb.rate_hz, 1, 1000);
-  r.range("publish", "meta_period_s", p.meta_period_s, 0.05, 3600);
-  r.range("publish", "status_period_s", p.status_period_s, 0.05, 3600);
-  r.range("publish", "settle_s", p.settle_s, 0, 30);
+  r.get_in("publish", "rt_priority", pb.rt_priority, 1, 99);
+  r.get_in("publish", "meta_period_s", p.meta_period_s, 0.05, 3600);
+  r.get_in("publish", "status_period_s", p.status_period_s, 0.05, 3600);
+  r.get_in("publish", "settle_s", p.settle_s, 0, 30);
   r.get("zmq", "command", p.command.endpoint);
   r.get("zmq", "stream", p.pub.endpoint);
-  r.get("zmq", "sndhwm", p.pub.sndhwm);
-  r.get("zmq", "max_request_bytes", p.max_request_bytes);
+  r.get_in("zmq", "sndhwm", p.pub.sndhwm, 1, 100000);
+  r.get_in("zmq", "max_request_bytes", p.max_request_bytes, 64, 1 << 20);
   r.get("zmq", "max_message_bytes", p.command.max_message_bytes);
   r.get("zmq", "topic_pose", p.topics.pose);
   r.get("zmq", "topic_frame", p.topics.frame);
@@ -202,13 +188,10 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("can", "record", rb.can_record);
   r.get("vmc", "enabled", rb.vmc);
   r.get("vmc", "host", rb.vmc_host);
-  r.get("vmc", "port", rb.vmc_port);
-  r.range("vmc", "port", rb.vmc_port, 1, 65535);
+  r.get_in("vmc", "port", rb.vmc_port, 1, 65535);
   r.one_of("safety", "estop", rb.estop, {"none", "fake", "gpio"});
   r.required_if(rb.can, "can", "robot", rb.can_robot);
   r.required_if(rb.can, "robot", "retarget", rb.retarget);
-  r.range("zmq", "sndhwm", p.pub.sndhwm, 1, 100000);
-  r.range("zmq", "max_request_bytes", p.max_request_bytes, 64, 1 << 20);
   r.check_unknown();
   if (!r.status().is_ok()) return r.status();
   if (s.horizon_frames <= s.min_commit_frames + 2)

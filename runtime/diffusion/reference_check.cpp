@@ -15,8 +15,8 @@
 namespace anim::diffusion {
 
 using eval::find;
-using eval::read_json_file;
 using eval::Json;
+using eval::read_json_file;
 namespace fs = std::filesystem;
 
 namespace {

@@ -140,6 +140,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame, 0, 1000);
   r.get_in("model", "torch_threads", m.torch_threads, 1, 64);
   r.get_in("model", "guidance", m.guidance, 0, 20);
+  r.get_in("model", "eta", m.eta, -1.0, 1.0);
   r.get("model", "bpe_denoising_step", m.bpe_denoising_step);
   auto& s = p.stream;
   r.get_in("stream", "context_frames", s.context_frames, 0, 300);

@@ -89,6 +89,7 @@ class ModelGenerator final : public stream::WindowGenerator {
       diffusion::SampleOptions o;
       o.steps = req.steps;
       o.guidance = req.guidance >= 0 ? req.guidance : p_.guidance;
+      o.eta = p_.eta >= 0 ? p_.eta : b_->sampling.eta;
       o.pe_mode =
           req.pe_mode == stream::PeMode::kBpe ? diffusion::PeMode::kBpe : diffusion::PeMode::kRpe;
       o.bpe_denoising_step = p_.bpe_denoising_step;

@@ -18,6 +18,7 @@ struct ModelParams {
   double fake_delay_ms_per_frame = 0.0;  // simulated cost of the fake
   int torch_threads = 1;                 // LibTorch intra-op threads (generator thread)
   double guidance = 1.5;                 // CFG scale for the streaming sampler
+  double eta = -1;                       // sampler stochasticity 0..1; < 0: the bundle's
   int bpe_denoising_step = 125;
 };
 

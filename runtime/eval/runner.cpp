@@ -165,6 +165,8 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   report["quick"] = o.quick;
   report["reps"] = o.reps;
   report["j_avg"] = j_avg;
+  report["guidance"] = o.guidance;  // <0: the bundle's default
+  report["eta"] = o.eta;
   report["transition_len"] = tr_len;
   auto rows = Json::array();
   std::vector<render::Series> curves;
@@ -282,6 +284,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
           opts.steps = steps;
           opts.seed = seed;
           if (o.guidance > 0) opts.guidance = o.guidance;
+          if (o.eta >= 0) opts.eta = o.eta;
           if (variant == "ape")
             opts.pe_mode = diffusion::PeMode::kApe;
           else if (variant == "rpe")

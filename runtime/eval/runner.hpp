@@ -22,6 +22,7 @@ struct RunOptions {
   int max_compositions = -1;  // per scenario; -1 = all
   int max_segments = -1;      // per composition; -1 = all
   double guidance = -1;       // <0: bundle default
+  double eta = -1;            // fast-sampler stochasticity; <0: bundle default
   uint64_t seed = 1000;
   double j_avg = -1;  // <0: config/eval/constants.toml, else the reference
   std::string json_out;

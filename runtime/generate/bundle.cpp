@@ -1,10 +1,11 @@
 #include "runtime/generate/bundle.hpp"
 
+#include <toml++/toml.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "runtime/core/npy.hpp"
 
@@ -82,8 +83,10 @@ std::string skeleton_to_toml(const skeleton::Skeleton& s) {
     const auto& o = s.offsets[static_cast<size_t>(j)];
     offsets.push_back(toml::array{o.x(), o.y(), o.z()});
   }
-  toml::table t{{"skeleton", toml::table{{"names", names}, {"parents", parents},
-                                         {"offsets", offsets}, {"units", "metres"}}}};
+  toml::table t{
+      {"skeleton",
+       toml::table{
+           {"names", names}, {"parents", parents}, {"offsets", offsets}, {"units", "metres"}}}};
   std::ostringstream o;
   o << t;
   return o.str();
@@ -136,8 +139,8 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   try {
     root = toml::parse(*text, toml_file);
   } catch (const toml::parse_error& e) {
-    return error(Errc::kParseError, toml_file + ":" + std::to_string(e.source().begin.line) +
-                                        ": " + std::string(e.description()));
+    return error(Errc::kParseError, toml_file + ":" + std::to_string(e.source().begin.line) + ": " +
+                                        std::string(e.description()));
   }
   auto b = std::make_shared<Bundle>();
   b->dir = dir_in;
@@ -192,12 +195,10 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
     return error(Errc::kUnsupported, toml_file + ": text.encoder '" + kind +
                                          "' not supported by bundles (only 'learned')");
   text::LearnedEncoderConfig tc;
-  for (auto [key, field] : {std::pair{"text.embed_dim", &tc.embed_dim},
-                            std::pair{"text.hidden_dim", &tc.hidden_dim},
-                            std::pair{"text.out_dim", &tc.out_dim},
-                            std::pair{"text.layers", &tc.layers},
-                            std::pair{"text.heads", &tc.heads},
-                            std::pair{"text.max_tokens", &tc.max_tokens}}) {
+  for (auto [key, field] :
+       {std::pair{"text.embed_dim", &tc.embed_dim}, std::pair{"text.hidden_dim", &tc.hidden_dim},
+        std::pair{"text.out_dim", &tc.out_dim}, std::pair{"text.layers", &tc.layers},
+        std::pair{"text.heads", &tc.heads}, std::pair{"text.max_tokens", &tc.max_tokens}}) {
     auto v = need<int64_t>(root, toml_file, key);
     if (!v) return v.status();
     if (*v < 0 || *v > 65536) return error(Errc::kParseError, toml_file + ": bad " + key);
@@ -219,16 +220,25 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
 
   b->sampling.steps = static_cast<int>(root.at_path("sampling.steps").value_or(int64_t{20}));
   b->sampling.guidance = root.at_path("sampling.guidance").value_or(1.5);
-  b->sampling.bpe_denoising_step = static_cast<int>(root.at_path("sampling.bpe_denoising_step")
-                                                        .value_or(int64_t{b->model->config().bpe_denoising_step}));
+  b->sampling.eta = root.at_path("sampling.eta").value_or(0.0);
+  if (!(b->sampling.eta >= 0.0 && b->sampling.eta <= 1.0))
+    return error(Errc::kParseError, toml_file + ": [sampling] eta must be in [0, 1]");
+  b->sampling.bpe_denoising_step =
+      static_cast<int>(root.at_path("sampling.bpe_denoising_step")
+                           .value_or(int64_t{b->model->config().bpe_denoising_step}));
   if (auto* t = root.at_path("training").as_table()) {
     for (const auto& [k, v] : *t) {
       std::ostringstream s;
-      if (auto str = v.value<std::string>()) s << *str;
-      else if (auto i = v.as_integer()) s << i->get();
-      else if (auto f = v.as_floating_point()) s << f->get();
-      else if (auto bo = v.as_boolean()) s << (bo->get() ? "true" : "false");
-      else continue;
+      if (auto str = v.value<std::string>())
+        s << *str;
+      else if (auto i = v.as_integer())
+        s << i->get();
+      else if (auto f = v.as_floating_point())
+        s << f->get();
+      else if (auto bo = v.as_boolean())
+        s << (bo->get() ? "true" : "false");
+      else
+        continue;
       b->training[std::string(k.str())] = s.str();
     }
   }
@@ -282,6 +292,7 @@ Status write_bundle(const std::string& dir_in, const BundleContents& c) {
                            {"max_tokens", tc.max_tokens}}},
       {"sampling", toml::table{{"steps", int64_t{c.sampling.steps}},
                                {"guidance", c.sampling.guidance},
+                               {"eta", c.sampling.eta},
                                {"bpe_denoising_step", int64_t{c.sampling.bpe_denoising_step}}}},
       {"training", training}};
   std::ostringstream o;

@@ -26,6 +26,7 @@ inline constexpr int kBundleFormat = 1;
 struct SamplingDefaults {
   int steps = 20;
   double guidance = 1.5;
+  double eta = 0.0;  // fast-sampler stochasticity; bundles written before it existed: 0
   int bpe_denoising_step = 125;
 };
 
@@ -37,7 +38,7 @@ struct Bundle {
   skeleton::FeatureLayout layout;  // from layout_by_name(layout_name)
   skeleton::Skeleton skeleton;     // as stored in skeleton.toml
   std::vector<float> mean, std;
-  model::FlowMDM model{nullptr};   // eval mode
+  model::FlowMDM model{nullptr};                      // eval mode
   std::shared_ptr<text::LearnedTextEncoder> encoder;  // eval mode
   SamplingDefaults sampling;
   std::map<std::string, std::string> training;  // provenance, free-form (see MODEL_CARD.md)

@@ -15,8 +15,8 @@ Result<SegmentRequest> parse_segment_arg(const std::string& arg, int fps) {
   char* end = nullptr;
   const double s = std::strtod(secs.c_str(), &end);
   if (end == secs.c_str() || *end != '\0' || !std::isfinite(s) || s <= 0 || s > 600)
-    return error(Errc::kInvalidArgument, "segment '" + arg + "': seconds '" + secs +
-                                             "' must be a number in (0, 600]");
+    return error(Errc::kInvalidArgument,
+                 "segment '" + arg + "': seconds '" + secs + "' must be a number in (0, 600]");
   SegmentRequest r;
   r.text = arg.substr(0, colon);
   r.frames = static_cast<int64_t>(std::llround(s * fps));
@@ -29,6 +29,7 @@ diffusion::SampleOptions Generator::default_options() const {
   diffusion::SampleOptions o;
   o.steps = bundle_->sampling.steps;
   o.guidance = bundle_->sampling.guidance;
+  o.eta = bundle_->sampling.eta;
   o.bpe_denoising_step = bundle_->sampling.bpe_denoising_step;
   o.pe_mode = diffusion::PeMode::kBpe;
   return o;
@@ -90,8 +91,7 @@ Result<Composition> Generator::compose(const std::vector<SegmentRequest>& segmen
   if (!j) return error(j.status().code(), "joint recovery: " + j.message());
   out.joints = std::move(*j);
   out.num_joints = bundle_->layout.num_joints;
-  out.seconds_taken =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.seconds_taken = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 

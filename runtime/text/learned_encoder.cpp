@@ -11,12 +11,12 @@ class TokenBlockImpl : public torch::nn::Module {
  public:
   TokenBlockImpl(int64_t d, int64_t heads)
       : n1_(register_module("norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})))),
-        attn_(register_module("attn", torch::nn::MultiheadAttention(
-                                          torch::nn::MultiheadAttentionOptions(d, heads)))),
+        attn_(register_module(
+            "attn", torch::nn::MultiheadAttention(torch::nn::MultiheadAttentionOptions(d, heads)))),
         n2_(register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({d})))),
-        ff_(register_module("ff", torch::nn::Sequential(torch::nn::Linear(d, 2 * d),
-                                                        torch::nn::GELU(),
-                                                        torch::nn::Linear(2 * d, d)))) {}
+        ff_(register_module("ff",
+                            torch::nn::Sequential(torch::nn::Linear(d, 2 * d), torch::nn::GELU(),
+                                                  torch::nn::Linear(2 * d, d)))) {}
 
   // x [N, L, d], pad [N, L] true = padding
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& pad) {
@@ -44,9 +44,9 @@ LearnedEncoderNetImpl::LearnedEncoderNetImpl(const LearnedEncoderConfig& cfg, in
   for (int64_t i = 0; i < cfg.layers; ++i) blocks_->push_back(TokenBlock(cfg.embed_dim, cfg.heads));
   pool_score_ = register_module("pool_score", torch::nn::Linear(cfg.embed_dim, 1));
   mlp_ = register_module(
-      "mlp", torch::nn::Sequential(torch::nn::Linear(2 * cfg.embed_dim, cfg.hidden_dim),
-                                   torch::nn::GELU(),
-                                   torch::nn::Linear(cfg.hidden_dim, cfg.out_dim)));
+      "mlp",
+      torch::nn::Sequential(torch::nn::Linear(2 * cfg.embed_dim, cfg.hidden_dim), torch::nn::GELU(),
+                            torch::nn::Linear(cfg.hidden_dim, cfg.out_dim)));
   out_norm_ =
       register_module("out_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({cfg.out_dim})));
   torch::NoGradGuard ng;
@@ -125,9 +125,9 @@ Status LearnedTextEncoder::load_weights(const std::string& path) {
         return error(Errc::kParseError, path + ": text encoder weights lack '" + p.key() + "'");
       }
       if (t.sizes() != p.value().sizes()) {
-        return error(Errc::kParseError, path + ": text encoder tensor '" + p.key() + "' has shape " +
-                                            c10::str(t.sizes()) + ", config expects " +
-                                            c10::str(p.value().sizes()));
+        return error(Errc::kParseError, path + ": text encoder tensor '" + p.key() +
+                                            "' has shape " + c10::str(t.sizes()) +
+                                            ", config expects " + c10::str(p.value().sizes()));
       }
       p.value().copy_(t);
     }

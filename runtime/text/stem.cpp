@@ -75,8 +75,8 @@ std::string stem(std::string_view word_in) {
   strip("e");
   // "running" -> "runn" -> "run"; "stopped" -> "stopp" -> "stop"; but keep "ll"/"ss" ("call").
   const size_t n = w.size();
-  if (n >= 4 && w[n - 1] == w[n - 2] && !is_vowel(w[n - 1]) && w[n - 1] != 'l' &&
-      w[n - 1] != 's' && w[n - 1] != 'z') {
+  if (n >= 4 && w[n - 1] == w[n - 2] && !is_vowel(w[n - 1]) && w[n - 1] != 'l' && w[n - 1] != 's' &&
+      w[n - 1] != 'z') {
     w.pop_back();
   }
   return w;

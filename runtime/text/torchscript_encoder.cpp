@@ -18,16 +18,17 @@ Result<std::unique_ptr<TorchScriptTextEncoder>> TorchScriptTextEncoder::load(
     torch::NoGradGuard ng;
     auto probe = run(m, {"walk"});
     if (probe.dim() != 2 || probe.size(0) != 1) {
-      return error(Errc::kInvalidArgument,
-                   module_path + ": forward(List[str]) must return [N, dim], got " +
-                       std::to_string(probe.dim()) + "-d tensor");
+      return error(Errc::kInvalidArgument, module_path +
+                                               ": forward(List[str]) must return [N, dim], got " +
+                                               std::to_string(probe.dim()) + "-d tensor");
     }
     return std::unique_ptr<TorchScriptTextEncoder>(
         new TorchScriptTextEncoder(std::move(m), std::move(vocab), probe.size(1)));
   } catch (const std::exception& e) {
     std::string msg = e.what();
     if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
-    return error(Errc::kParseError, "cannot load TorchScript text encoder " + module_path + ": " + msg);
+    return error(Errc::kParseError,
+                 "cannot load TorchScript text encoder " + module_path + ": " + msg);
   }
 }
 

@@ -159,8 +159,8 @@ Understanding understand(const Vocabulary& vocab, const std::string& text) {
     u.accepted = true;
   } else {
     u.known_actions = vocab.action_words();
-    u.error = "no known action word in \"" + text + "\"; known actions: " +
-              join(u.known_actions, ", ");
+    u.error =
+        "no known action word in \"" + text + "\"; known actions: " + join(u.known_actions, ", ");
   }
   return u;
 }

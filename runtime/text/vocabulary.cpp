@@ -210,8 +210,10 @@ Result<Vocabulary> Vocabulary::parse(const std::string& where, const std::string
     } else if (kind == "syn" || kind == "display") {
       if (f.size() != 2) return bad("'" + kind + "' needs two words");
       if (!known(f[1]) && kind == "syn") return bad("synonym target '" + f[1] + "' is no token");
-      if (kind == "syn") v.synonyms_[f[0]] = f[1];
-      else v.display_[f[0]] = f[1];
+      if (kind == "syn")
+        v.synonyms_[f[0]] = f[1];
+      else
+        v.display_[f[0]] = f[1];
     } else if (kind == "trigger") {
       auto eq = std::find(f.begin(), f.end(), "=");
       if (eq == f.begin() || eq == f.end() || eq + 1 == f.end())

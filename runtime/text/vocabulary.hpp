@@ -16,8 +16,8 @@ namespace anim::text {
 // that tell it apart from its siblings ("right", "hand").
 struct ActionConcept {
   std::string label;
-  std::string verb;                    // canonical token
-  std::vector<std::string> modifiers;  // canonical tokens (may repeat: "say bye bye")
+  std::string verb;                       // canonical token
+  std::vector<std::string> modifiers;     // canonical tokens (may repeat: "say bye bye")
   std::vector<std::string> object_words;  // canonical tokens of the phrase object, tie-breaker
 };
 
@@ -64,8 +64,8 @@ class Vocabulary {
   Status add_trigger(std::string_view phrase, std::string_view means);
   const std::vector<Trigger>& triggers() const { return triggers_; }
 
-  // Line-based text format ("token", "syn", "trigger", "action", "style", "display" records; labels store
-  // spaces as '_').
+  // Line-based text format ("token", "syn", "trigger", "action", "style", "display" records; labels
+  // store spaces as '_').
   std::string serialize() const;
   static Result<Vocabulary> parse(const std::string& path_for_messages, const std::string& text);
   Status save(const std::string& path) const;

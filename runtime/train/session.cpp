@@ -1,12 +1,12 @@
 #include "runtime/train/session.hpp"
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <toml++/toml.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <toml++/toml.h>
 
 namespace anim::train {
 

@@ -28,8 +28,8 @@ class TrainingSession {
   TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab, const ClipSet& train,
                   const ClipSet* val);
 
-  StepStats step();        // one optimisation iteration
-  double validate();       // mean masked L2 over the fixed validation batches (NaN if none)
+  StepStats step();   // one optimisation iteration
+  double validate();  // mean masked L2 over the fixed validation batches (NaN if none)
   int64_t steps_done() const { return step_; }
 
   // Checkpoint = model + encoder weights, optimiser state, step, RNG states (files in `dir`).

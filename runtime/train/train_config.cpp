@@ -1,10 +1,11 @@
 #include "runtime/train/train_config.hpp"
 
+#include <toml++/toml.h>
+
 #include <fstream>
 #include <functional>
 #include <map>
 #include <sstream>
-#include <toml++/toml.h>
 
 namespace anim::train {
 
@@ -135,7 +136,8 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
   if (auto* t = root["sampling"].as_table()) {
     auto& p = c.sampling;
     std::map<std::string, Setter> s{{"steps", int_setter(&p.steps, 1, 1000)},
-                                    {"guidance", num_setter(&p.guidance, 0.0, 100.0)}};
+                                    {"guidance", num_setter(&p.guidance, 0.0, 100.0)},
+                                    {"eta", num_setter(&p.eta, 0.0, 1.0)}};
     if (auto st = apply(*t, source, "sampling", s); !st) return st;
   }
   c.text.out_dim = c.model.clip_dim;
@@ -176,7 +178,8 @@ std::string to_toml_string(const TrainConfig& c) {
                                    {"checkpoint_minutes", o.checkpoint_minutes},
                                    {"keep_checkpoints", o.keep_checkpoints}});
   root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
-                                      {"guidance", c.sampling.guidance}});
+                                      {"guidance", c.sampling.guidance},
+                                      {"eta", c.sampling.eta}});
   std::ostringstream out;
   out << root;
   return out.str();

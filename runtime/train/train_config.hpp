@@ -34,11 +34,12 @@ struct OptimConfig {
 struct SamplingDefaults {  // stored in the bundle; used by `motion generate` and the daemon
   int steps = 20;
   double guidance = 1.5;
+  double eta = 0.0;  // fast-sampler stochasticity (0 = DDIM, 1 = ancestral)
 };
 
 struct TrainConfig {
-  std::string source;         // file it was read from (for messages and provenance)
-  std::string data_dir;       // dataset cache folder (contains dataset.bin)
+  std::string source;                  // file it was read from (for messages and provenance)
+  std::string data_dir;                // dataset cache folder (contains dataset.bin)
   bool model_input_feats_set = false;  // else taken from the dataset
   model::FlowMDMConfig model;
   text::LearnedEncoderConfig text;  // out_dim is forced to model.clip_dim

@@ -1,5 +1,7 @@
 #include "runtime/train/trainer.hpp"
 
+#include <toml++/toml.h>
+
 #include <chrono>
 #include <csignal>
 #include <ctime>
@@ -8,7 +10,6 @@
 #include <iomanip>
 #include <iostream>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "runtime/data/dataset.hpp"
 #include "runtime/generate/bundle.hpp"
@@ -37,8 +38,8 @@ std::string hms(double s) {
   if (!(s >= 0) || s > 1e8) return "?";
   const auto n = static_cast<int64_t>(s);
   std::ostringstream o;
-  o << n / 3600 << "h" << std::setw(2) << std::setfill('0') << (n / 60) % 60 << "m"
-    << std::setw(2) << n % 60 << "s";
+  o << n / 3600 << "h" << std::setw(2) << std::setfill('0') << (n / 60) % 60 << "m" << std::setw(2)
+    << n % 60 << "s";
   return o.str();
 }
 
@@ -76,6 +77,7 @@ Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path&
   bc.encoder = &s.encoder();
   bc.sampling.steps = s.config().sampling.steps;
   bc.sampling.guidance = s.config().sampling.guidance;
+  bc.sampling.eta = s.config().sampling.eta;
   bc.sampling.bpe_denoising_step = s.config().model.bpe_denoising_step;
   std::ostringstream tl, vl;
   tl << train_loss;
@@ -126,16 +128,17 @@ const std::atomic<bool>& install_stop_handlers() {
 Result<std::string> resolve_checkpoint(const std::string& path) {
   const fs::path p(path);
   if (fs::exists(p / "state.toml")) return p.string();
-  for (const fs::path root : {p / "checkpoints", p}) {
+  for (const fs::path& root : {p / "checkpoints", p}) {
     std::ifstream l(root / "LATEST");
     std::string name;
     if (l >> name) {
       if (fs::exists(root / name / "state.toml")) return (root / name).string();
-      return error(Errc::kNotFound, (root / "LATEST").string() + " names missing checkpoint " + name);
+      return error(Errc::kNotFound,
+                   (root / "LATEST").string() + " names missing checkpoint " + name);
     }
   }
-  return error(Errc::kNotFound, "no checkpoint at " + path +
-                                    " (expected state.toml or checkpoints/LATEST)");
+  return error(Errc::kNotFound,
+               "no checkpoint at " + path + " (expected state.toml or checkpoints/LATEST)");
 }
 
 Status export_bundle(const std::string& checkpoint_dir, const std::string& out_dir) {
@@ -249,8 +252,8 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     } catch (const std::exception& e) {
       std::string msg = e.what();
       if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
-      return error(Errc::kInternal, "training step " + std::to_string(s.steps_done()) +
-                                        " failed: " + msg);
+      return error(Errc::kInternal,
+                   "training step " + std::to_string(s.steps_done()) + " failed: " + msg);
     }
     const double dt = std::chrono::duration<double>(clock::now() - t0).count();
     if (!std::isfinite(st.loss))
@@ -267,10 +270,9 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     const int64_t step = s.steps_done();
     if (step % cfg.optim.log_every == 0 || step == cfg.optim.steps) {
       const double sps = window_time / static_cast<double>(window_steps);
-      log << "step " << step << "/" << cfg.optim.steps << "  loss "
-          << std::setprecision(4) << window_loss / static_cast<double>(window_steps)
-          << "  frames/s " << std::setprecision(5)
-          << static_cast<double>(window_frames) / window_time << "  s/step "
+      log << "step " << step << "/" << cfg.optim.steps << "  loss " << std::setprecision(4)
+          << window_loss / static_cast<double>(window_steps) << "  frames/s "
+          << std::setprecision(5) << static_cast<double>(window_frames) / window_time << "  s/step "
           << std::setprecision(3) << sps << "  ETA "
           << hms(sps * static_cast<double>(cfg.optim.steps - step)) << "\n"
           << std::flush;
@@ -279,8 +281,7 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     }
     if (cfg.optim.val_every > 0 && step % cfg.optim.val_every == 0) {
       val_loss = s.validate();
-      log << "validation step " << step << "  val_loss " << std::setprecision(4) << val_loss
-          << "\n"
+      log << "validation step " << step << "  val_loss " << std::setprecision(4) << val_loss << "\n"
           << std::flush;
     }
     const double since = std::chrono::duration<double>(clock::now() - last_ckpt).count();

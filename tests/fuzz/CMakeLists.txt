@@ -5,40 +5,51 @@ if(ANIM_BUILD_FUZZ)
     message(WARNING "ANIM_BUILD_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++); fuzz targets skipped")
     return()
   endif()
-  set(_sk ${CMAKE_SOURCE_DIR}/retarget/skeleton)
-  add_executable(fuzz_bvh fuzz_bvh.cpp ${_sk}/bvh_read.cpp ${_sk}/bvh_write.cpp ${_sk}/skeleton.cpp
-                          ${_sk}/fk.cpp)
-  target_compile_options(fuzz_bvh PRIVATE -fsanitize=fuzzer,address -g)
-  target_link_options(fuzz_bvh PRIVATE -fsanitize=fuzzer,address)
-  target_link_libraries(fuzz_bvh PRIVATE Eigen3::Eigen anim_warnings)
-  # Bounded CI run: new inputs go to the build-dir corpus; the seeds in the source tree stay read-only.
-  set(_corpus ${CMAKE_CURRENT_BINARY_DIR}/fuzz_bvh_corpus)
-  file(MAKE_DIRECTORY ${_corpus})
-  add_test(NAME fuzz_bvh
-           COMMAND fuzz_bvh -max_total_time=20 -timeout=5 -rss_limit_mb=2048 -max_len=65536
-                   ${_corpus} ${CMAKE_CURRENT_SOURCE_DIR}/bvh_seeds)
-  set_tests_properties(fuzz_bvh PROPERTIES LABELS fuzz TIMEOUT 120)
-  # Other modules' fuzzers (daemon command codec), kept in their own file by their owner.
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_command.cmake)
-    include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz_command.cmake)
-  endif()
-
-  # anim_add_fuzzer(<name> SOURCES ... [LIBS ...] SEEDS <dir> MAX_LEN <bytes>): the same bounded
-  # run as fuzz_bvh, with UBSan made fatal so libFuzzer stops on (and saves) the input.
+  # anim_add_fuzzer(<name> SOURCES ... [LIBS ...] [SEEDS <dir>] MAX_LEN <bytes> RUNS <n>): a
+  # bounded CI run with ASan and UBSan fatal, so libFuzzer stops on (and saves) the input. A
+  # fixed -seed and a fixed number of inputs (-runs, 5-16 s each here; the time cap only
+  # shortens it on a slower machine) make CI replay nearly the search that passed in
+  # development (not bit-exactly: coverage feedback also depends on heap addresses), instead of
+  # a new random one per run. Open-ended searches: run the binary by hand without -seed
+  # (docs/data.md).
   function(anim_add_fuzzer name)
-    cmake_parse_arguments(F "" "SEEDS;MAX_LEN" "SOURCES;LIBS" ${ARGN})
+    cmake_parse_arguments(F "" "SEEDS;MAX_LEN;RUNS" "SOURCES;LIBS" ${ARGN})
     add_executable(${name} ${F_SOURCES})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined
                                            -fno-sanitize-recover=undefined -g)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_libraries(${name} PRIVATE ${F_LIBS} anim_warnings)
+    # New inputs go to the build-dir corpus; the seeds in the source tree stay read-only.
     set(_c ${CMAKE_CURRENT_BINARY_DIR}/${name}_corpus)
-    file(MAKE_DIRECTORY ${_c})
+    set(_dirs ${_c})
+    if(F_SEEDS)
+      list(APPEND _dirs ${CMAKE_CURRENT_SOURCE_DIR}/${F_SEEDS})
+    endif()
+    # The build-dir corpus is emptied first: a corpus left by an earlier run would change the
+    # search and make the run unreproducible.
+    add_test(NAME ${name}_reset COMMAND ${CMAKE_COMMAND} -E rm -rf ${_c})
+    add_test(NAME ${name}_mkdir COMMAND ${CMAKE_COMMAND} -E make_directory ${_c})
+    set_tests_properties(${name}_reset PROPERTIES LABELS fuzz FIXTURES_SETUP ${name}_rm)
+    set_tests_properties(${name}_mkdir PROPERTIES LABELS fuzz FIXTURES_SETUP ${name}_dir
+                                                  FIXTURES_REQUIRED ${name}_rm)
     add_test(NAME ${name}
-             COMMAND ${name} -max_total_time=20 -timeout=5 -rss_limit_mb=2048 -max_len=${F_MAX_LEN}
-                     ${_c} ${CMAKE_CURRENT_SOURCE_DIR}/${F_SEEDS})
-    set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 120)
+             COMMAND ${name} -seed=1 -runs=${F_RUNS} -max_total_time=60 -timeout=5
+                     -rss_limit_mb=2048 -max_len=${F_MAX_LEN} ${_dirs})
+    set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 120
+                                            FIXTURES_REQUIRED "${name}_rm;${name}_dir")
   endfunction()
+
+  set(_sk ${CMAKE_SOURCE_DIR}/retarget/skeleton)
+  anim_add_fuzzer(fuzz_bvh
+                  SOURCES fuzz_bvh.cpp ${_sk}/bvh_read.cpp ${_sk}/bvh_write.cpp ${_sk}/skeleton.cpp
+                          ${_sk}/fk.cpp
+                  LIBS Eigen3::Eigen SEEDS bvh_seeds MAX_LEN 65536 RUNS 800000)
+  # The daemon's command codec: msgpack from any client on the network.
+  set(_mp ${CMAKE_SOURCE_DIR}/transports/msgpack)
+  anim_add_fuzzer(fuzz_command
+                  SOURCES fuzz_command.cpp ${_mp}/value.cpp ${_mp}/command_codec.cpp
+                          ${_mp}/frame_codec.cpp
+                  LIBS msgpackc-cxx MAX_LEN 70000 RUNS 60000)
 
   # Parsers of files users and tools hand us. The TOML loaders link Debian's toml++ shared library
   # as the daemon does, not the header-only build: toml++ 3.3.0 itself reaches
@@ -47,14 +58,15 @@ if(ANIM_BUILD_FUZZ)
   set(_can ${CMAKE_SOURCE_DIR}/transports/can)
   set(_safety ${CMAKE_SOURCE_DIR}/runtime/safety)
   anim_add_fuzzer(fuzz_candump SOURCES fuzz_candump.cpp ${_can}/candump.cpp
-                  SEEDS candump_seeds MAX_LEN 4096)
+                  SEEDS candump_seeds MAX_LEN 4096 RUNS 200000)
   anim_add_fuzzer(fuzz_npy SOURCES fuzz_npy.cpp ${CMAKE_SOURCE_DIR}/runtime/core/npy.cpp
-                  SEEDS npy_seeds MAX_LEN 4096)
+                  SEEDS npy_seeds MAX_LEN 4096 RUNS 1000000)
   anim_add_fuzzer(fuzz_safety_config
                   SOURCES fuzz_safety_config.cpp ${_safety}/safety_params.cpp
                           ${_safety}/joint_limits.cpp
-                  LIBS tomlplusplus::tomlplusplus PkgConfig::URDFDOM SEEDS safety_config_seeds MAX_LEN 8192)
+                  LIBS tomlplusplus::tomlplusplus PkgConfig::URDFDOM SEEDS safety_config_seeds
+                  MAX_LEN 8192 RUNS 150000)
   anim_add_fuzzer(fuzz_can_config
                   SOURCES fuzz_can_config.cpp ${_can}/can_config.cpp ${_can}/mit_codec.cpp
-                  LIBS tomlplusplus::tomlplusplus SEEDS can_config_seeds MAX_LEN 8192)
+                  LIBS tomlplusplus::tomlplusplus SEEDS can_config_seeds MAX_LEN 8192 RUNS 400000)
 endif()

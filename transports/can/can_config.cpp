@@ -89,10 +89,12 @@ Status read_ranges(const toml::table& t, std::string_view source, const std::str
 
 Status check_ranges(const MitRanges& r, std::string_view source, const std::string& what) {
   auto bad = [&](const char* n, float lo, float hi) -> Status {
-    // The codec divides by hi - lo in float, so the span itself must be finite.
-    if (lo < hi && std::isfinite(hi - lo)) return Status::ok();
+    // Motor firmware maps raw <-> value in float as u * span / (2^16 - 1): a span whose product
+    // with 2^16 overflows float cannot be a range any drive decodes, so it is a typo.
+    if (lo < hi && std::isfinite((hi - lo) * 65536.f)) return Status::ok();
     return error(Errc::kInvalidArgument, std::string(source) + ": " + what + ": " + n +
-                                             "_min must be < " + n + "_max (finite span)");
+                                             "_min must be < " + n +
+                                             "_max, with a span below 5e33 (float firmware)");
   };
   for (auto st :
        {bad("p", r.p_min, r.p_max), bad("v", r.v_min, r.v_max), bad("t", r.t_min, r.t_max),

@@ -22,14 +22,25 @@ std::uint32_t float_to_uint(float x, float x_min, float x_max, int bits, bool* s
   const auto top = static_cast<std::uint32_t>((1u << bits) - 1u);
   if (!(span > 0.f)) return 0;
   // Katz's formula, evaluated in float like the firmware; the clamp below only guards rounding.
-  const float u = (x - x_min) * static_cast<float>(top) / span;
-  const auto ui = static_cast<std::uint32_t>(std::max(0.f, u));
+  float u = (x - x_min) * static_cast<float>(top) / span;
+  // A span near FLT_MAX overflows the product (config loading refuses such ranges, but the codec
+  // is public API); the ratio in double is always finite and in [0, top].
+  if (!std::isfinite(u))
+    u = static_cast<float>((static_cast<double>(x) - x_min) / (static_cast<double>(x_max) - x_min) *
+                           static_cast<double>(top));
+  const auto ui = static_cast<std::uint32_t>(std::clamp(u, 0.f, static_cast<float>(top)));
   return std::min(ui, top);
 }
 
 float uint_to_float(std::uint32_t u, float x_min, float x_max, int bits) {
   const float span = x_max - x_min;
-  return static_cast<float>(u) * span / static_cast<float>((1u << bits) - 1u) + x_min;
+  const float top = static_cast<float>((1u << bits) - 1u);
+  const float x = static_cast<float>(u) * span / top + x_min;
+  if (std::isfinite(x)) return x;
+  // See float_to_uint; the span itself may overflow float here.
+  return static_cast<float>(static_cast<double>(u) / top *
+                                (static_cast<double>(x_max) - static_cast<double>(x_min)) +
+                            x_min);
 }
 
 float quantum(float x_min, float x_max, int bits) {

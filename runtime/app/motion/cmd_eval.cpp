@@ -350,6 +350,8 @@ void reg(CLI::App& app) {
   ev->add_option("--compositions", ra.o.max_compositions, "compositions per scenario (-1 = all)");
   ev->add_option("--segments", ra.o.max_segments, "segments per composition (-1 = all)");
   ev->add_option("--guidance", ra.o.guidance, "CFG scale (default: bundle)");
+  ev->add_option("--eta", ra.o.eta, "fast-sampler stochasticity 0..1 (default: bundle)")
+      ->check(CLI::Range(0.0, 1.0));
   ev->add_option("--j-avg", ra.o.j_avg, "AUJ reference (default config/eval/constants.toml)");
   ev->callback([ev] {
     if (ev->get_subcommands().empty()) run_report(ra);

@@ -19,6 +19,7 @@ struct GenArgs {
   uint64_t seed = 0;
   int steps = -1;
   double guidance = -1;
+  double eta = -1;
   std::string pe = "bpe";
   int threads = 2;
 };
@@ -32,13 +33,12 @@ void run(const GenArgs& a) {
   if (a.out_bvh.empty() && a.joints.empty() && a.features.empty())
     fail("nothing to write: give --out FILE.bvh and/or --joints FILE.npy", 2);
   torch::set_num_threads(a.threads);
-  const std::string dir = a.model.empty() ? anim::generate::default_bundle_dir(ANIM_SOURCE_DIR)
-                                          : a.model;
+  const std::string dir =
+      a.model.empty() ? anim::generate::default_bundle_dir(ANIM_SOURCE_DIR) : a.model;
   auto bundle = anim::generate::load_bundle(dir);
   if (!bundle)
     fail("cannot load model bundle: " + bundle.message() +
-         (a.model.empty() ? " (the default model lives in models/default; pass --model DIR)"
-                          : ""));
+         (a.model.empty() ? " (the default model lives in models/default; pass --model DIR)" : ""));
   anim::generate::Generator gen(*bundle);
   std::vector<anim::generate::SegmentRequest> segs;
   for (const auto& s : a.segments) {
@@ -50,10 +50,15 @@ void run(const GenArgs& a) {
   opt.seed = a.seed;
   if (a.steps > 0) opt.steps = a.steps;
   if (a.guidance >= 0) opt.guidance = a.guidance;
-  if (a.pe == "bpe") opt.pe_mode = anim::diffusion::PeMode::kBpe;
-  else if (a.pe == "ape") opt.pe_mode = anim::diffusion::PeMode::kApe;
-  else if (a.pe == "rpe") opt.pe_mode = anim::diffusion::PeMode::kRpe;
-  else fail("--pe must be bpe, ape or rpe", 2);
+  if (a.eta >= 0) opt.eta = a.eta;
+  if (a.pe == "bpe")
+    opt.pe_mode = anim::diffusion::PeMode::kBpe;
+  else if (a.pe == "ape")
+    opt.pe_mode = anim::diffusion::PeMode::kApe;
+  else if (a.pe == "rpe")
+    opt.pe_mode = anim::diffusion::PeMode::kRpe;
+  else
+    fail("--pe must be bpe, ape or rpe", 2);
   // Report what was understood before spending time on sampling.
   for (size_t i = 0; i < segs.size(); ++i) {
     auto u = (*bundle)->encoder->understand(segs[i].text);
@@ -73,16 +78,16 @@ void run(const GenArgs& a) {
       fail(st.message());
   }
   if (!a.out_bvh.empty()) {
-    if (auto st = anim::skeleton::write_bvh(a.out_bvh, (*bundle)->layout.skeleton,
-                                            c.joints.data(), c.frames, (*bundle)->fps);
+    if (auto st = anim::skeleton::write_bvh(a.out_bvh, (*bundle)->layout.skeleton, c.joints.data(),
+                                            c.frames, (*bundle)->fps);
         !st)
       fail(st.message());
   }
   const double secs = static_cast<double>(c.frames) / (*bundle)->fps;
-  std::cout << std::fixed << std::setprecision(2) << "generated " << c.frames << " frames ("
-            << secs << " s of motion) in " << c.seconds_taken << " s, real-time factor "
-            << secs / c.seconds_taken << "x (" << opt.steps << " steps, guidance "
-            << opt.guidance << ", pe " << a.pe << ", model " << dir << ")\n";
+  std::cout << std::fixed << std::setprecision(2) << "generated " << c.frames << " frames (" << secs
+            << " s of motion) in " << c.seconds_taken << " s, real-time factor "
+            << secs / c.seconds_taken << "x (" << opt.steps << " steps, guidance " << opt.guidance
+            << ", pe " << a.pe << ", model " << dir << ")\n";
   std::cout << "segments start at frames:";
   for (auto s : c.segment_starts) std::cout << " " << s;
   std::cout << "\n";
@@ -100,6 +105,10 @@ void reg(CLI::App& app) {
   sub->add_option("--seed", a.seed, "noise seed");
   sub->add_option("--steps", a.steps, "denoising steps (default: the bundle's; 1000 = DDPM)");
   sub->add_option("--guidance", a.guidance, "classifier-free guidance scale");
+  sub->add_option("--eta", a.eta,
+                  "stochasticity of the fast sampler: 0 = deterministic DDIM, 1 = ancestral "
+                  "(default: the bundle's)")
+      ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--pe", a.pe, "positional encoding schedule: bpe, ape or rpe");
   sub->add_option("--threads", a.threads, "LibTorch intra-op threads");
   sub->callback([] { run(a); });

@@ -23,8 +23,9 @@ void reg(CLI::App& app) {
   static std::string cmdline;
   auto* sub = app.add_subcommand("train", "Train the FlowMDM denoiser + text encoder (C++)");
   sub->add_option("--config", a.config, "training config TOML (config/train/<name>.toml)");
-  sub->add_option("--out", a.out, "run folder (checkpoints/, bundle/) or bundle folder for "
-                                  "--export-bundle")
+  sub->add_option("--out", a.out,
+                  "run folder (checkpoints/, bundle/) or bundle folder for "
+                  "--export-bundle")
       ->required();
   sub->add_flag("--resume", a.resume, "continue from OUT/checkpoints/LATEST");
   sub->add_option("--max-steps", a.max_steps, "stop (with a checkpoint) after N steps of this run");

@@ -22,7 +22,9 @@ inline std::vector<Registration>& registry() {
 }
 
 struct AutoRegister {
-  AutoRegister(std::string name, Registrar fn) { registry().push_back({std::move(name), std::move(fn)}); }
+  AutoRegister(std::string name, Registrar fn) {
+    registry().push_back({std::move(name), std::move(fn)});
+  }
 };
 
 // Thrown from a subcommand callback to end the program with a code after printing a message.

@@ -8,8 +8,7 @@ int main(int argc, char** argv) {
   CLI::App app{"motion: offline tools of the FlowMDM streaming animation runtime"};
   app.require_subcommand(1);
   auto& regs = anim::cli::registry();
-  std::sort(regs.begin(), regs.end(),
-            [](const auto& a, const auto& b) { return a.name < b.name; });
+  std::sort(regs.begin(), regs.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
   for (auto& r : regs) r.fn(app);
   try {
     app.parse(argc, argv);

@@ -19,7 +19,8 @@ class BundleTest : public ::testing::Test {
  protected:
   void SetUp() override {
     torch::manual_seed(0);
-    dir_ = (fs::temp_directory_path() / ("anim_bundle_test_" + std::to_string(::getpid()))).string();
+    dir_ =
+        (fs::temp_directory_path() / ("anim_bundle_test_" + std::to_string(::getpid()))).string();
     fs::remove_all(dir_);
     auto lay = skeleton::layout_by_name("bandai");
     ASSERT_TRUE(lay.ok()) << lay.message();
@@ -54,6 +55,7 @@ class BundleTest : public ::testing::Test {
     c.model = &model_;
     c.encoder = encoder_.get();
     c.sampling.steps = 4;
+    c.sampling.eta = 0.75;
     c.training = {{"steps", "0"}, {"note", "test"}};
     auto st = write_bundle(dir_, c);
     ASSERT_TRUE(st.is_ok()) << st.message();
@@ -74,6 +76,7 @@ TEST_F(BundleTest, RoundTrip) {
   EXPECT_EQ((*b)->feature_dim(), layout_.dim);
   EXPECT_EQ((*b)->skeleton.names, layout_.skeleton.names);
   EXPECT_EQ((*b)->sampling.steps, 4);
+  EXPECT_EQ((*b)->sampling.eta, 0.75);
   EXPECT_EQ((*b)->training.at("note"), "test");
   torch::NoGradGuard ng;
   auto e1 = encoder_->encode({"wave right hand"});
@@ -90,8 +93,8 @@ TEST_F(BundleTest, RoundTrip) {
 
 TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
   EXPECT_FALSE(load_bundle(dir_ + "/nope").ok());
-  for (const char* f : {"bundle.toml", "denoiser.animw", "text_encoder.pt", "vocab.txt",
-                        "mean.npy", "skeleton.toml"}) {
+  for (const char* f : {"bundle.toml", "denoiser.animw", "text_encoder.pt", "vocab.txt", "mean.npy",
+                        "skeleton.toml"}) {
     const std::string tmpdir = dir_ + "_copy";
     fs::remove_all(tmpdir);
     fs::copy(dir_, tmpdir);
@@ -133,8 +136,7 @@ TEST_F(BundleTest, GeneratorComposesSegments) {
   EXPECT_EQ(c->num_joints, layout_.num_joints);
   EXPECT_EQ(c->joints.size(), static_cast<size_t>(35 * layout_.num_joints * 3));
   for (float v : c->joints) ASSERT_TRUE(std::isfinite(v));
-  EXPECT_EQ(c->understood[1].unknown_words,
-            (std::vector<std::string>{"could", "you", "your"}));
+  EXPECT_EQ(c->understood[1].unknown_words, (std::vector<std::string>{"could", "you", "your"}));
   // Same seed -> same output.
   auto c2 = g.compose({{"walk", 20}, {"could you wave with your right hand", 15}}, opt);
   ASSERT_TRUE(c2.ok());
@@ -157,8 +159,8 @@ TEST(SegmentArg, Parses) {
   ASSERT_TRUE(b.ok());
   EXPECT_EQ(b->frames, 75);
   EXPECT_EQ(parse_segment_arg("note: walk:1", 30)->text, "note: walk");
-  for (const char* bad : {"walk", "walk:", ":3", "walk:x", "walk:-1", "walk:0", "walk:1e9",
-                          "walk:nan", "walk:0.01"})
+  for (const char* bad :
+       {"walk", "walk:", ":3", "walk:x", "walk:-1", "walk:0", "walk:1e9", "walk:nan", "walk:0.01"})
     EXPECT_FALSE(parse_segment_arg(bad, 30).ok()) << bad;
 }
 

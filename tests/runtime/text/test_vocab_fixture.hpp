@@ -7,11 +7,11 @@ namespace anim::text::testing {
 
 inline Vocabulary small_vocabulary() {
   Vocabulary v;
-  const char* phrases[] = {"a person walks forward",       "walking forward",
+  const char* phrases[] = {"a person walks forward",          "walking forward",
                            "a person waves their right hand", "waving their left hand",
-                           "a person waves both hands",    "a person bows",
-                           "a person runs forward",        "walk happily",
-                           "an elderly person walks",      "a person turns left while walking",
+                           "a person waves both hands",       "a person bows",
+                           "a person runs forward",           "walk happily",
+                           "an elderly person walks",         "a person turns left while walking",
                            "a person raises their right hand"};
   for (const char* p : phrases) v.add_words_of(p);
   (void)v.add_action("walk", "walk", {});

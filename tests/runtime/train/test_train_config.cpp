@@ -17,6 +17,8 @@ TEST(TrainConfig, DefaultFileParses) {
   EXPECT_EQ(again->optim.lr, c->optim.lr);
   EXPECT_EQ(again->model.num_layers, c->model.num_layers);
   EXPECT_EQ(again->sampling.steps, c->sampling.steps);
+  EXPECT_EQ(again->sampling.eta, c->sampling.eta);
+  EXPECT_EQ(c->sampling.eta, 1.0);  // the default model samples ancestrally (MODEL_CARD.md)
 }
 
 TEST(TrainConfig, ErrorsNameKeyAndLine) {
@@ -36,6 +38,9 @@ TEST(TrainConfig, ErrorsNameKeyAndLine) {
   auto r6 = parse_train_config("[train\n", "x.toml");
   ASSERT_FALSE(r6.ok());
   EXPECT_NE(r6.message().find("x.toml:1"), std::string::npos) << r6.message();
+  auto r7 = parse_train_config("[sampling]\neta = 1.5\n", "x.toml");
+  ASSERT_FALSE(r7.ok());
+  EXPECT_NE(r7.message().find("sampling.eta"), std::string::npos) << r7.message();
   EXPECT_FALSE(load_train_config("/nonexistent.toml").ok());
 }
 

@@ -14,10 +14,9 @@ inline std::vector<float> synthetic_features(int clip, int64_t frames, int64_t F
   std::vector<float> v(static_cast<size_t>(frames * F));
   for (int64_t t = 0; t < frames; ++t)
     for (int64_t f = 0; f < F; ++f)
-      v[static_cast<size_t>(t * F + f)] =
-          static_cast<float>(std::sin(0.1 * static_cast<double>(f + 1) * static_cast<double>(t) +
-                                      clip) *
-                             (1.0 + 0.1 * static_cast<double>(f)));
+      v[static_cast<size_t>(t * F + f)] = static_cast<float>(
+          std::sin(0.1 * static_cast<double>(f + 1) * static_cast<double>(t) + clip) *
+          (1.0 + 0.1 * static_cast<double>(f)));
   return v;
 }
 

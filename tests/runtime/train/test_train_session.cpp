@@ -14,7 +14,7 @@ namespace fs = std::filesystem;
 TEST(MaskedL2, IgnoresPaddedFrames) {
   auto x = torch::zeros({2, 3, 2});
   auto y = torch::zeros({2, 3, 2});
-  y[0][0] = torch::tensor({1.0f, 1.0f});   // valid frame, error 1 per feature
+  y[0][0] = torch::tensor({1.0f, 1.0f});      // valid frame, error 1 per feature
   y[0][2] = torch::tensor({100.0f, 100.0f});  // padded frame: must not count
   auto mask = torch::tensor({true, true, false, true, true, true}).reshape({2, 3});
   // sample 0: 2 / (2 frames * 2 feats) = 0.5; sample 1: 0 -> mean 0.25
@@ -27,8 +27,10 @@ TEST(CropSampler, CropsWithinBoundsAndDeterministic) {
   std::vector<std::vector<float>> store;
   for (int c = 0; c < 3; ++c) store.push_back(testing::synthetic_features(c, 20 + 50 * c, 3));
   for (int c = 0; c < 3; ++c)
-    set.clips.push_back({"c" + std::to_string(c), store[static_cast<size_t>(c)].data(),
-                         20 + 50 * c, {"walk", "a person walks forward"}});
+    set.clips.push_back({"c" + std::to_string(c),
+                         store[static_cast<size_t>(c)].data(),
+                         20 + 50 * c,
+                         {"walk", "a person walks forward"}});
   CropSampler s(set, 30, 60);
   std::mt19937_64 r1(5), r2(5);
   for (int it = 0; it < 20; ++it) {
@@ -42,8 +44,9 @@ TEST(CropSampler, CropsWithinBoundsAndDeterministic) {
       EXPECT_GE(a.lengths[i], 20);  // the 20-frame clip is used whole
       EXPECT_EQ(a.mask[static_cast<int64_t>(i)].sum().item<int64_t>(), a.lengths[i]);
       // padding is zero
-      if (a.lengths[i] < a.x0.size(1))
+      if (a.lengths[i] < a.x0.size(1)) {
         EXPECT_EQ(a.x0[static_cast<int64_t>(i)][a.lengths[i]].abs().sum().item<float>(), 0.0f);
+      }
     }
   }
 }
@@ -80,7 +83,9 @@ TEST(TrainingSession, ResumeIsExact) {
   std::vector<std::vector<float>> store;
   for (int c = 0; c < 3; ++c) store.push_back(testing::synthetic_features(c, 90, 12));
   for (int c = 0; c < 3; ++c)
-    set.clips.push_back({"c", store[static_cast<size_t>(c)].data(), 90,
+    set.clips.push_back({"c",
+                         store[static_cast<size_t>(c)].data(),
+                         90,
                          {"walk", "a person waves their right hand"}});
   std::vector<double> straight;
   {

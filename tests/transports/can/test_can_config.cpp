@@ -98,7 +98,9 @@ TEST(CanConfig, ErrorsNameTheProblem) {
       {"robot = \"x\"\n", "at least one [[joints]]"},
       // Found by fuzz_can_config: values beyond float range, spans that overflow, float ids.
       {"[[joints]]\nname = \"a\"\nid = 1\np = 1e39\n", "joints[0].p (line 4): expected a number"},
-      {"[[joints]]\nname = \"a\"\nid = 1\np_min = -3e38\np_max = 3e38\n", "finite span"},
+      {"[[joints]]\nname = \"a\"\nid = 1\np_min = -3e38\np_max = 3e38\n", "span below"},
+      // A finite span whose product with 2^16 overflows float (CI fuzz run, session 3).
+      {"[[joints]]\nname = \"a\"\nid = 1\np_min = -3.5e34\n", "span below"},
       {"[[joints]]\nname = \"a\"\nid = 1e34\n", "joints[0].id"},
   };
   for (const auto& c : cases) {

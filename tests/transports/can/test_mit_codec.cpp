@@ -85,6 +85,16 @@ TEST(MitCodec, NonFiniteIsFlagged) {
   EXPECT_NEAR(d->p, 0.f, quantum(-12.5f, 12.5f, 16));  // NaN encodes as (clamped) zero
 }
 
+// The codec is public API: even a span the config loader refuses must not overflow into UB.
+TEST(MitCodec, HugeSpanStaysDefined) {
+  const float lo = -3.5e34f, hi = 12.5f;
+  EXPECT_EQ(float_to_uint(hi, lo, hi, 16, nullptr), 65535u);
+  EXPECT_EQ(float_to_uint(lo, lo, hi, 16, nullptr), 0u);
+  EXPECT_NEAR(static_cast<double>(float_to_uint(0.f, lo, hi, 16, nullptr)), 65535.0, 1.0);
+  EXPECT_TRUE(std::isfinite(uint_to_float(65535u, lo, hi, 16)));
+  EXPECT_TRUE(std::isfinite(uint_to_float(65535u, -3e38f, 3e38f, 16)));
+}
+
 TEST(MitCodec, RoundTripWithinOneQuantum) {
   std::mt19937 rng(42);
   MitRanges r;

@@ -28,8 +28,7 @@ std::uint32_t float_to_uint(float x, float x_min, float x_max, int bits, bool* s
   if (!std::isfinite(u))
     u = static_cast<float>((static_cast<double>(x) - x_min) / (static_cast<double>(x_max) - x_min) *
                            static_cast<double>(top));
-  const auto ui = static_cast<std::uint32_t>(std::clamp(u, 0.f, static_cast<float>(top)));
-  return std::min(ui, top);
+  return static_cast<std::uint32_t>(std::clamp(u, 0.f, static_cast<float>(top)));
 }
 
 float uint_to_float(std::uint32_t u, float x_min, float x_max, int bits) {

@@ -7,9 +7,13 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Release by default: with -g every object that includes LibTorch's headers carries ~20 MB of
+# debug info, and a RelWithDebInfo tree (3+ GB) once filled a CI machine's disk mid-build.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
+# Assembler output goes through pipes, not /tmp files: /tmp may be small or full.
+add_compile_options(-pipe)
 
 option(ANIM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ANIM_BUILD_BENCH "Build benchmarks in bench/" ON)

@@ -26,12 +26,12 @@ fi
 
 if [[ "${SKIP_BUILD:-0}" != 1 ]]; then
   if [[ "${SKIP_DEPS:-0}" != 1 ]]; then
-  echo "== dependencies (Debian packages)"
-  bash "$ROOT/scripts/install-deps.sh"
-fi
-echo "== build ($BUILD_DIR)"
+    echo "== dependencies (Debian packages)"
+    bash "$ROOT/scripts/install-deps.sh"
+  fi
+  echo "== build ($BUILD_DIR)"
   if [[ ! -f "$BUILD_DIR/build.ninja" ]]; then
-    cmake -G Ninja -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+    cmake -G Ninja -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE="${BUILD_TYPE:-Release}" >/dev/null
   fi
   nice -n 10 ninja -C "$BUILD_DIR" motiond motionctl
 fi

@@ -1,3 +1,3 @@
 add_executable(bench_model bench_model.cpp)
 target_link_libraries(bench_model PRIVATE anim::diffusion anim_warnings)
-target_precompile_headers(bench_model REUSE_FROM anim_diffusion)
+target_precompile_headers(bench_model REUSE_FROM anim_torch_pch)

@@ -9,7 +9,7 @@ if(TARGET anim::data)
   add_library(anim_eval STATIC evaluator.cpp protocol.cpp real_stats.cpp)
   add_library(anim::eval ALIAS anim_eval)
   target_link_libraries(anim_eval PUBLIC anim::eval_metrics anim::core ${TORCH_LIBRARIES} PRIVATE anim::data anim_warnings)
-  target_precompile_headers(anim_eval PRIVATE <torch/torch.h>)
+  target_precompile_headers(anim_eval REUSE_FROM anim_torch_pch)
   set_source_files_properties(protocol.cpp real_stats.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
   # The report runner needs the generator (runtime/generate, added after us; resolved at generate time).
   target_sources(anim_eval PRIVATE runner.cpp)

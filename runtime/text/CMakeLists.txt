@@ -4,7 +4,7 @@ add_library(anim_text STATIC stem.cpp vocabulary.cpp understanding.cpp learned_e
 add_library(anim::text ALIAS anim_text)
 target_link_libraries(anim_text PUBLIC anim::core ${TORCH_LIBRARIES} PRIVATE anim::data
                       anim_warnings)
-target_precompile_headers(anim_text PRIVATE <torch/torch.h>)
+target_precompile_headers(anim_text REUSE_FROM anim_torch_pch)
 foreach(f stem.cpp vocabulary.cpp understanding.cpp from_phrases.cpp)
   set_source_files_properties(${f} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 endforeach()

@@ -3,5 +3,5 @@ add_library(anim_train STATIC train_config.cpp batch_sampler.cpp session.cpp tra
 add_library(anim::train ALIAS anim_train)
 target_link_libraries(anim_train PUBLIC anim::model anim::diffusion anim::text anim::generate
                       anim::data tomlplusplus::tomlplusplus PRIVATE anim_warnings)
-target_precompile_headers(anim_train PRIVATE <torch/torch.h>)
+target_precompile_headers(anim_train REUSE_FROM anim_torch_pch)
 set_source_files_properties(train_config.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

@@ -5,7 +5,7 @@ anim_add_test(test_model_weights_io SOURCES test_weights_io.cpp LIBS anim::refer
               LABELS unit)
 foreach(t test_reference_parity test_flowmdm test_model_weights_io)
   if(TARGET ${t})
-    target_precompile_headers(${t} REUSE_FROM anim_diffusion)
+    target_precompile_headers(${t} REUSE_FROM anim_torch_pch)
   endif()
 endforeach()
 

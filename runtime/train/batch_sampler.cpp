@@ -1,7 +1,9 @@
 #include "runtime/train/batch_sampler.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <map>
 
 #include "runtime/data/dataset.hpp"
 
@@ -20,13 +22,36 @@ ClipSet clips_from_dataset(const data::MotionDataset& ds, const std::string& spl
   for (size_t i : ds.clips_in_split(split)) {
     if (split == "train" && info[i].held_out_combo) continue;
     if (info[i].length < 2) continue;
-    set.clips.push_back({info[i].name, ds.features(i), info[i].length, ds.phrases(i)});
+    set.clips.push_back(
+        {info[i].name, ds.features(i), info[i].length, ds.phrases(i), info[i].content});
   }
   return set;
 }
 
-CropSampler::CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop)
-    : set_(set), min_crop_(min_crop), max_crop_(max_crop) {}
+CropSampler::CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop,
+                         double content_balance)
+    : set_(set), min_crop_(min_crop), max_crop_(max_crop) {
+  if (content_balance <= 0.0 || set.clips.empty()) return;
+  std::map<std::string, int64_t> count;
+  for (const auto& c : set.clips) ++count[c.group];
+  double total = 0;
+  for (const auto& c : set.clips) {
+    total += 1.0 / std::pow(static_cast<double>(count[c.group]), content_balance);
+    cumulative_.push_back(total);
+  }
+  for (double& v : cumulative_) v /= total;
+}
+
+size_t CropSampler::pick_clip(std::mt19937_64& rng) const {
+  if (cumulative_.empty()) {
+    const uint64_t n = set_.clips.size();
+    return n <= 1 ? 0 : static_cast<size_t>(rng() % n);
+  }
+  // 53 random bits -> [0, 1): exact and the same on every toolchain.
+  const double u = static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0);
+  auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), u);
+  return std::min(static_cast<size_t>(it - cumulative_.begin()), cumulative_.size() - 1);
+}
 
 Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
   const int64_t F = set_.feature_dim;
@@ -42,7 +67,7 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
   auto below = [&rng](uint64_t n) { return n <= 1 ? uint64_t{0} : rng() % n; };
   for (int64_t b = 0; b < batch_size; ++b) {
     Pick p{};
-    p.clip = static_cast<size_t>(below(set_.clips.size()));
+    p.clip = pick_clip(rng);
     const auto& c = set_.clips[p.clip];
     const int64_t hi = std::min(max_crop_, c.length);
     const int64_t lo = std::min(min_crop_, hi);

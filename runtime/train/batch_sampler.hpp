@@ -20,6 +20,7 @@ struct TrainingClip {
   const float* features = nullptr;  // normalised [length, F] row-major (not owned)
   int64_t length = 0;
   std::vector<std::string> phrases;
+  std::string group;  // content label, for content-balanced sampling
 };
 
 struct ClipSet {
@@ -41,13 +42,20 @@ struct Batch {
 
 class CropSampler {
  public:
-  CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop);
+  // content_balance b in [0, 1] weights each clip by 1 / n^b, n = clips of its group: 0 picks
+  // clips uniformly (the reference's behaviour), 1 makes every group equally likely. Bandai's
+  // groups range from 1 clip (kick) to 349 (raise right hand), so with 0 a kick is seen once
+  // per ~2,200 samples.
+  CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop, double content_balance = 0.0);
   // Clips shorter than min_crop are used whole.
   Batch next(int64_t batch_size, std::mt19937_64& rng) const;
 
  private:
+  size_t pick_clip(std::mt19937_64& rng) const;
+
   const ClipSet& set_;
   int64_t min_crop_, max_crop_;
+  std::vector<double> cumulative_;  // empty: uniform over clips
 };
 
 }  // namespace anim::train

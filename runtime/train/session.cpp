@@ -32,7 +32,7 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
                                  const ClipSet& train, const ClipSet* val)
     : cfg_(cfg),
       train_(train),
-      sampler_(train, cfg.optim.min_crop, cfg.optim.max_crop),
+      sampler_(train, cfg.optim.min_crop, cfg.optim.max_crop, cfg.optim.content_balance),
       schedule_(diffusion::Schedule::cosine(1000)),
       rng_(cfg.optim.seed) {
   torch::manual_seed(cfg.optim.seed);
@@ -148,6 +148,18 @@ Status TrainingSession::save_state(const std::string& dir) const {
     if (!r || !s || !c) return error(Errc::kIoError, "cannot write checkpoint files in " + dir);
   } catch (const std::exception& e) {
     return error(Errc::kIoError, "cannot save checkpoint " + dir + ": " + e.what());
+  }
+  return Status::ok();
+}
+
+Status TrainingSession::load_weights(const std::string& dir) {
+  try {
+    if (auto st = model::load_weights(model_, dir + "/denoiser.animw"); !st) return st;
+    if (auto st = encoder_->load_weights(dir + "/text_encoder.pt"); !st) return st;
+  } catch (const std::exception& e) {
+    std::string msg = e.what();
+    if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
+    return error(Errc::kParseError, "cannot load weights from " + dir + ": " + msg);
   }
   return Status::ok();
 }

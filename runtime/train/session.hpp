@@ -35,6 +35,9 @@ class TrainingSession {
   // Checkpoint = model + encoder weights, optimiser state, step, RNG states (files in `dir`).
   Status save_state(const std::string& dir) const;
   Status load_state(const std::string& dir);
+  // Only the denoiser and text-encoder weights of `dir` (a checkpoint or a bundle): fine-tuning
+  // starts there with a fresh optimiser, step 0 and the config's seed.
+  Status load_weights(const std::string& dir);
 
   model::FlowMDM& model() { return model_; }
   text::LearnedTextEncoder& encoder() { return *encoder_; }

@@ -22,8 +22,9 @@ struct OptimConfig {
   bool double_step = false;
   int64_t min_crop = 30;
   int64_t max_crop = 200;
-  double rpe_ratio = 0.5;  // probability that a batch element trains in RPE mode
-  int threads = 2;         // LibTorch intra-op threads
+  double rpe_ratio = 0.5;        // probability that a batch element trains in RPE mode
+  double content_balance = 0.0;  // CropSampler: 0 = clips uniform, 1 = content labels uniform
+  int threads = 2;               // LibTorch intra-op threads
   int64_t log_every = 50;
   int64_t val_every = 1000;
   int64_t val_batches = 4;

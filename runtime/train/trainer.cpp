@@ -205,6 +205,9 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     return error(Errc::kInvalidArgument, ckpt_root.string() +
                                              " already holds checkpoints; pass --resume to "
                                              "continue or choose another --out");
+  } else if (!opts.init_from.empty()) {
+    if (auto st = s.load_weights(opts.init_from); !st) return st;
+    log << "initialised from the weights of " << opts.init_from << "\n";
   }
   {
     std::ofstream c(out / "train_config.toml");

@@ -14,6 +14,7 @@ namespace anim::train {
 struct TrainOptions {
   std::string out_dir;       // checkpoints/ and bundle/ go here
   bool resume = false;       // continue from out_dir/checkpoints/LATEST
+  std::string init_from;     // new run starting from these weights (bundle or checkpoint)
   int64_t max_steps = -1;    // stop (with a checkpoint) after this many steps of this invocation
   std::string command_line;  // recorded in the bundle's provenance
   const std::atomic<bool>* stop = nullptr;  // set by a signal handler

@@ -16,6 +16,7 @@ struct TrainArgs {
   int64_t max_steps = -1;
   std::string export_ckpt;
   std::string data_dir;
+  std::string init;
 };
 
 void reg(CLI::App& app) {
@@ -30,6 +31,9 @@ void reg(CLI::App& app) {
   sub->add_flag("--resume", a.resume, "continue from OUT/checkpoints/LATEST");
   sub->add_option("--max-steps", a.max_steps, "stop (with a checkpoint) after N steps of this run");
   sub->add_option("--data", a.data_dir, "dataset cache folder (overrides [data] dir)");
+  sub->add_option("--init", a.init,
+                  "fine-tune: start a new run from the weights of a bundle or checkpoint folder "
+                  "(fresh optimiser, step 0)");
   sub->add_option("--export-bundle", a.export_ckpt,
                   "write a model bundle from checkpoint CKPT (a checkpoint folder or a run "
                   "folder) into --out, then exit");
@@ -56,7 +60,13 @@ void reg(CLI::App& app) {
     o.out_dir = a.out;
     o.resume = a.resume;
     o.max_steps = a.max_steps;
+    o.init_from = a.init;
+    if (a.resume && !a.init.empty()) {
+      std::cerr << "motion train: --init starts a new run; it cannot be combined with --resume\n";
+      throw anim::cli::ExitCode{2};
+    }
     o.command_line = "motion train --config " + a.config + " --out " + a.out;
+    if (!a.init.empty()) o.command_line += " --init " + a.init;
     o.stop = &anim::train::install_stop_handlers();
     auto r = anim::train::run_training(*cfg, o);
     if (!r) {

@@ -30,7 +30,8 @@ TEST(CropSampler, CropsWithinBoundsAndDeterministic) {
     set.clips.push_back({"c" + std::to_string(c),
                          store[static_cast<size_t>(c)].data(),
                          20 + 50 * c,
-                         {"walk", "a person walks forward"}});
+                         {"walk", "a person walks forward"},
+                         "walk"});
   CropSampler s(set, 30, 60);
   std::mt19937_64 r1(5), r2(5);
   for (int it = 0; it < 20; ++it) {
@@ -51,6 +52,36 @@ TEST(CropSampler, CropsWithinBoundsAndDeterministic) {
   }
 }
 
+// Groups of 9 clips and 1 clip: with content_balance 1 each group is drawn half the time, with 0
+// the lone clip a tenth; resampling with the same seed gives the same picks.
+TEST(CropSampler, ContentBalanceEvensOutGroups) {
+  ClipSet set;
+  set.feature_dim = 1;
+  std::vector<float> feats(40, 0.0f);
+  for (int c = 0; c < 10; ++c)
+    set.clips.push_back({"c" + std::to_string(c),
+                         feats.data(),
+                         40,
+                         {c == 9 ? "kick" : "walk"},
+                         c == 9 ? "kick" : "walk"});
+  auto share_of_kick = [&](double balance, uint64_t seed) {
+    CropSampler s(set, 30, 40, balance);
+    std::mt19937_64 rng(seed);
+    int kicks = 0, n = 0;
+    for (int it = 0; it < 200; ++it)
+      for (const auto& t : s.next(20, rng).texts) {
+        kicks += t == "kick";
+        ++n;
+      }
+    return static_cast<double>(kicks) / n;
+  };
+  EXPECT_NEAR(share_of_kick(0.0, 3), 0.1, 0.02);
+  EXPECT_NEAR(share_of_kick(1.0, 3), 0.5, 0.03);
+  const double half = share_of_kick(0.5, 3);  // 1/(1 + 9/3) = 0.25
+  EXPECT_NEAR(half, 0.25, 0.03);
+  EXPECT_EQ(half, share_of_kick(0.5, 3));
+}
+
 // The learning check: a tiny model learns one clip until the loss is < 25 % of the start.
 // (A 1-layer d=64 model with uniform t plateaus near 21 % after 1,200 steps: measured 0.193 vs
 // a start of 0.907; an untrained or broken model stays near 100 %.)
@@ -59,7 +90,7 @@ TEST(TrainingSession, OverfitsOneClip) {
   ClipSet set;
   set.feature_dim = cfg.model.input_feats;
   const auto feats = testing::synthetic_features(0, 60, cfg.model.input_feats);
-  set.clips.push_back({"one", feats.data(), 60, {"walk"}});
+  set.clips.push_back({"one", feats.data(), 60, {"walk"}, "walk"});
   cfg.optim.min_crop = 60;
   TrainingSession s(cfg, testing::tiny_vocabulary(), set, nullptr);
   double first = 0, last = 0;
@@ -86,7 +117,8 @@ TEST(TrainingSession, ResumeIsExact) {
     set.clips.push_back({"c",
                          store[static_cast<size_t>(c)].data(),
                          90,
-                         {"walk", "a person waves their right hand"}});
+                         {"walk", "a person waves their right hand"},
+                         "walk"});
   std::vector<double> straight;
   {
     TrainingSession s(cfg, testing::tiny_vocabulary(), set, &set);

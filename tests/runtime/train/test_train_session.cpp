@@ -146,5 +146,33 @@ TEST(TrainingSession, ResumeIsExact) {
   fs::remove_all(dir);
 }
 
+// --init: the weights of a checkpoint, but step 0 and an untouched optimiser.
+TEST(TrainingSession, LoadWeightsStartsAFreshRunFromTrainedWeights) {
+  auto cfg = testing::tiny_config();
+  ClipSet set;
+  set.feature_dim = cfg.model.input_feats;
+  const auto feats = testing::synthetic_features(0, 90, cfg.model.input_feats);
+  set.clips.push_back({"c", feats.data(), 90, {"walk"}, "walk"});
+  const auto dir = (fs::temp_directory_path() / "anim_train_init_test").string();
+  fs::remove_all(dir);
+  double trained_val = 0;
+  {
+    TrainingSession s(cfg, testing::tiny_vocabulary(), set, &set);
+    for (int i = 0; i < 40; ++i) s.step();
+    trained_val = s.validate();
+    ASSERT_TRUE(s.save_state(dir).is_ok());
+  }
+  TrainingSession fresh(cfg, testing::tiny_vocabulary(), set, &set);
+  const double fresh_val = fresh.validate();
+  TrainingSession init(cfg, testing::tiny_vocabulary(), set, &set);
+  auto st = init.load_weights(dir);
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  EXPECT_EQ(init.steps_done(), 0);
+  EXPECT_DOUBLE_EQ(init.validate(), trained_val);  // same weights, same fixed val batches
+  EXPECT_LT(trained_val, fresh_val);
+  EXPECT_FALSE(init.load_weights(dir + "/missing").is_ok());
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace anim::train

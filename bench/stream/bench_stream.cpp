@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
   int horizon = d.stream.horizon_frames, context = d.stream.context_frames;
   int safety = d.stream.safety_frames, ih = d.stream.interrupt_horizon_frames;
   int isteps = d.stream.interrupt_steps;
+  int blend = d.stream.blend_frames;
   double guidance = d.model.guidance, iguidance = d.stream.interrupt_guidance;
   app.add_option("--horizon", horizon, "upcoming frames per normal cycle")->capture_default_str();
   app.add_option("--context", context, "context frames")->capture_default_str();
@@ -73,6 +74,8 @@ int main(int argc, char** argv) {
   app.add_option("--guidance", guidance, "CFG of normal cycles")->capture_default_str();
   app.add_option("--interrupt-horizon", ih, "0 disables interrupt cycles")->capture_default_str();
   app.add_option("--interrupt-steps", isteps)->capture_default_str();
+  app.add_option("--blend", blend, "blend_frames of normal cycles (0 = off)")
+      ->capture_default_str();
   app.add_option("--interrupt-guidance", iguidance)->capture_default_str();
   app.add_option("--fake-delay", fake_delay, "fake: ms per window frame at 10 steps")
       ->capture_default_str();
@@ -93,6 +96,7 @@ int main(int argc, char** argv) {
   p.stream.safety_frames = safety;
   p.stream.interrupt_horizon_frames = ih;
   p.stream.interrupt_steps = isteps;
+  p.stream.blend_frames = blend;
   p.stream.interrupt_guidance = iguidance;
   p.model.guidance = guidance;
   p.model.fake_delay_ms_per_frame = fake_delay;
@@ -202,10 +206,12 @@ int main(int argc, char** argv) {
       cs.generation_s > 0 ? cs.generated_frames / R.generator().fps() / cs.generation_s : 0.0,
       static_cast<double>(p.stream.horizon_frames), p.stream.horizon_frames);
   std::printf(
-      "window: context %d + horizon %d, guidance %.2f, safety %d; interrupt cycles %llu (horizon "
-      "%d, steps %d, guidance %.2f): mean(ema) %.1f ms, max %.1f ms; lead target %d frames\n",
-      context, horizon, guidance, safety, static_cast<unsigned long long>(cs.interrupt_cycles), ih,
-      isteps, iguidance, cs.ema_interrupt_ms, cs.max_interrupt_ms, cs.lead_target_frames);
+      "window: context %d + horizon %d, guidance %.2f, safety %d, blend %d; interrupt cycles %llu "
+      "(horizon %d, steps %d, guidance %.2f): mean(ema) %.1f ms, max %.1f ms; lead target %d "
+      "frames\n",
+      context, horizon, guidance, safety, blend,
+      static_cast<unsigned long long>(cs.interrupt_cycles), ih, isteps, iguidance,
+      cs.ema_interrupt_ms, cs.max_interrupt_ms, cs.lead_target_frames);
   std::printf("degraded: %s %s\n", cs.degraded ? "yes" : "no", cs.degradation.c_str());
   std::printf(
       "command latency (receive -> first pose published): n=%zu, missing %zu, p50 %.1f ms, p95 "

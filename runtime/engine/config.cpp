@@ -147,6 +147,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("stream", "horizon_frames", s.horizon_frames, 8, 600);
   r.get_in("stream", "safety_frames", s.safety_frames, 1, 120);
   r.get_in("stream", "lookahead_frames", s.lookahead_frames, 0, 600);
+  r.get_in("stream", "blend_frames", s.blend_frames, 0, 600);
   r.get_in("stream", "min_commit_frames", s.min_commit_frames, 1, 120);
   r.get_in("stream", "max_lead_frames", s.max_lead_frames, 2, 600);
   r.get_in("stream", "steps", s.steps, 1, 1000);

@@ -158,7 +158,28 @@ bool StreamCore::due() const {
   return plan_lead < lead_target_ + lookahead;
 }
 
-void StreamCore::apply_pending(FrameIndex commit) {
+int StreamCore::blend_into_old_plan(FrameIndex B, int ctx, int frames,
+                                    std::vector<float>& global) const {
+  // Joints only. The features of these rows (the model's own output) stay as sampled: they are
+  // the next cycles' inpainting context, and a blend of two feature rows (root velocities,
+  // rotations) decodes to a different motion than the blend of their joints (2.4 mm off with
+  // the fake generator). Instead the rows are marked, and the placement of later windows fits
+  // their context on unblended rows only.
+  const size_t J3 = static_cast<size_t>(gen_.skeleton().joint_count()) * 3;
+  for (int i = 0; i < frames; ++i) {
+    const FrameIndex f = B + i;
+    const size_t r = static_cast<size_t>(f - rows_first_);
+    if (f < rows_first_ || r >= rows_.size() || rows_[r].joints.size() != J3) return i;
+    const double u = static_cast<double>(i + 1) / (frames + 1);
+    const float w = static_cast<float>(u * u * u * (u * (6 * u - 15) + 10));  // smootherstep
+    float* x = global.data() + static_cast<size_t>(ctx + i) * J3;
+    const float* old = rows_[r].joints.data();
+    for (size_t k = 0; k < J3; ++k) x[k] = old[k] + w * (x[k] - old[k]);
+  }
+  return frames;
+}
+
+size_t StreamCore::apply_pending(FrameIndex commit) {
   std::vector<Command> cmds;
   std::vector<uint64_t> ids;
   {
@@ -182,6 +203,7 @@ void StreamCore::apply_pending(FrameIndex commit) {
   }
   std::lock_guard<std::mutex> lk(mu_);
   stats_.commands_applied += cmds.size();
+  return cmds.size();
 }
 
 bool StreamCore::interrupt_pending() const {
@@ -249,7 +271,7 @@ bool StreamCore::cycle(bool force) {
   const double playhead0 = buf_.playhead.load();
   const FrameIndex ahead = static_cast<FrameIndex>(std::ceil(playhead0));
   const FrameIndex B = buf_.freeze_at(ahead + (interrupt ? ilead : lead));
-  apply_pending(B);
+  const size_t applied = apply_pending(B);
   const auto& sk = gen_.skeleton();
   const int J = sk.joint_count(), F = gen_.feature_dim();
   const int ctx =
@@ -325,10 +347,20 @@ bool StreamCore::cycle(bool force) {
     const auto& row = rows_[r0 + static_cast<size_t>(k)].joints;
     known_global.insert(known_global.end(), row.begin(), row.end());
   }
+  // Fit on the context rows after the last blended one (their joints are what their features
+  // decode to); all rows if fewer than two such remain.
+  int fit_from = 0;
+  for (int k = 0; k < ctx; ++k)
+    if (rows_[r0 + static_cast<size_t>(k)].blended) fit_from = k + 1;
+  if (ctx - fit_from < 2) fit_from = 0;
   float rms = 0;
-  const GroundTransform g =
-      fit_ground_transform(res.joints.data(), known_global.data(), ctx * J, &rms);
+  const size_t off = static_cast<size_t>(fit_from) * J * 3;
+  const GroundTransform g = fit_ground_transform(res.joints.data() + off, known_global.data() + off,
+                                                 (ctx - fit_from) * J, &rms);
   g.apply(res.joints.data(), global.data(), T * J);
+  const int blended = (!interrupt && applied == 0)
+                          ? blend_into_old_plan(B, ctx, std::min(p.blend_frames, H), global)
+                          : 0;
 
   const int lh = sk.hip_left >= 0
                      ? sk.hip_left
@@ -368,6 +400,7 @@ bool StreamCore::cycle(bool force) {
                         res.features.begin() + static_cast<std::ptrdiff_t>((w + 1) * F));
     row.joints = m.joints;
     row.yaw = m.root_yaw;
+    row.blended = f < B + blended;
     rows_.push_back(std::move(row));
     frames.push_back(std::move(m));
   }
@@ -393,6 +426,7 @@ bool StreamCore::cycle(bool force) {
     r.pe_mode = req.pe_mode;
     r.steps = steps;
     r.interrupt = interrupt;
+    r.blended_frames = blended;
     r.global_joints = global;
     observer_(r);
   }

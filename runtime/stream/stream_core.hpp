@@ -29,6 +29,12 @@ struct StreamParams {
   // before them and re-samples them with a future of their own in view (the model denoises a
   // window jointly, so frames near its end are the least settled). Larger = more cycles.
   int lookahead_frames = 30;
+  // A normal cycle's new plan is cross-faded into the old one over this many frames after its
+  // boundary (weights with zero first and second derivatives at both ends): replacement
+  // inpainting holds the context exactly but leaves a kink where the sampled frames begin.
+  // Interrupt cycles and cycles that applied a command are never blended (the new segment
+  // must start at its boundary). 0 = off.
+  int blend_frames = 8;
   int safety_frames = 3;      // frames kept between the playhead and a cycle's boundary on top
                               // of the measured cycle time; must cover the publisher's
                               // interpolation look-ahead (2 frames) plus its soft_frames
@@ -107,6 +113,7 @@ struct CycleRecord {
   PeMode pe_mode = PeMode::kRpe;
   int steps = 0;
   bool interrupt = false;  // short interrupt cycle (see StreamParams::interrupt_horizon_frames)
+  int blended_frames = 0;  // plan frames from commit_start faded in from the old plan
   std::vector<float> global_joints;  // [total * J * 3] after placement
 };
 
@@ -127,7 +134,11 @@ class StreamCore {
   WindowGenerator& generator() { return gen_; }
 
  private:
-  void apply_pending(FrameIndex commit);
+  size_t apply_pending(FrameIndex commit);  // returns the number of commands applied
+  // Cross-fades window rows [ctx, ctx + frames) of the placed joints (frames B...) from the old
+  // plan's joints (still in rows_) to the new ones; stops where the old plan ends.
+  // Returns how many frames were blended.
+  int blend_into_old_plan(FrameIndex B, int ctx, int frames, std::vector<float>& global) const;
   void degrade(double cycle_ms);
   void record_interrupt(double cycle_ms);
   bool interrupt_pending() const;  // caller holds mu_
@@ -140,6 +151,7 @@ class StreamCore {
     std::vector<float> features;
     std::vector<float> joints;
     float yaw = 0;
+    bool blended = false;  // joints cross-faded from an older plan: they no longer match features
   };
 
   StreamParams p_;

@@ -64,7 +64,7 @@ TEST(StreamCore, CommittedFramesNeverChange) {
   ASSERT_GT(h.cycles.size(), 10u);
   ASSERT_GT(h.published.size(), 200u);
   const int J3 = h.gen->skeleton().joint_count() * 3;
-  size_t checked = 0, replanned_diffs = 0;
+  size_t checked = 0, replanned_diffs = 0, context_checked = 0, skipped_blended = 0;
   // The plan a frame was last written by, cycle by cycle (later cycles replace the tail of
   // earlier plans, never a frame the publisher had already taken).
   std::map<FrameIndex, std::pair<size_t, size_t>> last_writer;  // frame -> (cycle, window row)
@@ -85,12 +85,23 @@ TEST(StreamCore, CommittedFramesNeverChange) {
   }
   for (size_t c = 0; c < h.cycles.size(); ++c) {
     const auto& r = h.cycles[c];
-    // (b) the cycle's context is the committed past (placed in the global frame again).
+    // (b) the cycle's context is the committed past (placed in the global frame again). Frames
+    // a cycle cross-faded into the old plan (blend_frames) are left out: their joints are a
+    // mix of two plans, their features (the context) one of them.
     for (FrameIndex f = r.window_start; f < r.commit_start; ++f) {
       auto it = h.published.find(f);
       if (it == h.published.end()) continue;
       const size_t w = static_cast<size_t>(f - r.window_start);
+      const auto lw = last_writer.find(f);
+      if (lw != last_writer.end()) {
+        const auto& writer = h.cycles[lw->second.first];
+        if (f < writer.commit_start + writer.blended_frames) {
+          ++skipped_blended;
+          continue;
+        }
+      }
       for (int k = 0; k < J3; ++k) ASSERT_NEAR(it->second[k], r.global_joints[w * J3 + k], 1e-4);
+      ++context_checked;
     }
     // Re-planning really changes the frames it replaces (else (a) would prove nothing).
     if (c + 1 < h.cycles.size()) {
@@ -109,6 +120,8 @@ TEST(StreamCore, CommittedFramesNeverChange) {
   }
   EXPECT_GT(checked, 200u);
   EXPECT_GT(replanned_diffs, 0u);
+  EXPECT_GT(context_checked, 2 * skipped_blended) << "most context frames must be exact";
+  EXPECT_GT(skipped_blended, 0u) << "the default blend_frames should have blended some frames";
 }
 
 TEST(StreamCore, NewCommandStartsAtTheCommitBoundaryWithoutJumps) {
@@ -393,6 +406,64 @@ class BlockingGenerator final : public WrappedFake {
 };
 
 }  // namespace
+
+// Every window's sampled frames are lifted 5 cm above the context (a hard kink at each cycle
+// boundary, as an imperfect inpainting leaves). With blend_frames the new plan fades in, so
+// no published frame-to-frame step comes near the lift; without it the lift shows in full.
+class LiftingGenerator final : public WrappedFake {
+ public:
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    auto st = inner->generate(req, out);
+    if (!st.is_ok()) return st;
+    const size_t J3 = static_cast<size_t>(skeleton().joint_count()) * 3;
+    ++calls;
+    for (size_t f = static_cast<size_t>(req.context_frames);
+         f < static_cast<size_t>(req.total_frames); ++f)
+      for (size_t k = 1; k < J3; k += 3) out.joints[f * J3 + k] += (calls % 2 ? 0.05f : -0.05f);
+    return st;
+  }
+  int calls = 0;
+};
+
+double largest_vertical_step(int blend_frames) {
+  LiftingGenerator gen;
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamParams sp;
+  sp.blend_frames = blend_frames;
+  StreamCore core(sp, gen, buf);
+  PublisherParams pp;
+  pp.rate_hz = 50;
+  pp.fps = 30;
+  Publisher pub(pp, buf);
+  std::map<FrameIndex, std::vector<float>> published;
+  pub.add_frame_consumer([&](const ModelFrame& f, const std::shared_ptr<const std::string>&) {
+    published[f.index] = f.joints;
+  });
+  int64_t t_ns = 0;
+  for (int i = 0; i < 600; ++i) {
+    core.cycle();
+    t_ns += 20'000'000;
+    pub.tick(t_ns, t_ns);
+  }
+  EXPECT_GT(gen.calls, 8);
+  double worst = 0;
+  const std::vector<float>* prev = nullptr;
+  for (const auto& [f, j] : published) {
+    if (prev != nullptr)
+      for (size_t k = 1; k < j.size(); k += 3)
+        worst = std::max(worst, std::abs(static_cast<double>(j[k] - (*prev)[k])));
+    prev = &j;
+  }
+  EXPECT_GT(published.size(), 300u);
+  return worst;
+}
+
+TEST(StreamCore, BlendFadesTheNewPlanIn) {
+  const double hard = largest_vertical_step(0);
+  const double blended = largest_vertical_step(8);
+  EXPECT_GT(hard, 0.09);  // the 10 cm swing between consecutive windows shows in full
+  EXPECT_LT(blended, 0.5 * hard) << "hard " << hard << " blended " << blended;
+}
 
 TEST(StreamCore, SayNowCancelsTheNormalCycleInFlight) {
   BlockingGenerator gen;

@@ -9,6 +9,12 @@
 
 namespace anim::train {
 
+uint64_t uniform_below(std::mt19937_64& rng, uint64_t n) { return n <= 1 ? 0 : rng() % n; }
+
+double uniform01(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0);
+}
+
 int64_t ClipSet::total_frames() const {
   int64_t n = 0;
   for (const auto& c : clips) n += c.length;
@@ -43,13 +49,8 @@ CropSampler::CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop,
 }
 
 size_t CropSampler::pick_clip(std::mt19937_64& rng) const {
-  if (cumulative_.empty()) {
-    const uint64_t n = set_.clips.size();
-    return n <= 1 ? 0 : static_cast<size_t>(rng() % n);
-  }
-  // 53 random bits -> [0, 1): exact and the same on every toolchain.
-  const double u = static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0);
-  auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), u);
+  if (cumulative_.empty()) return static_cast<size_t>(uniform_below(rng, set_.clips.size()));
+  auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), uniform01(rng));
   return std::min(static_cast<size_t>(it - cumulative_.begin()), cumulative_.size() - 1);
 }
 
@@ -62,9 +63,7 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
   };
   std::vector<Pick> picks;
   int64_t longest = 1;
-  // Explicit integer arithmetic instead of std::uniform_int_distribution, whose algorithm is
-  // implementation-defined: the same seed must give the same batches on every toolchain.
-  auto below = [&rng](uint64_t n) { return n <= 1 ? uint64_t{0} : rng() % n; };
+  auto below = [&rng](uint64_t n) { return uniform_below(rng, n); };
   for (int64_t b = 0; b < batch_size; ++b) {
     Pick p{};
     p.clip = pick_clip(rng);

@@ -15,6 +15,12 @@ class MotionDataset;
 
 namespace anim::train {
 
+// Draws from the caller's std::mt19937_64 with explicit arithmetic (not the <random>
+// distributions, whose algorithms are implementation-defined), so the same seed gives the same
+// training run on every toolchain and a checkpointed RNG resumes it exactly.
+uint64_t uniform_below(std::mt19937_64& rng, uint64_t n);  // [0, n); 0 when n <= 1
+double uniform01(std::mt19937_64& rng);                    // [0, 1) from 53 random bits
+
 struct TrainingClip {
   std::string name;
   const float* features = nullptr;  // normalised [length, F] row-major (not owned)

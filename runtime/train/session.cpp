@@ -20,12 +20,6 @@ std::vector<torch::Tensor> all_parameters(model::FlowMDM& m, text::LearnedTextEn
   return p;
 }
 
-// Random decisions made with the session's own RNG (not torch's), so they are reproducible
-// from the checkpointed std::mt19937_64 alone.
-double uniform01(std::mt19937_64& rng) {
-  return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0);
-}
-
 }  // namespace
 
 TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,

@@ -20,6 +20,19 @@ inline std::vector<float> synthetic_features(int clip, int64_t frames, int64_t F
   return v;
 }
 
+// A ClipSet of one synthetic "walk" clip; it owns the features the set points to (keep the
+// struct alive while the set is used).
+struct OneClip {
+  std::vector<float> features;
+  ClipSet set;
+  OneClip(int64_t frames, int64_t F) : features(synthetic_features(0, frames, F)) {
+    set.feature_dim = F;
+    set.clips.push_back({"one", features.data(), frames, {"walk"}, "walk"});
+  }
+  OneClip(const OneClip&) = delete;  // set.clips points into features
+  OneClip& operator=(const OneClip&) = delete;
+};
+
 inline text::Vocabulary tiny_vocabulary() {
   text::Vocabulary v;
   v.add_words_of("a person walks forward");

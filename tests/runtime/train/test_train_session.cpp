@@ -87,10 +87,8 @@ TEST(CropSampler, ContentBalanceEvensOutGroups) {
 // a start of 0.907; an untrained or broken model stays near 100 %.)
 TEST(TrainingSession, OverfitsOneClip) {
   auto cfg = testing::tiny_config();
-  ClipSet set;
-  set.feature_dim = cfg.model.input_feats;
-  const auto feats = testing::synthetic_features(0, 60, cfg.model.input_feats);
-  set.clips.push_back({"one", feats.data(), 60, {"walk"}, "walk"});
+  const testing::OneClip clip(60, cfg.model.input_feats);
+  const ClipSet& set = clip.set;
   cfg.optim.min_crop = 60;
   TrainingSession s(cfg, testing::tiny_vocabulary(), set, nullptr);
   double first = 0, last = 0;
@@ -149,10 +147,8 @@ TEST(TrainingSession, ResumeIsExact) {
 // --init: the weights of a checkpoint, but step 0 and an untouched optimiser.
 TEST(TrainingSession, LoadWeightsStartsAFreshRunFromTrainedWeights) {
   auto cfg = testing::tiny_config();
-  ClipSet set;
-  set.feature_dim = cfg.model.input_feats;
-  const auto feats = testing::synthetic_features(0, 90, cfg.model.input_feats);
-  set.clips.push_back({"c", feats.data(), 90, {"walk"}, "walk"});
+  const testing::OneClip clip(90, cfg.model.input_feats);
+  const ClipSet& set = clip.set;
   const auto dir = (fs::temp_directory_path() / "anim_train_init_test").string();
   fs::remove_all(dir);
   double trained_val = 0;

@@ -79,6 +79,13 @@ int main(int argc, char** argv) {
   app.add_option("--interrupt-guidance", iguidance)->capture_default_str();
   app.add_option("--fake-delay", fake_delay, "fake: ms per window frame at 10 steps")
       ->capture_default_str();
+  // The daemon's [host] settings, applied the same way (A/B: --blas-threads 0, ...).
+  engine::HostParams host = d.host;
+  app.add_option("--blas-threads", host.blas_threads, "[host] blas_threads (0 = leave)")
+      ->capture_default_str();
+  app.add_option("--cpu-latency-us", host.cpu_latency_us, "[host] cpu_latency_us (-1 = none)")
+      ->capture_default_str();
+  app.add_option("--lock-memory", host.lock_memory, "[host] lock_memory")->capture_default_str();
   bool no_jerk = false;
   app.add_flag("--no-jerk", no_jerk,
                "do not keep the model frames for the boundary-jerk figure (they grow the RSS)");
@@ -107,6 +114,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   auto& R = **rt;
+  const auto host_report = engine::apply_host_tuning(host);
+  if (!host_report.warnings.empty()) std::cerr << host_report.warnings;
   // Subscriber in-process: records the publish time of the first pose of each segment and the
   // publish timestamps (interval jitter as a subscriber sees it).
   std::mutex mu;
@@ -195,6 +204,7 @@ int main(int argc, char** argv) {
   std::printf("machine: %s, nproc %ld, %s %s\n", cpu_model().c_str(), sysconf(_SC_NPROCESSORS_ONLN),
               u.sysname, u.release);
   std::printf("model: %s\n", R.generator().describe().c_str());
+  std::printf("%s\n", host_report.summary().c_str());
   std::printf(
       "run: %.1f s, %d commands (gap %.1f-%.1f s), publish %.0f Hz, torch threads %d, steps %d "
       "(now %d)\n",
@@ -222,6 +232,10 @@ int main(int argc, char** argv) {
       "late ticks %llu\n",
       ps.jitter_p50_us / 1000, ps.jitter_p99_us / 1000, ps.jitter_max_us / 1000,
       static_cast<unsigned long long>(ps.late_ticks));
+  std::printf(
+      "publish timing parts: wake-up after deadline p99 %.3f ms, max %.3f ms; tick work p99 %.3f "
+      "ms, max %.3f ms\n",
+      ps.wake_p99_us / 1000, ps.wake_max_us / 1000, ps.work_p99_us / 1000, ps.work_max_us / 1000);
   std::printf("publish jitter from message timestamps: n=%zu, p99 %.3f ms\n", intervals.size(),
               pct(intervals, 0.99));
   std::printf("underruns: %llu events, %llu ticks; holding at end: %s\n",

@@ -169,6 +169,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("publish", "meta_period_s", p.meta_period_s, 0.05, 3600);
   r.get_in("publish", "status_period_s", p.status_period_s, 0.05, 3600);
   r.get_in("publish", "settle_s", p.settle_s, 0, 30);
+  r.get_in("host", "blas_threads", p.host.blas_threads, 0, 64);
+  r.get_in("host", "cpu_latency_us", p.host.cpu_latency_us, -1, 100000);
+  r.get("host", "lock_memory", p.host.lock_memory);
   r.get("zmq", "command", p.command.endpoint);
   r.get("zmq", "stream", p.pub.endpoint);
   r.get_in("zmq", "sndhwm", p.pub.sndhwm, 1, 100000);

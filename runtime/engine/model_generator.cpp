@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <mutex>
 #include <sstream>
+#include <unordered_map>
 
 #include "retarget/skeleton/features.hpp"
 #include "runtime/diffusion/sampler.hpp"
@@ -76,7 +77,7 @@ class ModelGenerator final : public stream::WindowGenerator {
         texts.push_back(s.text);
         lengths.push_back(s.length);
       }
-      torch::Tensor emb = b_->encoder->encode(texts);  // [S, clip]
+      torch::Tensor emb = embeddings(texts);  // [S, clip]
       model::Conditions c = model::make_composition_conditions(lengths, emb);
       // The first segment usually began before the window: its APE positions continue, capped
       // so a long-running segment stays within the lengths the model was trained on.
@@ -133,6 +134,25 @@ class ModelGenerator final : public stream::WindowGenerator {
   }
 
  private:
+  // The encoder is deterministic in inference, and a stream re-encodes the same one or two
+  // texts every cycle: caching saves a transformer pass per cycle, which an interrupt cycle
+  // (what a new command waits for) feels most.
+  torch::Tensor embeddings(const std::vector<std::string>& texts) {
+    std::vector<torch::Tensor> rows;
+    rows.reserve(texts.size());
+    for (const auto& t : texts) {
+      auto it = emb_cache_.find(t);
+      if (it == emb_cache_.end()) {
+        if (emb_cache_.size() >= kEmbCacheSize) emb_cache_.clear();
+        it = emb_cache_.emplace(t, b_->encoder->encode({t}).detach().clone()).first;
+      }
+      rows.push_back(it->second);
+    }
+    return torch::cat(rows, 0);
+  }
+
+  static constexpr size_t kEmbCacheSize = 256;
+  std::unordered_map<std::string, torch::Tensor> emb_cache_;
   std::shared_ptr<generate::Bundle> b_;
   ModelParams p_;
   stream::SkeletonInfo skel_;

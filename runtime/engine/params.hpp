@@ -3,6 +3,7 @@
 // TOML config (config/motiond.toml, see config.hpp) only overrides.
 #include <string>
 
+#include "runtime/engine/host_tuning.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "runtime/stream/stream_core.hpp"
 #include "transports/zmq/command_server.hpp"
@@ -46,6 +47,7 @@ struct RuntimeParams {
   RobotPathParams robot;
   stream::StreamParams stream;
   stream::PublisherParams publish;  // fps is taken from the model
+  HostParams host;                  // applied by the daemon, not by Runtime (host_tuning.hpp)
   zmqt::CommandServerParams command;
   zmqt::PubParams pub;
   zmqt::PoseTopics topics;

@@ -298,6 +298,8 @@ mpk::Value Runtime::status_value() const {
   pb.emplace_back("jitter_p50_us", mpk::Value(ps.jitter_p50_us));
   pb.emplace_back("jitter_p99_us", mpk::Value(ps.jitter_p99_us));
   pb.emplace_back("jitter_max_us", mpk::Value(ps.jitter_max_us));
+  pb.emplace_back("wake_p99_us", mpk::Value(ps.wake_p99_us));
+  pb.emplace_back("work_p99_us", mpk::Value(ps.work_p99_us));
   pb.emplace_back("realtime", mpk::Value(ps.realtime));
   if (!ps.realtime_error.empty()) pb.emplace_back("realtime_error", mpk::Value(ps.realtime_error));
   m.emplace_back("publisher", mpk::Value(std::move(pb)));

@@ -43,6 +43,11 @@ struct PublisherStats {
   std::string realtime_error;  // why not, when requested
   double playhead = 0;
   double jitter_p50_us = 0, jitter_p99_us = 0, jitter_max_us = 0;  // |interval - period|
+  // The two parts of the jitter: how late the thread woke after its deadline (scheduling:
+  // the OS, the hypervisor, other threads) and how long a tick's own work took (consumers,
+  // locks). Telling them apart is what makes a jitter figure actionable.
+  double wake_p99_us = 0, wake_max_us = 0;
+  double work_p99_us = 0, work_max_us = 0;
 };
 
 class Publisher {
@@ -101,6 +106,8 @@ class Publisher {
   mutable std::mutex stats_mu_;
   PublisherStats stats_;
   std::vector<uint32_t> jitter_hist_;  // 10 us bins
+  std::vector<uint32_t> wake_hist_;
+  std::vector<uint32_t> work_hist_;
 };
 
 }  // namespace anim::stream

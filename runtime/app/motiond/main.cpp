@@ -135,6 +135,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   auto& runtime = **rt;
+  const auto host = anim::engine::apply_host_tuning(params->host);
+  log(kInfo, host.summary());
+  if (!host.warnings.empty()) log(kWarn, host.warnings.substr(0, host.warnings.size() - 1));
   auto server = anim::zmqt::CommandServer::bind(runtime.zmq_context(), params->command);
   if (!server) {
     log(kErr, server.message());

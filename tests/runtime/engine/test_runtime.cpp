@@ -191,3 +191,49 @@ TEST(Config, InterruptCycleKeys) {
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.message().find("interrupt_steps"), std::string::npos) << bad.message();
 }
+
+TEST(Config, HostKeys) {
+  auto shipped = engine::load_config(std::string(ANIM_SOURCE_DIR) + "/config/motiond.toml");
+  ASSERT_TRUE(shipped) << shipped.message();
+  // The shipped file documents the defaults: both must agree.
+  const auto d = engine::default_params();
+  EXPECT_EQ(shipped->host.blas_threads, d.host.blas_threads);
+  EXPECT_EQ(shipped->host.cpu_latency_us, d.host.cpu_latency_us);
+  EXPECT_EQ(shipped->host.lock_memory, d.host.lock_memory);
+  auto p = engine::parse_config(
+      "[host]\nblas_threads = 0\ncpu_latency_us = -1\nlock_memory = false\n", "h.toml");
+  ASSERT_TRUE(p) << p.message();
+  EXPECT_EQ(p->host.blas_threads, 0);
+  EXPECT_EQ(p->host.cpu_latency_us, -1);
+  EXPECT_FALSE(p->host.lock_memory);
+  auto bad = engine::parse_config("[host]\n\ncpu_latency_us = -5\n", "k.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.message().find("k.toml:3"), std::string::npos) << bad.message();
+  EXPECT_NE(bad.message().find("cpu_latency_us"), std::string::npos);
+}
+
+// Whatever the machine allows, each requested setting is either in effect or explained in a
+// warning, and nothing is fatal (no GPIO-style hard failure for a tuning knob).
+TEST(HostTuning, EachSettingIsAppliedOrExplained) {
+  engine::HostParams h;
+  h.blas_threads = 1;
+  h.cpu_latency_us = 0;
+  h.lock_memory = true;
+  const auto r = engine::apply_host_tuning(h);
+  if (r.blas_threads_before >= 0) {
+    EXPECT_EQ(r.blas_threads, 1) << r.summary();
+  }
+  EXPECT_NE(r.cpu_latency_held, r.warnings.find("cpu_latency_us") != std::string::npos)
+      << r.warnings;
+  EXPECT_NE(r.memory_locked, r.warnings.find("lock_memory") != std::string::npos) << r.warnings;
+  EXPECT_NE(r.summary().find("cpu latency request"), std::string::npos);
+  engine::release_host_tuning();
+  engine::HostParams off;
+  off.blas_threads = 0;
+  off.cpu_latency_us = -1;
+  off.lock_memory = false;
+  const auto r2 = engine::apply_host_tuning(off);
+  EXPECT_FALSE(r2.cpu_latency_held);
+  EXPECT_FALSE(r2.memory_locked);
+  EXPECT_TRUE(r2.warnings.empty()) << r2.warnings;
+}

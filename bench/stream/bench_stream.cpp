@@ -66,14 +66,20 @@ int main(int argc, char** argv) {
   int horizon = d.stream.horizon_frames, context = d.stream.context_frames;
   int safety = d.stream.safety_frames, ih = d.stream.interrupt_horizon_frames;
   int isteps = d.stream.interrupt_steps;
+  int ictx = d.stream.interrupt_context_frames;
   int blend = d.stream.blend_frames;
   double guidance = d.model.guidance, iguidance = d.stream.interrupt_guidance;
+  double soft = d.publish.soft_frames;
   app.add_option("--horizon", horizon, "upcoming frames per normal cycle")->capture_default_str();
   app.add_option("--context", context, "context frames")->capture_default_str();
   app.add_option("--safety", safety, "safety_frames")->capture_default_str();
+  app.add_option("--soft", soft, "[publish] soft_frames")->capture_default_str();
   app.add_option("--guidance", guidance, "CFG of normal cycles")->capture_default_str();
   app.add_option("--interrupt-horizon", ih, "0 disables interrupt cycles")->capture_default_str();
   app.add_option("--interrupt-steps", isteps)->capture_default_str();
+  app.add_option("--interrupt-context", ictx,
+                 "context frames of interrupt windows (-1 = --context)")
+      ->capture_default_str();
   app.add_option("--blend", blend, "blend_frames of normal cycles (0 = off)")
       ->capture_default_str();
   app.add_option("--interrupt-guidance", iguidance)->capture_default_str();
@@ -101,8 +107,10 @@ int main(int argc, char** argv) {
   p.stream.horizon_frames = horizon;
   p.stream.context_frames = context;
   p.stream.safety_frames = safety;
+  p.publish.soft_frames = soft;
   p.stream.interrupt_horizon_frames = ih;
   p.stream.interrupt_steps = isteps;
+  p.stream.interrupt_context_frames = ictx;
   p.stream.blend_frames = blend;
   p.stream.interrupt_guidance = iguidance;
   p.model.guidance = guidance;

@@ -160,6 +160,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("stream", "max_text_chars", s.max_text_chars, 1, 4096);
   r.get_in("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames, 0, 600);
   r.get_in("stream", "interrupt_steps", s.interrupt_steps, 1, 1000);
+  r.get_in("stream", "interrupt_context_frames", s.interrupt_context_frames, -1, 300);
   r.get_in("stream", "interrupt_guidance", s.interrupt_guidance, -1.0, 20.0);
   auto& pb = p.publish;
   r.get_in("publish", "rate_hz", pb.rate_hz, 1, 1000);

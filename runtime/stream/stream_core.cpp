@@ -107,7 +107,8 @@ CommandOutcome StreamCore::submit(const Command& c) {
   // commit horizon after it (two when a normal cycle must finish first).
   FrameIndex start;
   if (interrupts)
-    start = ahead + interrupt_lead_frames(p) * (interrupt_running_ ? 2 : 1);
+    start = static_cast<FrameIndex>(
+        std::ceil(playhead + interrupt_lead_frames(p) * (interrupt_running_ ? 2 : 1)));
   else
     start = ahead + lead_target_ * (cycle_running_ ? 2 : 1);
   start = std::max(start, buf_.end());
@@ -133,12 +134,15 @@ CommandOutcome StreamCore::submit(const Command& c) {
   return o;
 }
 
-int StreamCore::interrupt_lead_frames(const StreamParams& p) const {
+double StreamCore::interrupt_lead_frames(const StreamParams& p) const {
   // Before the first interrupt has been timed, half a normal cycle is a safe guess (an
-  // interrupt window is smaller and cheaper by construction).
+  // interrupt window is smaller and cheaper by construction). Kept fractional: the boundary
+  // is rounded up once, from the fractional playhead, so every interrupt gets the same
+  // margin over its estimate (rounding the playhead and the estimate separately gave between
+  // 0 and 2 frames of slack depending on where the playhead stood).
   const double ms =
       stats_.ema_interrupt_ms > 0 ? stats_.ema_interrupt_ms : 0.5 * stats_.ema_cycle_ms;
-  return static_cast<int>(std::ceil(1.3 * ms / 1000.0 * gen_.fps())) + p.safety_frames;
+  return 1.3 * ms / 1000.0 * gen_.fps() + p.safety_frames;
 }
 
 void StreamCore::update_params(const StreamParams& p) {
@@ -252,7 +256,8 @@ void StreamCore::degrade(double ms) {
 bool StreamCore::cycle(bool force) {
   if (!force && !due()) return false;
   StreamParams p;
-  int steps, lead, ilead;
+  int steps, lead;
+  double ilead;
   bool interrupt;
   {
     std::lock_guard<std::mutex> lk(mu_);
@@ -270,12 +275,16 @@ bool StreamCore::cycle(bool force) {
   // the reader is frozen at B so that nothing after it is promised while the window runs.
   const double playhead0 = buf_.playhead.load();
   const FrameIndex ahead = static_cast<FrameIndex>(std::ceil(playhead0));
-  const FrameIndex B = buf_.freeze_at(ahead + (interrupt ? ilead : lead));
+  const FrameIndex B = buf_.freeze_at(
+      interrupt ? static_cast<FrameIndex>(std::ceil(playhead0 + ilead)) : ahead + lead);
   const size_t applied = apply_pending(B);
   const auto& sk = gen_.skeleton();
   const int J = sk.joint_count(), F = gen_.feature_dim();
+  const int ctx_want = interrupt && p.interrupt_context_frames >= 0
+                           ? std::min(p.interrupt_context_frames, p.context_frames)
+                           : p.context_frames;
   const int ctx =
-      static_cast<int>(std::clamp<FrameIndex>(B - rows_first_, 0, std::max(p.context_frames, 0)));
+      static_cast<int>(std::clamp<FrameIndex>(B - rows_first_, 0, std::max(ctx_want, 0)));
   // An interrupt cycle samples only what the publisher needs until the next normal cycle can
   // have finished: its cost is what the new segment waits for.
   const int H =

@@ -35,9 +35,12 @@ struct StreamParams {
   // Interrupt cycles and cycles that applied a command are never blended (the new segment
   // must start at its boundary). 0 = off.
   int blend_frames = 8;
-  int safety_frames = 3;      // frames kept between the playhead and a cycle's boundary on top
-                              // of the measured cycle time; must cover the publisher's
-                              // interpolation look-ahead (2 frames) plus its soft_frames
+  // Frames kept between the playhead and a cycle's boundary on top of 1.3x the measured cycle
+  // time. The publisher plays up to 2 frames before the boundary (interpolation look-ahead)
+  // and slows within its soft_frames of that, so the margin of an interrupt cycle over its
+  // estimate is 0.3x the estimate + safety_frames - 2 - soft_frames (+ the rounding of the
+  // boundary up to a whole frame). It is also the command latency's main term.
+  int safety_frames = 3;
   int min_commit_frames = 2;  // a cycle commits at least this many frames
   int max_lead_frames = 50;   // degradation cap of the commit horizon
   int steps = 10;             // sampler steps at full quality
@@ -48,7 +51,10 @@ struct StreamParams {
   // 0 disables it (every cycle uses horizon_frames/steps). The horizon is raised to what the
   // commit horizon needs, so the following normal cycle never starves the publisher.
   int interrupt_horizon_frames = 15;
-  int interrupt_steps = 4;          // capped by the current (possibly degraded) steps
+  int interrupt_steps = 4;  // capped by the current (possibly degraded) steps
+  // Context frames of an interrupt window (-1 = context_frames). Fewer make the cycle that a
+  // new command waits for cheaper; the normal cycles after it see the full context again.
+  int interrupt_context_frames = -1;
   double interrupt_guidance = 1.0;  // 1 = conditional only (one forward per step); <0 = model's
   uint64_t seed = 1;
   std::string idle_text = "respond";
@@ -143,7 +149,7 @@ class StreamCore {
   void record_interrupt(double cycle_ms);
   bool interrupt_pending() const;  // caller holds mu_
   // Frames between the playhead and an interrupt cycle's boundary (caller holds mu_).
-  int interrupt_lead_frames(const StreamParams& p) const;
+  double interrupt_lead_frames(const StreamParams& p) const;
 
   // Features and placed joints of the plan, kept from context_frames before the committed
   // end to the plan end: the context of any later boundary.

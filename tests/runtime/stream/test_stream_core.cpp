@@ -560,6 +560,47 @@ TEST(StreamCore, SayNowLatencyDoesNotIncludeTheNormalCycle) {
   EXPECT_EQ(pub.stats().underrun_events, 0u);
 }
 
+// interrupt_context_frames shortens only the interrupt window's context; normal cycles keep
+// context_frames, so the stream goes back to the full context right after the interrupt.
+TEST(StreamCore, InterruptContextFramesAppliesToInterruptCyclesOnly) {
+  SlowNormalGenerator gen(100);
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamParams sp;
+  sp.context_frames = 30;
+  sp.interrupt_context_frames = 12;
+  StreamCore core(sp, gen, buf);
+  std::vector<CycleRecord> cycles;
+  core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
+  PublisherParams pp;
+  Publisher pub(pp, buf);
+  int64_t t = 0;
+  auto ticks = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      core.cycle();
+      t += 20'000'000;
+      pub.tick(t, t);
+    }
+  };
+  ticks(120);  // long enough for 30 frames of history
+  ASSERT_TRUE(core.submit({Command::Op::kSay, "walk", std::nullopt, SayMode::kNow}).ok);
+  ticks(120);
+  int interrupts = 0, normals_after = 0;
+  bool seen_interrupt = false;
+  for (const auto& c : cycles) {
+    if (c.interrupt) {
+      ++interrupts;
+      seen_interrupt = true;
+      EXPECT_EQ(c.context_frames, 12);
+    } else if (seen_interrupt) {
+      ++normals_after;
+      EXPECT_EQ(c.context_frames, 30);
+    }
+  }
+  EXPECT_EQ(interrupts, 1);
+  EXPECT_GE(normals_after, 1);
+  EXPECT_EQ(pub.stats().underrun_events, 0u);
+}
+
 TEST(CommittedBuffer, ReadingCommitsAndThePlanAfterItCanBeReplaced) {
   CommittedBuffer buf(2);
   std::vector<ModelFrame> plan(10);

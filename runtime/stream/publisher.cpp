@@ -13,27 +13,7 @@
 
 namespace anim::stream {
 namespace {
-constexpr int kJitterBins = 5000;  // 10 us each: 0 .. 50 ms
 constexpr double kBinUs = 10.0;
-
-void add_sample(std::vector<uint32_t>& hist, double us) {
-  const int bin = std::min(kJitterBins - 1, static_cast<int>(us / kBinUs));
-  ++hist[static_cast<size_t>(std::max(bin, 0))];
-}
-
-// Upper edge of the bin holding quantile q (0 when empty).
-double quantile(const std::vector<uint32_t>& hist, double q) {
-  uint64_t total = 0;
-  for (auto c : hist) total += c;
-  if (total == 0) return 0;
-  const uint64_t target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
-  uint64_t acc = 0;
-  for (size_t k = 0; k < hist.size(); ++k) {
-    acc += hist[k];
-    if (acc >= target) return (static_cast<double>(k) + 1) * kBinUs;
-  }
-  return static_cast<double>(hist.size()) * kBinUs;
-}
 
 int64_t now_ns(clockid_t c) {
   timespec ts{};
@@ -42,12 +22,7 @@ int64_t now_ns(clockid_t c) {
 }
 }  // namespace
 
-Publisher::Publisher(PublisherParams p, CommittedBuffer& buf)
-    : p_(p),
-      buf_(buf),
-      jitter_hist_(kJitterBins, 0),
-      wake_hist_(kJitterBins, 0),
-      work_hist_(kJitterBins, 0) {
+Publisher::Publisher(PublisherParams p, CommittedBuffer& buf) : p_(p), buf_(buf) {
   const size_t n = static_cast<size_t>(buf.joints()) * 3;
   for (auto& f : cache_) f.joints.assign(n, 0.f);
   scratch_.joints.assign(n, 0.f);
@@ -202,35 +177,53 @@ void Publisher::run() {
     }
     const int64_t mono = now_ns(CLOCK_MONOTONIC);
     const double wake_us = static_cast<double>(std::max<int64_t>(0, mono - next)) / 1000.0;
-    {
-      std::lock_guard<std::mutex> lk(stats_mu_);
-      add_sample(wake_hist_, wake_us);
-      stats_.wake_max_us = std::max(stats_.wake_max_us, wake_us);
-      if (last_mono_ != 0) {
-        const double jit_us = std::fabs(static_cast<double>(mono - last_mono_ - period)) / 1000.0;
-        add_sample(jitter_hist_, jit_us);
-        stats_.jitter_max_us = std::max(stats_.jitter_max_us, jit_us);
-        if (mono - next > period) ++stats_.late_ticks;
-      }
-    }
+    const bool first = last_mono_ == 0;
+    const double jit_us = std::fabs(static_cast<double>(mono - last_mono_ - period)) / 1000.0;
+    const bool late = mono - next > period;
     last_mono_ = mono;
     // After a long stall, restart the grid instead of bursting to catch up.
-    if (mono - next > period) next = mono;
+    if (late) next = mono;
     tick(mono, now_ns(CLOCK_REALTIME));
     const double work_us = static_cast<double>(now_ns(CLOCK_MONOTONIC) - mono) / 1000.0;
     std::lock_guard<std::mutex> lk(stats_mu_);
-    add_sample(work_hist_, work_us);
-    stats_.work_max_us = std::max(stats_.work_max_us, work_us);
+    wake_.add(wake_us);
+    work_.add(work_us);
+    if (!first) {
+      jitter_.add(jit_us);
+      if (late) ++stats_.late_ticks;
+    }
   }
+}
+
+void Publisher::TimingHistogram::add(double us) {
+  const double last = static_cast<double>(bins.size() - 1);
+  ++bins[static_cast<size_t>(std::clamp(us / kBinUs, 0.0, last))];
+  max_us = std::max(max_us, us);
+}
+
+double Publisher::TimingHistogram::quantile(double q) const {
+  uint64_t total = 0;
+  for (auto c : bins) total += c;
+  if (total == 0) return 0;
+  const uint64_t target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
+  uint64_t acc = 0;
+  for (size_t k = 0; k < bins.size(); ++k) {
+    acc += bins[k];
+    if (acc >= target) return (static_cast<double>(k) + 1) * kBinUs;
+  }
+  return static_cast<double>(bins.size()) * kBinUs;
 }
 
 PublisherStats Publisher::stats() const {
   std::lock_guard<std::mutex> lk(stats_mu_);
   PublisherStats s = stats_;
-  s.jitter_p50_us = quantile(jitter_hist_, 0.5);
-  s.jitter_p99_us = quantile(jitter_hist_, 0.99);
-  s.wake_p99_us = quantile(wake_hist_, 0.99);
-  s.work_p99_us = quantile(work_hist_, 0.99);
+  s.jitter_p50_us = jitter_.quantile(0.5);
+  s.jitter_p99_us = jitter_.quantile(0.99);
+  s.jitter_max_us = jitter_.max_us;
+  s.wake_p99_us = wake_.quantile(0.99);
+  s.wake_max_us = wake_.max_us;
+  s.work_p99_us = work_.quantile(0.99);
+  s.work_max_us = work_.max_us;
   return s;
 }
 

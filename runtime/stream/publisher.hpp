@@ -103,11 +103,18 @@ class Publisher {
   std::atomic<int64_t> settle_len_ns_{0};
   int64_t last_mono_ = 0;
 
+  // Timing samples in 10 us bins up to 50 ms (longer ones land in the last bin), plus the
+  // exact maximum.
+  struct TimingHistogram {
+    std::vector<uint32_t> bins = std::vector<uint32_t>(5000, 0);
+    double max_us = 0;
+    void add(double us);
+    double quantile(double q) const;  // upper edge of the bin holding quantile q; 0 if empty
+  };
+
   mutable std::mutex stats_mu_;
   PublisherStats stats_;
-  std::vector<uint32_t> jitter_hist_;  // 10 us bins
-  std::vector<uint32_t> wake_hist_;
-  std::vector<uint32_t> work_hist_;
+  TimingHistogram jitter_, wake_, work_;  // |interval - period|, wake-up lateness, tick work
 };
 
 }  // namespace anim::stream

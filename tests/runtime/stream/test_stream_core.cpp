@@ -514,27 +514,40 @@ class SlowNormalGenerator final : public WrappedFake {
   int ms_;
 };
 
-}  // namespace
-
-// The point of the provisional plan: a `say now` does not wait for the commit horizon that a
-// slow normal cycle needs, only for the (cheap) interrupt cycle plus safety_frames.
-TEST(StreamCore, SayNowLatencyDoesNotIncludeTheNormalCycle) {
-  SlowNormalGenerator gen(200);  // 200 ms = 6 frames per normal cycle -> horizon ~11 frames
-  CommittedBuffer buf{gen.skeleton().joint_count()};
-  StreamParams sp;
-  StreamCore core(sp, gen, buf);
-  std::vector<CycleRecord> cycles;
-  core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
-  PublisherParams pp;
-  Publisher pub(pp, buf);
-  int64_t t = 0;
-  auto ticks = [&](int n) {
+// A stream driven tick by tick on a simulated clock around SlowNormalGenerator: each tick runs
+// a cycle if one is due, then one 50 Hz publisher tick.
+struct SlowNormalRig {
+  SlowNormalRig(int normal_ms, const StreamParams& sp)
+      : gen(normal_ms), buf(gen.skeleton().joint_count()), core(sp, gen, buf), pub({}, buf) {
+    core.set_cycle_observer([this](const CycleRecord& r) { cycles.push_back(r); });
+  }
+  void ticks(int n) {
     for (int i = 0; i < n; ++i) {
       core.cycle();
       t += 20'000'000;
       pub.tick(t, t);
     }
-  };
+  }
+  SlowNormalGenerator gen;
+  CommittedBuffer buf;
+  StreamCore core;
+  Publisher pub;
+  std::vector<CycleRecord> cycles;
+  int64_t t = 0;
+};
+
+}  // namespace
+
+// The point of the provisional plan: a `say now` does not wait for the commit horizon that a
+// slow normal cycle needs, only for the (cheap) interrupt cycle plus safety_frames.
+TEST(StreamCore, SayNowLatencyDoesNotIncludeTheNormalCycle) {
+  StreamParams sp;
+  SlowNormalRig rig(200, sp);  // 200 ms = 6 frames per normal cycle -> horizon ~11 frames
+  auto& core = rig.core;
+  auto& buf = rig.buf;
+  auto& cycles = rig.cycles;
+  auto& pub = rig.pub;
+  auto ticks = [&](int n) { rig.ticks(n); };
   ticks(40);
   // The first interrupt is planned with a guess (half a normal cycle); the second with its
   // measured cost, which is what steady operation sees.
@@ -563,30 +576,16 @@ TEST(StreamCore, SayNowLatencyDoesNotIncludeTheNormalCycle) {
 // interrupt_context_frames shortens only the interrupt window's context; normal cycles keep
 // context_frames, so the stream goes back to the full context right after the interrupt.
 TEST(StreamCore, InterruptContextFramesAppliesToInterruptCyclesOnly) {
-  SlowNormalGenerator gen(100);
-  CommittedBuffer buf{gen.skeleton().joint_count()};
   StreamParams sp;
   sp.context_frames = 30;
   sp.interrupt_context_frames = 12;
-  StreamCore core(sp, gen, buf);
-  std::vector<CycleRecord> cycles;
-  core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
-  PublisherParams pp;
-  Publisher pub(pp, buf);
-  int64_t t = 0;
-  auto ticks = [&](int n) {
-    for (int i = 0; i < n; ++i) {
-      core.cycle();
-      t += 20'000'000;
-      pub.tick(t, t);
-    }
-  };
-  ticks(120);  // long enough for 30 frames of history
-  ASSERT_TRUE(core.submit({Command::Op::kSay, "walk", std::nullopt, SayMode::kNow}).ok);
-  ticks(120);
+  SlowNormalRig rig(100, sp);
+  rig.ticks(120);  // long enough for 30 frames of history
+  ASSERT_TRUE(rig.core.submit({Command::Op::kSay, "walk", std::nullopt, SayMode::kNow}).ok);
+  rig.ticks(120);
   int interrupts = 0, normals_after = 0;
   bool seen_interrupt = false;
-  for (const auto& c : cycles) {
+  for (const auto& c : rig.cycles) {
     if (c.interrupt) {
       ++interrupts;
       seen_interrupt = true;
@@ -598,7 +597,7 @@ TEST(StreamCore, InterruptContextFramesAppliesToInterruptCyclesOnly) {
   }
   EXPECT_EQ(interrupts, 1);
   EXPECT_GE(normals_after, 1);
-  EXPECT_EQ(pub.stats().underrun_events, 0u);
+  EXPECT_EQ(rig.pub.stats().underrun_events, 0u);
 }
 
 TEST(CommittedBuffer, ReadingCommitsAndThePlanAfterItCanBeReplaced) {

@@ -4,6 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
 #include <map>
 #include <ostream>
 #include <random>
@@ -20,6 +23,8 @@
 #include "runtime/render/png.hpp"
 
 namespace anim::eval {
+
+namespace fs = std::filesystem;
 
 void apply_quick(RunOptions& o) {
   o.quick = true;
@@ -96,6 +101,103 @@ void finish_sample(const Sample& s, const Embeddings& ref_seg, const Embeddings&
   }
 }
 
+// 64-bit FNV-1a of a file's bytes: identifies the model and evaluator a resume directory was
+// filled with (a retrained model in the same folder must not mix with old replications).
+Result<std::string> file_fingerprint(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return error(Errc::kNotFound, "cannot read " + path);
+  uint64_t h = 1469598103934665603ull;
+  char buf[1 << 16];
+  while (f) {
+    f.read(buf, sizeof buf);
+    for (std::streamsize i = 0; i < f.gcount(); ++i) {
+      h ^= static_cast<unsigned char>(buf[i]);
+      h *= 1099511628211ull;
+    }
+  }
+  char out[17];
+  std::snprintf(out, sizeof out, "%016llx", static_cast<unsigned long long>(h));
+  return std::string(out);
+}
+
+// Everything that changes a replication's numbers. The evaluator, protocol and model are named
+// by content, not path.
+Result<Json> run_identity(const RunOptions& o, const std::string& protocol_version, double j_avg) {
+  auto id = Json::object();
+  id["protocol_version"] = protocol_version;
+  auto pf = file_fingerprint(o.protocol_path);
+  if (!pf) return pf.status();
+  id["protocol"] = *pf;
+  auto ef = file_fingerprint(o.evaluator_dir + "/evaluator.pt");
+  if (!ef) return ef.status();
+  id["evaluator"] = *ef;
+  if (!o.variants.empty()) {
+    auto mf = file_fingerprint(o.model_dir + "/denoiser.animw");
+    if (!mf) return mf.status();
+    id["model"] = *mf;
+    auto bf = file_fingerprint(o.model_dir + "/bundle.toml");
+    if (!bf) return bf.status();
+    id["bundle"] = *bf;
+  }
+  id["guidance"] = o.guidance;
+  id["eta"] = o.eta;
+  id["seed"] = o.seed;
+  id["compositions"] = o.max_compositions;
+  id["segments"] = o.max_segments;
+  id["j_avg"] = j_avg;
+  return id;
+}
+
+std::string rep_path(const std::string& dir, const std::string& scenario, const std::string& row,
+                     int rep) {
+  std::string r = row;
+  for (char& ch : r) {
+    if (ch == '/') ch = '-';
+  }
+  return dir + "/" + scenario + "/" + r + "/rep-" + std::to_string(rep) + ".json";
+}
+
+Json rep_to_json(const RowAcc& one) {
+  auto j = Json::object();
+  auto v = Json::object();
+  for (const auto& [k, vals] : one.values) v[k] = vals;
+  j["values"] = v;
+  j["curve"] = one.curve_sum;
+  j["curves"] = one.curves;
+  j["seconds"] = one.seconds;
+  return j;
+}
+
+// A stored replication; a file that does not parse is reported and generated again.
+Result<RowAcc> rep_from_json(const Json& j) {
+  RowAcc one;
+  try {
+    for (const auto& [k, vals] : j.at("values").items()) {
+      for (const auto& x : vals)
+        one.values[k].push_back(x.is_null() ? std::numeric_limits<double>::quiet_NaN()
+                                            : x.get<double>());
+    }
+    for (const auto& x : j.at("curve")) one.curve_sum.push_back(x.get<double>());
+    one.curves = j.at("curves").get<int>();
+    one.seconds = j.at("seconds").get<double>();
+  } catch (const std::exception& e) {
+    return error(Errc::kInvalidArgument, e.what());
+  }
+  return one;
+}
+
+void merge(RowAcc& acc, const RowAcc& one) {
+  for (const auto& [k, vals] : one.values)
+    acc.values[k].insert(acc.values[k].end(), vals.begin(), vals.end());
+  if (!one.curve_sum.empty()) {
+    if (acc.curve_sum.empty()) acc.curve_sum.assign(one.curve_sum.size(), 0.0);
+    for (size_t k = 0; k < acc.curve_sum.size() && k < one.curve_sum.size(); ++k)
+      acc.curve_sum[k] += one.curve_sum[k];
+  }
+  acc.curves += one.curves;
+  acc.seconds += one.seconds;
+}
+
 std::string fmt_ci(const MeanCi& m) {
   char b[64];
   if (m.n == 0) return "-";
@@ -109,6 +211,15 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   const auto t_start = std::chrono::steady_clock::now();
   auto proto = load_protocol(o.protocol_path);
   if (!proto) return proto.status();
+  for (const auto& want : o.scenarios) {
+    const auto have = proto->scenarios();
+    if (std::find(have.begin(), have.end(), want) == have.end()) {
+      std::string list;
+      for (const auto& h : have) list += (list.empty() ? "" : ", ") + h;
+      return error(Errc::kInvalidArgument,
+                   "unknown scenario '" + want + "' (the protocol has: " + list + ")");
+    }
+  }
   auto ds = data::MotionDataset::load(o.dataset_dir);
   if (!ds) return error(ds.status().code(), "dataset " + o.dataset_dir + ": " + ds.message());
   auto ev = Evaluator::load(o.evaluator_dir);
@@ -133,6 +244,31 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   }
   const int tr_len = proto->transition_len;
   generate::Generator gen(bundle);
+
+  if (!o.resume_dir.empty()) {
+    auto id = run_identity(o, proto->version, j_avg);
+    if (!id) return id.status();
+    const std::string id_path = o.resume_dir + "/run.json";
+    std::error_code ec;
+    fs::create_directories(o.resume_dir, ec);
+    if (ec) return error(Errc::kIoError, "resume dir " + o.resume_dir + ": " + ec.message());
+    if (fs::exists(id_path)) {
+      auto old = read_json_file(id_path);
+      if (!old) return old.status();
+      for (const auto& [k, v] : id->items()) {
+        const Json* was = find(*old, k);
+        if (!was || *was != v) {
+          return error(Errc::kInvalidArgument,
+                       "resume dir " + o.resume_dir + " holds a run with a different " + k + " (" +
+                           (was ? was->dump() : std::string("missing")) + ", now " + v.dump() +
+                           "); use another directory");
+        }
+      }
+    } else if (auto st = write_json_file(id_path, *id); !st) {
+      return st;
+    }
+    log << "eval: resume dir " << o.resume_dir << "\n";
+  }
 
   // Real reference sets: whole test clips (<= 200 frames) and random 30-frame crops.
   const auto test = ds->clips_in_split("test");
@@ -175,6 +311,10 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
 
   char line[512];
   for (const auto& scenario : proto->scenarios()) {
+    if (!o.scenarios.empty() &&
+        std::find(o.scenarios.begin(), o.scenarios.end(), scenario) == o.scenarios.end()) {
+      continue;
+    }
     std::vector<const Composition*> comps;
     for (const auto& c : proto->compositions) {
       if (c.scenario == scenario &&
@@ -207,6 +347,20 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
       RowAcc acc;
       const std::string row_name = variant == "GT" ? "GT" : variant + "/" + std::to_string(steps);
       for (int rep = 0; rep < o.reps; ++rep) {
+        const std::string stored =
+            o.resume_dir.empty() ? std::string() : rep_path(o.resume_dir, scenario, row_name, rep);
+        if (!stored.empty() && fs::exists(stored)) {
+          auto j = read_json_file(stored);
+          auto one = j ? rep_from_json(*j) : Result<RowAcc>(j.status());
+          if (one) {
+            merge(acc, *one);
+            log << "eval: " << scenario << " " << row_name << " rep " << rep + 1 << "/" << o.reps
+                << " loaded from " << stored << "\n";
+            continue;
+          }
+          log << "eval: " << stored << " unreadable (" << one.message() << "), generating again\n";
+        }
+        RowAcc one;
         const auto t0 = std::chrono::steady_clock::now();
         Sample s;
         const uint64_t seed = o.seed + static_cast<uint64_t>(rep) * 7919;
@@ -271,14 +425,14 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
           auto rw = ev->run(w);
           if (!rw) return rw.status();
           for (const auto& r : *rw) s.tr.add(r.embedding);
-          finish_sample(s, ref_seg, ref_tr, j_avg, tr_len, seed, acc);
+          finish_sample(s, ref_seg, ref_tr, j_avg, tr_len, seed, one);
           // PJ/AUJ of real windows replace the (empty) jerk of the sample.
-          acc.values["pj"].push_back(real->windows_jerk.pj);
-          acc.values["auj"].push_back(real->windows_jerk.auj);
-          if (acc.curve_sum.empty()) acc.curve_sum.assign(real->windows_jerk.curve.size(), 0.0);
+          one.values["pj"].push_back(real->windows_jerk.pj);
+          one.values["auj"].push_back(real->windows_jerk.auj);
+          if (one.curve_sum.empty()) one.curve_sum.assign(real->windows_jerk.curve.size(), 0.0);
           for (size_t k = 0; k < real->windows_jerk.curve.size(); ++k)
-            acc.curve_sum[k] += real->windows_jerk.curve[k];
-          ++acc.curves;
+            one.curve_sum[k] += real->windows_jerk.curve[k];
+          ++one.curves;
         } else {
           auto opts = gen.default_options();
           opts.steps = steps;
@@ -344,11 +498,21 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
             s.taus.push_back(taus);
           }
           for (size_t k = 0; k < s.views.size(); ++k) s.views[k].data = s.joints_store[k].data();
-          finish_sample(s, ref_seg, ref_tr, j_avg, tr_len, seed, acc);
+          finish_sample(s, ref_seg, ref_tr, j_avg, tr_len, seed, one);
         }
-        acc.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        one.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        merge(acc, one);
+        if (!stored.empty()) {
+          // Written under a temporary name and renamed, so an interruption never leaves a
+          // half-written replication that a resume would trust.
+          fs::create_directories(fs::path(stored).parent_path());
+          if (auto st = write_json_file(stored + ".tmp", rep_to_json(one)); !st) return st;
+          std::error_code ec;
+          fs::rename(stored + ".tmp", stored, ec);
+          if (ec) return error(Errc::kIoError, "cannot store " + stored + ": " + ec.message());
+        }
         log << "eval: " << scenario << " " << row_name << " rep " << rep + 1 << "/" << o.reps
-            << " done\n";
+            << " done (" << static_cast<int>(one.seconds) << " s)\n";
       }
       auto row = Json::object();
       row["scenario"] = scenario;

@@ -28,6 +28,11 @@ struct RunOptions {
   std::string json_out;
   std::string plot_out;  // transition jerk curve PNG
   bool quick = false;
+  // Resume directory: every finished replication of a (scenario, row) is stored there, and a
+  // rerun with the same settings loads it instead of generating again, so a run of many hours
+  // survives interruption and can be spread over several sittings. Empty = off.
+  std::string resume_dir;
+  std::vector<std::string> scenarios;  // only these scenarios; empty = all
 };
 
 // Applies --quick defaults (2 compositions x 8 segments per scenario, R=2, steps 10).

@@ -1,5 +1,6 @@
 #include "runtime/model/flowmdm.hpp"
 
+#include <algorithm>
 #include <cfloat>
 #include <cmath>
 
@@ -98,10 +99,45 @@ int64_t FlowMDMImpl::num_parameters() const {
   return n;
 }
 
+std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(int64_t B, int64_t T,
+                                                            const torch::Tensor& valid,
+                                                            const torch::Tensor& pe_bias,
+                                                            const torch::Tensor& ape_elem,
+                                                            bool any_ape) const {
+  const int64_t Hw = cfg_.rpe_horizon;
+  int64_t block = attn_block_ < 0 ? std::max<int64_t>(Hw, 16) : attn_block_;
+  // Banding only pays when the keys a block sees are well below T.
+  if (block == 0 || block + 2 * Hw > T / 2) block = T;
+  torch::Tensor pb;
+  if (pe_bias.defined() && any_ape) {
+    pb = pe_bias.to(torch::kFloat);
+    if (pb.dim() == 2) pb = pb.unsqueeze(0);
+    TORCH_CHECK(pb.size(-1) == T && pb.size(-2) == T, "FlowMDM: pe_bias must be [T,T] or [B,T,T]");
+  }
+  const auto lopt = torch::TensorOptions().dtype(torch::kLong);
+  std::vector<Band> bands;
+  for (int64_t q0 = 0; q0 < T; q0 += block) {
+    Band b;
+    b.q0 = q0;
+    b.nq = std::min(block, T - q0);
+    b.k0 = block == T ? 0 : std::max<int64_t>(0, q0 - Hw);
+    b.nk = (block == T ? T : std::min(T, q0 + b.nq + Hw)) - b.k0;
+    auto qi = torch::arange(b.q0, b.q0 + b.nq, lopt);
+    auto ki = torch::arange(b.k0, b.k0 + b.nk, lopt);
+    auto window = (qi.unsqueeze(1) - ki.unsqueeze(0)).abs() <= Hw;  // [nq,nk]
+    b.allowed = window.unsqueeze(0) & valid.narrow(1, b.k0, b.nk).unsqueeze(1);
+    if (pb.defined()) {
+      auto slice = pb.narrow(1, b.q0, b.nq).narrow(2, b.k0, b.nk).expand({B, b.nq, b.nk});
+      b.bias = torch::where(ape_elem.view({B, 1, 1}), slice, torch::zeros({}, slice.options()));
+    }
+    bands.push_back(std::move(b));
+  }
+  return bands;
+}
+
 torch::Tensor FlowMDMImpl::attention(AttnBlock& a, const torch::Tensor& h, const torch::Tensor& c,
                                      const torch::Tensor& cos, const torch::Tensor& sin,
-                                     const torch::Tensor& bias, const torch::Tensor& allowed,
-                                     const torch::Tensor& valid) {
+                                     const std::vector<Band>& bands, const torch::Tensor& valid) {
   const int64_t B = h.size(0), T = h.size(1), H = cfg_.heads, dh = cfg_.dim_head;
   const int64_t r = cfg_.rotary_dim;
   // PCCAT: the query sees the pose and the condition, keys/values only the poses.
@@ -120,12 +156,18 @@ torch::Tensor FlowMDMImpl::attention(AttnBlock& a, const torch::Tensor& h, const
   };
   q = rot(q);
   k = rot(k);
-  auto logits = torch::matmul(q, k.transpose(-1, -2)) * (1.0 / std::sqrt(double(dh)));
-  if (bias.defined()) logits = logits + bias.unsqueeze(1);
-  logits = logits.masked_fill(allowed.logical_not().unsqueeze(1), -FLT_MAX);
-  auto attn = torch::softmax(logits, -1);
-  auto out = torch::matmul(attn, v).transpose(1, 2).reshape({B, T, H * dh});
-  out = a.to_out(out);
+  const double scale = 1.0 / std::sqrt(double(dh));
+  std::vector<torch::Tensor> outs;
+  outs.reserve(bands.size());
+  for (const auto& b : bands) {
+    auto kb = k.narrow(2, b.k0, b.nk), vb = v.narrow(2, b.k0, b.nk);
+    auto logits = torch::matmul(q.narrow(2, b.q0, b.nq), kb.transpose(-1, -2)) * scale;
+    if (b.bias.defined()) logits = logits + b.bias.unsqueeze(1);
+    logits = logits.masked_fill(b.allowed.logical_not().unsqueeze(1), -FLT_MAX);
+    outs.push_back(torch::matmul(torch::softmax(logits, -1), vb));
+  }
+  auto out = outs.size() == 1 ? outs[0] : torch::cat(outs, 2);
+  out = a.to_out(out.transpose(1, 2).reshape({B, T, H * dh}));
   return out * valid.unsqueeze(-1).to(out.scalar_type());
 }
 
@@ -169,9 +211,11 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
                     cond.conditions_mask.size(0) == E.size(0) &&
                     cond.conditions_mask.size(1) == T && cond.conditions_mask.size(2) == B,
                 "FlowMDM: conditions_mask must be [S,T,B]");
-    auto emb = embed_text(E);                                       // [S,B,d]
-    auto m = cond.conditions_mask.to(torch::kFloat).unsqueeze(-1);  // [S,T,B,1]
-    text_tok = (m * emb.unsqueeze(1)).sum(0).transpose(0, 1);       // [B,T,d]
+    // Each frame's token is the sum of the embeddings of the segments it belongs to (one, or
+    // none = 0), as one batched product: a [S,T,B,d] broadcast costs ~240 MB for 32 segments.
+    auto emb = embed_text(E).transpose(0, 1);                            // [B,S,d]
+    auto m = cond.conditions_mask.to(torch::kFloat).permute({2, 1, 0});  // [B,T,S]
+    text_tok = torch::bmm(m, emb);                                       // [B,T,d]
   }
   auto c = time_emb.unsqueeze(1) + text_tok;
 
@@ -205,18 +249,9 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
 
   auto valid = cond.mask.defined() ? cond.mask.to(torch::kBool).reshape({B, T})
                                    : torch::ones({B, T}, fopt.dtype(torch::kBool));
-  auto idx = torch::arange(T, fopt.dtype(torch::kLong));
-  auto window = (idx.unsqueeze(1) - idx.unsqueeze(0)).abs() <= cfg_.rpe_horizon;  // [T,T]
-  auto allowed = window.unsqueeze(0) & valid.unsqueeze(1);                        // [B,T,T]
-  torch::Tensor bias;
   auto ape_elem = w < 0.5;
-  if (cond.pe_bias.defined() && ape_elem.any().item<bool>()) {
-    auto pb = cond.pe_bias.to(torch::kFloat);
-    if (pb.dim() == 2) pb = pb.unsqueeze(0);
-    TORCH_CHECK(pb.size(-1) == T && pb.size(-2) == T, "FlowMDM: pe_bias must be [T,T] or [B,T,T]");
-    pb = pb.expand({B, T, T});
-    bias = torch::where(ape_elem.view({B, 1, 1}), pb, torch::zeros({}, fopt));
-  }
+  const bool any_ape = cond.pe_bias.defined() && ape_elem.any().item<bool>();
+  const auto bands = attention_bands(B, T, valid, cond.pe_bias, ape_elem, any_ape);
 
   std::vector<torch::Tensor> blocks;
   for (size_t k = 0; k < attn_.size(); ++k) {
@@ -227,7 +262,7 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
       if (!skip) {
         if (part == 0) {
           auto& a = attn_[k];
-          auto out = attention(a, a.norm(x), c, cosf, sinf, bias, allowed, valid);
+          auto out = attention(a, a.norm(x), c, cosf, sinf, bands, valid);
           if (trace && k == 0) trace->attn0_out = out;
           x = x + out;
         } else {

@@ -51,6 +51,12 @@ class FlowMDMImpl : public torch::nn::Module {
   const FlowMDMConfig& config() const { return cfg_; }
   int64_t num_parameters() const;
 
+  // Attention is computed in query blocks of this many frames against the keys within H of
+  // each block, whenever that band is well below T (long offline compositions). The result is
+  // the dense masked attention's up to float summation order: keys outside |i-j| <= H get
+  // weight exactly 0 there. -1 = automatic (block = max(H, 16)), 0 = always dense.
+  void set_attention_block(int64_t frames) { attn_block_ = frames; }
+
  private:
   struct AttnBlock {
     torch::nn::LayerNorm norm{nullptr};
@@ -61,12 +67,21 @@ class FlowMDMImpl : public torch::nn::Module {
     torch::nn::LayerNorm norm{nullptr};
     torch::nn::Linear lin1{nullptr}, lin2{nullptr};
   };
+  // One query block [q0, q0+nq) and the key range [k0, k0+nk) it can see, with its slices of
+  // the additive segment bias (undefined = none) and of the allowed-key mask [B,nq,nk].
+  struct Band {
+    int64_t q0, nq, k0, nk;
+    torch::Tensor bias, allowed;
+  };
+  std::vector<Band> attention_bands(int64_t B, int64_t T, const torch::Tensor& valid,
+                                    const torch::Tensor& pe_bias, const torch::Tensor& ape_elem,
+                                    bool any_ape) const;
   torch::Tensor attention(AttnBlock& a, const torch::Tensor& h, const torch::Tensor& c,
                           const torch::Tensor& cos, const torch::Tensor& sin,
-                          const torch::Tensor& bias, const torch::Tensor& allowed,
-                          const torch::Tensor& valid);
+                          const std::vector<Band>& bands, const torch::Tensor& valid);
 
   FlowMDMConfig cfg_;
+  int64_t attn_block_ = -1;
   torch::nn::Sequential time_embed{nullptr};
   torch::nn::Linear embed_text{nullptr}, pose_embedding{nullptr}, project_in{nullptr},
       project_out{nullptr}, pose_final{nullptr};

@@ -294,6 +294,7 @@ struct RunArgs {
   anim::eval::RunOptions o;
   std::string variants = "bpe,ape,rpe,naive";
   std::string steps;
+  std::string scenarios;
 };
 
 void run_report(RunArgs& a) {
@@ -322,6 +323,7 @@ void run_report(RunArgs& a) {
     if (s < 1 || s > 1000) fail(cmd, "--steps must be in 1..1000");
   }
   if (o.reps < 1) fail(cmd, "--reps must be >= 1");
+  if (!a.scenarios.empty()) o.scenarios = anim::eval::split(a.scenarios, ',');
   auto r = anim::eval::run_evaluation(o, std::cout, std::cerr);
   if (!r) fail(cmd, r.message());
 }
@@ -353,6 +355,12 @@ void reg(CLI::App& app) {
   ev->add_option("--eta", ra.o.eta, "fast-sampler stochasticity 0..1 (default: bundle)")
       ->check(CLI::Range(0.0, 1.0));
   ev->add_option("--j-avg", ra.o.j_avg, "AUJ reference (default config/eval/constants.toml)");
+  ev->add_option("--resume-dir", ra.o.resume_dir,
+                 "keep every finished replication here and reuse it on the next run with the "
+                 "same settings (long runs over several sittings)");
+  ev->add_option("--scenarios", ra.scenarios,
+                 "comma list of scenarios to run (default all: in-distribution, "
+                 "out-of-distribution, extrapolation)");
   ev->callback([ev] {
     if (ev->get_subcommands().empty()) run_report(ra);
   });

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "runtime/eval/evaluator.hpp"
@@ -73,4 +74,72 @@ TEST(EvalQuick, ReportStructureAndSaneGtRows) {
   }
   EXPECT_TRUE(fs::exists(o.json_out));
   EXPECT_GT(fs::file_size(o.plot_out), 1000u);
+}
+
+// An interrupted long run resumes: replications stored in the resume dir are loaded, not
+// regenerated, and give the same table; a run with other settings refuses the directory; a
+// corrupt replication file is generated again.
+TEST(EvalQuick, ResumeDirReusesReplicationsAndRefusesOtherSettings) {
+  const std::string src = ANIM_SOURCE_DIR;
+  RunOptions o;
+  o.dataset_dir = dataset_dir();
+  o.model_dir = src + "/models/default";
+  o.evaluator_dir = src + "/models/evaluator";
+  o.protocol_path = src + "/config/eval/protocol_v1.json";
+  if (!fs::exists(o.dataset_dir + "/READY"))
+    GTEST_SKIP() << "dataset cache " << o.dataset_dir << " missing";
+  if (!fs::exists(o.model_dir + "/bundle.toml"))
+    GTEST_SKIP() << "default model " << o.model_dir << " missing";
+  apply_quick(o);
+  o.max_compositions = 1;
+  o.max_segments = 3;
+  o.reps = 2;
+  o.variants = {"bpe"};
+  o.scenarios = {"in-distribution"};
+  o.resume_dir = (fs::path(ANIM_BINARY_DIR) / "test_tmp" / "eval_resume").string();
+  fs::remove_all(o.resume_dir);
+
+  std::ostringstream out1, log1;
+  auto first = run_evaluation(o, out1, log1);
+  ASSERT_TRUE(first.ok()) << first.message() << "\n" << log1.str();
+  ASSERT_EQ(first->at("rows").size(), 2u) << out1.str();  // GT + bpe/10, one scenario
+  const std::string rep1 = o.resume_dir + "/in-distribution/bpe-10/rep-1.json";
+  ASSERT_TRUE(fs::exists(rep1)) << log1.str();
+  EXPECT_EQ(log1.str().find("loaded from"), std::string::npos);
+
+  // Simulate an interruption after the first replication of bpe/10.
+  fs::remove(rep1);
+  std::ostringstream out2, log2;
+  auto second = run_evaluation(o, out2, log2);
+  ASSERT_TRUE(second.ok()) << second.message();
+  EXPECT_NE(log2.str().find("bpe/10 rep 1/2 loaded from"), std::string::npos) << log2.str();
+  EXPECT_NE(log2.str().find("bpe/10 rep 2/2 done"), std::string::npos) << log2.str();
+  for (size_t i = 0; i < 2; ++i) {
+    for (const char* k : {"acc_content", "fid", "tr_fid", "pj", "auj"}) {
+      EXPECT_NEAR(first->at("rows").at(i).at(k).at("mean").get<double>(),
+                  second->at("rows").at(i).at(k).at("mean").get<double>(), 1e-9)
+          << "row " << i << " " << k;
+    }
+  }
+
+  // A corrupt stored replication is not trusted.
+  { std::ofstream(rep1) << "{ not json"; }
+  std::ostringstream out3, log3;
+  auto third = run_evaluation(o, out3, log3);
+  ASSERT_TRUE(third.ok()) << third.message();
+  EXPECT_NE(log3.str().find("unreadable"), std::string::npos) << log3.str();
+
+  // Other settings: refused, naming what differs.
+  RunOptions other = o;
+  other.guidance = 2.5;
+  std::ostringstream out4, log4;
+  auto refused = run_evaluation(other, out4, log4);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("guidance"), std::string::npos) << refused.message();
+
+  RunOptions bad = o;
+  bad.scenarios = {"in-distrib"};
+  auto unknown = run_evaluation(bad, out4, log4);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.message().find("out-of-distribution"), std::string::npos) << unknown.message();
 }

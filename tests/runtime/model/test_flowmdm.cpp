@@ -233,6 +233,55 @@ TEST_F(FlowMDMTest, TrainingModeIsStochasticAndDifferentiable) {
   }
 }
 
+// Banded attention (long compositions) must give the dense masked attention's result: same
+// window, same segment bias, same padding, for APE and RPE elements in one batch.
+TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
+  FlowMDMConfig cfg;
+  cfg.input_feats = 12;
+  cfg.latent_dim = 32;
+  cfg.num_layers = 2;
+  cfg.heads = 2;
+  cfg.dim_head = 16;
+  cfg.rotary_dim = 8;
+  cfg.ff_size = 64;
+  cfg.clip_dim = 8;
+  cfg.rpe_horizon = 6;
+  torch::manual_seed(3);
+  FlowMDM m(cfg);
+  m->eval();
+  torch::NoGradGuard ng;
+  const int64_t T = 131;  // not a multiple of any block size below
+  auto one = anim::model::make_composition_conditions({30, 7, 54, 40}, torch::randn({4, 8}));
+  Conditions c;  // B = 2: element 1 padded after frame 100
+  c.text_embeddings = torch::cat({one.text_embeddings, one.text_embeddings}, 1);
+  c.conditions_mask = torch::cat({one.conditions_mask, one.conditions_mask}, 2);
+  c.pos_pe_abs = torch::cat({one.pos_pe_abs, one.pos_pe_abs}, 0);
+  c.pe_bias = one.pe_bias;
+  c.mask = torch::ones({2, T}, torch::kBool);
+  c.mask.index_put_({1, torch::indexing::Slice(100, T)}, false);
+  auto x = torch::randn({2, T, 12});
+  auto t = torch::tensor({700, 80}, torch::kLong);
+  for (auto rw : {torch::tensor({0.f, 1.f}), torch::tensor({1.f, 0.f})}) {
+    m->set_attention_block(0);
+    auto dense = m->forward(x, t, c, rw);
+    for (int64_t block : {-1, 5, 13, 40}) {
+      m->set_attention_block(block);
+      auto banded = m->forward(x, t, c, rw);
+      auto err = (banded - dense).abs().max().item<float>();
+      EXPECT_LT(err, 1e-5f) << "block " << block;
+    }
+  }
+  // And the band does change the work: a one-frame perturbation still stops at L*H frames.
+  m->set_attention_block(5);
+  auto x2 = x.clone();
+  x2.index_put_({0, 0}, x2.index({0, 0}) + 5.0);
+  auto d = (m->forward(x, t, c, torch::ones({2})) - m->forward(x2, t, c, torch::ones({2})))
+               .abs()
+               .amax({2})[0];
+  EXPECT_GT(d[2 * 6].item<float>(), 0.f);
+  EXPECT_EQ(d.narrow(0, 2 * 6 + 1, T - 2 * 6 - 1).max().item<float>(), 0.f);
+}
+
 TEST_F(FlowMDMTest, BpeRule) {
   EXPECT_TRUE(anim::model::bpe_use_ape(876, 125));
   EXPECT_FALSE(anim::model::bpe_use_ape(875, 125));

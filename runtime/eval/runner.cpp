@@ -340,8 +340,12 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
       }
     }
     std::vector<std::pair<std::string, int>> row_defs{{"GT", 0}};
-    for (const auto& v : o.variants) {
-      for (int st : o.steps) row_defs.emplace_back(v, st);
+    if (!o.rows.empty()) {
+      row_defs.insert(row_defs.end(), o.rows.begin(), o.rows.end());
+    } else {
+      for (const auto& v : o.variants) {
+        for (int st : o.steps) row_defs.emplace_back(v, st);
+      }
     }
     for (const auto& [variant, steps] : row_defs) {
       RowAcc acc;

@@ -4,6 +4,7 @@
 // diversity; transition FID / diversity / PJ / AUJ), R replications with 95% CIs, GT row first.
 #include <iosfwd>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "runtime/core/status.hpp"
@@ -33,6 +34,9 @@ struct RunOptions {
   // survives interruption and can be spread over several sittings. Empty = off.
   std::string resume_dir;
   std::vector<std::string> scenarios;  // only these scenarios; empty = all
+  // Explicit (variant, steps) rows instead of every variant x every steps value, e.g. the
+  // sampler-steps rows for BPE only and the ablations at one step count. Empty = the product.
+  std::vector<std::pair<std::string, int>> rows;
 };
 
 // Applies --quick defaults (2 compositions x 8 segments per scenario, R=2, steps 10).

@@ -1,4 +1,7 @@
 // `motion eval ...`: jerk metrics of any joints file, the evaluator, the protocol and the report.
+#include <ATen/Parallel.h>
+
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -295,6 +298,8 @@ struct RunArgs {
   std::string variants = "bpe,ape,rpe,naive";
   std::string steps;
   std::string scenarios;
+  std::string rows;
+  int threads = 0;
 };
 
 void run_report(RunArgs& a) {
@@ -323,6 +328,24 @@ void run_report(RunArgs& a) {
     if (s < 1 || s > 1000) fail(cmd, "--steps must be in 1..1000");
   }
   if (o.reps < 1) fail(cmd, "--reps must be >= 1");
+  if (!a.rows.empty()) {
+    o.rows.clear();
+    o.variants.clear();
+    for (const auto& r : anim::eval::split(a.rows, ',')) {
+      const auto slash = r.find('/');
+      const std::string v = r.substr(0, slash);
+      if (slash == std::string::npos || (v != "bpe" && v != "ape" && v != "rpe" && v != "naive"))
+        fail(cmd, "--rows: '" + r + "' is not VARIANT/STEPS (variant bpe, ape, rpe or naive)");
+      auto st = anim::eval::parse_int_list(r.substr(slash + 1), "--rows");
+      if (!st || st->size() != 1 || (*st)[0] < 1 || (*st)[0] > 1000)
+        fail(cmd, "--rows: '" + r + "' needs one step count in 1..1000");
+      o.rows.emplace_back(v, (*st)[0]);
+      if (std::find(o.variants.begin(), o.variants.end(), v) == o.variants.end())
+        o.variants.push_back(v);
+    }
+  }
+  if (a.threads < 0) fail(cmd, "--threads must be >= 0");
+  if (a.threads > 0) at::set_num_threads(a.threads);
   if (!a.scenarios.empty()) o.scenarios = anim::eval::split(a.scenarios, ',');
   auto r = anim::eval::run_evaluation(o, std::cout, std::cerr);
   if (!r) fail(cmd, r.message());
@@ -358,6 +381,13 @@ void reg(CLI::App& app) {
   ev->add_option("--resume-dir", ra.o.resume_dir,
                  "keep every finished replication here and reuse it on the next run with the "
                  "same settings (long runs over several sittings)");
+  ev->add_option("--threads", ra.threads,
+                 "LibTorch intra-op threads (0 = its default, one per core); 1 when several "
+                 "runs share the machine")
+      ->capture_default_str();
+  ev->add_option("--rows", ra.rows,
+                 "explicit rows VARIANT/STEPS, comma list (e.g. bpe/10,bpe/20,ape/20); "
+                 "replaces --variants x --steps");
   ev->add_option("--scenarios", ra.scenarios,
                  "comma list of scenarios to run (default all: in-distribution, "
                  "out-of-distribution, extrapolation)");

@@ -129,6 +129,16 @@ TEST(EvalQuick, ResumeDirReusesReplicationsAndRefusesOtherSettings) {
   ASSERT_TRUE(third.ok()) << third.message();
   EXPECT_NE(log3.str().find("unreadable"), std::string::npos) << log3.str();
 
+  // Explicit rows address the same stored replications: nothing is generated again.
+  RunOptions by_rows = o;
+  by_rows.variants = {"bpe"};
+  by_rows.rows = {{"bpe", 10}};
+  std::ostringstream out5, log5;
+  auto again = run_evaluation(by_rows, out5, log5);
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(log5.str().find("done"), std::string::npos) << log5.str();
+  EXPECT_NE(log5.str().find("bpe/10 rep 2/2 loaded from"), std::string::npos) << log5.str();
+
   // Other settings: refused, naming what differs.
   RunOptions other = o;
   other.guidance = 2.5;

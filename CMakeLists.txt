@@ -1,4 +1,11 @@
 cmake_minimum_required(VERSION 3.25)
+# -O2, not CMake's -O3: the figures in BENCHMARKS.md were measured at -O2, and GCC 12 at -O3
+# raises false -Wrestrict warnings inside std::string's operator+ (GCC bug 105329). Set before
+# project() so that it only replaces CMake's default: a -DCMAKE_CXX_FLAGS_RELEASE=... of the
+# user's own wins.
+if(NOT DEFINED CMAKE_CXX_FLAGS_RELEASE)
+  set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "Flags used by the compiler in Release builds")
+endif()
 project(flowmotion VERSION 0.1.0 LANGUAGES CXX)
 
 # Real-time streaming animation runtime: text -> FlowMDM motion -> retarget -> safety -> transports.
@@ -12,9 +19,6 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
-# -O2, not CMake's -O3: the figures in BENCHMARKS.md were measured at -O2, and GCC 12 at -O3
-# raises false -Wrestrict warnings inside std::string's operator+ (GCC bug 105329).
-set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "" FORCE)
 # Assembler output goes through pipes, not /tmp files: /tmp may be small or full.
 add_compile_options(-pipe)
 

@@ -79,6 +79,7 @@ class ModelGenerator final : public stream::WindowGenerator {
       }
       torch::Tensor emb = embeddings(texts);  // [S, clip]
       model::Conditions c = model::make_composition_conditions(lengths, emb);
+      model::blend_segment_boundaries(c, lengths, b_->sampling.condition_blend);
       // The first segment usually began before the window: its APE positions continue, capped
       // so a long-running segment stays within the lengths the model was trained on.
       if (S > 0 && req.segments[0].offset > 0 && c.pos_pe_abs.defined()) {

@@ -223,6 +223,10 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   b->sampling.eta = root.at_path("sampling.eta").value_or(0.0);
   if (!(b->sampling.eta >= 0.0 && b->sampling.eta <= 1.0))
     return error(Errc::kParseError, toml_file + ": [sampling] eta must be in [0, 1]");
+  b->sampling.condition_blend =
+      static_cast<int>(root.at_path("sampling.condition_blend").value_or(int64_t{0}));
+  if (b->sampling.condition_blend < 0 || b->sampling.condition_blend > 100)
+    return error(Errc::kParseError, toml_file + ": [sampling] condition_blend must be in [0, 100]");
   b->sampling.bpe_denoising_step =
       static_cast<int>(root.at_path("sampling.bpe_denoising_step")
                            .value_or(int64_t{b->model->config().bpe_denoising_step}));
@@ -293,7 +297,8 @@ Status write_bundle(const std::string& dir_in, const BundleContents& c) {
       {"sampling", toml::table{{"steps", int64_t{c.sampling.steps}},
                                {"guidance", c.sampling.guidance},
                                {"eta", c.sampling.eta},
-                               {"bpe_denoising_step", int64_t{c.sampling.bpe_denoising_step}}}},
+                               {"bpe_denoising_step", int64_t{c.sampling.bpe_denoising_step}},
+                               {"condition_blend", int64_t{c.sampling.condition_blend}}}},
       {"training", training}};
   std::ostringstream o;
   o << "# FlowMDM model bundle (see models/MODEL_CARD.md and docs/training.md)\n" << root << "\n";

@@ -28,6 +28,9 @@ struct SamplingDefaults {
   double guidance = 1.5;
   double eta = 0.0;  // fast-sampler stochasticity; bundles written before it existed: 0
   int bpe_denoising_step = 125;
+  // Frames each side of a segment boundary over which the text condition is mixed
+  // (model::blend_segment_boundaries); 0 = the reference's hard switch, also for older bundles.
+  int condition_blend = 0;
 };
 
 struct Bundle {

@@ -72,6 +72,7 @@ Result<Composition> Generator::compose(const std::vector<SegmentRequest>& segmen
     torch::NoGradGuard ng;
     auto emb = bundle_->encoder->encode(texts);
     auto cond = model::make_composition_conditions(lengths, emb);
+    model::blend_segment_boundaries(cond, lengths, condition_blend_);
     auto r = diffusion::sample(bundle_->model, cond, total, F, options);
     if (!r) return r.status();
     x0 = r->contiguous().to(torch::kFloat);

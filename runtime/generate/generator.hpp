@@ -35,7 +35,9 @@ struct Composition {
 
 class Generator {
  public:
-  explicit Generator(std::shared_ptr<Bundle> bundle) : bundle_(std::move(bundle)) {}
+  explicit Generator(std::shared_ptr<Bundle> bundle)
+      : bundle_(std::move(bundle)),
+        condition_blend_(bundle_ ? bundle_->sampling.condition_blend : 0) {}
   // Options with the bundle's sampling defaults (steps, guidance, BPE step).
   diffusion::SampleOptions default_options() const;
   // Errors: a segment whose text has no known action (message lists the known actions), empty or
@@ -43,9 +45,13 @@ class Generator {
   Result<Composition> compose(const std::vector<SegmentRequest>& segments,
                               const diffusion::SampleOptions& options);
   const Bundle& bundle() const { return *bundle_; }
+  // Overrides the bundle's [sampling] condition_blend (0 = the reference's hard switch).
+  void set_condition_blend(int frames) { condition_blend_ = frames; }
+  int condition_blend() const { return condition_blend_; }
 
  private:
   std::shared_ptr<Bundle> bundle_;
+  int condition_blend_ = 0;
 };
 
 // Denormalise + recover joint positions [T, J, 3] (the same path compose() uses).

@@ -307,6 +307,33 @@ Conditions make_composition_conditions(const std::vector<int64_t>& lengths,
   return c;
 }
 
+void blend_segment_boundaries(Conditions& c, const std::vector<int64_t>& lengths, int64_t k) {
+  if (k <= 0 || lengths.size() < 2 || !c.conditions_mask.defined()) return;
+  auto m = c.conditions_mask.to(torch::kFloat).contiguous();
+  TORCH_CHECK(m.dim() == 3 && m.size(0) == static_cast<int64_t>(lengths.size()),
+              "blend_segment_boundaries: conditions_mask must be [S,T,B] with S = lengths");
+  const int64_t T = m.size(1), B = m.size(2), S = static_cast<int64_t>(lengths.size());
+  auto a = m.accessor<float, 3>();
+  int64_t b = 0;
+  for (int64_t s = 0; s + 1 < S; ++s) {
+    b += lengths[static_cast<size_t>(s)];
+    // The ramp lies after the boundary: frames before it may already be committed in a stream
+    // (generated before the next text was known), so only the new segment's start can change.
+    // A segment with a boundary after it must hold its whole ramp; the last one may be cut by
+    // a streaming window, so its in-window length says nothing.
+    int64_t n = 2 * k;
+    if (s + 1 < S - 1) n = std::min(n, lengths[static_cast<size_t>(s + 1)]);
+    for (int64_t t = b; t < std::min(T, b + n); ++t) {
+      const float w = (static_cast<float>(t - b) + 1.f) / static_cast<float>(n + 1);
+      for (int64_t e = 0; e < B; ++e) {
+        a[s][t][e] = 1.f - w;
+        a[s + 1][t][e] = w;
+      }
+    }
+  }
+  c.conditions_mask = m;
+}
+
 Conditions make_window_conditions(const std::vector<int64_t>& segment_of_frame,
                                   const std::vector<float>& pos_in_segment,
                                   const torch::Tensor& segment_embeddings) {

@@ -106,6 +106,14 @@ Result<FlowMDM> load_model(const std::string& path);  // config + weights, eval 
 Conditions make_composition_conditions(const std::vector<int64_t>& lengths,
                                        const torch::Tensor& segment_embeddings /*[S,clip_dim]*/);
 
+// Not in the reference: the 2k frames after a boundary between segments s and s+1 take a
+// linear mix of the two segments' text embeddings instead of switching in one frame (a middle
+// segment shorter than 2k gets a ramp as long as itself). The model never sees a text switch
+// in training (one label per clip) and can answer a hard switch with a one-frame pop of the
+// pose; the mix removes most of it (docs/model.md). k = 0 leaves `c` unchanged, i.e. the
+// reference. `c.conditions_mask` becomes float [S,T,B] with weights summing to 1 per frame.
+void blend_segment_boundaries(Conditions& c, const std::vector<int64_t>& lengths, int64_t k);
+
 // General B=1 window (streaming): frame t belongs to segment segment_of_frame[t] (index into
 // segment_embeddings; -1 = no text, token 0) at position pos_in_segment[t] (may start > 0 when
 // the window begins inside a segment). pe_bias is 0 between frames of the same segment.

@@ -138,7 +138,8 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
     auto& p = c.sampling;
     std::map<std::string, Setter> s{{"steps", int_setter(&p.steps, 1, 1000)},
                                     {"guidance", num_setter(&p.guidance, 0.0, 100.0)},
-                                    {"eta", num_setter(&p.eta, 0.0, 1.0)}};
+                                    {"eta", num_setter(&p.eta, 0.0, 1.0)},
+                                    {"condition_blend", int_setter(&p.condition_blend, 0, 100)}};
     if (auto st = apply(*t, source, "sampling", s); !st) return st;
   }
   c.text.out_dim = c.model.clip_dim;
@@ -181,7 +182,8 @@ std::string to_toml_string(const TrainConfig& c) {
                                    {"keep_checkpoints", o.keep_checkpoints}});
   root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
                                       {"guidance", c.sampling.guidance},
-                                      {"eta", c.sampling.eta}});
+                                      {"eta", c.sampling.eta},
+                                      {"condition_blend", c.sampling.condition_blend}});
   std::ostringstream out;
   out << root;
   return out.str();

@@ -35,7 +35,8 @@ struct OptimConfig {
 struct SamplingDefaults {  // stored in the bundle; used by `motion generate` and the daemon
   int steps = 20;
   double guidance = 1.5;
-  double eta = 0.0;  // fast-sampler stochasticity (0 = DDIM, 1 = ancestral)
+  double eta = 0.0;             // fast-sampler stochasticity (0 = DDIM, 1 = ancestral)
+  int64_t condition_blend = 0;  // frames of text mixing at segment boundaries (0 = reference)
 };
 
 struct TrainConfig {

@@ -78,6 +78,7 @@ Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path&
   bc.sampling.steps = s.config().sampling.steps;
   bc.sampling.guidance = s.config().sampling.guidance;
   bc.sampling.eta = s.config().sampling.eta;
+  bc.sampling.condition_blend = static_cast<int>(s.config().sampling.condition_blend);
   bc.sampling.bpe_denoising_step = s.config().model.bpe_denoising_step;
   std::ostringstream tl, vl;
   tl << train_loss;

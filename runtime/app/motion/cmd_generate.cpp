@@ -22,6 +22,7 @@ struct GenArgs {
   double eta = -1;
   std::string pe = "bpe";
   int threads = 2;
+  int condition_blend = -1;
 };
 
 [[noreturn]] void fail(const std::string& msg, int code = 1) {
@@ -46,6 +47,7 @@ void run(const GenArgs& a) {
     if (!r) fail(r.message(), 2);
     segs.push_back(*r);
   }
+  if (a.condition_blend >= 0) gen.set_condition_blend(a.condition_blend);
   auto opt = gen.default_options();
   opt.seed = a.seed;
   if (a.steps > 0) opt.steps = a.steps;
@@ -87,7 +89,8 @@ void run(const GenArgs& a) {
   std::cout << std::fixed << std::setprecision(2) << "generated " << c.frames << " frames (" << secs
             << " s of motion) in " << c.seconds_taken << " s, real-time factor "
             << secs / c.seconds_taken << "x (" << opt.steps << " steps, guidance " << opt.guidance
-            << ", pe " << a.pe << ", model " << dir << ")\n";
+            << ", pe " << a.pe << ", condition blend " << gen.condition_blend() << ", model " << dir
+            << ")\n";
   std::cout << "segments start at frames:";
   for (auto s : c.segment_starts) std::cout << " " << s;
   std::cout << "\n";
@@ -111,6 +114,10 @@ void reg(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--pe", a.pe, "positional encoding schedule: bpe, ape or rpe");
   sub->add_option("--threads", a.threads, "LibTorch intra-op threads");
+  sub->add_option("--condition-blend", a.condition_blend,
+                  "frames each side of a segment boundary over which the two texts are mixed "
+                  "(0 = the reference's hard switch; default: the bundle's)")
+      ->check(CLI::Range(0, 100));
   sub->callback([] { run(a); });
 }
 

@@ -282,6 +282,43 @@ TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
   EXPECT_EQ(d.narrow(0, 2 * 6 + 1, T - 2 * 6 - 1).max().item<float>(), 0.f);
 }
 
+// Condition mixing at boundaries: the 2k frames after a boundary ramp linearly from the old
+// text to the new one, weights sum to 1 on every frame, frames before a boundary keep their
+// own text (a stream has committed them), a short middle segment caps its ramp at its own
+// length, and k = 0 is the reference's hard switch.
+TEST_F(FlowMDMTest, BlendSegmentBoundariesRampsAndCaps) {
+  const std::vector<int64_t> lengths{20, 6, 30};
+  auto emb = torch::randn({3, 8});
+  auto hard = anim::model::make_composition_conditions(lengths, emb);
+  auto same = hard;
+  anim::model::blend_segment_boundaries(same, lengths, 0);
+  EXPECT_TRUE(torch::equal(same.conditions_mask, hard.conditions_mask));
+
+  auto c = hard;
+  anim::model::blend_segment_boundaries(c, lengths, 4);
+  ASSERT_EQ(c.conditions_mask.scalar_type(), torch::kFloat);
+  auto m = c.conditions_mask.select(2, 0);  // [S,T]
+  EXPECT_TRUE(torch::allclose(m.sum(0), torch::ones({56}), 0, 1e-6));
+  EXPECT_FLOAT_EQ(m[0][19].item<float>(), 1.f);  // before the boundary: untouched
+  // Boundary 20, next segment only 6 frames: a 6-frame ramp 20..25.
+  EXPECT_FLOAT_EQ(m[1][20].item<float>(), 1.f / 7.f);
+  EXPECT_FLOAT_EQ(m[0][20].item<float>(), 6.f / 7.f);
+  EXPECT_FLOAT_EQ(m[1][25].item<float>(), 6.f / 7.f);
+  for (int64_t t = 20; t < 25; ++t)
+    EXPECT_LT(m[1][t].item<float>(), m[1][t + 1].item<float>()) << t;
+  // Boundary 26 into the last segment: the full 8 frames 26..33, then segment 2 alone.
+  EXPECT_FLOAT_EQ(m[1][26].item<float>(), 8.f / 9.f);
+  EXPECT_FLOAT_EQ(m[2][33].item<float>(), 8.f / 9.f);
+  EXPECT_FLOAT_EQ(m[2][34].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(m[0][26].item<float>(), 0.f);
+  // A first segment is not capped by its own length (a streaming window may cut it).
+  auto w = anim::model::make_composition_conditions({2, 40}, torch::randn({2, 8}));
+  anim::model::blend_segment_boundaries(w, {2, 40}, 4);
+  EXPECT_FLOAT_EQ(w.conditions_mask[0][1][0].item<float>(), 1.f);
+  EXPECT_FLOAT_EQ(w.conditions_mask[1][2][0].item<float>(), 1.f / 9.f);
+  EXPECT_FLOAT_EQ(w.conditions_mask[1][10][0].item<float>(), 1.f);
+}
+
 TEST_F(FlowMDMTest, BpeRule) {
   EXPECT_TRUE(anim::model::bpe_use_ape(876, 125));
   EXPECT_FALSE(anim::model::bpe_use_ape(875, 125));

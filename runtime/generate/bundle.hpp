@@ -28,8 +28,8 @@ struct SamplingDefaults {
   double guidance = 1.5;
   double eta = 0.0;  // fast-sampler stochasticity; bundles written before it existed: 0
   int bpe_denoising_step = 125;
-  // Frames each side of a segment boundary over which the text condition is mixed
-  // (model::blend_segment_boundaries); 0 = the reference's hard switch, also for older bundles.
+  // k of model::blend_segment_boundaries: the 2k frames after a segment boundary mix the two
+  // texts; 0 = the reference's hard switch, also for bundles written before the key existed.
   int condition_blend = 0;
 };
 

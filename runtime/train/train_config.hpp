@@ -36,7 +36,7 @@ struct SamplingDefaults {  // stored in the bundle; used by `motion generate` an
   int steps = 20;
   double guidance = 1.5;
   double eta = 0.0;             // fast-sampler stochasticity (0 = DDIM, 1 = ancestral)
-  int64_t condition_blend = 0;  // frames of text mixing at segment boundaries (0 = reference)
+  int64_t condition_blend = 0;  // k: texts mixed over 2k frames after a boundary (0 = reference)
 };
 
 struct TrainConfig {

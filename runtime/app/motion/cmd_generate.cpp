@@ -115,7 +115,7 @@ void reg(CLI::App& app) {
   sub->add_option("--pe", a.pe, "positional encoding schedule: bpe, ape or rpe");
   sub->add_option("--threads", a.threads, "LibTorch intra-op threads");
   sub->add_option("--condition-blend", a.condition_blend,
-                  "frames each side of a segment boundary over which the two texts are mixed "
+                  "mix the two texts over the 2K frames after each segment boundary "
                   "(0 = the reference's hard switch; default: the bundle's)")
       ->check(CLI::Range(0, 100));
   sub->callback([] { run(a); });

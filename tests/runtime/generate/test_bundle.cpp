@@ -56,6 +56,7 @@ class BundleTest : public ::testing::Test {
     c.encoder = encoder_.get();
     c.sampling.steps = 4;
     c.sampling.eta = 0.75;
+    c.sampling.condition_blend = 6;
     c.training = {{"steps", "0"}, {"note", "test"}};
     auto st = write_bundle(dir_, c);
     ASSERT_TRUE(st.is_ok()) << st.message();
@@ -77,6 +78,8 @@ TEST_F(BundleTest, RoundTrip) {
   EXPECT_EQ((*b)->skeleton.names, layout_.skeleton.names);
   EXPECT_EQ((*b)->sampling.steps, 4);
   EXPECT_EQ((*b)->sampling.eta, 0.75);
+  EXPECT_EQ((*b)->sampling.condition_blend, 6);
+  EXPECT_EQ(Generator(*b).condition_blend(), 6);
   EXPECT_EQ((*b)->training.at("note"), "test");
   torch::NoGradGuard ng;
   auto e1 = encoder_->encode({"wave right hand"});
@@ -119,6 +122,12 @@ TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
     auto r = load_bundle(dir_);
     ASSERT_FALSE(r.ok());
     EXPECT_NE(r.message().find("format 9"), std::string::npos) << r.message();
+    s.replace(s.find("format = 9"), 10, "format = 1");
+    s.replace(s.find("condition_blend = 6"), 19, "condition_blend = -3");
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r3 = load_bundle(dir_);
+    ASSERT_FALSE(r3.ok());
+    EXPECT_NE(r3.message().find("condition_blend"), std::string::npos) << r3.message();
   }
 }
 

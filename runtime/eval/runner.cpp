@@ -82,6 +82,15 @@ Status add_motion(const Evaluator& ev, const std::vector<float>& norm, int64_t T
   return Status::ok();
 }
 
+// Adds `count` curves whose per-frame sum is `curve` (one replication's mean curve, or a stored
+// replication's sum).
+void add_curves(RowAcc& acc, const std::vector<double>& curve, int count) {
+  if (acc.curve_sum.empty()) acc.curve_sum.assign(curve.size(), 0.0);
+  for (size_t k = 0; k < acc.curve_sum.size() && k < curve.size(); ++k)
+    acc.curve_sum[k] += curve[k];
+  acc.curves += count;
+}
+
 void finish_sample(const Sample& s, const Embeddings& ref_seg, const Embeddings& ref_tr,
                    double j_avg, int tr_len, uint64_t seed, RowAcc& acc) {
   if (s.labelled > 0) {
@@ -95,9 +104,7 @@ void finish_sample(const Sample& s, const Embeddings& ref_seg, const Embeddings&
   if (auto tj = transition_jerk(s.views, s.taus, tr_len, j_avg)) {
     acc.values["pj"].push_back(tj->pj);
     acc.values["auj"].push_back(tj->auj);
-    if (acc.curve_sum.empty()) acc.curve_sum.assign(tj->curve.size(), 0.0);
-    for (size_t k = 0; k < tj->curve.size(); ++k) acc.curve_sum[k] += tj->curve[k];
-    ++acc.curves;
+    add_curves(acc, tj->curve, 1);
   }
 }
 
@@ -125,19 +132,16 @@ Result<std::string> file_fingerprint(const std::string& path) {
 Result<Json> run_identity(const RunOptions& o, const std::string& protocol_version, double j_avg) {
   auto id = Json::object();
   id["protocol_version"] = protocol_version;
-  auto pf = file_fingerprint(o.protocol_path);
-  if (!pf) return pf.status();
-  id["protocol"] = *pf;
-  auto ef = file_fingerprint(o.evaluator_dir + "/evaluator.pt");
-  if (!ef) return ef.status();
-  id["evaluator"] = *ef;
+  std::vector<std::pair<const char*, std::string>> files{
+      {"protocol", o.protocol_path}, {"evaluator", o.evaluator_dir + "/evaluator.pt"}};
   if (!o.variants.empty()) {
-    auto mf = file_fingerprint(o.model_dir + "/denoiser.animw");
-    if (!mf) return mf.status();
-    id["model"] = *mf;
-    auto bf = file_fingerprint(o.model_dir + "/bundle.toml");
-    if (!bf) return bf.status();
-    id["bundle"] = *bf;
+    files.emplace_back("model", o.model_dir + "/denoiser.animw");
+    files.emplace_back("bundle", o.model_dir + "/bundle.toml");
+  }
+  for (const auto& [key, path] : files) {
+    auto f = file_fingerprint(path);
+    if (!f) return f.status();
+    id[key] = *f;
   }
   id["guidance"] = o.guidance;
   id["eta"] = o.eta;
@@ -189,12 +193,7 @@ Result<RowAcc> rep_from_json(const Json& j) {
 void merge(RowAcc& acc, const RowAcc& one) {
   for (const auto& [k, vals] : one.values)
     acc.values[k].insert(acc.values[k].end(), vals.begin(), vals.end());
-  if (!one.curve_sum.empty()) {
-    if (acc.curve_sum.empty()) acc.curve_sum.assign(one.curve_sum.size(), 0.0);
-    for (size_t k = 0; k < acc.curve_sum.size() && k < one.curve_sum.size(); ++k)
-      acc.curve_sum[k] += one.curve_sum[k];
-  }
-  acc.curves += one.curves;
+  add_curves(acc, one.curve_sum, one.curves);
   acc.seconds += one.seconds;
 }
 
@@ -211,8 +210,8 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   const auto t_start = std::chrono::steady_clock::now();
   auto proto = load_protocol(o.protocol_path);
   if (!proto) return proto.status();
+  const auto have = proto->scenarios();
   for (const auto& want : o.scenarios) {
-    const auto have = proto->scenarios();
     if (std::find(have.begin(), have.end(), want) == have.end()) {
       std::string list;
       for (const auto& h : have) list += (list.empty() ? "" : ", ") + h;
@@ -433,10 +432,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
           // PJ/AUJ of real windows replace the (empty) jerk of the sample.
           one.values["pj"].push_back(real->windows_jerk.pj);
           one.values["auj"].push_back(real->windows_jerk.auj);
-          if (one.curve_sum.empty()) one.curve_sum.assign(real->windows_jerk.curve.size(), 0.0);
-          for (size_t k = 0; k < real->windows_jerk.curve.size(); ++k)
-            one.curve_sum[k] += real->windows_jerk.curve[k];
-          ++one.curves;
+          add_curves(one, real->windows_jerk.curve, 1);
         } else {
           auto opts = gen.default_options();
           opts.steps = steps;

@@ -102,14 +102,14 @@ int64_t FlowMDMImpl::num_parameters() const {
 std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(int64_t B, int64_t T,
                                                             const torch::Tensor& valid,
                                                             const torch::Tensor& pe_bias,
-                                                            const torch::Tensor& ape_elem,
-                                                            bool any_ape) const {
+                                                            const torch::Tensor& ape_elem) const {
   const int64_t Hw = cfg_.rpe_horizon;
   int64_t block = attn_block_ < 0 ? std::max<int64_t>(Hw, 16) : attn_block_;
   // Banding only pays when the keys a block sees are well below T.
   if (block == 0 || block + 2 * Hw > T / 2) block = T;
   torch::Tensor pb;
-  if (pe_bias.defined() && any_ape) {
+  // The segment bias only matters when some element of the batch uses APE.
+  if (pe_bias.defined() && ape_elem.any().item<bool>()) {
     pb = pe_bias.to(torch::kFloat);
     if (pb.dim() == 2) pb = pb.unsqueeze(0);
     TORCH_CHECK(pb.size(-1) == T && pb.size(-2) == T, "FlowMDM: pe_bias must be [T,T] or [B,T,T]");
@@ -249,9 +249,7 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
 
   auto valid = cond.mask.defined() ? cond.mask.to(torch::kBool).reshape({B, T})
                                    : torch::ones({B, T}, fopt.dtype(torch::kBool));
-  auto ape_elem = w < 0.5;
-  const bool any_ape = cond.pe_bias.defined() && ape_elem.any().item<bool>();
-  const auto bands = attention_bands(B, T, valid, cond.pe_bias, ape_elem, any_ape);
+  const auto bands = attention_bands(B, T, valid, cond.pe_bias, w < 0.5);
 
   std::vector<torch::Tensor> blocks;
   for (size_t k = 0; k < attn_.size(); ++k) {

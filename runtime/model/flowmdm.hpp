@@ -74,8 +74,8 @@ class FlowMDMImpl : public torch::nn::Module {
     torch::Tensor bias, allowed;
   };
   std::vector<Band> attention_bands(int64_t B, int64_t T, const torch::Tensor& valid,
-                                    const torch::Tensor& pe_bias, const torch::Tensor& ape_elem,
-                                    bool any_ape) const;
+                                    const torch::Tensor& pe_bias,
+                                    const torch::Tensor& ape_elem) const;
   torch::Tensor attention(AttnBlock& a, const torch::Tensor& h, const torch::Tensor& c,
                           const torch::Tensor& cos, const torch::Tensor& sin,
                           const std::vector<Band>& bands, const torch::Tensor& valid);

@@ -302,6 +302,10 @@ struct RunArgs {
   int threads = 0;
 };
 
+bool is_variant(const std::string& v) {
+  return v == "bpe" || v == "ape" || v == "rpe" || v == "naive";
+}
+
 void run_report(RunArgs& a) {
   const std::string cmd = "eval";
   auto& o = a.o;
@@ -314,8 +318,7 @@ void run_report(RunArgs& a) {
   o.variants.clear();
   for (const auto& v :
        a.variants.empty() ? std::vector<std::string>{} : anim::eval::split(a.variants, ',')) {
-    if (v != "bpe" && v != "ape" && v != "rpe" && v != "naive")
-      fail(cmd, "--variants: unknown '" + v + "' (bpe, ape, rpe, naive)");
+    if (!is_variant(v)) fail(cmd, "--variants: unknown '" + v + "' (bpe, ape, rpe, naive)");
     o.variants.push_back(v);
   }
   if (o.quick) anim::eval::apply_quick(o);
@@ -334,7 +337,7 @@ void run_report(RunArgs& a) {
     for (const auto& r : anim::eval::split(a.rows, ',')) {
       const auto slash = r.find('/');
       const std::string v = r.substr(0, slash);
-      if (slash == std::string::npos || (v != "bpe" && v != "ape" && v != "rpe" && v != "naive"))
+      if (slash == std::string::npos || !is_variant(v))
         fail(cmd, "--rows: '" + r + "' is not VARIANT/STEPS (variant bpe, ape, rpe or naive)");
       auto st = anim::eval::parse_int_list(r.substr(slash + 1), "--rows");
       if (!st || st->size() != 1 || (*st)[0] < 1 || (*st)[0] > 1000)

@@ -22,22 +22,27 @@ std::string dataset_dir() {
   return std::string(ANIM_SOURCE_DIR) + "/build/dataset";
 }
 
-}  // namespace
-
-TEST(EvalQuick, ReportStructureAndSaneGtRows) {
+// Quick-mode options on the committed model, evaluator and protocol; the reason to skip when
+// one of them (or the dataset cache) is missing, else empty.
+std::string quick_options(RunOptions& o) {
   const std::string src = ANIM_SOURCE_DIR;
-  RunOptions o;
   o.dataset_dir = dataset_dir();
   o.model_dir = src + "/models/default";
   o.evaluator_dir = src + "/models/evaluator";
   o.protocol_path = src + "/config/eval/protocol_v1.json";
-  if (!fs::exists(o.dataset_dir + "/READY"))
-    GTEST_SKIP() << "dataset cache " << o.dataset_dir << " missing";
-  if (!fs::exists(o.model_dir + "/bundle.toml"))
-    GTEST_SKIP() << "default model " << o.model_dir << " missing";
-  if (!fs::exists(o.evaluator_dir + "/evaluator.json")) GTEST_SKIP() << "evaluator missing";
-  if (!fs::exists(o.protocol_path)) GTEST_SKIP() << "protocol missing";
+  if (!fs::exists(o.dataset_dir + "/READY")) return "dataset cache " + o.dataset_dir + " missing";
+  if (!fs::exists(o.model_dir + "/bundle.toml")) return "default model " + o.model_dir + " missing";
+  if (!fs::exists(o.evaluator_dir + "/evaluator.json")) return "evaluator missing";
+  if (!fs::exists(o.protocol_path)) return "protocol missing";
   apply_quick(o);
+  return "";
+}
+
+}  // namespace
+
+TEST(EvalQuick, ReportStructureAndSaneGtRows) {
+  RunOptions o;
+  if (const auto why = quick_options(o); !why.empty()) GTEST_SKIP() << why;
   o.max_compositions = 1;
   o.variants = {"bpe", "naive"};
   o.json_out = (fs::path(ANIM_BINARY_DIR) / "test_tmp" / "eval_quick.json").string();
@@ -80,17 +85,8 @@ TEST(EvalQuick, ReportStructureAndSaneGtRows) {
 // regenerated, and give the same table; a run with other settings refuses the directory; a
 // corrupt replication file is generated again.
 TEST(EvalQuick, ResumeDirReusesReplicationsAndRefusesOtherSettings) {
-  const std::string src = ANIM_SOURCE_DIR;
   RunOptions o;
-  o.dataset_dir = dataset_dir();
-  o.model_dir = src + "/models/default";
-  o.evaluator_dir = src + "/models/evaluator";
-  o.protocol_path = src + "/config/eval/protocol_v1.json";
-  if (!fs::exists(o.dataset_dir + "/READY"))
-    GTEST_SKIP() << "dataset cache " << o.dataset_dir << " missing";
-  if (!fs::exists(o.model_dir + "/bundle.toml"))
-    GTEST_SKIP() << "default model " << o.model_dir << " missing";
-  apply_quick(o);
+  if (const auto why = quick_options(o); !why.empty()) GTEST_SKIP() << why;
   o.max_compositions = 1;
   o.max_segments = 3;
   o.reps = 2;

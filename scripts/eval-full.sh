@@ -19,11 +19,13 @@ export OMP_WAIT_POLICY=PASSIVE OPENBLAS_NUM_THREADS=1
 args=(eval --model "$model" --protocol "$root/config/eval/protocol_v1.json"
   --dataset "$build/dataset" --rows bpe/10,bpe/20,bpe/50,ape/20,rpe/20,naive/20
   --reps 10 --resume-dir "$dir" --threads 1)
-# The extrapolation set has as many compositions as the other two scenarios together.
-nice -n 10 "$motion" "${args[@]}" --scenarios in-distribution,out-of-distribution \
+# Measured per bpe/10 replication: in-distribution 183 s, out-of-distribution ~183 s,
+# extrapolation 120 s (32 shorter compositions). Splitting by scenario keeps the two workers off
+# each other's files; this split (183 | 303 s) ends sooner than in+out | extrapolation (366 | 120).
+nice -n 10 "$motion" "${args[@]}" --scenarios in-distribution \
   >"$dir/worker-a.txt" 2>"$dir/worker-a.log" &
 a=$!
-nice -n 10 "$motion" "${args[@]}" --scenarios extrapolation \
+nice -n 10 "$motion" "${args[@]}" --scenarios out-of-distribution,extrapolation \
   >"$dir/worker-b.txt" 2>"$dir/worker-b.log" &
 b=$!
 echo "eval-full: workers $a and $b running; progress: tail -f $dir/worker-a.log $dir/worker-b.log"

@@ -49,6 +49,11 @@ struct BvhReadOptions {
   double scale = 0.01;              // multiplies file units (Bandai files are centimetres)
   int64_t max_frames = 10'000'000;  // hard cap, well above any real clip
   int max_joints = 4096;
+  // Cap on frames x joints, the number of poses stored (56 bytes each, about 1.1 GB at the
+  // default). Joints without channels cost no bytes in the file, so the byte-count check on
+  // Frames: cannot bound them: a 10 kB file with 255 channel-less joints could otherwise ask
+  // for terabytes.
+  int64_t max_poses = 20'000'000;
 };
 
 Result<BvhMotion> read_bvh(const std::string& path, double scale = 0.01);

@@ -282,8 +282,13 @@ Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
     return c.fail("expected 'Frame Time:', found " + printable(tok));
   }
   double dt = 0;
-  if (!c.number(dt, true) || !(dt > 0) || dt > 3600) {
+  if (!c.number(dt, true)) {
     return c.fail("Frame Time: needs a positive number of seconds, found " + c.peek_word());
+  }
+  if (!(dt > 0) || dt > 3600) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.6g", dt);
+    return c.fail(std::string("Frame Time: must be in (0, 3600] seconds, found ") + buf);
   }
   m.frame_time = dt;
 
@@ -299,6 +304,12 @@ Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
                      ": truncated MOTION block: " + "Frames: " + std::to_string(frames) + " x " +
                      std::to_string(C) + " channels cannot fit in the remaining " +
                      std::to_string(c.remaining()) + " bytes");
+  }
+  if (J > 0 && static_cast<double>(frames) * J > static_cast<double>(opt.max_poses)) {
+    return error(Errc::kParseError, c.name() + ":" + std::to_string(frames_line) +
+                                        ": Frames: " + std::to_string(frames) + " x " +
+                                        std::to_string(J) + " joints exceeds the " + "limit of " +
+                                        std::to_string(opt.max_poses) + " stored poses");
   }
   m.frames = frames;
   m.rotations.assign(static_cast<size_t>(frames * J), Eigen::Quaterniond::Identity());

@@ -1,5 +1,6 @@
 // BVH export and positions -> rotations (for exporting generated motion).
 #include <Eigen/SVD>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -130,7 +131,13 @@ std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
     for (auto c = children[j].rbegin(); c != children[j].rend(); ++c) stack.push_back({*c, false});
   }
   out += "MOTION\nFrames: " + std::to_string(m.frames) + "\nFrame Time: ";
-  append_num(out, m.frame_time, 9);
+  {
+    // Shortest text that reads back to the same double: append_num's noise floor would turn
+    // a tiny (but valid) frame time into 0, which no reader accepts.
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, m.frame_time);
+    out.append(buf, r.ptr);
+  }
   out += "\n";
   for (int64_t f = 0; f < m.frames; ++f) {
     bool first = true;

@@ -11,6 +11,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   anim::skeleton::BvhReadOptions opt;
   opt.max_frames = 100000;  // keep single inputs cheap; the limit logic itself is still exercised
   opt.max_joints = 256;
+  // 255 channel-less joints x 100000 frames took over a minute per input under ASan (a CI
+  // timeout); the pose cap bounds that work.
+  opt.max_poses = 200000;
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   auto m = anim::skeleton::parse_bvh(text, "fuzz.bvh", opt);
   if (!m.ok()) return 0;

@@ -145,12 +145,46 @@ TEST(BvhParser, NonNumbersAndNaN) {
   expect_error(replace(anim::test::kTinyBvh, "Frame Time: 0.0333333", "Frame Time: -1"), 28,
                "Frame Time");
   expect_error(replace(anim::test::kTinyBvh, "Frames: 3", "Frames: 2.5"), 27, "Frames:");
+  // The message names the rejected value, not the word after it.
+  expect_error(replace(anim::test::kTinyBvh, "Frame Time: 0.0333333", "Frame Time: 0"), 28,
+               "Frame Time: must be in (0, 3600] seconds, found 0");
+}
+
+TEST(BvhParser, ExportKeepsAnyValidFrameTime) {
+  // Found by fuzz_bvh: a tiny frame time was written as "0" and the export no longer read.
+  for (const double dt : {3.33333e-14, 1.0 / 30.0, 1.0 / 120.0, 3600.0}) {
+    auto m = sk::parse_bvh(anim::test::kTinyBvh, "tiny.bvh", 0.01);
+    ASSERT_TRUE(m.ok()) << m.message();
+    m->frame_time = dt;
+    auto again = sk::parse_bvh(sk::format_bvh(*m), "export.bvh", 0.01);
+    ASSERT_TRUE(again.ok()) << again.message();
+    EXPECT_EQ(again->frame_time, dt);
+  }
 }
 
 TEST(BvhParser, AbsurdFrameCountsAreRejectedWithoutAllocating) {
   expect_error(replace(anim::test::kTinyBvh, "Frames: 3", "Frames: 99999999999999"), 27,
                "exceeds the limit");
   expect_error(replace(anim::test::kTinyBvh, "Frames: 3", "Frames: 9000000"), 27, "cannot fit");
+}
+
+TEST(BvhParser, ChannelLessJointsCannotRequestUnboundedPoses) {
+  // No channels means no bytes per frame, so only the pose cap stops this 10 kB file from
+  // asking for 255 x 9e6 poses (about 130 GB).
+  std::string t = "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 0\n";
+  for (int i = 0; i < 254; ++i) {
+    t += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 0 1\nCHANNELS 0\n}\n";
+  }
+  t += "}\nMOTION\nFrames: 9000000\nFrame Time: 0.1\n";
+  expect_error(t, 1278, "9000000 x 255 joints exceeds the limit of 20000000 stored poses");
+  // Within the cap the same skeleton parses: channel-less frames are valid, just static.
+  anim::skeleton::BvhReadOptions opt;
+  opt.max_poses = 255 * 10;
+  auto m = anim::skeleton::parse_bvh(replace(t, "Frames: 9000000", "Frames: 10"), "t.bvh", opt);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->frames, 10);
+  EXPECT_FALSE(
+      anim::skeleton::parse_bvh(replace(t, "Frames: 9000000", "Frames: 11"), "t.bvh", opt).ok());
 }
 
 TEST(BvhParser, FileEndingInsideAFrameLine) {

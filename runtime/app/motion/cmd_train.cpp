@@ -1,10 +1,11 @@
-// `motion train`: runs the C++ FlowMDM trainer (runtime/train) or exports a bundle from a
-// checkpoint.
+// `motion train`: runs the C++ FlowMDM trainer (runtime/train), exports a bundle from a
+// checkpoint, or averages the weights of several checkpoints into one bundle.
 #include <torch/torch.h>
 
 #include <iostream>
 
 #include "runtime/app/motion/command_registry.hpp"
+#include "runtime/generate/bundle_average.hpp"
 #include "runtime/train/trainer.hpp"
 
 namespace {
@@ -17,6 +18,7 @@ struct TrainArgs {
   std::string export_ckpt;
   std::string data_dir;
   std::string init;
+  std::vector<std::string> average;
 };
 
 void reg(CLI::App& app) {
@@ -37,7 +39,20 @@ void reg(CLI::App& app) {
   sub->add_option("--export-bundle", a.export_ckpt,
                   "write a model bundle from checkpoint CKPT (a checkpoint folder or a run "
                   "folder) into --out, then exit");
+  sub->add_option("--average", a.average,
+                  "write a bundle into --out whose weights are the mean of these bundles or "
+                  "checkpoint folders (same run and architecture), then exit")
+      ->delimiter(',');
   sub->callback([] {
+    if (!a.average.empty()) {
+      std::cout << "averaging " << a.average.size() << " bundles\n";
+      if (auto st = anim::generate::average_bundles(a.average, a.out); !st) {
+        std::cerr << "motion train: " << st.message() << "\n";
+        throw anim::cli::ExitCode{1};
+      }
+      std::cout << "bundle written to " << a.out << "\n";
+      return;
+    }
     if (!a.export_ckpt.empty()) {
       if (auto st = anim::train::export_bundle(a.export_ckpt, a.out); !st) {
         std::cerr << "motion train: " << st.message() << "\n";
@@ -47,7 +62,7 @@ void reg(CLI::App& app) {
       return;
     }
     if (a.config.empty()) {
-      std::cerr << "motion train: --config is required (or --export-bundle)\n";
+      std::cerr << "motion train: --config is required (or --export-bundle / --average)\n";
       throw anim::cli::ExitCode{2};
     }
     auto cfg = anim::train::load_train_config(a.config);

@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "runtime/generate/bundle.hpp"
+#include "runtime/generate/bundle_average.hpp"
 #include "runtime/generate/generator.hpp"
 #include "runtime/text/from_phrases.hpp"
 
@@ -157,6 +158,83 @@ TEST_F(BundleTest, GeneratorComposesSegments) {
   EXPECT_NE(bad.message().find("known actions"), std::string::npos) << bad.message();
   EXPECT_FALSE(g.compose({}, opt).ok());
   EXPECT_FALSE(g.compose({{"walk", 1}}, opt).ok());
+}
+
+// The fixture's bundle, written again with other random weights (same configuration).
+std::string write_variant(const std::string& dir, const Bundle& like, uint64_t seed) {
+  torch::manual_seed(seed);
+  model::FlowMDM m(like.model->config());
+  m->eval();
+  text::LearnedTextEncoder enc(like.encoder->vocabulary(), like.encoder->config());
+  BundleContents c;
+  c.layout_name = like.layout_name;
+  c.skeleton = &like.skeleton;
+  c.mean = &like.mean;
+  c.std = &like.std;
+  c.model = &m;
+  c.encoder = &enc;
+  c.training = {{"steps", std::to_string(seed)}};
+  auto st = write_bundle(dir, c);
+  return st ? std::string() : st.message();
+}
+
+TEST_F(BundleTest, AverageIsTheMeanOfEveryWeight) {
+  auto a = load_bundle(dir_);
+  ASSERT_TRUE(a.ok()) << a.message();
+  const std::string d2 = dir_ + "_b", d3 = dir_ + "_c", out = dir_ + "_avg";
+  ASSERT_EQ(write_variant(d2, **a, 7), "");
+  ASSERT_EQ(write_variant(d3, **a, 8), "");
+  auto st = average_bundles({dir_, d2, d3}, out);
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  auto b = load_bundle(d2), c = load_bundle(d3), avg = load_bundle(out);
+  ASSERT_TRUE(b.ok() && c.ok() && avg.ok()) << avg.message();
+  torch::NoGradGuard ng;
+  auto check = [](const torch::nn::Module& m0, const torch::nn::Module& m1,
+                  const torch::nn::Module& m2, const torch::nn::Module& mean) {
+    auto p0 = m0.named_parameters(), p1 = m1.named_parameters(), p2 = m2.named_parameters();
+    int differing = 0;
+    for (const auto& p : mean.named_parameters()) {
+      auto want = (p0[p.key()] + p1[p.key()] + p2[p.key()]) / 3.0;
+      EXPECT_TRUE(torch::allclose(p.value(), want, 1e-6, 1e-6)) << p.key();
+      if (!torch::equal(p0[p.key()], p1[p.key()])) ++differing;
+    }
+    return differing;
+  };
+  // Most tensors differ between the inputs (random init), so the mean is not one of them.
+  EXPECT_GT(check(*(*a)->model, *(*b)->model, *(*c)->model, *(*avg)->model), 10);
+  EXPECT_GT(check(*(*a)->encoder->net(), *(*b)->encoder->net(), *(*c)->encoder->net(),
+                  *(*avg)->encoder->net()),
+            2);
+  // Sampling defaults and provenance come from the first input.
+  EXPECT_EQ((*avg)->sampling.condition_blend, 6);
+  EXPECT_EQ((*avg)->training.at("averaged_steps"), "0,7,8");
+  EXPECT_EQ((*avg)->training.at("averaged_from"), dir_ + "," + d2 + "," + d3);
+
+  // Inputs that cannot be averaged are refused and named.
+  EXPECT_FALSE(average_bundles({dir_}, out + "2").is_ok());
+  EXPECT_FALSE(average_bundles({dir_, dir_ + "_missing"}, out + "2").is_ok());
+  {
+    torch::manual_seed(3);
+    auto cfg = (*a)->model->config();
+    cfg.ff_size = 32;
+    model::FlowMDM other(cfg);
+    BundleContents bc;
+    bc.layout_name = (*a)->layout_name;
+    bc.skeleton = &(*a)->skeleton;
+    bc.mean = &(*a)->mean;
+    bc.std = &(*a)->std;
+    bc.model = &other;
+    bc.encoder = (*a)->encoder.get();
+    const std::string d4 = dir_ + "_d";
+    ASSERT_TRUE(write_bundle(d4, bc).is_ok());
+    auto bad = average_bundles({dir_, d4}, out + "2");
+    ASSERT_FALSE(bad.is_ok());
+    EXPECT_NE(bad.message().find(d4 + ": model configuration differs"), std::string::npos)
+        << bad.message();
+    fs::remove_all(d4);
+  }
+  EXPECT_FALSE(fs::exists(out + "2"));
+  for (const auto& d : {d2, d3, out}) fs::remove_all(d);
 }
 
 TEST(SegmentArg, Parses) {

@@ -32,10 +32,7 @@ done
 # Segment frames at 30 fps: walk 0-120, wave 120-210, bow 210-270.
 for seg in "walk:0:120" "wave right hand:120:210" "bow:210:270"; do
   a=${seg%%:*}; range=${seg#*:}
-  clips=$(awk -F'\t' -v c="$a" 'NR > 1 && $2 == c { print $1 }' "$DATA/clips.tsv" | sort -u |
-          paste -sd, -)
-  b=$("$MOTION" eval export-clips --dataset "$DATA" --clips "$clips" --out "$WORK/real.npy" |
-      sed -n 's/^--boundaries \([0-9,]*\).*/\1/p')
+  b=$("$ROOT/bench/model/real_clips.sh" "$MOTION" "$DATA" "$a" "$WORK/real.npy")
   /usr/bin/python3 "$ROOT/bench/model/action_check.py" --action "$a" --real "$WORK/real.npy" \
     --boundaries "$b" --frames "$range" "${gen[@]}"
 done

@@ -33,6 +33,8 @@ model::Conditions cfg_pair(const model::Conditions& c) {
   if (c.pe_bias.defined())
     p.pe_bias = c.pe_bias.dim() == 2 ? c.pe_bias : torch::cat({c.pe_bias, c.pe_bias}, 0);
   if (c.mask.defined()) p.mask = torch::cat({c.mask, c.mask}, 0);
+  p.attention_window = c.attention_window;
+  p.boundary_zone = c.boundary_zone;
   const int64_t S = multi ? E.size(0) : 1;
   auto drop0 = c.cond_drop.defined() ? c.cond_drop.to(torch::kBool).reshape({S, 1})
                                      : torch::zeros({S, 1}, torch::kBool);
@@ -89,6 +91,10 @@ bool step_uses_rpe(const SampleOptions& opt, int64_t t) {
     default:
       return !model::bpe_use_ape(t, opt.bpe_denoising_step);
   }
+}
+
+int64_t step_attention_window(const SampleOptions& opt, int64_t t) {
+  return opt.attention_window > 0 && t >= opt.attention_window_min_t ? opt.attention_window : 0;
 }
 
 Result<torch::Tensor> guided_x0(model::FlowMDM& m, const model::Conditions& c,
@@ -152,9 +158,12 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
   const auto ts = respaced_timesteps(opt.steps, 1000);
   const bool ddpm = opt.steps >= 1000;
   const int total = static_cast<int>(ts.size());
+  model::Conditions cw = c;  // shares the tensors; only the window changes per step
   for (int i = 0; i < total; ++i) {
     const int64_t t = ts[static_cast<size_t>(i)];
-    auto x0r = guided_x0(m, c, x, t, step_uses_rpe(opt, t), opt.guidance);
+    cw.attention_window = step_attention_window(opt, t);
+    cw.boundary_zone = opt.attention_full_zone;
+    auto x0r = guided_x0(m, cw, x, t, step_uses_rpe(opt, t), opt.guidance);
     if (!x0r) return x0r.status();
     auto x0 = *x0r;
     if (inpaint) x0 = torch::where(kmask, known, x0);

@@ -33,6 +33,16 @@ struct SampleOptions {
   double guidance = 1.5;  // CFG scale s: u + s*(c-u); 1 = conditional only (one pass)
   PeMode pe_mode = PeMode::kBpe;
   int bpe_denoising_step = 125;  // APE iff original t > 1000 - s, on any chain
+  // Narrowed attention window W (keys |i-j| <= W) on the steps with original t >=
+  // attention_window_min_t, whatever their PE mode; later steps use the model's H. 0 = H on
+  // every step (the reference). With H = 100 a 3 s segment after a walk attends mostly to
+  // walking frames under RPE and loses its own action; queries within attention_full_zone
+  // frames of a segment boundary keep H, so each transition is still formed from both sides
+  // (a narrow window there lets the two sides disagree: one-frame jumps). docs/model.md,
+  // "Attention window".
+  int attention_window = 0;
+  int attention_window_min_t = 0;
+  int attention_full_zone = 0;
   uint64_t seed = 0;
   std::function<void(int step, int total)> progress;  // optional, called after each step
 };
@@ -59,5 +69,8 @@ Result<torch::Tensor> guided_x0(model::FlowMDM& m, const model::Conditions& c,
 
 // True if step t runs in RPE mode under the options' pe_mode / bpe rule.
 bool step_uses_rpe(const SampleOptions& opt, int64_t t);
+
+// The attention window of step t (0 = the model's H).
+int64_t step_attention_window(const SampleOptions& opt, int64_t t);
 
 }  // namespace anim::diffusion

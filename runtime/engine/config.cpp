@@ -142,6 +142,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("model", "guidance", m.guidance, 0, 20);
   r.get_in("model", "eta", m.eta, -1.0, 1.0);
   r.get("model", "bpe_denoising_step", m.bpe_denoising_step);
+  r.get_in("model", "attention_window", m.attention_window, -1, 1000);
+  r.get_in("model", "attention_window_min_t", m.attention_window_min_t, -1, 999);
+  r.get_in("model", "attention_full_zone", m.attention_full_zone, -1, 1000);
   auto& s = p.stream;
   r.get_in("stream", "context_frames", s.context_frames, 0, 300);
   r.get_in("stream", "horizon_frames", s.horizon_frames, 8, 600);

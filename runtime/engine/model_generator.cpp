@@ -95,6 +95,13 @@ class ModelGenerator final : public stream::WindowGenerator {
       o.pe_mode =
           req.pe_mode == stream::PeMode::kBpe ? diffusion::PeMode::kBpe : diffusion::PeMode::kRpe;
       o.bpe_denoising_step = p_.bpe_denoising_step;
+      o.attention_window =
+          p_.attention_window >= 0 ? p_.attention_window : b_->sampling.attention_window;
+      o.attention_window_min_t = p_.attention_window_min_t >= 0
+                                     ? p_.attention_window_min_t
+                                     : b_->sampling.attention_window_min_t;
+      o.attention_full_zone =
+          p_.attention_full_zone >= 0 ? p_.attention_full_zone : b_->sampling.attention_full_zone;
       o.seed = req.seed;
       // A newer command made this window obsolete: stop between steps (see Cancelled below).
       if (req.cancel)
@@ -173,6 +180,10 @@ Result<std::unique_ptr<stream::WindowGenerator>> make_model_generator(const Mode
   }
   auto b = generate::load_bundle(p.bundle);
   if (!b) return error(b.status().code(), "model bundle " + p.bundle + ": " + b.message());
+  if (const int64_t h = (*b)->model->config().rpe_horizon; p.attention_window > h)
+    return error(Errc::kInvalidArgument,
+                 "[model] attention_window " + std::to_string(p.attention_window) +
+                     " exceeds the model's rpe_horizon " + std::to_string(h));
   return std::unique_ptr<stream::WindowGenerator>(new ModelGenerator(std::move(*b), p));
 }
 

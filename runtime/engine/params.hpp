@@ -21,6 +21,9 @@ struct ModelParams {
   double guidance = 1.5;                 // CFG scale for the streaming sampler
   double eta = -1;                       // sampler stochasticity 0..1; < 0: the bundle's
   int bpe_denoising_step = 125;
+  int attention_window = -1;        // narrowed attention window; < 0: the bundle's
+  int attention_window_min_t = -1;  // its lowest t; < 0: the bundle's
+  int attention_full_zone = -1;     // full horizon near boundaries; < 0: the bundle's
 };
 
 // The robot/avatar path (robot_path.hpp). Off unless [robot] retarget, [can] or [vmc] is set.

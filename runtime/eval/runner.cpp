@@ -145,6 +145,9 @@ Result<Json> run_identity(const RunOptions& o, const std::string& protocol_versi
   }
   id["guidance"] = o.guidance;
   id["eta"] = o.eta;
+  id["attention_window"] = o.attention_window;
+  id["attention_window_min_t"] = o.attention_window_min_t;
+  id["attention_full_zone"] = o.attention_full_zone;
   id["seed"] = o.seed;
   id["compositions"] = o.max_compositions;
   id["segments"] = o.max_segments;
@@ -302,6 +305,15 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   report["j_avg"] = j_avg;
   report["guidance"] = o.guidance;  // <0: the bundle's default
   report["eta"] = o.eta;
+  if (bundle) {  // the window actually used, bundle default or override
+    report["attention_window"] =
+        o.attention_window >= 0 ? o.attention_window : bundle->sampling.attention_window;
+    report["attention_window_min_t"] = o.attention_window_min_t >= 0
+                                           ? o.attention_window_min_t
+                                           : bundle->sampling.attention_window_min_t;
+    report["attention_full_zone"] =
+        o.attention_full_zone >= 0 ? o.attention_full_zone : bundle->sampling.attention_full_zone;
+  }
   report["transition_len"] = tr_len;
   auto rows = Json::array();
   std::vector<render::Series> curves;
@@ -439,6 +451,9 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
           opts.seed = seed;
           if (o.guidance > 0) opts.guidance = o.guidance;
           if (o.eta >= 0) opts.eta = o.eta;
+          if (o.attention_window >= 0) opts.attention_window = o.attention_window;
+          if (o.attention_window_min_t >= 0) opts.attention_window_min_t = o.attention_window_min_t;
+          if (o.attention_full_zone >= 0) opts.attention_full_zone = o.attention_full_zone;
           if (variant == "ape")
             opts.pe_mode = diffusion::PeMode::kApe;
           else if (variant == "rpe")

@@ -20,10 +20,13 @@ struct RunOptions {
   std::vector<std::string> variants{"bpe", "ape", "rpe", "naive"};
   std::vector<int> steps{10};
   int reps = 10;
-  int max_compositions = -1;  // per scenario; -1 = all
-  int max_segments = -1;      // per composition; -1 = all
-  double guidance = -1;       // <0: bundle default
-  double eta = -1;            // fast-sampler stochasticity; <0: bundle default
+  int max_compositions = -1;        // per scenario; -1 = all
+  int max_segments = -1;            // per composition; -1 = all
+  double guidance = -1;             // <0: bundle default
+  double eta = -1;                  // fast-sampler stochasticity; <0: bundle default
+  int attention_window = -1;        // narrowed attention window; <0: bundle default
+  int attention_window_min_t = -1;  // its lowest t; <0: bundle default
+  int attention_full_zone = -1;     // full horizon near boundaries; <0: bundle default
   uint64_t seed = 1000;
   double j_avg = -1;  // <0: config/eval/constants.toml, else the reference
   std::string json_out;

@@ -230,6 +230,24 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   b->sampling.bpe_denoising_step =
       static_cast<int>(root.at_path("sampling.bpe_denoising_step")
                            .value_or(int64_t{b->model->config().bpe_denoising_step}));
+  const int64_t window = root.at_path("sampling.attention_window").value_or(int64_t{0});
+  const int64_t horizon = b->model->config().rpe_horizon;
+  if (window < 0 || window > horizon)
+    return error(Errc::kParseError, toml_file + ": [sampling] attention_window " +
+                                        std::to_string(window) + " must be in [0, " +
+                                        std::to_string(horizon) +
+                                        "] (the model's rpe_horizon; 0 = the horizon)");
+  b->sampling.attention_window = static_cast<int>(window);
+  const int64_t min_t = root.at_path("sampling.attention_window_min_t").value_or(int64_t{0});
+  if (min_t < 0 || min_t > 999)
+    return error(Errc::kParseError,
+                 toml_file + ": [sampling] attention_window_min_t must be in [0, 999]");
+  b->sampling.attention_window_min_t = static_cast<int>(min_t);
+  const int64_t zone = root.at_path("sampling.attention_full_zone").value_or(int64_t{0});
+  if (zone < 0 || zone > 1000)
+    return error(Errc::kParseError,
+                 toml_file + ": [sampling] attention_full_zone must be in [0, 1000]");
+  b->sampling.attention_full_zone = static_cast<int>(zone);
   if (auto* t = root.at_path("training").as_table()) {
     for (const auto& [k, v] : *t) {
       std::ostringstream s;
@@ -294,11 +312,15 @@ Status write_bundle(const std::string& dir_in, const BundleContents& c) {
                            {"layers", tc.layers},
                            {"heads", tc.heads},
                            {"max_tokens", tc.max_tokens}}},
-      {"sampling", toml::table{{"steps", int64_t{c.sampling.steps}},
-                               {"guidance", c.sampling.guidance},
-                               {"eta", c.sampling.eta},
-                               {"bpe_denoising_step", int64_t{c.sampling.bpe_denoising_step}},
-                               {"condition_blend", int64_t{c.sampling.condition_blend}}}},
+      {"sampling",
+       toml::table{{"steps", int64_t{c.sampling.steps}},
+                   {"guidance", c.sampling.guidance},
+                   {"eta", c.sampling.eta},
+                   {"bpe_denoising_step", int64_t{c.sampling.bpe_denoising_step}},
+                   {"condition_blend", int64_t{c.sampling.condition_blend}},
+                   {"attention_window", int64_t{c.sampling.attention_window}},
+                   {"attention_window_min_t", int64_t{c.sampling.attention_window_min_t}},
+                   {"attention_full_zone", int64_t{c.sampling.attention_full_zone}}}},
       {"training", training}};
   std::ostringstream o;
   o << "# FlowMDM model bundle (see models/MODEL_CARD.md and docs/training.md)\n" << root << "\n";

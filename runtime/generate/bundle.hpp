@@ -31,6 +31,11 @@ struct SamplingDefaults {
   // k of model::blend_segment_boundaries: the 2k frames after a segment boundary mix the two
   // texts; 0 = the reference's hard switch, also for bundles written before the key existed.
   int condition_blend = 0;
+  // diffusion::SampleOptions::attention_window / attention_window_min_t; 0 = the model's
+  // horizon on every step, also for bundles written before the keys existed.
+  int attention_window = 0;
+  int attention_window_min_t = 0;
+  int attention_full_zone = 0;
 };
 
 struct Bundle {

@@ -46,15 +46,13 @@ Status add_weights(torch::nn::Module& acc, const torch::nn::Module& src, const s
     }
     return Status::ok();
   };
-  for (auto& p : a) {
-    const torch::Tensor* f = s.find(p.key());
-    if (!f) return error(Errc::kInvalidArgument, src_dir + ": no " + what + " '" + p.key() + "'");
-    if (auto st = add(p.value(), *f, p.key()); !st) return st;
-  }
-  for (auto& p : ab) {
-    const torch::Tensor* f = sb.find(p.key());
-    if (!f) return error(Errc::kInvalidArgument, src_dir + ": no " + what + " '" + p.key() + "'");
-    if (auto st = add(p.value(), *f, p.key()); !st) return st;
+  // Parameters and buffers are matched by name the same way.
+  for (const auto& [to_dict, from_dict] : {std::pair{&a, &s}, std::pair{&ab, &sb}}) {
+    for (auto& p : *to_dict) {
+      const torch::Tensor* f = from_dict->find(p.key());
+      if (!f) return error(Errc::kInvalidArgument, src_dir + ": no " + what + " '" + p.key() + "'");
+      if (auto st = add(p.value(), *f, p.key()); !st) return st;
+    }
   }
   return Status::ok();
 }

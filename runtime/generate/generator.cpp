@@ -31,6 +31,9 @@ diffusion::SampleOptions Generator::default_options() const {
   o.guidance = bundle_->sampling.guidance;
   o.eta = bundle_->sampling.eta;
   o.bpe_denoising_step = bundle_->sampling.bpe_denoising_step;
+  o.attention_window = bundle_->sampling.attention_window;
+  o.attention_window_min_t = bundle_->sampling.attention_window_min_t;
+  o.attention_full_zone = bundle_->sampling.attention_full_zone;
   o.pe_mode = diffusion::PeMode::kBpe;
   return o;
 }

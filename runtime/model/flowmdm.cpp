@@ -99,11 +99,32 @@ int64_t FlowMDMImpl::num_parameters() const {
   return n;
 }
 
-std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(int64_t B, int64_t T,
-                                                            const torch::Tensor& valid,
-                                                            const torch::Tensor& pe_bias,
-                                                            const torch::Tensor& ape_elem) const {
-  const int64_t Hw = cfg_.rpe_horizon;
+namespace {
+// [T] int64: H for queries within `zone` frames of a segment boundary, W elsewhere. Boundaries
+// are read from the in-segment positions of the first batch element (every element of a
+// sampling batch shares them).
+torch::Tensor boundary_query_window(const torch::Tensor& pos_pe_abs, int64_t T, int64_t W,
+                                    int64_t H, int64_t zone) {
+  auto pos = pos_pe_abs.reshape({-1, T})[0].to(torch::kFloat).contiguous();
+  const float* p = pos.data_ptr<float>();
+  std::vector<int64_t> starts;  // first frame of every segment after the first
+  for (int64_t t = 1; t < T; ++t)
+    if (p[t] <= p[t - 1]) starts.push_back(t);
+  auto out = torch::full({T}, W, torch::kLong);
+  auto* o = out.data_ptr<int64_t>();
+  for (int64_t b : starts)
+    for (int64_t t = std::max<int64_t>(0, b - zone); t < std::min(T, b + zone); ++t) o[t] = H;
+  return out;
+}
+}  // namespace
+
+std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(
+    int64_t B, int64_t T, const torch::Tensor& valid, const torch::Tensor& pe_bias,
+    const torch::Tensor& ape_elem, int64_t window, const torch::Tensor& query_window) const {
+  // A per-query window needs the key range of the widest query.
+  const int64_t Hw = !query_window.defined() && window > 0 && window < cfg_.rpe_horizon
+                         ? window
+                         : cfg_.rpe_horizon;
   int64_t block = attn_block_ < 0 ? std::max<int64_t>(Hw, 16) : attn_block_;
   // Banding only pays when the keys a block sees are well below T.
   if (block == 0 || block + 2 * Hw > T / 2) block = T;
@@ -124,8 +145,11 @@ std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(int64_t B, int64_t T
     b.nk = (block == T ? T : std::min(T, q0 + b.nq + Hw)) - b.k0;
     auto qi = torch::arange(b.q0, b.q0 + b.nq, lopt);
     auto ki = torch::arange(b.k0, b.k0 + b.nk, lopt);
-    auto window = (qi.unsqueeze(1) - ki.unsqueeze(0)).abs() <= Hw;  // [nq,nk]
-    b.allowed = window.unsqueeze(0) & valid.narrow(1, b.k0, b.nk).unsqueeze(1);
+    auto in_window = query_window.defined()
+                         ? (qi.unsqueeze(1) - ki.unsqueeze(0)).abs() <=
+                               query_window.narrow(0, b.q0, b.nq).unsqueeze(1)
+                         : (qi.unsqueeze(1) - ki.unsqueeze(0)).abs() <= Hw;  // [nq,nk]
+    b.allowed = in_window.unsqueeze(0) & valid.narrow(1, b.k0, b.nk).unsqueeze(1);
     if (pb.defined()) {
       auto slice = pb.narrow(1, b.q0, b.nq).narrow(2, b.k0, b.nk).expand({B, b.nq, b.nk});
       b.bias = torch::where(ape_elem.view({B, 1, 1}), slice, torch::zeros({}, slice.options()));
@@ -249,7 +273,13 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
 
   auto valid = cond.mask.defined() ? cond.mask.to(torch::kBool).reshape({B, T})
                                    : torch::ones({B, T}, fopt.dtype(torch::kBool));
-  const auto bands = attention_bands(B, T, valid, cond.pe_bias, w < 0.5);
+  torch::Tensor query_window;
+  if (cond.boundary_zone > 0 && cond.attention_window > 0 &&
+      cond.attention_window < cfg_.rpe_horizon && cond.pos_pe_abs.defined())
+    query_window = boundary_query_window(cond.pos_pe_abs, T, cond.attention_window,
+                                         cfg_.rpe_horizon, cond.boundary_zone);
+  const auto bands =
+      attention_bands(B, T, valid, cond.pe_bias, w < 0.5, cond.attention_window, query_window);
 
   std::vector<torch::Tensor> blocks;
   for (size_t k = 0; k < attn_.size(); ++k) {

@@ -21,6 +21,14 @@ struct Conditions {
   torch::Tensor pe_bias;          // [T,T] or [B,T,T] float: 0 in own segment block, -inf elsewhere
   torch::Tensor mask;             // [B,T] bool valid frames (undefined => all valid)
   torch::Tensor cond_drop;        // optional [S,B] (or [B] single-text) bool: text -> null cond
+  // Keys visible from query i: |i-j| <= W. 0 (or anything >= H) = the trained rpe_horizon H.
+  // Set per step by the sampler (SampleOptions::attention_window): with H = 100 a 3 s segment
+  // after a walk attends mostly to walking frames under RPE and loses its own action.
+  int64_t attention_window = 0;
+  // With a narrowed window: queries within this many frames of a segment boundary (a frame
+  // whose pos_pe_abs does not increase) keep the full H, so the transition is still formed
+  // from both sides while the inside of each segment keeps its own action. 0 = none.
+  int64_t boundary_zone = 0;
 };
 
 // Optional capture of intermediate tensors (all [B,T,d] unless noted) for parity checks.
@@ -74,8 +82,8 @@ class FlowMDMImpl : public torch::nn::Module {
     torch::Tensor bias, allowed;
   };
   std::vector<Band> attention_bands(int64_t B, int64_t T, const torch::Tensor& valid,
-                                    const torch::Tensor& pe_bias,
-                                    const torch::Tensor& ape_elem) const;
+                                    const torch::Tensor& pe_bias, const torch::Tensor& ape_elem,
+                                    int64_t window, const torch::Tensor& query_window) const;
   torch::Tensor attention(AttnBlock& a, const torch::Tensor& h, const torch::Tensor& c,
                           const torch::Tensor& cos, const torch::Tensor& sin,
                           const std::vector<Band>& bands, const torch::Tensor& valid);

@@ -136,11 +136,18 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
   }
   if (auto* t = root["sampling"].as_table()) {
     auto& p = c.sampling;
-    std::map<std::string, Setter> s{{"steps", int_setter(&p.steps, 1, 1000)},
-                                    {"guidance", num_setter(&p.guidance, 0.0, 100.0)},
-                                    {"eta", num_setter(&p.eta, 0.0, 1.0)},
-                                    {"condition_blend", int_setter(&p.condition_blend, 0, 100)}};
+    std::map<std::string, Setter> s{
+        {"steps", int_setter(&p.steps, 1, 1000)},
+        {"guidance", num_setter(&p.guidance, 0.0, 100.0)},
+        {"eta", num_setter(&p.eta, 0.0, 1.0)},
+        {"condition_blend", int_setter(&p.condition_blend, 0, 100)},
+        {"attention_window", int_setter(&p.attention_window, 0, 100000)},
+        {"attention_window_min_t", int_setter(&p.attention_window_min_t, 0, 999)},
+        {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)}};
     if (auto st = apply(*t, source, "sampling", s); !st) return st;
+    if (p.attention_window > c.model.rpe_horizon)
+      return error(Errc::kInvalidArgument,
+                   source + ": sampling.attention_window exceeds model.rpe_horizon");
   }
   c.text.out_dim = c.model.clip_dim;
   return c;
@@ -183,7 +190,10 @@ std::string to_toml_string(const TrainConfig& c) {
   root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
                                       {"guidance", c.sampling.guidance},
                                       {"eta", c.sampling.eta},
-                                      {"condition_blend", c.sampling.condition_blend}});
+                                      {"condition_blend", c.sampling.condition_blend},
+                                      {"attention_window", c.sampling.attention_window},
+                                      {"attention_window_min_t", c.sampling.attention_window_min_t},
+                                      {"attention_full_zone", c.sampling.attention_full_zone}});
   std::ostringstream out;
   out << root;
   return out.str();

@@ -35,8 +35,11 @@ struct OptimConfig {
 struct SamplingDefaults {  // stored in the bundle; used by `motion generate` and the daemon
   int steps = 20;
   double guidance = 1.5;
-  double eta = 0.0;             // fast-sampler stochasticity (0 = DDIM, 1 = ancestral)
-  int64_t condition_blend = 0;  // k: texts mixed over 2k frames after a boundary (0 = reference)
+  double eta = 0.0;              // fast-sampler stochasticity (0 = DDIM, 1 = ancestral)
+  int64_t condition_blend = 0;   // k: texts mixed over 2k frames after a boundary (0 = reference)
+  int64_t attention_window = 0;  // narrowed attention window (0 = rpe_horizon)
+  int64_t attention_window_min_t = 0;  // ... on the steps with t >= this
+  int64_t attention_full_zone = 0;     // queries this close to a boundary keep the horizon
 };
 
 struct TrainConfig {

@@ -380,6 +380,15 @@ void reg(CLI::App& app) {
   ev->add_option("--guidance", ra.o.guidance, "CFG scale (default: bundle)");
   ev->add_option("--eta", ra.o.eta, "fast-sampler stochasticity 0..1 (default: bundle)")
       ->check(CLI::Range(0.0, 1.0));
+  ev->add_option("--attention-window", ra.o.attention_window,
+                 "queries attend to keys within this many frames, except near boundaries (0 = "
+                 "the model's horizon; default: bundle)");
+  ev->add_option("--attention-window-min-t", ra.o.attention_window_min_t,
+                 "lowest t of the narrowed window, 0-999 (default: bundle)")
+      ->check(CLI::Range(-1, 999));
+  ev->add_option("--attention-full-zone", ra.o.attention_full_zone,
+                 "frames either side of a boundary that keep the full horizon (default: bundle)")
+      ->check(CLI::Range(-1, 1000));
   ev->add_option("--j-avg", ra.o.j_avg, "AUJ reference (default config/eval/constants.toml)");
   ev->add_option("--resume-dir", ra.o.resume_dir,
                  "keep every finished replication here and reuse it on the next run with the "

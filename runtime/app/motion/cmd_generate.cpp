@@ -23,6 +23,9 @@ struct GenArgs {
   std::string pe = "bpe";
   int threads = 2;
   int condition_blend = -1;
+  int attention_window = -1;
+  int attention_window_min_t = -1;
+  int attention_full_zone = -1;
 };
 
 [[noreturn]] void fail(const std::string& msg, int code = 1) {
@@ -53,6 +56,16 @@ void run(const GenArgs& a) {
   if (a.steps > 0) opt.steps = a.steps;
   if (a.guidance >= 0) opt.guidance = a.guidance;
   if (a.eta >= 0) opt.eta = a.eta;
+  if (a.attention_window >= 0) {
+    const auto h = (*bundle)->model->config().rpe_horizon;
+    if (a.attention_window > h)
+      fail("--attention-window " + std::to_string(a.attention_window) +
+               " exceeds the model's rpe_horizon " + std::to_string(h),
+           2);
+    opt.attention_window = a.attention_window;
+  }
+  if (a.attention_window_min_t >= 0) opt.attention_window_min_t = a.attention_window_min_t;
+  if (a.attention_full_zone >= 0) opt.attention_full_zone = a.attention_full_zone;
   if (a.pe == "bpe")
     opt.pe_mode = anim::diffusion::PeMode::kBpe;
   else if (a.pe == "ape")
@@ -89,8 +102,14 @@ void run(const GenArgs& a) {
   std::cout << std::fixed << std::setprecision(2) << "generated " << c.frames << " frames (" << secs
             << " s of motion) in " << c.seconds_taken << " s, real-time factor "
             << secs / c.seconds_taken << "x (" << opt.steps << " steps, guidance " << opt.guidance
-            << ", pe " << a.pe << ", condition blend " << gen.condition_blend() << ", model " << dir
-            << ")\n";
+            << ", pe " << a.pe << ", condition blend " << gen.condition_blend()
+            << ", attention window "
+            << (opt.attention_window > 0
+                    ? std::to_string(opt.attention_window) + " for t >= " +
+                          std::to_string(opt.attention_window_min_t) + ", full within " +
+                          std::to_string(opt.attention_full_zone) + " of boundaries"
+                    : std::string("full"))
+            << ", model " << dir << ")\n";
   std::cout << "segments start at frames:";
   for (auto s : c.segment_starts) std::cout << " " << s;
   std::cout << "\n";
@@ -118,6 +137,18 @@ void reg(CLI::App& app) {
                   "mix the two texts over the 2K frames after each segment boundary "
                   "(0 = the reference's hard switch; default: the bundle's)")
       ->check(CLI::Range(0, 100));
+  sub->add_option("--attention-window", a.attention_window,
+                  "queries attend to keys within this many frames, except near segment "
+                  "boundaries (0 = the model's horizon; default: the bundle's)")
+      ->check(CLI::Range(0, 100000));
+  sub->add_option("--attention-window-min-t", a.attention_window_min_t,
+                  "the narrowed window applies to steps with t >= this (0-999; default: the "
+                  "bundle's)")
+      ->check(CLI::Range(0, 999));
+  sub->add_option("--attention-full-zone", a.attention_full_zone,
+                  "queries this many frames either side of a segment boundary keep the full "
+                  "horizon (default: the bundle's)")
+      ->check(CLI::Range(0, 1000));
   sub->callback([] { run(a); });
 }
 

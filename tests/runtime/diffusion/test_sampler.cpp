@@ -134,6 +134,34 @@ TEST_F(SamplerTest, PeModesMatchBpeExtremes) {
   EXPECT_FALSE(torch::equal(*bpe, *ape));
 }
 
+// The narrowed window applies to the steps with t >= attention_window_min_t only, and reaches
+// the model: min_t above every visited step is the plain sampler, min_t 0 changes the result.
+TEST_F(SamplerTest, AttentionWindowFollowsItsSchedule) {
+  dif::SampleOptions o;
+  o.attention_window = 3;
+  o.attention_window_min_t = 400;
+  EXPECT_EQ(dif::step_attention_window(o, 999), 3);
+  EXPECT_EQ(dif::step_attention_window(o, 400), 3);
+  EXPECT_EQ(dif::step_attention_window(o, 399), 0);
+  o.attention_window = 0;
+  EXPECT_EQ(dif::step_attention_window(o, 999), 0);
+
+  o.steps = 6;
+  o.seed = 2;
+  auto plain = dif::sample(model, cond, T, F, o);
+  o.attention_window = 3;
+  o.attention_window_min_t = 999;  // above every step but the first (t = 999)
+  auto first_only = dif::sample(model, cond, T, F, o);
+  o.attention_window_min_t = 0;
+  auto all = dif::sample(model, cond, T, F, o);
+  o.attention_full_zone = 1000;  // every query near a boundary: the full window again
+  auto zoned = dif::sample(model, cond, T, F, o);
+  ASSERT_TRUE(plain.ok() && first_only.ok() && all.ok() && zoned.ok());
+  EXPECT_FALSE(torch::equal(*plain, *first_only));
+  EXPECT_FALSE(torch::equal(*first_only, *all));
+  EXPECT_TRUE(torch::equal(*plain, *zoned));
+}
+
 // The reference chain: 1000 ancestral steps, x_{t-1} = c1 x0 + c2 x_t + sigma z, with the
 // fixture's one-step value reproduced by p_sample_step (parity test) — here: the full loop runs,
 // reports progress, is finite and deterministic.

@@ -58,6 +58,9 @@ class BundleTest : public ::testing::Test {
     c.sampling.steps = 4;
     c.sampling.eta = 0.75;
     c.sampling.condition_blend = 6;
+    c.sampling.attention_window = 7;
+    c.sampling.attention_window_min_t = 250;
+    c.sampling.attention_full_zone = 9;
     c.training = {{"steps", "0"}, {"note", "test"}};
     auto st = write_bundle(dir_, c);
     ASSERT_TRUE(st.is_ok()) << st.message();
@@ -81,6 +84,10 @@ TEST_F(BundleTest, RoundTrip) {
   EXPECT_EQ((*b)->sampling.eta, 0.75);
   EXPECT_EQ((*b)->sampling.condition_blend, 6);
   EXPECT_EQ(Generator(*b).condition_blend(), 6);
+  const auto o = Generator(*b).default_options();
+  EXPECT_EQ(o.attention_window, 7);
+  EXPECT_EQ(o.attention_window_min_t, 250);
+  EXPECT_EQ(o.attention_full_zone, 9);
   EXPECT_EQ((*b)->training.at("note"), "test");
   torch::NoGradGuard ng;
   auto e1 = encoder_->encode({"wave right hand"});
@@ -129,6 +136,16 @@ TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
     auto r3 = load_bundle(dir_);
     ASSERT_FALSE(r3.ok());
     EXPECT_NE(r3.message().find("condition_blend"), std::string::npos) << r3.message();
+    // A window wider than the horizon the model was trained with is refused, naming both.
+    s.replace(s.find("condition_blend = -3"), 20, "condition_blend = 6");
+    const std::string wide =
+        "attention_window = " + std::to_string(model_->config().rpe_horizon + 1);
+    s.replace(s.find("attention_window = 7"), 20, wide);
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r4 = load_bundle(dir_);
+    ASSERT_FALSE(r4.ok());
+    EXPECT_NE(r4.message().find("attention_window"), std::string::npos) << r4.message();
+    EXPECT_NE(r4.message().find("rpe_horizon"), std::string::npos) << r4.message();
   }
 }
 

@@ -282,6 +282,100 @@ TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
   EXPECT_EQ(d.narrow(0, 2 * 6 + 1, T - 2 * 6 - 1).max().item<float>(), 0.f);
 }
 
+// A narrowed attention window is the same computation as a model trained with that horizon:
+// same weights, rpe_horizon = W, in both PE modes, banded and dense.
+TEST_F(FlowMDMTest, NarrowedWindowEqualsModelWithThatHorizon) {
+  FlowMDMConfig cfg;
+  cfg.input_feats = 12;
+  cfg.latent_dim = 32;
+  cfg.num_layers = 2;
+  cfg.heads = 2;
+  cfg.dim_head = 16;
+  cfg.rotary_dim = 8;
+  cfg.ff_size = 64;
+  cfg.clip_dim = 8;
+  cfg.rpe_horizon = 20;
+  torch::manual_seed(5);
+  FlowMDM wide(cfg);
+  auto narrow_cfg = cfg;
+  narrow_cfg.rpe_horizon = 4;
+  FlowMDM narrow(narrow_cfg);
+  {
+    torch::NoGradGuard ng;
+    auto src = wide->named_parameters();
+    for (auto& p : narrow->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  wide->eval();
+  narrow->eval();
+  torch::NoGradGuard ng;
+  const int64_t T = 90;
+  auto c = anim::model::make_composition_conditions({40, 50}, torch::randn({2, 8}));
+  auto x = torch::randn({1, T, 12});
+  auto t = torch::full({1}, 600, torch::kLong);
+  for (float w : {0.f, 1.f}) {
+    for (int64_t block : {0, -1}) {
+      wide->set_attention_block(block);
+      narrow->set_attention_block(block);
+      auto cw = c;
+      cw.attention_window = 4;
+      auto a = wide->forward(x, t, cw, torch::full({1}, w));
+      auto b = narrow->forward(x, t, c, torch::full({1}, w));
+      EXPECT_LT((a - b).abs().max().item<float>(), 1e-5f) << "mode " << w << " block " << block;
+      // And it is a real change: the full window gives another result.
+      auto full = wide->forward(x, t, c, torch::full({1}, w));
+      EXPECT_GT((a - full).abs().max().item<float>(), 1e-3f) << "mode " << w;
+      // A window >= H is the full window.
+      cw.attention_window = 20;
+      EXPECT_TRUE(torch::equal(wide->forward(x, t, cw, torch::full({1}, w)), full));
+    }
+  }
+}
+
+// The boundary zone: queries within Z of a segment boundary see the full H, the others only W.
+// One layer, so a perturbed key reaches exactly the queries that can see it.
+TEST_F(FlowMDMTest, BoundaryZoneKeepsFullWindowOnlyNearBoundaries) {
+  FlowMDMConfig cfg;
+  cfg.input_feats = 12;
+  cfg.latent_dim = 32;
+  cfg.num_layers = 1;
+  cfg.heads = 2;
+  cfg.dim_head = 16;
+  cfg.rotary_dim = 8;
+  cfg.ff_size = 64;
+  cfg.clip_dim = 8;
+  cfg.rpe_horizon = 30;
+  torch::manual_seed(6);
+  FlowMDM m(cfg);
+  m->eval();
+  torch::NoGradGuard ng;
+  const int64_t T = 120, W = 5, Z = 8;
+  auto c = anim::model::make_composition_conditions({60, 60}, torch::randn({2, 8}));
+  c.attention_window = W;
+  c.boundary_zone = Z;
+  auto x = torch::randn({1, T, 12});
+  auto x2 = x.clone();
+  const int64_t k = 80;  // perturbed key, inside the second segment
+  x2.index_put_({0, k}, x2.index({0, k}) + 4.0);
+  auto t = torch::full({1}, 500, torch::kLong);
+  auto d = (m->forward(x, t, c, torch::ones({1})) - m->forward(x2, t, c, torch::ones({1})))
+               .abs()
+               .amax({0, 2});
+  for (int64_t q = 0; q < T; ++q) {
+    const bool in_zone = q >= 60 - Z && q < 60 + Z;
+    const bool sees = std::abs(q - k) <= (in_zone ? cfg.rpe_horizon : W);
+    if (sees)
+      EXPECT_GT(d[q].item<float>(), 0.f) << "query " << q;
+    else
+      EXPECT_EQ(d[q].item<float>(), 0.f) << "query " << q;
+  }
+  // Without a narrowed window the zone changes nothing.
+  auto cf = c;
+  cf.attention_window = 0;
+  auto plain = anim::model::make_composition_conditions({60, 60}, c.text_embeddings.squeeze(1));
+  EXPECT_TRUE(torch::equal(m->forward(x, t, cf, torch::ones({1})),
+                           m->forward(x, t, plain, torch::ones({1}))));
+}
+
 // Condition mixing at boundaries: the 2k frames after a boundary ramp linearly from the old
 // text to the new one, weights sum to 1 on every frame, frames before a boundary keep their
 // own text (a stream has committed them), a short middle segment caps its ramp at its own

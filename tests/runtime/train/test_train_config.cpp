@@ -41,7 +41,24 @@ TEST(TrainConfig, ErrorsNameKeyAndLine) {
   auto r7 = parse_train_config("[sampling]\neta = 1.5\n", "x.toml");
   ASSERT_FALSE(r7.ok());
   EXPECT_NE(r7.message().find("sampling.eta"), std::string::npos) << r7.message();
+  auto r8 = parse_train_config("[model]\nrpe_horizon = 50\n[sampling]\nattention_window = 60\n",
+                               "x.toml");
+  ASSERT_FALSE(r8.ok());
+  EXPECT_NE(r8.message().find("attention_window"), std::string::npos) << r8.message();
   EXPECT_FALSE(load_train_config("/nonexistent.toml").ok());
+}
+
+// The fine-tune that made the default model carries its sampler defaults into the bundle.
+TEST(TrainConfig, FinetuneConfigKeepsTheShippedSamplerWindow) {
+  auto c = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/finetune-balanced.toml");
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->sampling.attention_window, 15);
+  EXPECT_EQ(c->sampling.attention_full_zone, 18);
+  auto again = parse_train_config(to_toml_string(*c), "roundtrip");
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(again->sampling.attention_window, 15);
+  EXPECT_EQ(again->sampling.attention_window_min_t, 0);
+  EXPECT_EQ(again->sampling.attention_full_zone, 18);
 }
 
 }  // namespace

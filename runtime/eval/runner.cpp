@@ -246,6 +246,17 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   }
   const int tr_len = proto->transition_len;
   generate::Generator gen(bundle);
+  // The bundle's sampler defaults with this run's overrides: every generated row starts from
+  // them, and the report names the values used.
+  diffusion::SampleOptions base_opts;
+  if (bundle) {
+    base_opts = gen.default_options();
+    if (o.guidance > 0) base_opts.guidance = o.guidance;
+    if (o.eta >= 0) base_opts.eta = o.eta;
+    if (o.attention_window >= 0) base_opts.attention_window = o.attention_window;
+    if (o.attention_window_min_t >= 0) base_opts.attention_window_min_t = o.attention_window_min_t;
+    if (o.attention_full_zone >= 0) base_opts.attention_full_zone = o.attention_full_zone;
+  }
 
   if (!o.resume_dir.empty()) {
     auto id = run_identity(o, proto->version, j_avg);
@@ -306,13 +317,9 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
   report["guidance"] = o.guidance;  // <0: the bundle's default
   report["eta"] = o.eta;
   if (bundle) {  // the window actually used, bundle default or override
-    report["attention_window"] =
-        o.attention_window >= 0 ? o.attention_window : bundle->sampling.attention_window;
-    report["attention_window_min_t"] = o.attention_window_min_t >= 0
-                                           ? o.attention_window_min_t
-                                           : bundle->sampling.attention_window_min_t;
-    report["attention_full_zone"] =
-        o.attention_full_zone >= 0 ? o.attention_full_zone : bundle->sampling.attention_full_zone;
+    report["attention_window"] = base_opts.attention_window;
+    report["attention_window_min_t"] = base_opts.attention_window_min_t;
+    report["attention_full_zone"] = base_opts.attention_full_zone;
   }
   report["transition_len"] = tr_len;
   auto rows = Json::array();
@@ -446,14 +453,9 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
           one.values["auj"].push_back(real->windows_jerk.auj);
           add_curves(one, real->windows_jerk.curve, 1);
         } else {
-          auto opts = gen.default_options();
+          auto opts = base_opts;
           opts.steps = steps;
           opts.seed = seed;
-          if (o.guidance > 0) opts.guidance = o.guidance;
-          if (o.eta >= 0) opts.eta = o.eta;
-          if (o.attention_window >= 0) opts.attention_window = o.attention_window;
-          if (o.attention_window_min_t >= 0) opts.attention_window_min_t = o.attention_window_min_t;
-          if (o.attention_full_zone >= 0) opts.attention_full_zone = o.attention_full_zone;
           if (variant == "ape")
             opts.pe_mode = diffusion::PeMode::kApe;
           else if (variant == "rpe")

@@ -223,31 +223,32 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   b->sampling.eta = root.at_path("sampling.eta").value_or(0.0);
   if (!(b->sampling.eta >= 0.0 && b->sampling.eta <= 1.0))
     return error(Errc::kParseError, toml_file + ": [sampling] eta must be in [0, 1]");
-  b->sampling.condition_blend =
-      static_cast<int>(root.at_path("sampling.condition_blend").value_or(int64_t{0}));
-  if (b->sampling.condition_blend < 0 || b->sampling.condition_blend > 100)
-    return error(Errc::kParseError, toml_file + ": [sampling] condition_blend must be in [0, 100]");
+  // Integer [sampling] keys: absent = 0 (what bundles written before the key meant).
+  auto sampling_int = [&](const char* key, int64_t hi, const std::string& why, int* out) -> Status {
+    const int64_t v = root.at_path(std::string("sampling.") + key).value_or(int64_t{0});
+    if (v < 0 || v > hi)
+      return error(Errc::kParseError, toml_file + ": [sampling] " + key + " " + std::to_string(v) +
+                                          " must be in [0, " + std::to_string(hi) + "]" + why);
+    *out = static_cast<int>(v);
+    return Status::ok();
+  };
+  if (auto st = sampling_int("condition_blend", 100, "", &b->sampling.condition_blend); !st)
+    return st;
   b->sampling.bpe_denoising_step =
       static_cast<int>(root.at_path("sampling.bpe_denoising_step")
                            .value_or(int64_t{b->model->config().bpe_denoising_step}));
-  const int64_t window = root.at_path("sampling.attention_window").value_or(int64_t{0});
-  const int64_t horizon = b->model->config().rpe_horizon;
-  if (window < 0 || window > horizon)
-    return error(Errc::kParseError, toml_file + ": [sampling] attention_window " +
-                                        std::to_string(window) + " must be in [0, " +
-                                        std::to_string(horizon) +
-                                        "] (the model's rpe_horizon; 0 = the horizon)");
-  b->sampling.attention_window = static_cast<int>(window);
-  const int64_t min_t = root.at_path("sampling.attention_window_min_t").value_or(int64_t{0});
-  if (min_t < 0 || min_t > 999)
-    return error(Errc::kParseError,
-                 toml_file + ": [sampling] attention_window_min_t must be in [0, 999]");
-  b->sampling.attention_window_min_t = static_cast<int>(min_t);
-  const int64_t zone = root.at_path("sampling.attention_full_zone").value_or(int64_t{0});
-  if (zone < 0 || zone > 1000)
-    return error(Errc::kParseError,
-                 toml_file + ": [sampling] attention_full_zone must be in [0, 1000]");
-  b->sampling.attention_full_zone = static_cast<int>(zone);
+  if (auto st = sampling_int("attention_window", b->model->config().rpe_horizon,
+                             " (the model's rpe_horizon; 0 = the horizon)",
+                             &b->sampling.attention_window);
+      !st)
+    return st;
+  if (auto st =
+          sampling_int("attention_window_min_t", 999, "", &b->sampling.attention_window_min_t);
+      !st)
+    return st;
+  if (auto st = sampling_int("attention_full_zone", 1000, "", &b->sampling.attention_full_zone);
+      !st)
+    return st;
   if (auto* t = root.at_path("training").as_table()) {
     for (const auto& [k, v] : *t) {
       std::ostringstream s;

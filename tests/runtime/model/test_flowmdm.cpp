@@ -30,6 +30,21 @@ torch::Tensor npy(const std::string& rel) {
   return torch::from_blob(v.data(), a->shape, torch::kFloat).clone();
 }
 
+// A few-thousand-parameter model with rotary on half of each 16-wide head (12 features, text 8).
+FlowMDMConfig small_config(int64_t layers, int64_t horizon) {
+  FlowMDMConfig cfg;
+  cfg.input_feats = 12;
+  cfg.latent_dim = 32;
+  cfg.num_layers = layers;
+  cfg.heads = 2;
+  cfg.dim_head = 16;
+  cfg.rotary_dim = 8;
+  cfg.ff_size = 64;
+  cfg.clip_dim = 8;
+  cfg.rpe_horizon = horizon;
+  return cfg;
+}
+
 class FlowMDMTest : public ::testing::Test {
  protected:
   void SetUp() override { at::set_num_threads(1); }
@@ -236,16 +251,7 @@ TEST_F(FlowMDMTest, TrainingModeIsStochasticAndDifferentiable) {
 // Banded attention (long compositions) must give the dense masked attention's result: same
 // window, same segment bias, same padding, for APE and RPE elements in one batch.
 TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
-  FlowMDMConfig cfg;
-  cfg.input_feats = 12;
-  cfg.latent_dim = 32;
-  cfg.num_layers = 2;
-  cfg.heads = 2;
-  cfg.dim_head = 16;
-  cfg.rotary_dim = 8;
-  cfg.ff_size = 64;
-  cfg.clip_dim = 8;
-  cfg.rpe_horizon = 6;
+  FlowMDMConfig cfg = small_config(2, 6);
   torch::manual_seed(3);
   FlowMDM m(cfg);
   m->eval();
@@ -285,16 +291,7 @@ TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
 // A narrowed attention window is the same computation as a model trained with that horizon:
 // same weights, rpe_horizon = W, in both PE modes, banded and dense.
 TEST_F(FlowMDMTest, NarrowedWindowEqualsModelWithThatHorizon) {
-  FlowMDMConfig cfg;
-  cfg.input_feats = 12;
-  cfg.latent_dim = 32;
-  cfg.num_layers = 2;
-  cfg.heads = 2;
-  cfg.dim_head = 16;
-  cfg.rotary_dim = 8;
-  cfg.ff_size = 64;
-  cfg.clip_dim = 8;
-  cfg.rpe_horizon = 20;
+  FlowMDMConfig cfg = small_config(2, 20);
   torch::manual_seed(5);
   FlowMDM wide(cfg);
   auto narrow_cfg = cfg;
@@ -334,16 +331,7 @@ TEST_F(FlowMDMTest, NarrowedWindowEqualsModelWithThatHorizon) {
 // The boundary zone: queries within Z of a segment boundary see the full H, the others only W.
 // One layer, so a perturbed key reaches exactly the queries that can see it.
 TEST_F(FlowMDMTest, BoundaryZoneKeepsFullWindowOnlyNearBoundaries) {
-  FlowMDMConfig cfg;
-  cfg.input_feats = 12;
-  cfg.latent_dim = 32;
-  cfg.num_layers = 1;
-  cfg.heads = 2;
-  cfg.dim_head = 16;
-  cfg.rotary_dim = 8;
-  cfg.ff_size = 64;
-  cfg.clip_dim = 8;
-  cfg.rpe_horizon = 30;
+  FlowMDMConfig cfg = small_config(1, 30);
   torch::manual_seed(6);
   FlowMDM m(cfg);
   m->eval();

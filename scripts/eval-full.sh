@@ -1,39 +1,70 @@
 #!/usr/bin/env bash
 # The full evaluation protocol on one model (docs/evaluation.md section 5): every composition of
 # config/eval/protocol_v1.json, R = 10, BPE at 10/20/50 sampler steps and the APE-only, RPE-only
-# and naive-concatenation ablations at the default 20 steps. It takes many hours on two cores,
-# so it is resumable: run the same command again after an interruption and the finished
-# replications in RESUME_DIR are reused. Two workers (one core each) take disjoint scenarios;
-# a last pass reads every stored replication and writes the table, JSON and jerk plot.
-# Usage: scripts/eval-full.sh [MODEL_DIR] [RESUME_DIR] [BUILD_DIR]
+# and naive-concatenation ablations at the bundle's 20 steps. About 19 core-hours on this
+# machine class, more than one sitting, so it is resumable and keeps its replications in the
+# repository (bench/results/eval-full, a few KB each): rerun the same command on any machine and
+# the finished replications are reused; commit them so the next sitting goes on from there.
+#
+# Work is split into (row, scenario) jobs, run JOBS at a time (one core each), cheapest-first
+# rows in the order the report needs them: the default bpe/20 and its ablations, then the
+# other step counts. The last pass tabulates whatever is stored (--stored-only: an unfinished
+# row names how many of the 10 replications it has) into report.txt, report.json and jerk.png.
+#
+# Usage: scripts/eval-full.sh [--report] [MODEL_DIR] [RESUME_DIR] [BUILD_DIR]
+#   --report   only tabulate what is stored (generates nothing; a few minutes)
+#   JOBS=N     parallel jobs (default: the number of cores)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
+report_only=0
+if [[ "${1:-}" == "--report" ]]; then
+  report_only=1
+  shift
+fi
 model=${1:-$root/models/default}
-dir=${2:-$root/build/eval-full}
+dir=${2:-$root/bench/results/eval-full}
 build=${3:-$root/build}
-motion=$build/runtime/app/motion/motion
+# MOTION=path runs another build of the tool (e.g. a copy, so rebuilding meanwhile cannot
+# change the binary under a run that lasts hours).
+motion=${MOTION:-$build/runtime/app/motion/motion}
 [[ -x $motion ]] || { echo "eval-full: $motion not built (scripts/build.sh)" >&2; exit 1; }
 [[ -f $build/dataset/READY ]] || { echo "eval-full: no dataset cache in $build/dataset (scripts/test.sh builds it)" >&2; exit 1; }
-mkdir -p "$dir"
+mkdir -p "$dir/logs"
 export OMP_WAIT_POLICY=PASSIVE OPENBLAS_NUM_THREADS=1
-args=(eval --model "$model" --protocol "$root/config/eval/protocol_v1.json"
-  --dataset "$build/dataset" --rows bpe/10,bpe/20,bpe/50,ape/20,rpe/20,naive/20
-  --reps 10 --resume-dir "$dir" --threads 1)
-# Measured per bpe/10 replication: in-distribution 183 s, out-of-distribution ~183 s,
-# extrapolation 120 s (32 shorter compositions). Splitting by scenario keeps the two workers off
-# each other's files; this split (183 | 303 s) ends sooner than in+out | extrapolation (366 | 120).
-nice -n 10 "$motion" "${args[@]}" --scenarios in-distribution \
-  >"$dir/worker-a.txt" 2>"$dir/worker-a.log" &
-a=$!
-nice -n 10 "$motion" "${args[@]}" --scenarios out-of-distribution,extrapolation \
-  >"$dir/worker-b.txt" 2>"$dir/worker-b.log" &
-b=$!
-echo "eval-full: workers $a and $b running; progress: tail -f $dir/worker-a.log $dir/worker-b.log"
+rows=(bpe/20 ape/20 rpe/20 naive/20 bpe/10 bpe/50)
+scenarios=(in-distribution out-of-distribution extrapolation)
+protocol=$root/config/eval/protocol_v1.json
+
+# One (row, scenario) job; its replications land in $dir as they finish.
+run_job() {
+  local row=$1 scen=$2
+  local tag=${row/\//-}-$scen
+  if nice -n 10 "$motion" eval --model "$model" --protocol "$protocol" --dataset "$build/dataset" \
+    --reps 10 --resume-dir "$dir" --threads 1 --rows "$row" --scenarios "$scen" \
+    >"$dir/logs/$tag.txt" 2>"$dir/logs/$tag.log"; then
+    echo "eval-full: $row $scen done"
+  else
+    echo "eval-full: $row $scen failed (see $dir/logs/$tag.log); rerun to resume" >&2
+    return 1
+  fi
+}
+
 status=0
-wait "$a" || status=$?
-wait "$b" || status=$?
-if [[ $status -ne 0 ]]; then
-  echo "eval-full: a worker failed (see $dir/worker-*.log); rerun to resume" >&2
-  exit "$status"
+if [[ $report_only -eq 0 ]]; then
+  # Measured per replication at 10 steps: in- and out-of-distribution ~183 s each,
+  # extrapolation ~120 s (shorter compositions); the time grows with the steps.
+  jobs=()
+  for r in "${rows[@]}"; do
+    for s in "${scenarios[@]}"; do jobs+=("$r $s"); done
+  done
+  trap 'echo "eval-full: interrupted; finished replications are kept in $dir" >&2; kill 0' INT TERM
+  echo "eval-full: ${#jobs[@]} jobs, ${JOBS:-$(nproc)} at a time; progress: tail -f $dir/logs/*.log"
+  export motion model protocol build dir
+  export -f run_job
+  printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -L 1 bash -c 'run_job "$@"' _ ||
+    status=$?
 fi
-"$motion" "${args[@]}" --json "$dir/report.json" --plot "$dir/jerk.png" | tee "$dir/report.txt"
+"$motion" eval --model "$model" --protocol "$protocol" --dataset "$build/dataset" --reps 10 \
+  --resume-dir "$dir" --threads 1 --rows "$(IFS=,; echo "${rows[*]}")" --stored-only \
+  --json "$dir/report.json" --plot "$dir/jerk.png" 2>"$dir/logs/report.log" | tee "$dir/report.txt"
+exit "$status"

@@ -1,5 +1,7 @@
 #include "runtime/eval/runner.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -258,6 +260,8 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     if (o.attention_full_zone >= 0) base_opts.attention_full_zone = o.attention_full_zone;
   }
 
+  if (o.stored_only && o.resume_dir.empty())
+    return error(Errc::kInvalidArgument, "--stored-only reports a --resume-dir; none given");
   if (!o.resume_dir.empty()) {
     auto id = run_identity(o, proto->version, j_avg);
     if (!id) return id.status();
@@ -277,8 +281,13 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
                            "); use another directory");
         }
       }
-    } else if (auto st = write_json_file(id_path, *id); !st) {
-      return st;
+    } else {
+      // Jobs of one run may start together (scripts/eval-full.sh): each writes under its own
+      // name and renames, so none reads another's half-written identity.
+      const std::string tmp = id_path + ".tmp." + std::to_string(::getpid());
+      if (auto st = write_json_file(tmp, *id); !st) return st;
+      fs::rename(tmp, id_path, ec);
+      if (ec) return error(Errc::kIoError, "cannot store " + id_path + ": " + ec.message());
     }
     log << "eval: resume dir " << o.resume_dir << "\n";
   }
@@ -368,6 +377,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     for (const auto& [variant, steps] : row_defs) {
       RowAcc acc;
       const std::string row_name = variant == "GT" ? "GT" : variant + "/" + std::to_string(steps);
+      int reps_done = 0;
       for (int rep = 0; rep < o.reps; ++rep) {
         const std::string stored =
             o.resume_dir.empty() ? std::string() : rep_path(o.resume_dir, scenario, row_name, rep);
@@ -376,12 +386,14 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
           auto one = j ? rep_from_json(*j) : Result<RowAcc>(j.status());
           if (one) {
             merge(acc, *one);
+            ++reps_done;
             log << "eval: " << scenario << " " << row_name << " rep " << rep + 1 << "/" << o.reps
                 << " loaded from " << stored << "\n";
             continue;
           }
           log << "eval: " << stored << " unreadable (" << one.message() << "), generating again\n";
         }
+        if (o.stored_only && variant != "GT") continue;
         RowAcc one;
         const auto t0 = std::chrono::steady_clock::now();
         Sample s;
@@ -519,6 +531,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
         }
         one.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         merge(acc, one);
+        ++reps_done;
         if (!stored.empty()) {
           // Written under a temporary name and renamed, so an interruption never leaves a
           // half-written replication that a resume would trust.
@@ -531,9 +544,11 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
         log << "eval: " << scenario << " " << row_name << " rep " << rep + 1 << "/" << o.reps
             << " done (" << static_cast<int>(one.seconds) << " s)\n";
       }
+      if (o.stored_only && variant != "GT" && reps_done == 0) continue;
       auto row = Json::object();
       row["scenario"] = scenario;
       row["row"] = row_name;
+      row["reps"] = reps_done;
       row["variant"] = variant;
       row["steps"] = steps;
       row["seconds"] = acc.seconds;
@@ -564,8 +579,12 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
       }
       std::snprintf(
           line, sizeof line, "%-14s %-14s %-14s %-14s %-14s | %-14s %-14s %-14s %-14s %8.1f\n",
-          row_name.c_str(), cells[0].c_str(), cells[1].c_str(), cells[2].c_str(), cells[3].c_str(),
-          cells[4].c_str(), cells[5].c_str(), cells[6].c_str(), cells[7].c_str(), acc.seconds);
+          (reps_done < o.reps
+               ? row_name + " " + std::to_string(reps_done) + "/" + std::to_string(o.reps)
+               : row_name)
+              .c_str(),
+          cells[0].c_str(), cells[1].c_str(), cells[2].c_str(), cells[3].c_str(), cells[4].c_str(),
+          cells[5].c_str(), cells[6].c_str(), cells[7].c_str(), acc.seconds);
       out << line << std::flush;
     }
   }

@@ -36,6 +36,10 @@ struct RunOptions {
   // rerun with the same settings loads it instead of generating again, so a run of many hours
   // survives interruption and can be spread over several sittings. Empty = off.
   std::string resume_dir;
+  // Report only what the resume directory holds: generated rows use their stored
+  // replications (a row shows how many of R it has) and nothing is generated, so a run spread
+  // over several sittings can be tabulated part-way. GT rows are real data and always computed.
+  bool stored_only = false;
   std::vector<std::string> scenarios;  // only these scenarios; empty = all
   // Explicit (variant, steps) rows instead of every variant x every steps value, e.g. the
   // sampler-steps rows for BPE only and the ablations at one step count. Empty = the product.

@@ -121,13 +121,8 @@ torch::Tensor boundary_query_window(const torch::Tensor& pos_pe_abs, int64_t T, 
 std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(
     int64_t B, int64_t T, const torch::Tensor& valid, const torch::Tensor& pe_bias,
     const torch::Tensor& ape_elem, int64_t window, const torch::Tensor& query_window) const {
-  // A per-query window needs the key range of the widest query.
-  const int64_t Hw = !query_window.defined() && window > 0 && window < cfg_.rpe_horizon
-                         ? window
-                         : cfg_.rpe_horizon;
-  int64_t block = attn_block_ < 0 ? std::max<int64_t>(Hw, 16) : attn_block_;
-  // Banding only pays when the keys a block sees are well below T.
-  if (block == 0 || block + 2 * Hw > T / 2) block = T;
+  const int64_t H = cfg_.rpe_horizon;
+  const int64_t Hw = !query_window.defined() && window > 0 && window < H ? window : H;
   torch::Tensor pb;
   // The segment bias only matters when some element of the batch uses APE.
   if (pe_bias.defined() && ape_elem.any().item<bool>()) {
@@ -137,24 +132,53 @@ std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(
   }
   const auto lopt = torch::TensorOptions().dtype(torch::kLong);
   std::vector<Band> bands;
-  for (int64_t q0 = 0; q0 < T; q0 += block) {
+  // Queries [q0, q0+nq) against the keys within `reach` of them. The mask and the segment bias
+  // are folded into one additive term here, once per forward instead of once per layer: 0 or
+  // the bias where a key is allowed, -FLT_MAX (weight exactly 0, and a fully masked padded row
+  // stays finite) where it is not, which gives the logits masked_fill would.
+  auto add_band = [&](int64_t q0, int64_t nq, int64_t reach, bool dense) {
     Band b;
     b.q0 = q0;
-    b.nq = std::min(block, T - q0);
-    b.k0 = block == T ? 0 : std::max<int64_t>(0, q0 - Hw);
-    b.nk = (block == T ? T : std::min(T, q0 + b.nq + Hw)) - b.k0;
+    b.nq = nq;
+    b.k0 = dense ? 0 : std::max<int64_t>(0, q0 - reach);
+    b.nk = (dense ? T : std::min(T, q0 + nq + reach)) - b.k0;
     auto qi = torch::arange(b.q0, b.q0 + b.nq, lopt);
     auto ki = torch::arange(b.k0, b.k0 + b.nk, lopt);
+    auto dist = (qi.unsqueeze(1) - ki.unsqueeze(0)).abs();  // [nq,nk]
     auto in_window = query_window.defined()
-                         ? (qi.unsqueeze(1) - ki.unsqueeze(0)).abs() <=
-                               query_window.narrow(0, b.q0, b.nq).unsqueeze(1)
-                         : (qi.unsqueeze(1) - ki.unsqueeze(0)).abs() <= Hw;  // [nq,nk]
-    b.allowed = in_window.unsqueeze(0) & valid.narrow(1, b.k0, b.nk).unsqueeze(1);
+                         ? dist <= query_window.narrow(0, b.q0, b.nq).unsqueeze(1)
+                         : dist <= Hw;
+    auto allowed = in_window.unsqueeze(0) & valid.narrow(1, b.k0, b.nk).unsqueeze(1);
+    torch::Tensor inside = torch::zeros({}, torch::kFloat);
     if (pb.defined()) {
       auto slice = pb.narrow(1, b.q0, b.nq).narrow(2, b.k0, b.nk).expand({B, b.nq, b.nk});
-      b.bias = torch::where(ape_elem.view({B, 1, 1}), slice, torch::zeros({}, slice.options()));
+      inside = torch::where(ape_elem.view({B, 1, 1}), slice, inside);
     }
+    b.additive = torch::where(allowed, inside, torch::full({}, -FLT_MAX, torch::kFloat))
+                     .expand({B, b.nq, b.nk});
     bands.push_back(std::move(b));
+  };
+  const int64_t max_reach = query_window.defined() ? query_window.max().item<int64_t>() : Hw;
+  if (attn_block_ == 0 || (attn_block_ < 0 && std::max<int64_t>(max_reach, 16) * 3 > T / 2)) {
+    // Banding only pays when the keys a block sees are well below T.
+    add_band(0, T, max_reach, true);
+  } else if (query_window.defined()) {
+    // Runs of queries with the same window (boundary zones at H, the rest at W), each cut into
+    // blocks that see only their own reach: the narrow runs, most of a long composition, cost
+    // a fraction of the full-horizon ones.
+    auto qw = query_window.to(torch::kLong).contiguous();
+    const int64_t* w = qw.data_ptr<int64_t>();
+    for (int64_t r0 = 0; r0 < T;) {
+      int64_t r1 = r0 + 1;
+      while (r1 < T && w[r1] == w[r0]) ++r1;
+      const int64_t block = attn_block_ > 0 ? attn_block_ : std::max<int64_t>(2 * w[r0], 32);
+      for (int64_t q0 = r0; q0 < r1; q0 += block)
+        add_band(q0, std::min(block, r1 - q0), w[r0], false);
+      r0 = r1;
+    }
+  } else {
+    const int64_t block = attn_block_ > 0 ? attn_block_ : std::max<int64_t>(Hw, 16);
+    for (int64_t q0 = 0; q0 < T; q0 += block) add_band(q0, std::min(block, T - q0), Hw, false);
   }
   return bands;
 }
@@ -185,9 +209,8 @@ torch::Tensor FlowMDMImpl::attention(AttnBlock& a, const torch::Tensor& h, const
   outs.reserve(bands.size());
   for (const auto& b : bands) {
     auto kb = k.narrow(2, b.k0, b.nk), vb = v.narrow(2, b.k0, b.nk);
-    auto logits = torch::matmul(q.narrow(2, b.q0, b.nq), kb.transpose(-1, -2)) * scale;
-    if (b.bias.defined()) logits = logits + b.bias.unsqueeze(1);
-    logits = logits.masked_fill(b.allowed.logical_not().unsqueeze(1), -FLT_MAX);
+    auto logits = torch::matmul(q.narrow(2, b.q0, b.nq), kb.transpose(-1, -2));
+    logits.mul_(scale).add_(b.additive.unsqueeze(1));
     outs.push_back(torch::matmul(torch::softmax(logits, -1), vb));
   }
   auto out = outs.size() == 1 ? outs[0] : torch::cat(outs, 2);

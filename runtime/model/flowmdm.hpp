@@ -60,9 +60,11 @@ class FlowMDMImpl : public torch::nn::Module {
   int64_t num_parameters() const;
 
   // Attention is computed in query blocks of this many frames against the keys within H of
-  // each block, whenever that band is well below T (long offline compositions). The result is
-  // the dense masked attention's up to float summation order: keys outside |i-j| <= H get
-  // weight exactly 0 there. -1 = automatic (block = max(H, 16)), 0 = always dense.
+  // each block (within each query's own window when a boundary zone narrows it), whenever that
+  // band is well below T (long offline compositions). The result is the dense masked
+  // attention's up to float summation order: keys outside the window get weight exactly 0
+  // there. -1 = automatic (block = max(H, 16); 2W, at least 32, in narrowed runs), 0 = always
+  // dense.
   void set_attention_block(int64_t frames) { attn_block_ = frames; }
 
  private:
@@ -75,11 +77,11 @@ class FlowMDMImpl : public torch::nn::Module {
     torch::nn::LayerNorm norm{nullptr};
     torch::nn::Linear lin1{nullptr}, lin2{nullptr};
   };
-  // One query block [q0, q0+nq) and the key range [k0, k0+nk) it can see, with its slices of
-  // the additive segment bias (undefined = none) and of the allowed-key mask [B,nq,nk].
+  // One query block [q0, q0+nq) and the key range [k0, k0+nk) it can see, with the additive
+  // term [B,nq,nk] of its logits: the segment bias where a key is allowed, -FLT_MAX elsewhere.
   struct Band {
     int64_t q0, nq, k0, nk;
-    torch::Tensor bias, allowed;
+    torch::Tensor additive;
   };
   std::vector<Band> attention_bands(int64_t B, int64_t T, const torch::Tensor& valid,
                                     const torch::Tensor& pe_bias, const torch::Tensor& ape_elem,

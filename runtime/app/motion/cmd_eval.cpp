@@ -393,6 +393,9 @@ void reg(CLI::App& app) {
   ev->add_option("--resume-dir", ra.o.resume_dir,
                  "keep every finished replication here and reuse it on the next run with the "
                  "same settings (long runs over several sittings)");
+  ev->add_flag("--stored-only", ra.o.stored_only,
+               "tabulate the replications stored in --resume-dir without generating any (a "
+               "row names how many of R it has)");
   ev->add_option("--threads", ra.threads,
                  "LibTorch intra-op threads (0 = its default, one per core); 1 when several "
                  "runs share the machine")

@@ -135,6 +135,26 @@ TEST(EvalQuick, ResumeDirReusesReplicationsAndRefusesOtherSettings) {
   EXPECT_EQ(log5.str().find("done"), std::string::npos) << log5.str();
   EXPECT_NE(log5.str().find("bpe/10 rep 2/2 loaded from"), std::string::npos) << log5.str();
 
+  // Stored-only tabulates part of a run without generating: with one replication removed the
+  // row holds the other one and says so; a row with none stored is left out.
+  fs::remove(rep1);
+  RunOptions stored = o;
+  stored.stored_only = true;
+  stored.rows = {{"bpe", 10}, {"ape", 10}};
+  std::ostringstream out6, log6;
+  auto part = run_evaluation(stored, out6, log6);
+  ASSERT_TRUE(part.ok()) << part.message();
+  EXPECT_EQ(log6.str().find("done"), std::string::npos) << log6.str();
+  ASSERT_EQ(part->at("rows").size(), 2u) << out6.str();  // GT + bpe/10; ape/10 has nothing
+  EXPECT_EQ(part->at("rows").at(1).at("reps").get<int>(), 1);
+  EXPECT_NE(out6.str().find("bpe/10 1/2"), std::string::npos) << out6.str();
+  EXPECT_FALSE(fs::exists(rep1));
+  RunOptions no_dir = stored;
+  no_dir.resume_dir.clear();
+  auto refused_dir = run_evaluation(no_dir, out6, log6);
+  ASSERT_FALSE(refused_dir.ok());
+  EXPECT_NE(refused_dir.message().find("--resume-dir"), std::string::npos);
+
   // Other settings: refused, naming what differs.
   RunOptions other = o;
   other.guidance = 2.5;

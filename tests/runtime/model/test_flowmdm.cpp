@@ -288,6 +288,42 @@ TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
   EXPECT_EQ(d.narrow(0, 2 * 6 + 1, T - 2 * 6 - 1).max().item<float>(), 0.f);
 }
 
+// With a boundary zone the bands follow each query's own window (narrow runs see only their
+// W): still the dense result, with padding, in both PE modes.
+TEST_F(FlowMDMTest, BandedBoundaryZoneEqualsDense) {
+  FlowMDMConfig cfg = small_config(2, 9);
+  torch::manual_seed(4);
+  FlowMDM m(cfg);
+  m->eval();
+  torch::NoGradGuard ng;
+  const int64_t T = 131;
+  auto one = anim::model::make_composition_conditions({30, 7, 54, 40}, torch::randn({4, 8}));
+  Conditions c;
+  c.text_embeddings = torch::cat({one.text_embeddings, one.text_embeddings}, 1);
+  c.conditions_mask = torch::cat({one.conditions_mask, one.conditions_mask}, 2);
+  c.pos_pe_abs = torch::cat({one.pos_pe_abs, one.pos_pe_abs}, 0);
+  c.pe_bias = one.pe_bias;
+  c.mask = torch::ones({2, T}, torch::kBool);
+  c.mask.index_put_({1, torch::indexing::Slice(100, T)}, false);
+  c.attention_window = 2;
+  c.boundary_zone = 4;
+  auto x = torch::randn({2, T, 12});
+  auto t = torch::tensor({700, 80}, torch::kLong);
+  for (auto rw : {torch::tensor({0.f, 1.f}), torch::tensor({1.f, 1.f})}) {
+    m->set_attention_block(0);
+    auto dense = m->forward(x, t, c, rw);
+    for (int64_t block : {-1, 3, 16}) {
+      m->set_attention_block(block);
+      auto banded = m->forward(x, t, c, rw);
+      EXPECT_LT((banded - dense).abs().max().item<float>(), 1e-5f) << "block " << block;
+    }
+    // The zone is in effect: without it the result differs.
+    auto no_zone = c;
+    no_zone.boundary_zone = 0;
+    EXPECT_GT((m->forward(x, t, no_zone, rw) - dense).abs().max().item<float>(), 1e-4f);
+  }
+}
+
 // A narrowed attention window is the same computation as a model trained with that horizon:
 // same weights, rpe_horizon = W, in both PE modes, banded and dense.
 TEST_F(FlowMDMTest, NarrowedWindowEqualsModelWithThatHorizon) {

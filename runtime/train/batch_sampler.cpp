@@ -5,6 +5,7 @@
 #include <cstring>
 #include <map>
 
+#include "retarget/skeleton/retime.hpp"
 #include "runtime/data/dataset.hpp"
 
 namespace anim::train {
@@ -31,6 +32,9 @@ ClipSet clips_from_dataset(const data::MotionDataset& ds, const std::string& spl
     set.clips.push_back(
         {info[i].name, ds.features(i), info[i].length, ds.phrases(i), info[i].content});
   }
+  set.layout = &ds.layout();
+  set.mean = ds.mean();
+  set.stdv = ds.std();
   return set;
 }
 
@@ -54,12 +58,37 @@ size_t CropSampler::pick_clip(std::mt19937_64& rng) const {
   return std::min(static_cast<size_t>(it - cumulative_.begin()), cumulative_.size() - 1);
 }
 
+Status CropSampler::set_speed_augment(const SpeedAugment& a) {
+  if (!(a.prob >= 0.0 && a.prob <= 1.0))
+    return error(Errc::kInvalidArgument, "speed augmentation: prob must be in [0, 1]");
+  if (!(a.max_speed >= 1.0 && a.max_speed <= 4.0))
+    return error(Errc::kInvalidArgument, "speed augmentation: max speed must be in [1, 4]");
+  if (a.prob > 0.0) {
+    const auto F = static_cast<size_t>(set_.feature_dim);
+    if (set_.layout == nullptr || set_.layout->dim != set_.feature_dim || set_.mean.size() != F ||
+        set_.stdv.size() != F) {
+      return error(Errc::kInvalidArgument,
+                   "speed augmentation needs the clips' feature layout and normalisation (a "
+                   "dataset cache); this clip set has none");
+    }
+  }
+  speed_ = a;
+  return Status::ok();
+}
+
+bool CropSampler::speed_eligible(const TrainingClip& c) const {
+  return speed_.contents.empty() || std::find(speed_.contents.begin(), speed_.contents.end(),
+                                              c.group) != speed_.contents.end();
+}
+
 Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
   const int64_t F = set_.feature_dim;
   struct Pick {
     size_t clip;
     int64_t offset, length;
     size_t phrase;
+    double speed;
+    int64_t span;  // source frames the crop covers
   };
   std::vector<Pick> picks;
   int64_t longest = 1;
@@ -68,10 +97,27 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
     Pick p{};
     p.clip = pick_clip(rng);
     const auto& c = set_.clips[p.clip];
-    const int64_t hi = std::min(max_crop_, c.length);
+    p.speed = 1.0;
+    int64_t avail = c.length;
+    if (speed_.prob > 0.0 && speed_eligible(c) && uniform01(rng) < speed_.prob) {
+      const double s = 1.0 + uniform01(rng) * (speed_.max_speed - 1.0);
+      const int64_t n = skeleton::retimed_length(c.length, s);
+      if (s > 1.0 && n >= 2) {
+        p.speed = s;
+        avail = n;
+      }
+    }
+    const int64_t hi = std::min(max_crop_, avail);
     const int64_t lo = std::min(min_crop_, hi);
     p.length = lo + static_cast<int64_t>(below(static_cast<uint64_t>(hi - lo + 1)));
-    p.offset = static_cast<int64_t>(below(static_cast<uint64_t>(c.length - p.length + 1)));
+    // A retimed crop of L frames reads source frames 0..L*speed (decoded positions), so it
+    // spans ceil(L*speed)+1 of them; L <= retimed_length keeps that inside the clip.
+    p.span = p.speed > 1.0
+                 ? std::min<int64_t>(
+                       c.length,
+                       static_cast<int64_t>(std::ceil(static_cast<double>(p.length) * p.speed)) + 1)
+                 : p.length;
+    p.offset = static_cast<int64_t>(below(static_cast<uint64_t>(c.length - p.span + 1)));
     p.phrase = static_cast<size_t>(below(c.phrases.size()));
     longest = std::max(longest, p.length);
     picks.push_back(p);
@@ -82,13 +128,32 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
   float* x = out.x0.data_ptr<float>();
   bool* m = out.mask.data_ptr<bool>();
   for (int64_t b = 0; b < batch_size; ++b) {
-    const auto& p = picks[static_cast<size_t>(b)];
+    auto& p = picks[static_cast<size_t>(b)];
     const auto& c = set_.clips[p.clip];
-    std::memcpy(x + b * longest * F, c.features + p.offset * F,
-                sizeof(float) * static_cast<size_t>(p.length * F));
+    float* dst = x + b * longest * F;
+    bool retimed = false;
+    if (p.speed > 1.0) {
+      std::vector<float> src(c.features + p.offset * F, c.features + (p.offset + p.span) * F);
+      skeleton::denormalize(src, set_.mean, set_.stdv);
+      auto r = skeleton::retime_features(*set_.layout, src.data(), p.span, p.speed, p.length);
+      if (r.ok()) {
+        skeleton::normalize(*r, set_.mean, set_.stdv);
+        std::memcpy(dst, r->data(), sizeof(float) * static_cast<size_t>(p.length * F));
+        retimed = true;
+      }
+    }
+    if (!retimed) {
+      // As captured (also the fallback should a crop fail to decode: the batch keeps its size).
+      p.speed = 1.0;
+      std::memcpy(dst, c.features + p.offset * F,
+                  sizeof(float) * static_cast<size_t>(p.length * F));
+    }
     std::fill(m + b * longest, m + b * longest + p.length, true);
     out.texts.push_back(c.phrases.empty() ? std::string() : c.phrases[p.phrase]);
     out.lengths.push_back(p.length);
+    out.speeds.push_back(p.speed);
+    out.clips.push_back(p.clip);
+    out.offsets.push_back(p.offset);
     out.valid_frames += p.length;
   }
   return out;

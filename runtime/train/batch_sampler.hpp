@@ -9,8 +9,13 @@
 #include <string>
 #include <vector>
 
+#include "runtime/core/status.hpp"
+
 namespace anim::data {
 class MotionDataset;
+}
+namespace anim::skeleton {
+struct FeatureLayout;
 }
 
 namespace anim::train {
@@ -32,6 +37,10 @@ struct TrainingClip {
 struct ClipSet {
   int64_t feature_dim = 0;
   std::vector<TrainingClip> clips;
+  // What speed augmentation needs to decode and re-encode a crop: the feature layout and the
+  // normalisation the features are stored with. Absent (null / empty) for synthetic sets.
+  const skeleton::FeatureLayout* layout = nullptr;
+  std::vector<float> mean, stdv;
   int64_t total_frames() const;
 };
 
@@ -43,7 +52,21 @@ struct Batch {
   torch::Tensor mask;  // [B, T] bool
   std::vector<std::string> texts;
   std::vector<int64_t> lengths;
+  std::vector<double> speeds;    // playback speed of each crop (1 = as captured)
+  std::vector<size_t> clips;     // index into the ClipSet
+  std::vector<int64_t> offsets;  // first source frame of each crop
   int64_t valid_frames = 0;
+};
+
+// Speed augmentation: with probability `prob`, a crop of a clip whose content is in `contents`
+// (empty = every content) is the clip played back at a speed drawn uniformly from
+// [1, max_speed] (skeleton::retime_features). The capture has each gesture at its performers'
+// pace only; every bow in it lasts 2.3 s or more, so a 2 s "bow" was only ever seen as part of
+// one. Off (prob 0) draws nothing extra from the RNG, so earlier runs replay exactly.
+struct SpeedAugment {
+  double prob = 0.0;
+  double max_speed = 1.0;
+  std::vector<std::string> contents;
 };
 
 class CropSampler {
@@ -53,15 +76,19 @@ class CropSampler {
   // groups range from 1 clip (kick) to 349 (raise right hand), so with 0 a kick is seen once
   // per ~2,200 samples.
   CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop, double content_balance = 0.0);
+  // Refused when the set has no layout/normalisation or the numbers are out of range.
+  Status set_speed_augment(const SpeedAugment& a);
   // Clips shorter than min_crop are used whole.
   Batch next(int64_t batch_size, std::mt19937_64& rng) const;
 
  private:
   size_t pick_clip(std::mt19937_64& rng) const;
+  bool speed_eligible(const TrainingClip& c) const;
 
   const ClipSet& set_;
   int64_t min_crop_, max_crop_;
   std::vector<double> cumulative_;  // empty: uniform over clips
+  SpeedAugment speed_;
 };
 
 }  // namespace anim::train

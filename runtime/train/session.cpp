@@ -7,10 +7,19 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 namespace anim::train {
 
 namespace fs = std::filesystem;
+
+SpeedAugment speed_augment_of(const OptimConfig& o) {
+  SpeedAugment a;
+  a.prob = o.speed_prob;
+  a.max_speed = o.speed_max;
+  a.contents = o.speed_contents;
+  return a;
+}
 
 namespace {
 
@@ -29,6 +38,9 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
       sampler_(train, cfg.optim.min_crop, cfg.optim.max_crop, cfg.optim.content_balance),
       schedule_(diffusion::Schedule::cosine(1000)),
       rng_(cfg.optim.seed) {
+  // run_training checks these settings against the clip set first (speed_augment_of).
+  if (auto st = sampler_.set_speed_augment(speed_augment_of(cfg.optim)); !st)
+    throw std::invalid_argument(st.message());
   torch::manual_seed(cfg.optim.seed);
   model_ = model::FlowMDM(cfg.model);
   auto tcfg = cfg.text;

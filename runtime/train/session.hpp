@@ -22,6 +22,9 @@ struct StepStats {
   int64_t valid_frames = 0;
 };
 
+// The sampler's speed augmentation from the [train] speed_* keys.
+SpeedAugment speed_augment_of(const OptimConfig& o);
+
 class TrainingSession {
  public:
   // `train`/`val` must outlive the session. model.input_feats must equal train.feature_dim.

@@ -124,6 +124,20 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
         {"max_crop", int_setter(&o.max_crop, 2, 100000)},
         {"rpe_ratio", num_setter(&o.rpe_ratio, 0.0, 1.0)},
         {"content_balance", num_setter(&o.content_balance, 0.0, 1.0)},
+        {"speed_prob", num_setter(&o.speed_prob, 0.0, 1.0)},
+        {"speed_max", num_setter(&o.speed_max, 1.0, 4.0)},
+        {"speed_contents",
+         [&o](const toml::node& n, const std::string& w) -> Status {
+           const auto* a = n.as_array();
+           if (a == nullptr) return error(Errc::kParseError, w + ": expected an array of labels");
+           o.speed_contents.clear();
+           for (const auto& e : *a) {
+             if (!e.is_string())
+               return error(Errc::kParseError, w + ": expected content labels (strings)");
+             o.speed_contents.push_back(*e.value<std::string>());
+           }
+           return Status::ok();
+         }},
         {"threads", int_setter(&o.threads, 1, 256)},
         {"log_every", int_setter(&o.log_every, 1, int64_t{1} << 40)},
         {"val_every", int_setter(&o.val_every, 0, int64_t{1} << 40)},
@@ -133,6 +147,11 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
     if (auto st = apply(*t, source, "train", s); !st) return st;
     if (o.min_crop > o.max_crop)
       return error(Errc::kInvalidArgument, source + ": train.min_crop > train.max_crop");
+    if (o.speed_prob > 0 && o.speed_max <= 1.0)
+      return error(Errc::kInvalidArgument,
+                   source +
+                       ": train.speed_prob > 0 needs train.speed_max > 1 (the fastest "
+                       "playback; 1 = as captured)");
   }
   if (auto* t = root["sampling"].as_table()) {
     auto& p = c.sampling;
@@ -187,6 +206,14 @@ std::string to_toml_string(const TrainConfig& c) {
                                    {"val_batches", o.val_batches},
                                    {"checkpoint_minutes", o.checkpoint_minutes},
                                    {"keep_checkpoints", o.keep_checkpoints}});
+  if (o.speed_prob > 0) {  // written only when on, so older configs keep their exact text
+    auto* t = root["train"].as_table();
+    t->insert("speed_prob", o.speed_prob);
+    t->insert("speed_max", o.speed_max);
+    toml::array labels;
+    for (const auto& l : o.speed_contents) labels.push_back(l);
+    t->insert("speed_contents", labels);
+  }
   root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
                                       {"guidance", c.sampling.guidance},
                                       {"eta", c.sampling.eta},

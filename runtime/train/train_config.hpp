@@ -4,6 +4,7 @@
 // and line.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "runtime/core/status.hpp"
 #include "runtime/model/config.hpp"
@@ -24,7 +25,12 @@ struct OptimConfig {
   int64_t max_crop = 200;
   double rpe_ratio = 0.5;        // probability that a batch element trains in RPE mode
   double content_balance = 0.0;  // CropSampler: 0 = clips uniform, 1 = content labels uniform
-  int threads = 2;               // LibTorch intra-op threads
+  // Speed augmentation (CropSampler::SpeedAugment): probability, fastest playback, contents it
+  // applies to (empty = all). speed_prob 0 = off.
+  double speed_prob = 0.0;
+  double speed_max = 1.0;
+  std::vector<std::string> speed_contents;
+  int threads = 2;  // LibTorch intra-op threads
   int64_t log_every = 50;
   int64_t val_every = 1000;
   int64_t val_batches = 4;

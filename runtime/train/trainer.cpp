@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include "runtime/data/dataset.hpp"
@@ -185,6 +186,25 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   const ClipSet train = clips_from_dataset(*ds, "train");
   const ClipSet val = clips_from_dataset(*ds, "val");
   if (train.clips.empty()) return error(Errc::kInvalidArgument, "dataset has no training clips");
+  {
+    // Speed augmentation names content labels: a typo would silently augment nothing.
+    for (const auto& label : cfg.optim.speed_contents) {
+      bool known = false;
+      for (const auto& c : train.clips) known = known || c.group == label;
+      if (!known) {
+        std::set<std::string> labels;
+        for (const auto& c : train.clips) labels.insert(c.group);
+        std::string list;
+        for (const auto& l : labels) list += (list.empty() ? "" : ", ") + l;
+        return error(Errc::kInvalidArgument, cfg.source +
+                                                 ": train.speed_contents: no training "
+                                                 "clip has content '" +
+                                                 label + "' (known: " + list + ")");
+      }
+    }
+    CropSampler probe(train, cfg.optim.min_crop, cfg.optim.max_crop);
+    if (auto st = probe.set_speed_augment(speed_augment_of(cfg.optim)); !st) return st;
+  }
   RunInfo info;
   info.layout_name = ds->layout().name;
   info.skeleton = ds->layout().skeleton;

@@ -2,6 +2,7 @@ anim_add_test(test_bandai_features SOURCES test_bandai_features.cpp LIBS anim::d
 anim_add_test(test_phrases SOURCES test_phrases.cpp LIBS anim::data LABELS unit)
 anim_add_test(test_splits SOURCES test_splits.cpp LIBS anim::data LABELS unit)
 anim_add_test(test_dataset_cache SOURCES test_dataset_cache.cpp LIBS anim::data LABELS unit)
+anim_add_test(test_retime SOURCES test_retime.cpp LIBS anim::data LABELS unit)
 
 # The data subcommands of `motion` built alone (same sources as the real CLI), so their fixed
 # spellings are tested without building every other module the full CLI links.

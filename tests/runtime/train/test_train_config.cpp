@@ -61,5 +61,31 @@ TEST(TrainConfig, FinetuneConfigKeepsTheShippedSamplerWindow) {
   EXPECT_EQ(again->sampling.attention_full_zone, 18);
 }
 
+// Speed augmentation keys: parsed, checked, and written back only when on (older configs keep
+// their exact text, which checkpoints store).
+TEST(TrainConfig, SpeedAugmentationKeys) {
+  auto c = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/finetune-speed.toml");
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->optim.speed_prob, 0.5);
+  EXPECT_EQ(c->optim.speed_max, 2.5);
+  ASSERT_FALSE(c->optim.speed_contents.empty());
+  EXPECT_EQ(c->optim.speed_contents.front(), "bow");
+  auto again = parse_train_config(to_toml_string(*c), "roundtrip");
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(again->optim.speed_contents, c->optim.speed_contents);
+  EXPECT_EQ(again->optim.speed_max, 2.5);
+  auto plain = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/default.toml");
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(to_toml_string(*plain).find("speed"), std::string::npos);
+
+  auto no_max = parse_train_config("[train]\nspeed_prob = 0.5\n", "x.toml");
+  ASSERT_FALSE(no_max.ok());
+  EXPECT_NE(no_max.message().find("speed_max"), std::string::npos) << no_max.message();
+  auto not_list = parse_train_config("[train]\nspeed_contents = \"bow\"\n", "x.toml");
+  ASSERT_FALSE(not_list.ok());
+  EXPECT_NE(not_list.message().find("train.speed_contents"), std::string::npos);
+  EXPECT_FALSE(parse_train_config("[train]\nspeed_max = 9.0\n", "x.toml").ok());
+}
+
 }  // namespace
 }  // namespace anim::train

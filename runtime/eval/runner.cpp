@@ -255,7 +255,15 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     base_opts = gen.default_options();
     if (o.guidance > 0) base_opts.guidance = o.guidance;
     if (o.eta >= 0) base_opts.eta = o.eta;
-    if (o.attention_window >= 0) base_opts.attention_window = o.attention_window;
+    if (o.attention_window >= 0) {
+      // As motion generate and motiond: the model never attended further than its horizon.
+      const auto h = bundle->model->config().rpe_horizon;
+      if (o.attention_window > h)
+        return error(Errc::kInvalidArgument,
+                     "attention window " + std::to_string(o.attention_window) +
+                         " exceeds the model's rpe_horizon " + std::to_string(h));
+      base_opts.attention_window = o.attention_window;
+    }
     if (o.attention_window_min_t >= 0) base_opts.attention_window_min_t = o.attention_window_min_t;
     if (o.attention_full_zone >= 0) base_opts.attention_full_zone = o.attention_full_zone;
   }

@@ -163,6 +163,13 @@ TEST(EvalQuick, ResumeDirReusesReplicationsAndRefusesOtherSettings) {
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("guidance"), std::string::npos) << refused.message();
 
+  RunOptions wide = o;
+  wide.resume_dir.clear();
+  wide.attention_window = 500;
+  auto too_wide = run_evaluation(wide, out4, log4);
+  ASSERT_FALSE(too_wide.ok());
+  EXPECT_NE(too_wide.message().find("rpe_horizon"), std::string::npos) << too_wide.message();
+
   RunOptions bad = o;
   bad.scenarios = {"in-distrib"};
   auto unknown = run_evaluation(bad, out4, log4);

@@ -8,18 +8,12 @@
 
 #include "runtime/data/dataset.hpp"
 #include "runtime/eval/protocol.hpp"
+#include "tests/support/dataset_cache.hpp"
 
 namespace fs = std::filesystem;
 using namespace anim::eval;
 
 namespace {
-
-// The cache scripts/test.sh builds (<build>/dataset), else the developers' shared one.
-std::string dataset_dir() {
-  const std::string own = std::string(ANIM_BINARY_DIR) + "/dataset";
-  if (std::filesystem::exists(own + "/READY")) return own;
-  return std::string(ANIM_SOURCE_DIR) + "/build/dataset";
-}
 
 fs::path tmp(const std::string& name) {
   fs::path d = fs::path(ANIM_BINARY_DIR) / "test_tmp" / "eval";
@@ -63,7 +57,7 @@ TEST(Protocol, SaveLoadRoundTrip) {
 }
 
 TEST(Protocol, GeneratedFromTheDatasetMatchesTheCommittedFile) {
-  const std::string dir = dataset_dir();
+  const std::string dir = anim::test::dataset_dir();
   if (!fs::exists(dir + "/READY"))
     GTEST_SKIP() << "dataset cache " << dir << " not built (see docs/data.md)";
   auto ds = anim::data::MotionDataset::load(dir);

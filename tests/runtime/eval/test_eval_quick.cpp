@@ -10,23 +10,17 @@
 
 #include "runtime/eval/evaluator.hpp"
 #include "runtime/eval/runner.hpp"
+#include "tests/support/dataset_cache.hpp"
 
 namespace fs = std::filesystem;
 using namespace anim::eval;
 
 namespace {
-// The cache scripts/test.sh builds (<build>/dataset), else the developers' shared one.
-std::string dataset_dir() {
-  const std::string own = std::string(ANIM_BINARY_DIR) + "/dataset";
-  if (std::filesystem::exists(own + "/READY")) return own;
-  return std::string(ANIM_SOURCE_DIR) + "/build/dataset";
-}
-
 // Quick-mode options on the committed model, evaluator and protocol; the reason to skip when
 // one of them (or the dataset cache) is missing, else empty.
 std::string quick_options(RunOptions& o) {
   const std::string src = ANIM_SOURCE_DIR;
-  o.dataset_dir = dataset_dir();
+  o.dataset_dir = anim::test::dataset_dir();
   o.model_dir = src + "/models/default";
   o.evaluator_dir = src + "/models/evaluator";
   o.protocol_path = src + "/config/eval/protocol_v1.json";

@@ -248,6 +248,21 @@ TEST_F(FlowMDMTest, TrainingModeIsStochasticAndDifferentiable) {
   }
 }
 
+// Four segments (30, 7, 54, 40 = 131 frames) in a batch of two, element 1 padded after
+// frame 100: the banded-attention tests' input.
+static Conditions padded_pair_conditions() {
+  const int64_t T = 131;
+  auto one = anim::model::make_composition_conditions({30, 7, 54, 40}, torch::randn({4, 8}));
+  Conditions c;
+  c.text_embeddings = torch::cat({one.text_embeddings, one.text_embeddings}, 1);
+  c.conditions_mask = torch::cat({one.conditions_mask, one.conditions_mask}, 2);
+  c.pos_pe_abs = torch::cat({one.pos_pe_abs, one.pos_pe_abs}, 0);
+  c.pe_bias = one.pe_bias;
+  c.mask = torch::ones({2, T}, torch::kBool);
+  c.mask.index_put_({1, torch::indexing::Slice(100, T)}, false);
+  return c;
+}
+
 // Banded attention (long compositions) must give the dense masked attention's result: same
 // window, same segment bias, same padding, for APE and RPE elements in one batch.
 TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
@@ -256,15 +271,8 @@ TEST_F(FlowMDMTest, BandedAttentionEqualsDense) {
   FlowMDM m(cfg);
   m->eval();
   torch::NoGradGuard ng;
-  const int64_t T = 131;  // not a multiple of any block size below
-  auto one = anim::model::make_composition_conditions({30, 7, 54, 40}, torch::randn({4, 8}));
-  Conditions c;  // B = 2: element 1 padded after frame 100
-  c.text_embeddings = torch::cat({one.text_embeddings, one.text_embeddings}, 1);
-  c.conditions_mask = torch::cat({one.conditions_mask, one.conditions_mask}, 2);
-  c.pos_pe_abs = torch::cat({one.pos_pe_abs, one.pos_pe_abs}, 0);
-  c.pe_bias = one.pe_bias;
-  c.mask = torch::ones({2, T}, torch::kBool);
-  c.mask.index_put_({1, torch::indexing::Slice(100, T)}, false);
+  const int64_t T = 131;                    // not a multiple of any block size below
+  Conditions c = padded_pair_conditions();  // B = 2: element 1 padded after frame 100
   auto x = torch::randn({2, T, 12});
   auto t = torch::tensor({700, 80}, torch::kLong);
   for (auto rw : {torch::tensor({0.f, 1.f}), torch::tensor({1.f, 0.f})}) {
@@ -297,14 +305,7 @@ TEST_F(FlowMDMTest, BandedBoundaryZoneEqualsDense) {
   m->eval();
   torch::NoGradGuard ng;
   const int64_t T = 131;
-  auto one = anim::model::make_composition_conditions({30, 7, 54, 40}, torch::randn({4, 8}));
-  Conditions c;
-  c.text_embeddings = torch::cat({one.text_embeddings, one.text_embeddings}, 1);
-  c.conditions_mask = torch::cat({one.conditions_mask, one.conditions_mask}, 2);
-  c.pos_pe_abs = torch::cat({one.pos_pe_abs, one.pos_pe_abs}, 0);
-  c.pe_bias = one.pe_bias;
-  c.mask = torch::ones({2, T}, torch::kBool);
-  c.mask.index_put_({1, torch::indexing::Slice(100, T)}, false);
+  Conditions c = padded_pair_conditions();
   c.attention_window = 2;
   c.boundary_zone = 4;
   auto x = torch::randn({2, T, 12});

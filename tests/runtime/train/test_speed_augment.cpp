@@ -3,21 +3,12 @@
 // contents within the configured speeds.
 #include <gtest/gtest.h>
 
-#include <filesystem>
-
 #include "retarget/skeleton/retime.hpp"
 #include "runtime/data/dataset.hpp"
 #include "test_train_helpers.hpp"
+#include "tests/support/dataset_cache.hpp"
 
 using namespace anim::train;
-
-namespace {
-std::string dataset_dir() {
-  const std::string own = std::string(ANIM_BINARY_DIR) + "/dataset";
-  if (std::filesystem::exists(own + "/READY")) return own;
-  return std::string(ANIM_SOURCE_DIR) + "/build/dataset";
-}
-}  // namespace
 
 TEST(SpeedAugment, RefusedWithoutLayoutOrOutOfRange) {
   anim::train::testing::OneClip one(80, 12);
@@ -45,8 +36,8 @@ TEST(SpeedAugment, OffLeavesBatchesAsBefore) {
 }
 
 TEST(SpeedAugment, RetimesTheChosenContentsOfRealClips) {
-  auto ds = anim::data::MotionDataset::load(dataset_dir());
-  if (!ds) GTEST_SKIP() << "no dataset cache at " << dataset_dir();
+  auto ds = anim::data::MotionDataset::load(anim::test::dataset_dir());
+  if (!ds) GTEST_SKIP() << "no dataset cache at " << anim::test::dataset_dir();
   const ClipSet set = clips_from_dataset(*ds, "train");
   CropSampler s(set, 30, 200, 1.0);
   ASSERT_TRUE(s.set_speed_augment({1.0, 2.0, {"bow"}}).is_ok());

@@ -3,6 +3,7 @@
 # bundle's sampler defaults), for N seeds: each segment is measured as in action_rate.sh
 # against the real clips of its label. Actions that show alone can fade in a composition,
 # where the RPE steps let each segment attend to its neighbours.
+# Also prints the boundary PJ (mean and max over the seeds).
 #
 # Usage: bench/model/composition_rate.sh [BUILD_DIR] [MODEL_DIR] [SEEDS] [FIRST_SEED] [-- extra
 #        motion generate options, e.g. --pe ape]
@@ -36,3 +37,9 @@ for seg in "walk:0:120" "wave right hand:120:210" "bow:210:270"; do
   /usr/bin/python3 "$ROOT/bench/model/action_check.py" --action "$a" --real "$WORK/real.npy" \
     --boundaries "$b" --frames "$range" "${gen[@]}"
 done
+# Transition smoothness of the same generations: PJ at the two boundaries (motion eval jerk,
+# the reference's metric), mean and max over the seeds.
+for f in "${gen[@]}"; do
+  "$MOTION" eval jerk "$f" --boundaries 120,210 | awk '$1 == "PJ" { print $2 }'
+done | awk '{ s += $1; if ($1 > m) m = $1; n++ }
+  END { if (n) printf "boundary PJ (m/frame^3) over %d seeds: mean %.3f  max %.3f\n", n, s / n, m }'

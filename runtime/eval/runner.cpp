@@ -213,6 +213,9 @@ std::string fmt_ci(const MeanCi& m) {
 
 Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream& log) {
   const auto t_start = std::chrono::steady_clock::now();
+  // Checked before the dataset and models load, which takes seconds.
+  if (o.stored_only && o.resume_dir.empty())
+    return error(Errc::kInvalidArgument, "--stored-only reports a --resume-dir; none given");
   auto proto = load_protocol(o.protocol_path);
   if (!proto) return proto.status();
   const auto have = proto->scenarios();
@@ -268,8 +271,6 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     if (o.attention_full_zone >= 0) base_opts.attention_full_zone = o.attention_full_zone;
   }
 
-  if (o.stored_only && o.resume_dir.empty())
-    return error(Errc::kInvalidArgument, "--stored-only reports a --resume-dir; none given");
   if (!o.resume_dir.empty()) {
     auto id = run_identity(o, proto->version, j_avg);
     if (!id) return id.status();

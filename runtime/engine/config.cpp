@@ -2,10 +2,12 @@
 
 #include <toml++/toml.h>
 
+#include <cmath>
 #include <fstream>
 #include <initializer_list>
 #include <set>
 #include <sstream>
+#include <utility>
 
 namespace anim::engine {
 
@@ -34,15 +36,21 @@ class Reader {
       else
         fail(n, table, key, "a string");
     } else if constexpr (std::is_floating_point_v<T>) {
-      if (n->is_number())
-        out = static_cast<T>(*n->value<double>());
-      else
+      // TOML accepts nan and inf, and NaN passes every `v < lo || v > hi` range check.
+      if (!n->is_number())
         fail(n, table, key, "a number");
-    } else {
-      if (n->is_integer())
-        out = static_cast<T>(*n->value<int64_t>());
+      else if (const double d = *n->value<double>(); !std::isfinite(d))
+        fail_value(n, table, key, "a finite number", d);
       else
+        out = static_cast<T>(d);
+    } else {
+      // Checked before narrowing: 4294967356 must not become 60 in an int.
+      if (!n->is_integer())
         fail(n, table, key, "an integer");
+      else if (const int64_t i = *n->value<int64_t>(); !std::in_range<T>(i))
+        fail_value(n, table, key, "an integer that fits the setting", i);
+      else
+        out = static_cast<T>(i);
     }
   }
   // get() and range() of one key: the bound sits with the key it guards.
@@ -114,6 +122,14 @@ class Reader {
       << expected << ", got " << n->type();
     err_ = error(Errc::kInvalidArgument, m.str());
   }
+  template <typename V>
+  void fail_value(const toml::node* n, const char* table, const char* key, const char* expected,
+                  V v) {
+    std::ostringstream m;
+    m << path_ << ":" << n->source().begin.line << ": [" << table << "] " << key << " must be "
+      << expected << ", got " << v;
+    err_ = error(Errc::kInvalidArgument, m.str());
+  }
   const toml::table& root_;
   std::string path_;
   std::set<std::string> used_;
@@ -141,7 +157,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("model", "torch_threads", m.torch_threads, 1, 64);
   r.get_in("model", "guidance", m.guidance, 0, 20);
   r.get_in("model", "eta", m.eta, -1.0, 1.0);
-  r.get("model", "bpe_denoising_step", m.bpe_denoising_step);
+  r.get_in("model", "bpe_denoising_step", m.bpe_denoising_step, 0, 1000);
   r.get_in("model", "attention_window", m.attention_window, -1, 1000);
   r.get_in("model", "attention_window_min_t", m.attention_window_min_t, -1, 999);
   r.get_in("model", "attention_full_zone", m.attention_full_zone, -1, 1000);
@@ -158,16 +174,17 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("stream", "use_bpe", s.use_bpe);
   r.get("stream", "seed", s.seed);
   r.get("stream", "idle_text", s.idle_text);
-  r.get("stream", "queue_after_open_s", s.queue_after_open_s);
-  r.get("stream", "max_segment_s", s.max_segment_s);
+  r.get_in("stream", "queue_after_open_s", s.queue_after_open_s, 0, 3600);
+  r.get_in("stream", "max_segment_s", s.max_segment_s, 0.1, 3600);
   r.get_in("stream", "max_text_chars", s.max_text_chars, 1, 4096);
+  r.get_in("stream", "max_upcoming_segments", s.max_upcoming_segments, 1, 10000);
   r.get_in("stream", "interrupt_horizon_frames", s.interrupt_horizon_frames, 0, 600);
   r.get_in("stream", "interrupt_steps", s.interrupt_steps, 1, 1000);
   r.get_in("stream", "interrupt_context_frames", s.interrupt_context_frames, -1, 300);
   r.get_in("stream", "interrupt_guidance", s.interrupt_guidance, -1.0, 20.0);
   auto& pb = p.publish;
   r.get_in("publish", "rate_hz", pb.rate_hz, 1, 1000);
-  r.get("publish", "soft_frames", pb.soft_frames);
+  r.get_in("publish", "soft_frames", pb.soft_frames, 0, 60);
   r.get("publish", "realtime", pb.realtime);
   r.get_in("publish", "rt_priority", pb.rt_priority, 1, 99);
   r.get_in("publish", "meta_period_s", p.meta_period_s, 0.05, 3600);
@@ -180,7 +197,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("zmq", "stream", p.pub.endpoint);
   r.get_in("zmq", "sndhwm", p.pub.sndhwm, 1, 100000);
   r.get_in("zmq", "max_request_bytes", p.max_request_bytes, 64, 1 << 20);
-  r.get("zmq", "max_message_bytes", p.command.max_message_bytes);
+  r.get_in("zmq", "max_message_bytes", p.command.max_message_bytes, 64, 64 << 20);
   r.get("zmq", "topic_pose", p.topics.pose);
   r.get("zmq", "topic_frame", p.topics.frame);
   r.get("zmq", "topic_meta", p.topics.meta);

@@ -94,6 +94,8 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
       if (Status st = r->add_sink(std::move(s)); !st) return st;
   }
   r->meta_bytes_ = mpk::encode(r->meta_value());
+  r->meta_period_ns_ = static_cast<int64_t>(p.meta_period_s * 1e9);
+  r->status_period_ns_ = static_cast<int64_t>(p.status_period_s * 1e9);
 
   Runtime* self = r.get();
   r->pub_->add_pose_consumer([self](const stream::PoseFrame& f) { self->on_pose(f); });
@@ -187,12 +189,13 @@ void Runtime::on_frame(const stream::ModelFrame& f,
 }
 
 void Runtime::on_tick(int64_t now) noexcept {
+  last_tick_ns_.store(now, std::memory_order_relaxed);
   for (auto& s : sinks_) s->poll();
-  if (now - last_meta_ns_ >= static_cast<int64_t>(p_.meta_period_s * 1e9)) {
+  if (now - last_meta_ns_ >= meta_period_ns_.load(std::memory_order_relaxed)) {
     last_meta_ns_ = now;
     pose_sink_->send_raw(p_.topics.meta, meta_bytes_);
   }
-  if (now - last_status_ns_ >= static_cast<int64_t>(p_.status_period_s * 1e9)) {
+  if (now - last_status_ns_ >= status_period_ns_.load(std::memory_order_relaxed)) {
     last_status_ns_ = now;
     try {
       mpk::Map m = mpk::reply_ok("status", mpk::Value());
@@ -326,6 +329,15 @@ mpk::Value Runtime::status_value() const {
   return m;
 }
 
+bool Runtime::publisher_ticking(int64_t max_age_ns) const {
+  const int64_t last = last_tick_ns_.load(std::memory_order_relaxed);
+  if (last == 0) return false;
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch())
+                          .count();
+  return now - last <= max_age_ns;
+}
+
 std::string Runtime::status_line() const {
   const auto cs = core_->stats();
   const auto ps = pub_->stats();
@@ -437,6 +449,8 @@ Result<std::string> Runtime::reload(const RuntimeParams& np) {
   p_.stream = np.stream;
   p_.meta_period_s = np.meta_period_s;
   p_.status_period_s = np.status_period_s;
+  meta_period_ns_ = static_cast<int64_t>(np.meta_period_s * 1e9);
+  status_period_ns_ = static_cast<int64_t>(np.status_period_s * 1e9);
   p_.settle_s = np.settle_s;
   p_.max_request_bytes = np.max_request_bytes;
   const std::string n = note.str();

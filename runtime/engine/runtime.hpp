@@ -55,6 +55,9 @@ class Runtime {
 
   mpk::Value status_value() const;
   std::string status_line() const;  // one line for sd_notify STATUS= and logs
+  // True when the publisher thread ticked within max_age_ns (steady clock). That thread reads
+  // the e-stop and drives the robot path, so the systemd watchdog is fed only while it runs.
+  bool publisher_ticking(int64_t max_age_ns) const;
   const RuntimeParams& params() const { return p_; }
   zmq::context_t& zmq_context() { return ctx_; }
   std::string stream_endpoint() const { return pose_sink_ ? pose_sink_->endpoint() : ""; }
@@ -83,7 +86,10 @@ class Runtime {
   std::vector<std::unique_ptr<transports::Sink>> sinks_;
   std::vector<std::string> joint_names_;
   std::string meta_bytes_;
-  int64_t last_meta_ns_ = 0, last_status_ns_ = 0;
+  int64_t last_meta_ns_ = 0, last_status_ns_ = 0;  // publisher thread only
+  // Written by reload() on the main thread, read on every tick.
+  std::atomic<int64_t> meta_period_ns_{0}, status_period_ns_{0};
+  std::atomic<int64_t> last_tick_ns_{0};
   uint64_t last_segment_ = 0;
   std::atomic<bool> shutdown_{false};
   bool active_ = false;

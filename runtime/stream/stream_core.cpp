@@ -91,6 +91,16 @@ CommandOutcome StreamCore::submit(const Command& c) {
   const uint64_t id = timeline_.allocate_id();
   const double fps = gen_.fps();
   std::lock_guard<std::mutex> lk(mu_);
+  // `say now` replaces what is planned, so only commands not yet applied count against it.
+  const size_t waiting =
+      pending_.size() + (cmd.mode == SayMode::kQueue ? stats_.upcoming.size() : 0);
+  if (cmd.op == Command::Op::kSay && waiting >= p.max_upcoming_segments) {
+    o.error_code = "queue_full";
+    o.message = "say: " + std::to_string(waiting) + " segments are already waiting (limit " +
+                std::to_string(p.max_upcoming_segments) +
+                "); wait for some to play, or send stop or say now";
+    return o;
+  }
   pending_.push_back(cmd);
   pending_ids_.push_back(id);
   const double playhead = buf_.playhead.load();

@@ -61,6 +61,10 @@ struct StreamParams {
   double queue_after_open_s = 3.0;  // an open segment plays this long before a queued one
   double max_segment_s = 120.0;
   size_t max_text_chars = 256;
+  // Segments that may wait ahead of the playhead (planned or not yet applied). Each one is
+  // copied into every status message, so a client queueing without end would grow memory and
+  // the status the publisher thread builds; `stop` is never refused.
+  size_t max_upcoming_segments = 64;
 };
 
 enum class SayMode { kNow, kQueue };

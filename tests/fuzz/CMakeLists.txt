@@ -49,7 +49,7 @@ if(ANIM_BUILD_FUZZ)
   anim_add_fuzzer(fuzz_command
                   SOURCES fuzz_command.cpp ${_mp}/value.cpp ${_mp}/command_codec.cpp
                           ${_mp}/frame_codec.cpp
-                  LIBS msgpackc-cxx MAX_LEN 70000 RUNS 60000)
+                  LIBS msgpackc-cxx SEEDS command_seeds MAX_LEN 70000 RUNS 60000)
 
   # Parsers of files users and tools hand us. The TOML loaders link Debian's toml++ shared library
   # as the daemon does, not the header-only build: toml++ 3.3.0 itself reaches

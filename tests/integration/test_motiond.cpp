@@ -139,6 +139,20 @@ TEST(Motiond, CommandsStreamRecordAndSigterm) {
   std::filesystem::remove(out + ".npy");
   std::filesystem::remove(out + ".json");
 
+  // Ctrl-C is the documented way to end an open-ended recording: it must exit 0 and keep what
+  // it recorded (cppzmq throws on the interrupted receive; uncaught, that aborted and lost it).
+  const pid_t rec2 =
+      spawn({kBin + "/runtime/app/motionctl/motionctl", "--stream", d.stream, "record", out});
+  ASSERT_GT(rec2, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_EQ(kill(rec2, SIGINT), 0);
+  ASSERT_EQ(wait_exit(rec2, 10000), 0);
+  auto arr2 = npy::read(out + ".npy");
+  ASSERT_TRUE(arr2) << arr2.message();
+  EXPECT_GT(arr2->shape[0], 10) << "1.5 s of a 30 fps stream";
+  std::filesystem::remove(out + ".npy");
+  std::filesystem::remove(out + ".json");
+
   ASSERT_EQ(kill(d.pid, SIGHUP), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_TRUE(d.call(Daemon::op("status"))) << "no status after SIGHUP";

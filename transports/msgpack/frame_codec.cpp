@@ -1,6 +1,9 @@
 #include "transports/msgpack/frame_codec.hpp"
 
+#include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <variant>
 
 #include "transports/msgpack/command_codec.hpp"
 
@@ -89,12 +92,36 @@ Result<DecodedFrame> decode_frame(std::string_view bytes) {
   };
   if (const Value* ver = v->find("v"); !ver || ver->as_double() != kProtocolVersion)
     return error(Errc::kUnsupported, "frame has no \"v\": 1");
-  d.seq = static_cast<uint64_t>(num("seq"));
+  // Counters are read exactly when they are integers; a float from another encoder is
+  // saturated, because casting a NaN or out-of-range double to an integer is undefined.
+  auto u64 = [&](const char* k) -> uint64_t {
+    const Value* x = v->find(k);
+    if (!x) return 0;
+    if (const auto* u = std::get_if<uint64_t>(&x->v)) return *u;
+    if (const auto* i = std::get_if<int64_t>(&x->v)) return *i < 0 ? 0 : static_cast<uint64_t>(*i);
+    const double f = x->as_double();
+    if (!(f > 0)) return 0;
+    return f >= 18446744073709551616.0 ? UINT64_MAX : static_cast<uint64_t>(f);
+  };
+  auto sat_i64 = [](double f) -> int64_t {
+    if (std::isnan(f)) return 0;
+    if (f >= 9223372036854775807.0) return INT64_MAX;
+    if (f <= -9223372036854775808.0) return INT64_MIN;
+    return static_cast<int64_t>(f);
+  };
+  auto i64 = [&](const char* k) -> int64_t {
+    const Value* x = v->find(k);
+    if (!x) return 0;
+    if (const auto* i = std::get_if<int64_t>(&x->v)) return *i;
+    if (const auto* u = std::get_if<uint64_t>(&x->v))
+      return *u > static_cast<uint64_t>(INT64_MAX) ? INT64_MAX : static_cast<int64_t>(*u);
+    return sat_i64(x->as_double());
+  };
+  d.seq = u64("seq");
   d.frame = num("frame", num("index"));
-  d.index =
-      v->find("index") ? static_cast<int64_t>(num("index")) : static_cast<int64_t>(d.frame + 0.5);
-  d.t_mono_ns = static_cast<int64_t>(num("t_mono_ns"));
-  d.segment_id = static_cast<uint64_t>(num("segment_id"));
+  d.index = v->find("index") ? i64("index") : sat_i64(d.frame + 0.5);
+  d.t_mono_ns = i64("t_mono_ns");
+  d.segment_id = u64("segment_id");
   if (const Value* t = v->find("text"); t && t->as_string()) d.text = *t->as_string();
   if (const Value* h = v->find("holding"); h && std::holds_alternative<bool>(h->v))
     d.holding = std::get<bool>(h->v);

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -30,6 +31,23 @@ struct Global {
   int timeout_ms = 3000;
   bool json = false;
 };
+
+// cppzmq throws on EINTR, and Ctrl-C is how `record` and `watch` are meant to end: treat it as
+// "no message" so the loop sees g_interrupted and `record` still writes what it has.
+bool recv_parts(zmq::socket_t& s, std::vector<zmq::message_t>& parts) {
+  try {
+    return static_cast<bool>(zmq::recv_multipart(s, std::back_inserter(parts)));
+  } catch (const zmq::error_t& e) {
+    if (e.num() == EINTR) return false;
+    throw;
+  }
+}
+
+// A reply field as JSON, or "?" when a (newer or broken) daemon left it out.
+std::string field_json(const mpk::Value* map, const char* key) {
+  const mpk::Value* f = map ? map->find(key) : nullptr;
+  return f ? mpk::to_json(*f) : std::string("?");
+}
 
 // Prints a reply; exit code 0 when ok, 3 when the daemon refused, 2 when unreachable.
 int send_and_print(zmq::context_t& ctx, const Global& g, mpk::Map req) {
@@ -60,14 +78,14 @@ int send_and_print(zmq::context_t& ctx, const Global& g, mpk::Map req) {
     const std::string ops = op && op->as_string() ? *op->as_string() : "";
     if (ops == "say" || ops == "queue" || ops == "stop") {
       const mpk::Value* u = v->find("understood");
-      std::cout << "accepted: segment " << mpk::to_json(*v->find("segment_id"));
+      std::cout << "accepted: segment " << field_json(&*v, "segment_id");
       if (u)
-        std::cout << ", action " << mpk::to_json(*u->find("action")) << ", unknown words "
-                  << mpk::to_json(*u->find("unknown_words"));
-      std::cout << ", starts in ~" << v->find("starts_in_s")->as_double() << " s (frame "
-                << mpk::to_json(*v->find("start_frame")) << ")\n";
+        std::cout << ", action " << field_json(u, "action") << ", unknown words "
+                  << field_json(u, "unknown_words");
+      std::cout << ", starts in ~" << field_json(&*v, "starts_in_s") << " s (frame "
+                << field_json(&*v, "start_frame") << ")\n";
     } else if (ops == "status") {
-      std::cout << mpk::to_json(*v->find("status")) << "\n";
+      std::cout << field_json(&*v, "status") << "\n";
     } else {
       std::cout << mpk::to_json(*v) << "\n";
     }
@@ -152,7 +170,7 @@ int main(int argc, char** argv) {
     auto last_msg = std::chrono::steady_clock::now();
     while (!g_interrupted && (count == 0 || lines < count)) {
       std::vector<zmq::message_t> parts;
-      if (!zmq::recv_multipart(s, std::back_inserter(parts))) {
+      if (!recv_parts(s, parts)) {
         if (std::chrono::steady_clock::now() - last_msg > std::chrono::seconds(5)) {
           std::cerr << "motionctl watch: no pose messages from " << g.stream << " for 5 s\n";
           return 2;
@@ -192,7 +210,7 @@ int main(int argc, char** argv) {
         break;
       }
       std::vector<zmq::message_t> parts;
-      if (!zmq::recv_multipart(s, std::back_inserter(parts)) || parts.size() != 2) continue;
+      if (!recv_parts(s, parts) || parts.size() != 2) continue;
       last_msg = std::chrono::steady_clock::now();
       const std::string topic = parts[0].to_string();
       const std::string_view body(static_cast<const char*>(parts[1].data()), parts[1].size());

@@ -159,6 +159,7 @@ int main(int argc, char** argv) {
   const uint64_t wd = anim::motiond::watchdog_usec();
   auto last_status = std::chrono::steady_clock::now();
   auto last_wd = last_status;
+  bool publisher_stalled = false;
   bool stop = false;
   int exit_code = 0;
   const auto handler = [&](std::string_view req) { return runtime.handle_request(req); };
@@ -200,7 +201,14 @@ int main(int argc, char** argv) {
     }
     if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {
       last_wd = now;
-      anim::motiond::notify("WATCHDOG=1");
+      // The publisher thread reads the e-stop and commands the motors; if it has stalled, a
+      // live main thread must not tell systemd that all is well.
+      const bool ticking = runtime.publisher_ticking(static_cast<int64_t>(wd) * 1000 / 2);
+      if (ticking)
+        anim::motiond::notify("WATCHDOG=1");
+      else if (!publisher_stalled)
+        log(kErr, "publisher thread stalled: no longer feeding the systemd watchdog");
+      publisher_stalled = !ticking;
     }
   }
   anim::motiond::notify("STOPPING=1");

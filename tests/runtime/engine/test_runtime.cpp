@@ -148,6 +148,25 @@ TEST(Runtime, ErrorsAreRepliesAndTheStreamKeepsFlowing) {
   EXPECT_TRUE((*rt)->publisher().stats().settled);
 }
 
+// motiond feeds the systemd watchdog only while this holds (the publisher thread reads the
+// e-stop and drives the robot path).
+TEST(Runtime, ReportsWhetherThePublisherThreadTicks) {
+  auto rt = engine::Runtime::create(test_params());
+  ASSERT_TRUE(rt) << rt.message();
+  const int64_t max_age_ns = 200'000'000;
+  EXPECT_FALSE((*rt)->publisher_ticking(max_age_ns)) << "not started yet";
+  ASSERT_TRUE((*rt)->activate());
+  bool ticked = false;
+  for (int i = 0; i < 100 && !ticked; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ticked = (*rt)->publisher_ticking(max_age_ns);
+  }
+  EXPECT_TRUE(ticked);
+  (*rt)->deactivate();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_FALSE((*rt)->publisher_ticking(max_age_ns)) << "stopped threads must not look alive";
+}
+
 TEST(Runtime, RejectsAnIdleActionTheModelDoesNotKnow) {
   auto p = test_params();
   p.stream.idle_text = "levitate";
@@ -174,6 +193,23 @@ TEST(Config, ShippedConfigParsesAndErrorsNameTheLine) {
   auto range = engine::parse_config("[publish]\nrate_hz = 0\n", "z.toml");
   ASSERT_FALSE(range);
   EXPECT_NE(range.message().find("z.toml:2"), std::string::npos) << range.message();
+  // TOML spells NaN and infinity; NaN would pass every range check and reach the publisher.
+  for (const char* text : {"[publish]\nrate_hz = nan\n", "[model]\nguidance = inf\n",
+                           "[publish]\nstatus_period_s = -nan\n"}) {
+    auto nonfinite = engine::parse_config(text, "n.toml");
+    ASSERT_FALSE(nonfinite) << text;
+    EXPECT_NE(nonfinite.message().find("finite"), std::string::npos) << nonfinite.message();
+  }
+  // 4294967356 is 60 after narrowing to 32 bits; it must be refused, not read as 60.
+  auto wide = engine::parse_config("[stream]\nhorizon_frames = 4294967356\n", "o.toml");
+  ASSERT_FALSE(wide);
+  EXPECT_NE(wide.message().find("4294967356"), std::string::npos) << wide.message();
+  for (const char* text : {"[zmq]\nmax_message_bytes = 0\n", "[stream]\nmax_segment_s = -1\n",
+                           "[publish]\nsoft_frames = -2\n"}) {
+    auto unbounded = engine::parse_config(text, "u.toml");
+    ASSERT_FALSE(unbounded) << text;
+    EXPECT_NE(unbounded.message().find("out of range"), std::string::npos) << unbounded.message();
+  }
   auto syntax = engine::parse_config("[stream\n", "w.toml");
   ASSERT_FALSE(syntax);
   EXPECT_NE(syntax.message().find("w.toml:1"), std::string::npos) << syntax.message();

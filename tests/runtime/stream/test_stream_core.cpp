@@ -173,6 +173,30 @@ TEST(StreamCore, RejectsBadCommandsWithReasons) {
   EXPECT_NE(o.message.find("walk"), std::string::npos);
 }
 
+TEST(StreamCore, RefusesQueueingWithoutEndButNeverStop) {
+  StreamParams sp;
+  sp.max_upcoming_segments = 5;
+  Harness h(sp);
+  size_t accepted = 0;
+  CommandOutcome o;
+  for (int i = 0; i < 20; ++i) {
+    o = h.core->submit({Command::Op::kSay, "walk", 2.0, SayMode::kQueue});
+    if (!o.ok) break;
+    ++accepted;
+  }
+  EXPECT_EQ(accepted, 5u);
+  EXPECT_EQ(o.error_code, "queue_full");
+  EXPECT_NE(o.message.find("limit 5"), std::string::npos) << o.message;
+  // Applying the commands does not free room: they are still ahead of the playhead.
+  h.core->cycle(true);
+  EXPECT_EQ(h.core->submit({Command::Op::kSay, "run", 2.0, SayMode::kQueue}).error_code,
+            "queue_full");
+  EXPECT_TRUE(h.core->submit({Command::Op::kStop, "", std::nullopt, SayMode::kNow}).ok);
+  h.core->cycle(true);
+  // The stop dropped the queue, so there is room again.
+  EXPECT_TRUE(h.core->submit({Command::Op::kSay, "run", 2.0, SayMode::kQueue}).ok);
+}
+
 TEST(StreamCore, SlowModelDegradesAndReportsIt) {
   StreamParams sp;
   sp.max_lead_frames = 8;

@@ -2,6 +2,8 @@
 // code, and garbage that must be rejected without crashing.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <random>
 
 #include "transports/msgpack/command_codec.hpp"
@@ -167,4 +169,30 @@ TEST(FrameCodec, PoseRoundTrip) {
   for (const char* k : {"v", "seq", "t_mono_ns", "t_wall_ns", "frame", "segment_id", "text",
                         "holding", "root_pos", "root_quat", "joints"})
     EXPECT_NE(raw->find(k), nullptr) << k;
+}
+
+// A frame from another encoder may carry counters as floats, including NaN and values no
+// integer holds; casting those is undefined, so they are saturated instead.
+TEST(FrameCodec, SaturatesCountersThatAreNotIntegers) {
+  Map m;
+  m.emplace_back("v", Value(1));
+  m.emplace_back("seq", Value(1e300));
+  m.emplace_back("index", Value(-1e300));
+  m.emplace_back("t_mono_ns", Value(std::nan("")));
+  m.emplace_back("segment_id", Value(-1.0));
+  m.emplace_back("frame", Value(2.5));
+  auto d = decode_frame(encode(Value(std::move(m))));
+  ASSERT_TRUE(d) << d.message();
+  EXPECT_EQ(d->seq, UINT64_MAX);
+  EXPECT_EQ(d->index, INT64_MIN);
+  EXPECT_EQ(d->t_mono_ns, 0);
+  EXPECT_EQ(d->segment_id, 0u);
+  Map n;
+  n.emplace_back("v", Value(1));
+  n.emplace_back("seq", Value(static_cast<uint64_t>(UINT64_MAX - 1)));  // exact, not via double
+  n.emplace_back("frame", Value(std::nan("")));
+  auto e = decode_frame(encode(Value(std::move(n))));
+  ASSERT_TRUE(e) << e.message();
+  EXPECT_EQ(e->seq, UINT64_MAX - 1);
+  EXPECT_EQ(e->index, 0);  // no index: the rounded frame, and NaN rounds to 0
 }

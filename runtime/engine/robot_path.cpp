@@ -1,5 +1,6 @@
 #include "runtime/engine/robot_path.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <set>
@@ -12,6 +13,18 @@
 #include "transports/vmc/vmc_sink.hpp"
 
 namespace anim::engine {
+
+namespace {
+
+// Start-up state of the motor feedback the layer's start positions come from.
+enum Feedback : int { kFeedbackNotNeeded, kFeedbackWaiting, kFeedbackComplete, kFeedbackTimedOut };
+
+// How long the first good frames wait for every mapped motor to reply before the motors are
+// blocked for the run. Replies to the enable and damping frames take milliseconds; seconds of
+// silence mean a dead bus, unpowered motors or wrong reply ids, none of which fix themselves.
+constexpr int64_t kFeedbackWaitNs = 3'000'000'000;
+
+}  // namespace
 
 struct RobotPath::Impl {
   std::unique_ptr<retarget::Retargeter> rt;
@@ -26,6 +39,11 @@ struct RobotPath::Impl {
   std::vector<std::unique_ptr<transports::Sink>> sinks;
   std::string enable_blocked;  // why motors must never be enabled (e-stop backend failed)
   bool started = false;
+  std::vector<double> start;            // start positions, preallocated: filled on the RT path
+  int64_t feedback_wait_start_ns = -1;  // first frame that could have started (-1 = not yet)
+  std::atomic<int> feedback{kFeedbackNotNeeded};
+  std::atomic<int> missing_feedback{0};  // mapped joints that have not replied yet
+  std::atomic<int> first_missing{-1};    // URDF index of the first of them
   std::array<float, 3> root_pos{0.f, 0.f, 0.f};
   std::array<float, 4> root_quat{0.f, 0.f, 0.f, 1.f};
   msgpack::sbuffer joints_buf{4096};  // reused (clear() keeps capacity): no steady-state allocation
@@ -65,6 +83,38 @@ bool all_finite(std::span<const float> v) {
   return true;
 }
 
+const char* feedback_name(int f) {
+  switch (f) {
+    case kFeedbackWaiting:
+      return "waiting";
+    case kFeedbackComplete:
+      return "complete";
+    case kFeedbackTimedOut:
+      return "timed_out";
+    default:
+      return "not_needed";
+  }
+}
+
+Status check_joint_order(const std::vector<safety::JointLimits>& safety_joints,
+                         const std::vector<std::string>& names, const std::string& safety_path) {
+  const size_t n = std::max(safety_joints.size(), names.size());
+  for (size_t i = 0; i < n; ++i) {
+    const std::string s = i < safety_joints.size() ? "'" + safety_joints[i].name + "'" : "nothing";
+    const std::string r = i < names.size() ? "'" + names[i] + "'" : "nothing";
+    if (s == r) continue;
+    return error(Errc::kInvalidArgument,
+                 "[safety] " + safety_path +
+                     ": joint order differs from the [robot] URDF/retarget "
+                     "joint order at index " +
+                     std::to_string(i) + ": " + s + " in the safety config, " + r +
+                     " in the robot (" + std::to_string(safety_joints.size()) + " vs " +
+                     std::to_string(names.size()) +
+                     " joints); list safety.joint_order in the robot's order or drop it");
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 RobotPath::~RobotPath() = default;
@@ -93,10 +143,11 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
       return error(Errc::kInvalidArgument, p.safety +
                                                ": [safety.gpio] enabled = true needs [safety] "
                                                "estop = \"gpio\" in the daemon config");
+    // safety.joint_order may reorder the joints; the layer indexes limits by position, so any
+    // difference from the retargeter's order would limit each target with another joint's limits.
+    if (Status st = check_joint_order(sp->joints, m.names, p.safety); !st) return st;
     if (Status st = m.safety.configure(*sp); !st)
       return error(st.code(), "[safety] " + p.safety + ": " + st.message());
-    if (m.safety.size() != m.names.size())
-      return error(Errc::kInvalidArgument, "[safety] joint order does not match the URDF");
     m.safety_path = p.safety;
     if (p.estop == "fake") {
       (void)m.fake_estop.open();
@@ -111,6 +162,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     m.pos.assign(n, 0.f);
     m.vel.assign(n, 0.f);
     m.can_index.assign(n, -1);
+    m.start.assign(n, 0.0);
   }
   if (p.can) {
     auto cfg = transports::can::load_robot_can_config(p.can_robot);
@@ -123,6 +175,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     if (mapped == 0)
       return error(Errc::kInvalidArgument, "[can] robot " + p.can_robot +
                                                ": no joint of the [robot] URDF is in the CAN map");
+    m.feedback = kFeedbackWaiting;
     transports::can::CanSinkOptions so;
     so.config = std::move(*cfg);
     if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
@@ -208,17 +261,31 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
     }
   }
   if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
-  if (targets && !m.started && !m.disable_req) {
-    // Start where the motors are (CAN replies to the enable frames), else at the first pose.
-    std::vector<double> start(m.q);
+  if (targets && !m.started && !m.disable_req && m.feedback != kFeedbackTimedOut) {
+    // Start where the motors are. A motor that has not replied has no known position, and
+    // starting it anywhere else (e.g. the first pose) would make enabling command a jump, so the
+    // start waits for every mapped joint; joints off the bus are never commanded and start at
+    // the first pose.
+    std::copy(m.q.begin(), m.q.end(), m.start.begin());
+    int missing = 0, first = -1;
     if (m.can)
       for (size_t j = 0; j < n; ++j) {
         if (m.can_index[j] < 0) continue;
         const auto& fb = m.can->feedback(static_cast<size_t>(m.can_index[j]));
-        if (fb.t_mono_ns.load() != 0) start[j] = fb.position.load();
+        if (fb.t_mono_ns.load() != 0) {
+          m.start[j] = fb.position.load();
+        } else if (missing++ == 0) {
+          first = static_cast<int>(j);
+        }
       }
-    if (m.safety.set_positions(start).is_ok()) {
+    m.missing_feedback = missing;
+    m.first_missing = first;
+    if (missing > 0) {
+      if (m.feedback_wait_start_ns < 0) m.feedback_wait_start_ns = o.t_mono_ns;
+      if (o.t_mono_ns - m.feedback_wait_start_ns >= kFeedbackWaitNs) m.feedback = kFeedbackTimedOut;
+    } else if (m.safety.set_positions(m.start).is_ok()) {
       m.started = true;
+      if (m.can) m.feedback = kFeedbackComplete;
       if (m.enable_blocked.empty()) m.safety.request_enable();
     }
   }
@@ -298,7 +365,9 @@ mpk::Value RobotPath::status_value() const {
   r.emplace_back("fault_reason", mpk::Value(std::string(safety::to_string(
                                      static_cast<safety::FaultReason>(m.reason.load())))));
   r.emplace_back("motors_enabled", mpk::Value(motors_enabled_.load()));
-  r.emplace_back("enable_blocked", mpk::Value(m.enable_blocked));
+  r.emplace_back("enable_blocked", mpk::Value(blocked_reason()));
+  r.emplace_back("motor_feedback", mpk::Value(std::string(feedback_name(m.feedback.load()))));
+  r.emplace_back("joints_without_feedback", mpk::Value(m.missing_feedback.load()));
   r.emplace_back("frames", mpk::Value(m.frames.load()));
   r.emplace_back("fresh_frames", mpk::Value(m.fresh.load()));
   r.emplace_back("retarget_failures", mpk::Value(m.retarget_failures.load()));
@@ -312,7 +381,30 @@ std::string RobotPath::summary() const {
   std::string s = "robot " + m.robot_name + " safety " +
                   safety::to_string(static_cast<safety::SafetyState>(m.state.load())) +
                   (motors_enabled_.load() ? ", motors on" : ", motors off");
-  if (!m.enable_blocked.empty()) s += ", MOTORS BLOCKED: " + m.enable_blocked;
+  if (const std::string b = blocked_reason(); !b.empty()) {
+    s += ", MOTORS BLOCKED: " + b;
+  } else if (m.feedback.load() == kFeedbackWaiting && m.missing_feedback.load() > 0) {
+    s += ", waiting for motor feedback";
+  }
+  return s;
+}
+
+std::string RobotPath::blocked_reason() const {
+  const Impl& m = *impl_;
+  std::string s = m.enable_blocked;
+  if (m.feedback.load() == kFeedbackTimedOut) {
+    // The publisher thread stores feedback last, after the count and index it describes.
+    const int first = m.first_missing.load();
+    const std::string who = first >= 0 && static_cast<size_t>(first) < m.names.size()
+                                ? m.names[static_cast<size_t>(first)]
+                                : "?";
+    if (!s.empty()) s += "; ";
+    s += "no CAN motor feedback from " + std::to_string(m.missing_feedback.load()) +
+         " mapped joint(s) (first: " + who + ") within " +
+         std::to_string(kFeedbackWaitNs / 1'000'000'000) +
+         " s: start positions unknown, so motors stay disabled (check power, bus and reply ids, "
+         "then restart)";
+  }
   return s;
 }
 

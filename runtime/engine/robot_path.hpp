@@ -6,9 +6,10 @@
 // holds a non-finite value reaches the layer as "no fresh frame" (hold / watchdog), never the wire.
 //
 // Lifecycle: create() (non-RT: loads configs, builds the CAN/VMC sinks, opens GPIO) ->
-// take_sinks() into the Runtime -> process() per frame; the first good retargeted frame sets
-// the start positions (motor feedback where the CAN sink has it) and requests enable, unless
-// the e-stop backend failed (then motors stay disabled and status says why).
+// take_sinks() into the Runtime -> process() per frame; the first good retargeted frame once
+// every CAN-mapped joint has replied sets the start positions (from that motor feedback) and
+// requests enable, unless the e-stop backend failed. Without feedback from every mapped joint
+// within a few seconds the motors stay disabled for the run; status says why in both cases.
 // request_disable() + motors_enabled() let the daemon stop the motors before exiting.
 #include <atomic>
 #include <memory>
@@ -52,6 +53,8 @@ class RobotPath {
   mpk::Value meta_value() const;
   mpk::Value status_value() const;
   std::string summary() const;  // for the sd_notify STATUS= line, e.g. "robot running, motors on"
+  // Why motors will not be enabled this run ("" = they may be). Any thread.
+  std::string blocked_reason() const;
 
  private:
   RobotPath() = default;

@@ -4,6 +4,7 @@
 
 #include <toml++/toml.h>
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -86,8 +87,18 @@ struct Ctx {
   }
 };
 
+// The five limited quantities, in the order of the has_* flags of JointLimits.
+enum Quantity { kPosition, kVelocity, kAcceleration, kJerk, kEffort, kQuantities };
+constexpr const char* kHasKey[kQuantities] = {"has_position_limits", "has_velocity_limits",
+                                              "has_acceleration_limits", "has_jerk_limits",
+                                              "has_effort_limits"};
+
+// `has_*_limits = false` nodes of one table, by quantity (nullptr = not opted out).
+using OptOuts = std::array<const toml::node*, kQuantities>;
+
 // Overrides the fields present in `t`; a value implies its has_* flag unless has_* says false.
-bool read_limits(Ctx& c, const toml::table& t, const std::string& prefix, JointLimits& j) {
+bool read_limits(Ctx& c, const toml::table& t, const std::string& prefix, JointLimits& j,
+                 OptOuts* opted_out = nullptr) {
   if (!c.only_keys(t, prefix,
                    {"has_position_limits", "min_position", "max_position", "has_velocity_limits",
                     "max_velocity", "has_acceleration_limits", "max_acceleration",
@@ -128,7 +139,14 @@ bool read_limits(Ctx& c, const toml::table& t, const std::string& prefix, JointL
     }
     j.has_position_limits = true;
   }
-  return c.boolean(t, prefix, "has_position_limits", j.has_position_limits);
+  if (!c.boolean(t, prefix, "has_position_limits", j.has_position_limits)) return false;
+  if (opted_out) {
+    for (int q = 0; q < kQuantities; ++q) {
+      const toml::node* n = t.get(kHasKey[q]);
+      if (n && !n->value_exact<bool>().value_or(true)) (*opted_out)[q] = n;
+    }
+  }
+  return true;
 }
 
 bool read_monitor(Ctx& c, const toml::table& t, const std::string& prefix, JerkMonitorParams& m) {
@@ -213,9 +231,31 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
 
   JointLimits defaults;
   if (const toml::table* d = c.table(*s, pre, "default_limits")) {
-    if (!read_limits(c, *d, pre + "default_limits.", defaults)) return c.st;
+    const std::string dp = pre + "default_limits.";
+    if (!read_limits(c, *d, dp, defaults)) return c.st;
+    // A default flag without its value would hand every joint a limit of 0 and the error would
+    // then blame each joint instead of this key.
+    const struct {
+      Quantity q;
+      bool has;
+      const char* needs;
+    } flags[] = {{kPosition, defaults.has_position_limits, "min_position and max_position"},
+                 {kVelocity, defaults.has_velocity_limits, "max_velocity"},
+                 {kAcceleration, defaults.has_acceleration_limits, "max_acceleration"},
+                 {kJerk, defaults.has_jerk_limits, "max_jerk"},
+                 {kEffort, defaults.has_effort_limits, "max_effort"}};
+    for (const auto& f : flags) {
+      const char* value_key = f.q == kPosition ? "min_position" : f.needs;
+      if (f.has && !d->contains(value_key)) {
+        const toml::node* n = d->get(kHasKey[f.q]);
+        return c.fail(n ? *n : *d, dp + kHasKey[f.q],
+                      std::string("true needs ") + f.needs + " in [safety.default_limits]"),
+               c.st;
+      }
+    }
   }
   if (!c.st) return c.st;
+  std::vector<OptOuts> opted_out(joints.size(), OptOuts{});
 
   if (const toml::table* jl = c.table(*s, pre, "joint_limits")) {
     for (const auto& [k, v] : *jl) {
@@ -223,8 +263,9 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       const std::string jp = pre + "joint_limits." + name + ".";
       if (!v.is_table()) return c.fail(v, pre + "joint_limits." + name, "expected a table"), c.st;
       JointLimits* target = nullptr;
-      for (auto& j : joints) {
-        if (j.name == name) target = &j;
+      OptOuts* target_opted_out = nullptr;
+      for (std::size_t i = 0; i < joints.size(); ++i) {
+        if (joints[i].name == name) target = &joints[i], target_opted_out = &opted_out[i];
       }
       if (!target) {
         if (!joints.empty() || s->contains("joint_order")) {
@@ -237,7 +278,7 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
                       "no joint order: pass URDF limits or set safety.joint_order"),
                c.st;
       }
-      if (!read_limits(c, *v.as_table(), jp, *target)) return c.st;
+      if (!read_limits(c, *v.as_table(), jp, *target, target_opted_out)) return c.st;
     }
   }
   if (!c.st) return c.st;
@@ -246,7 +287,32 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
         Errc::kInvalidArgument,
         std::string(source_name) + ": no joints (pass URDF limits or set safety.joint_order)");
   }
-  for (auto& j : joints) {
+  // Per quantity: [safety.joint_limits.<name>] > URDF > [safety.default_limits]. An explicit
+  // `has_*_limits = false` for a joint means "no such limit" and is not filled from the defaults
+  // (that is how a continuous joint keeps out of a default position range).
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    JointLimits& j = joints[i];
+    const OptOuts& off = opted_out[i];
+    // The limiter cannot run without these, so opting out of them can only be a mistake.
+    const struct {
+      Quantity q;
+      const char* key;
+    } required[] = {
+        {kVelocity, "max_velocity"}, {kAcceleration, "max_acceleration"}, {kJerk, "max_jerk"}};
+    for (const auto& r : required) {
+      if (off[r.q]) {
+        return c.fail(*off[r.q], pre + "joint_limits." + j.name + "." + kHasKey[r.q],
+                      "joint '" + j.name + "' cannot go without " + r.key +
+                          " (the limiter needs velocity, acceleration and jerk limits on every "
+                          "joint)"),
+               c.st;
+      }
+    }
+    if (!j.has_position_limits && !off[kPosition] && defaults.has_position_limits) {
+      j.has_position_limits = true;
+      j.min_position = defaults.min_position;
+      j.max_position = defaults.max_position;
+    }
     if (!j.has_velocity_limits && defaults.has_velocity_limits) {
       j.has_velocity_limits = true;
       j.max_velocity = defaults.max_velocity;
@@ -259,7 +325,7 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       j.has_jerk_limits = true;
       j.max_jerk = defaults.max_jerk;
     }
-    if (!j.has_effort_limits && defaults.has_effort_limits) {
+    if (!j.has_effort_limits && !off[kEffort] && defaults.has_effort_limits) {
       j.has_effort_limits = true;
       j.max_effort = defaults.max_effort;
     }

@@ -51,7 +51,8 @@ struct SafetyParams {
 
 // Parses the [safety] section. `urdf_defaults` (may be empty) supplies the joint order and the
 // per-joint defaults; values in [safety.joint_limits.<name>] override them, and
-// [safety.default_limits] fills what neither gives. Errors name the source, key and line.
+// [safety.default_limits] fills what neither gives (position range included), except where a
+// joint says `has_*_limits = false`. Errors name the source, key and line.
 Result<SafetyParams> parse_safety_config(std::string_view toml_text, std::string_view source_name,
                                          const std::vector<JointLimits>& urdf_defaults = {});
 Result<SafetyParams> load_safety_config(const std::string& path,

@@ -9,6 +9,7 @@
 
 #include "retarget/robot/retargeter.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/safety/gpio_io.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/bus.hpp"
 #include "transports/can/can_sink.hpp"
@@ -91,8 +92,36 @@ Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
   safety::SafetyLayer safety;
   if (auto st = safety.configure(*params); !st)
     return error(st.code(), "pose replay: " + st.message());
-  if (safety.size() != names.size())
-    return error(Errc::kInvalidArgument, "pose replay: safety joint order does not match the URDF");
+  // Output j of the layer goes to URDF joint j, so the layer must hold the URDF's joints in the
+  // URDF's order: a reordered safety.joint_order would apply one joint's limits to another.
+  const auto& sj = safety.params().joints;
+  if (sj.size() != names.size())
+    return error(Errc::kInvalidArgument,
+                 "pose replay: " + o.safety_config + " limits " + std::to_string(sj.size()) +
+                     " joints but the URDF of " + o.retarget_config + " has " +
+                     std::to_string(names.size()) +
+                     " (safety.joint_order must list all of them in URDF order, or be omitted)");
+  for (std::size_t j = 0; j < names.size(); ++j)
+    if (sj[j].name != names[j])
+      return error(Errc::kInvalidArgument,
+                   "pose replay: joint " + std::to_string(j) + " of " + o.safety_config + " is '" +
+                       sj[j].name + "' but the URDF's joint " + std::to_string(j) + " is '" +
+                       names[j] +
+                       "' (safety.joint_order must follow the URDF order, or be omitted)");
+  // The e-stop before anything is sent (the sink's enable frames included), as the daemon does.
+  if (o.estop != nullptr || o.enable != nullptr) {
+    if (o.estop != nullptr)
+      if (auto st = o.estop->open(); !st) return error(st.code(), "pose replay: " + st.message());
+    if (o.enable != nullptr)
+      if (auto st = o.enable->open(); !st) return error(st.code(), "pose replay: " + st.message());
+    safety.attach_io(o.estop, o.enable);
+  } else if (safety.params().gpio.enabled) {
+    if (auto st = safety.open_gpio(); !st)
+      return error(
+          st.code(),
+          "pose replay: [safety.gpio] is enabled in " + o.safety_config +
+              " but the e-stop GPIO cannot be opened, so nothing was replayed: " + st.message());
+  }
 
   CanSinkOptions so;
   so.config = robot;
@@ -117,6 +146,18 @@ Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
     if (all) break;
     sleep_until_mono(now_mono_ns() + 2'000'000);
   }
+  // A motor that never answered is at an unknown position: starting it from the first
+  // retargeted pose would command a step. Joints without a motor are not on the bus.
+  std::string silent;
+  for (std::size_t j = 0; j < names.size(); ++j)
+    if (cfg_index[j] >= 0 &&
+        sink.feedback(static_cast<std::size_t>(cfg_index[j])).t_mono_ns.load() == 0)
+      silent += (silent.empty() ? "" : ", ") + names[j];
+  if (!silent.empty())
+    return error(Errc::kUnavailable,
+                 "pose replay: no feedback within 200 ms from the motors of " + silent +
+                     "; their positions are unknown, so no motion was commanded (check the bus, "
+                     "the motor ids and reply ids in the robot's CAN config)");
   bool started = false;
   const double dt = 1.0 / (rep.fps * o.speed);
   double t = 0.0;
@@ -131,7 +172,7 @@ Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
         for (std::size_t j = 0; j < names.size(); ++j) q[j] = s->q[static_cast<Eigen::Index>(j)];
         targets = q.data();
         if (!started) {
-          // Start the limiter at the measured motor positions (joints without feedback: at the
+          // Start the limiter at the measured motor positions (joints without a motor: at the
           // first retargeted pose); the layer settles, then limits the move to the targets.
           std::vector<double> start_q = q;
           for (std::size_t j = 0; j < names.size(); ++j) {

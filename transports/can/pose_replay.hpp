@@ -9,6 +9,11 @@
 #include "runtime/core/status.hpp"
 #include "transports/can/can_config.hpp"
 
+namespace anim::safety {
+class EStopInput;
+class EnableOutput;
+}  // namespace anim::safety
+
 namespace anim::transports::can {
 
 struct PoseReplayOptions {
@@ -20,6 +25,10 @@ struct PoseReplayOptions {
   double speed = 1.0;
   int loops = 1;
   std::atomic<bool>* stop = nullptr;
+  // E-stop: with [safety.gpio] enabled the GPIO is opened, and the replay refuses to run if it
+  // cannot be. These (tests, hardware-less runs) are opened and used instead when given.
+  anim::safety::EStopInput* estop = nullptr;
+  anim::safety::EnableOutput* enable = nullptr;
 };
 
 struct PoseReplayReport {

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <memory>
 
 #include "runtime/safety/safety_layer.hpp"
@@ -109,6 +111,97 @@ int config_bus_for_iface(const RobotCanConfig& r, const std::string& iface) {
   return -1;
 }
 
+std::string hz(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+// Asks every motor the log drives for its state and waits (bounded) until each has answered,
+// so the limiter can start where the robot is instead of at the file's first pose. The probe is
+// what the CAN Sink sends when it opens: enter-motor-mode with enable_on_open (the firmware then
+// holds zero gains: nothing moves), else a damping command; MIT firmware answers both. It is
+// repeated because a single frame or reply may be lost. `on[j][d]`: joint j is commanded on
+// destination bus d. Fills q (joint frame) for every driven joint, or names the silent ones.
+Status read_start_positions(const std::vector<std::unique_ptr<CanBus>>& buses,
+                            const std::vector<std::string>& specs, const RobotCanConfig& r,
+                            const std::vector<std::vector<char>>& on, int timeout_ms,
+                            const std::atomic<bool>* stop, std::vector<float>* q,
+                            std::size_t* measured) {
+  const std::size_t nj = r.joints.size();
+  std::vector<char> have(nj, 0);
+  std::vector<std::vector<std::size_t>> cbs(buses.size());  // config buses driven on each bus
+  std::size_t want = 0;
+  for (std::size_t j = 0; j < nj; ++j) {
+    bool driven = false;
+    for (std::size_t d = 0; d < buses.size(); ++d) {
+      if (!on[j][d]) continue;
+      driven = true;
+      auto& v = cbs[d];
+      if (std::find(v.begin(), v.end(), r.joints[j].bus) == v.end()) v.push_back(r.joints[j].bus);
+    }
+    if (!driven) have[j] = 1;  // never commanded by the log, so never moved by the replay
+    want += driven ? 1 : 0;
+  }
+  *measured = 0;
+  constexpr std::int64_t kReprobeNs = 50'000'000;
+  const std::int64_t t_end = now_mono_ns() + static_cast<std::int64_t>(timeout_ms) * 1'000'000;
+  std::int64_t next_probe = 0;
+  std::vector<CanFrame> batch;
+  while (*measured < want) {
+    const std::int64_t now = now_mono_ns();
+    if (now >= t_end || (stop != nullptr && stop->load())) break;
+    if (now >= next_probe) {
+      for (std::size_t d = 0; d < buses.size(); ++d) {
+        batch.clear();
+        for (std::size_t j = 0; j < nj; ++j) {
+          if (!on[j][d] || have[j]) continue;
+          const CanJointConfig& jc = r.joints[j];
+          batch.push_back(
+              r.enable_on_open
+                  ? special_frame(jc.can_id, MitSpecial::kEnter)
+                  : encode_command(jc.can_id, {0.f, 0.f, 0.f, r.damping_kd, 0.f}, jc.ranges).frame);
+        }
+        if (!batch.empty()) buses[d]->send(batch);
+      }
+      next_probe = now + kReprobeNs;
+    }
+    for (std::size_t d = 0; d < buses.size(); ++d) {
+      buses[d]->wait(std::chrono::microseconds(1000 / static_cast<int>(buses.size()) + 1));
+      CanFrame f;
+      while (buses[d]->receive(f, nullptr)) {
+        if (f.error()) continue;
+        for (const std::size_t cb : cbs[d]) {
+          const int ji = r.joint_for_reply(cb, f);
+          if (ji < 0 || !on[static_cast<std::size_t>(ji)][d]) continue;
+          const auto ju = static_cast<std::size_t>(ji);
+          const auto rep = parse_reply(f, r.protocol, r.joints[ju].ranges);
+          if (!rep) continue;
+          motor_to_joint(r.joints[ju], rep->p, 0.f, 0.f, &(*q)[ju], nullptr, nullptr);
+          if (!have[ju]) ++*measured;
+          have[ju] = 1;
+          break;
+        }
+      }
+    }
+  }
+  if (*measured == want) return Status::ok();
+  if (stop != nullptr && stop->load()) return error(Errc::kUnavailable, "replay: stopped");
+  std::string silent;
+  for (std::size_t j = 0; j < nj; ++j) {
+    if (have[j]) continue;
+    std::string where;
+    for (std::size_t d = 0; d < buses.size(); ++d)
+      if (on[j][d]) where = specs[d];
+    silent += (silent.empty() ? "'" : ", '") + r.joints[j].name + "' (" + where + ")";
+  }
+  return error(Errc::kUnavailable,
+               "replay: no feedback within " + std::to_string(timeout_ms) + " ms from joint(s) " +
+                   silent +
+                   "; the limiter must start where the robot is, so nothing was replayed (are the "
+                   "motors powered and on that bus?)");
+}
+
 }  // namespace
 
 double command_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot) {
@@ -132,6 +225,12 @@ double command_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& r
   std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
   const std::int64_t med = d[d.size() / 2];
   return med > 0 ? 1e9 / static_cast<double>(med) : 0.0;
+}
+
+double replay_cycle_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot,
+                            const ReplayOptions& o) {
+  if (o.ignore_timestamps) return o.gap_ms > 0 ? 1000.0 / o.gap_ms : 0.0;
+  return command_rate_hz(log, robot) * o.speed;
 }
 
 namespace {
@@ -163,6 +262,28 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
   if (!o.raw && (o.robot == nullptr || o.safety == nullptr))
     return error(Errc::kInvalidArgument,
                  "replay: robot CAN config and safety layer required (or raw replay explicitly)");
+  if (!o.raw) {
+    if (o.ignore_timestamps && !(o.gap_ms > 0.0))
+      return error(Errc::kInvalidArgument,
+                   "replay: -t through the safety layer needs a gap > 0 ms: the gap is the time "
+                   "between command cycles and so the limiter's step");
+    // The limits hold per limiter step; they hold on the motors only if a step is the real
+    // time between two sent cycles. A layer at another rate scales the velocity, acceleration
+    // and jerk the motors see by the rate ratio, its square and its cube.
+    const double want = replay_cycle_rate_hz(log, *o.robot, o);
+    const double have = o.safety->params().rate_hz;
+    if (want > 0.0 && std::abs(have - want) > 1e-9 * want) {
+      const std::string how = o.ignore_timestamps ? "one cycle per -g " + hz(o.gap_ms) + " ms"
+                                                  : "log " + hz(command_rate_hz(log, *o.robot)) +
+                                                        " Hz x speed " + hz(o.speed);
+      return error(Errc::kInvalidArgument,
+                   "replay: the safety layer runs at " + hz(have) +
+                       " Hz but command cycles go out at " + hz(want) + " Hz (" + how +
+                       "); configure it with rate_hz = " + hz(want) +
+                       " (replay_cycle_rate_hz) so that each limiter step is the real time "
+                       "between two cycles");
+    }
+  }
 
   // Destination buses.
   std::vector<std::string> specs;
@@ -183,12 +304,6 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
         if (src == e.iface) b = spec_index(dst);
     }
     plan[i].bus = b;
-  }
-  std::vector<std::unique_ptr<CanBus>> buses;
-  for (const auto& s : specs) {
-    auto b = open_bus(s);
-    if (!b) return error(b.status().code(), "replay: " + b.status().message());
-    buses.push_back(std::move(*b));
   }
 
   // Robot interpretation and command cycles.
@@ -264,15 +379,105 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
     }
     rep.rate_hz = command_rate_hz(log, r);
   }
+  const bool grid = !o.raw && !cycle_targets.empty();
+  const double rate = grid ? o.safety->params().rate_hz : 0.0;
+  const double grid_ns = grid ? 1e9 / rate : 0.0;
+  rep.cycle_rate_hz = rate;
+
+  // Send times relative to the loop start. Raw: canplayer's (log time / speed, backward jumps
+  // re-sync; or one frame per gap with -t). Through safety, cycle c goes out at exactly
+  // c / rate after the first one, whatever the log's spacing (uneven gaps would otherwise move
+  // the motors faster than the limiter allows); the other frames keep their offset from the
+  // cycle before them, but never later than the next cycle's slot (order is kept).
+  std::vector<std::int64_t> off(log.size(), 0);
+  std::size_t first_cycle_entry = 0;
+  {
+    std::int64_t acc = 0;
+    const auto gap_ns = static_cast<std::int64_t>(o.gap_ms * 1e6);
+    for (std::size_t i = 1; i < log.size(); ++i) {
+      if (o.ignore_timestamps) {
+        acc += gap_ns;
+      } else {
+        const std::int64_t d = std::max<std::int64_t>(0, log[i].t_ns - log[i - 1].t_ns);
+        acc += static_cast<std::int64_t>(static_cast<double>(d) / o.speed);
+      }
+      off[i] = acc;
+    }
+  }
+  if (grid) {
+    int seg = -1;
+    std::int64_t base = 0, seg_off = 0, prev = 0;
+    auto slot = [&](int c) {
+      return base + static_cast<std::int64_t>(std::llround(static_cast<double>(c) * grid_ns));
+    };
+    for (std::size_t i = 0; i < log.size(); ++i) {
+      const int c = plan[i].cycle;
+      std::int64_t v = off[i];
+      if (c >= 0 && c != seg) {
+        if (seg < 0) {
+          base = off[i];
+          first_cycle_entry = i;
+        }
+        seg = c;
+        v = seg_off = slot(c);
+      } else if (seg >= 0) {
+        const std::int64_t in_seg =
+            o.ignore_timestamps
+                ? 0
+                : static_cast<std::int64_t>(
+                      static_cast<double>(std::max<std::int64_t>(0, log[i].t_ns - cycle_t[seg])) /
+                      o.speed);
+        v = std::min(seg_off + in_seg, slot(seg + 1));
+      }
+      v = std::max(v, prev);
+      off[i] = prev = v;
+    }
+  }
+
+  std::vector<std::unique_ptr<CanBus>> buses;
+  for (const auto& s : specs) {
+    auto b = open_bus(s);
+    if (!b) return error(b.status().code(), "replay: " + b.status().message());
+    buses.push_back(std::move(*b));
+  }
+
+  if (!o.raw) {
+    // The e-stop before anything is sent (the feedback probe included), as the daemon does.
+    if (o.estop != nullptr || o.enable != nullptr) {
+      if (o.estop != nullptr)
+        if (auto st = o.estop->open(); !st) return error(st.code(), "replay: " + st.message());
+      if (o.enable != nullptr)
+        if (auto st = o.enable->open(); !st) return error(st.code(), "replay: " + st.message());
+      o.safety->attach_io(o.estop, o.enable);
+    } else if (o.safety->params().gpio.enabled) {
+      if (auto st = o.safety->open_gpio(); !st)
+        return error(st.code(),
+                     "replay: [safety.gpio] is enabled but the e-stop GPIO cannot be opened, so "
+                     "nothing was replayed: " +
+                         st.message());
+    }
+  }
 
   std::vector<double> safety_targets(o.safety ? o.safety->size() : 0, 0.0);
-  if (!o.raw && !cycle_targets.empty() &&
-      o.safety->state() == anim::safety::SafetyState::kDisabled) {
-    // Start the limiter at the first recorded pose (the pose the recording started from) and
-    // ask for enable; the layer still settles and limits everything that follows.
+  if (grid && o.safety->state() == anim::safety::SafetyState::kDisabled) {
+    // Start the limiter where the motors are: starting at the recorded first pose would command
+    // a step from wherever the robot stands to it. Joints the log never commands are never
+    // sent a frame; they start at their first (or zero) target.
+    const RobotCanConfig& r = *o.robot;
+    std::vector<std::vector<char>> on(nj, std::vector<char>(buses.size(), 0));
+    for (const Plan& p : plan)
+      if (p.joint >= 0 && p.bus >= 0)
+        on[static_cast<std::size_t>(p.joint)][static_cast<std::size_t>(p.bus)] = 1;
+    std::vector<float> q(cycle_targets.front());
+    if (auto st = read_start_positions(buses, specs, r, on, o.feedback_timeout_ms, o.stop, &q,
+                                       &rep.joints_from_feedback);
+        !st) {
+      if (o.stop != nullptr && o.stop->load()) return rep;
+      return st;
+    }
     for (std::size_t k = 0; k < safety_targets.size(); ++k) {
       const int j = safety_to_joint[k];
-      safety_targets[k] = j >= 0 ? cycle_targets.front()[static_cast<std::size_t>(j)] : 0.0;
+      safety_targets[k] = j >= 0 ? q[static_cast<std::size_t>(j)] : 0.0;
     }
     if (auto st = o.safety->set_positions(safety_targets); !st)
       return error(st.code(), "replay: safety layer: " + st.message());
@@ -283,8 +488,13 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
   double late_sum = 0;
   std::uint64_t late_n = 0;
   double t_safety = 0.0;  // seconds on the replay's own clock, strictly increasing across loops
-  const double dt_cycle = rep.rate_hz > 0 ? 1.0 / rep.rate_hz : 0.02;
+  const double dt_cycle = grid ? 1.0 / rate : 0.0;
   int last_cycle = -1;
+  // A cycle never goes out sooner than one step after the previous one was actually sent: when
+  // the thread was late, the rest of the schedule moves back instead of catching up (a burst of
+  // cycles would move the motors faster than the limits).
+  std::int64_t next_cycle_min = std::numeric_limits<std::int64_t>::min();
+  std::int64_t prev_sched = std::numeric_limits<std::int64_t>::min();
 
   RealtimeScope rt(o.realtime);
   rep.realtime = rt.active;
@@ -292,10 +502,10 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
   const std::int64_t spin_ns = static_cast<std::int64_t>(rep.spin_us) * 1000;
   TimerSlackScope slack;
   for (int loop = 0; o.loops <= 0 || loop < o.loops; ++loop) {
-    const std::int64_t start = now_mono_ns();
-    const std::int64_t t0 = log.empty() ? 0 : log.front().t_ns;
-    std::int64_t prev_log_t = t0;
-    std::int64_t sched = start;
+    // Through safety the next loop's first cycle takes the slot after the previous loop's last.
+    const std::int64_t start =
+        grid && loop > 0 ? next_cycle_min - off[first_cycle_entry] : now_mono_ns();
+    std::int64_t shift = 0;
     last_cycle = -1;
     for (std::size_t i = 0; i < log.size(); ++i) {
       if (o.stop != nullptr && o.stop->load()) {
@@ -303,24 +513,22 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
         break;
       }
       if (loop == 0) ++rep.frames_in;
-      if (o.ignore_timestamps) {
-        sched = i == 0 ? start : sched + static_cast<std::int64_t>(o.gap_ms * 1e6);
-      } else {
-        // A backwards jump re-syncs (canplayer does the same).
-        std::int64_t d = log[i].t_ns - prev_log_t;
-        if (d < 0) d = 0;
-        sched += static_cast<std::int64_t>(static_cast<double>(d) / o.speed);
-        prev_log_t = log[i].t_ns;
-      }
+      std::int64_t sched = std::max(start + off[i] + shift, prev_sched);
       const Plan& p = plan[i];
       if (p.bus < 0) {
         ++rep.frames_filtered;
         continue;
       }
       CanFrame f = log[i].frame;
+      bool cycle_start = false;
       if (!o.raw && p.cycle >= 0) {
         if (p.cycle != last_cycle) {
           // New robot frame: one safety update per command cycle.
+          cycle_start = true;
+          if (sched < next_cycle_min) {
+            shift += next_cycle_min - sched;
+            sched = next_cycle_min;
+          }
           last_cycle = p.cycle;
           const auto& tg = cycle_targets[static_cast<std::size_t>(p.cycle)];
           for (std::size_t k = 0; k < safety_targets.size(); ++k) {
@@ -345,13 +553,16 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
         MitCommand c;
         if (motors_enabled) {
           c = joint_to_motor(jc, out_pos[ju], out_vel[ju], 0.f, p.cmd.kp, p.cmd.kd);
-          // Feed-forward torque from the file is kept but bounded by the joint's effort limit.
-          float tff = p.cmd.t_ff;
+          // Feed-forward torque from the file is bounded by the joint's effort limit. Without
+          // one it is dropped rather than passed on: nothing then bounds it below the motor's
+          // full range, and it was recorded for the unlimited trajectory at the recording's
+          // timing, not for the one going out. Position tracking works without it.
+          float tff = 0.f;
           const auto& lim =
               o.safety->params().joints[static_cast<std::size_t>(joint_to_safety[ju])];
           if (lim.has_effort_limits) {
             const auto e = static_cast<float>(lim.max_effort);
-            tff = std::clamp(tff, -e, e);
+            tff = std::clamp(p.cmd.t_ff, -e, e);
           }
           c.t_ff = tff;
         } else {
@@ -360,12 +571,14 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
         }
         f = encode_command(jc.can_id, c, jc.ranges).frame;
       }
+      prev_sched = sched;
       const WaitResult w = wait_until_mono(sched, spin_ns, o.stop);
       if (w.stopped) {
         loop = o.loops;
         break;
       }
       const std::int64_t now = w.woke_ns;
+      if (cycle_start) next_cycle_min = now + static_cast<std::int64_t>(std::llround(grid_ns));
       const double late_us = static_cast<double>(now - sched) / 1000.0;
       rep.max_late_us = std::max(rep.max_late_us, late_us);
       late_sum += late_us;
@@ -386,6 +599,7 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
     }
     if (o.stop != nullptr && o.stop->load()) break;
     if (o.loops > 0 && loop + 1 >= o.loops) break;  // no gap after the last loop
+    if (grid) continue;  // a pause would make the limiter's next step longer than it thinks
     if (wait_until_mono(now_mono_ns() + static_cast<std::int64_t>(o.gap_ms * 1e6), 0, o.stop)
             .stopped)
       break;

@@ -5,9 +5,15 @@
 // Safety: with a robot CAN config and a configured SafetyLayer (the default in the CLI), MIT
 // command frames are decoded into joint targets, grouped into one robot frame per command cycle
 // (a cycle ends when a joint id repeats), passed through SafetyLayer::update() once per cycle
-// and re-encoded, so a recorded file cannot bypass the limits. While the layer does not enable
-// the motors, damping commands go out instead. Set-zero (FE) frames and frames the robot map
-// does not know (e.g. recorded motor replies) are not replayed unless pass_other is set.
+// and re-encoded, so a recorded file cannot bypass the limits. The limiter's limits hold per
+// update step, so they only hold on the motors if cycles go out exactly one step apart: command
+// cycles are therefore sent on a fixed grid of 1 / rate_hz (the layer's rate), never closer,
+// and replay_log refuses a layer whose rate is not replay_cycle_rate_hz(). Before the first
+// cycle the motors are asked for their state and the limiter starts from the measured
+// positions; without feedback from every joint the log drives, nothing is replayed. While the
+// layer does not enable the motors, damping commands go out instead. Set-zero (FE) frames and
+// frames the robot map does not know (e.g. recorded motor replies) are not replayed unless
+// pass_other is set.
 // raw = true replays bytes unchanged (for non-robot traffic; the CLI demands --raw explicitly).
 #include <atomic>
 #include <cstdint>
@@ -21,7 +27,9 @@
 
 namespace anim::safety {
 class SafetyLayer;
-}
+class EStopInput;
+class EnableOutput;
+}  // namespace anim::safety
 
 namespace anim::transports::can {
 
@@ -30,12 +38,24 @@ struct ReplayOptions {
   // canplayer-style assignments: {destination bus spec, log interface}. When non-empty, only
   // frames logged on a mapped interface are replayed.
   std::vector<std::pair<std::string, std::string>> map;
-  double speed = 1.0;              // 2 = twice as fast
-  int loops = 1;                   // <= 0: forever (until stop)
-  bool ignore_timestamps = false;  // canplayer -t: send with a fixed gap instead
-  double gap_ms = 1.0;             // canplayer -g
+  double speed = 1.0;  // 2 = twice as fast
+  int loops = 1;       // <= 0: forever (until stop)
+  // canplayer -t: send with a fixed gap instead. Through the safety layer the gap is the
+  // command-cycle period (a cycle's frames go out together), not the gap between frames.
+  bool ignore_timestamps = false;
+  // canplayer -g: with -t the gap, and the pause between loops (raw only: through the safety
+  // layer loops follow each other on the cycle grid, so the limiter's step stays the real one).
+  double gap_ms = 1.0;
   const RobotCanConfig* robot = nullptr;
-  anim::safety::SafetyLayer* safety = nullptr;  // configured; joints matched by name
+  // Configured with rate_hz = replay_cycle_rate_hz(); joints matched by name. Its e-stop is
+  // wired here, so do not attach IO to it yourself: with [safety.gpio] enabled replay_log opens
+  // the GPIO (SafetyLayer::open_gpio) and refuses to run if that fails.
+  anim::safety::SafetyLayer* safety = nullptr;
+  // Instead of the GPIO (tests, hardware-less runs): opened and attached to the layer.
+  anim::safety::EStopInput* estop = nullptr;
+  anim::safety::EnableOutput* enable = nullptr;
+  // How long to wait for every driven motor to report its position before the first cycle.
+  int feedback_timeout_ms = 500;
   bool raw = false;
   bool pass_other = false;
   std::atomic<bool>* stop = nullptr;
@@ -66,6 +86,8 @@ struct ReplayReport {
   double max_late_us = 0.0;           // send time minus scheduled time
   double mean_late_us = 0.0;
   double rate_hz = 0.0;                     // command cycle rate found in the log
+  double cycle_rate_hz = 0.0;               // rate command cycles were sent at (limiter rate)
+  std::size_t joints_from_feedback = 0;     // limiter start positions measured on the motors
   std::string safety_state;                 // state at the end
   bool realtime = false;                    // SCHED_FIFO was obtained
   int spin_us = 0;                          // busy-wait window used
@@ -83,5 +105,11 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
 
 // Command-cycle rate of MIT command frames in the log (median interval), 0 if none.
 double command_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot);
+
+// The rate replay_log sends command cycles at with these options, which the safety layer's
+// rate_hz must equal: command_rate_hz(log) x speed, or 1000 / gap_ms with ignore_timestamps.
+// 0 when the log has fewer than two cycles (any rate will do).
+double replay_cycle_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot,
+                            const ReplayOptions& opts);
 
 }  // namespace anim::transports::can

@@ -103,9 +103,16 @@ void run(const Args& a) {
     }
     auto params = anim::safety::load_safety_config(a.safety, urdf);
     if (!params) fail(params.message());
-    const double rate = can::command_rate_hz(*log, *robot);
-    if (rate > 0) params->rate_hz = rate;  // the limiter runs once per recorded command cycle
-    if (auto st = safety.configure(*params); !st) fail(st.message());
+    if (a.ignore_ts && !(a.gap_ms > 0))
+      fail("-t through the safety layer needs --gap > 0 (the gap is the time between cycles)");
+    // One limiter step per sent command cycle, and a step must be the real time between two
+    // cycles: the log's cycle rate x --speed, or one cycle per -g ms with -t. (The log's own
+    // rate at --speed 4 would let the motors move 4x, 16x, 64x the velocity, acceleration and
+    // jerk limits; replay_log refuses a layer at any other rate.)
+    const double rate = can::replay_cycle_rate_hz(*log, *robot, o);
+    if (rate > 0) params->rate_hz = rate;
+    if (auto st = safety.configure(*params); !st)
+      fail(st.message() + " (limiter rate " + std::to_string(params->rate_hz) + " Hz)");
     o.robot = &*robot;
     o.safety = &safety;
   } else {
@@ -118,9 +125,11 @@ void run(const Args& a) {
             << rep->frames_filtered << " filtered, " << rep->frames_not_sent
             << " not accepted by the bus)";
   if (!a.raw)
-    std::cout << "; " << rep->cycles << " command cycles at " << rep->rate_hz
-              << " Hz through safety, " << rep->cycles_limited << " limited, "
-              << rep->damping_frames << " damping frames; safety state " << rep->safety_state;
+    std::cout << "; " << rep->cycles << " command cycles sent at " << rep->cycle_rate_hz
+              << " Hz (log " << rep->rate_hz << " Hz) through safety, " << rep->cycles_limited
+              << " limited, " << rep->damping_frames << " damping frames, start pose from "
+              << "feedback for " << rep->joints_from_feedback << " joints; safety state "
+              << rep->safety_state;
   std::cout << "; timing: max lateness " << rep->max_late_us << " us, mean " << rep->mean_late_us
             << " us" << (rep->realtime ? " (SCHED_FIFO)" : "") << "\n";
   if (rep->frames_not_sent > 0 && rep->frames_sent == 0)
@@ -139,8 +148,9 @@ void reg(CLI::App& app) {
   sub->add_option("--speed", a.speed, "speed factor (2 = twice as fast)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--loop,-l", a.loops, "play N times (0 = until Ctrl-C)");
-  sub->add_flag("--ignore-timestamps,-t", a.ignore_ts, "ignore timestamps, send every --gap ms");
-  sub->add_option("--gap,-g", a.gap_ms, "gap in ms for -t and between loops");
+  sub->add_flag("--ignore-timestamps,-t", a.ignore_ts,
+                "ignore timestamps, send every --gap ms (through safety: one command cycle)");
+  sub->add_option("--gap,-g", a.gap_ms, "gap in ms for -t and between loops (loops: --raw only)");
   sub->add_option("--robot", a.robot, "robot CAN config (config/robots/*_can.toml)");
   sub->add_option("--safety", a.safety, "safety config with a [safety] section");
   sub->add_option("--urdf", a.urdf, "URDF for default joint limits / joint order");

@@ -1,2 +1,3 @@
 anim_add_test(test_engine_runtime SOURCES test_runtime.cpp LIBS anim::engine)
-anim_add_test(test_engine_robot_path SOURCES test_robot_path_config.cpp LIBS anim::engine LABELS unit)
+anim_add_test(test_engine_robot_path SOURCES test_robot_path_config.cpp test_robot_path_start.cpp
+              LIBS anim::engine anim::can LABELS unit)

@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
+#include "runtime/safety/fake_gpio.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "runtime/safety/safety_params.hpp"
 
@@ -182,6 +184,16 @@ TEST(SafetyConfig, HasFlagFalseDisablesAUrdfLimit) {
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.message().find("joint 'wheel'"), std::string::npos) << r.message();
   EXPECT_NE(r.message().find("max_velocity"), std::string::npos) << r.message();
+  // A default velocity does not refill a limit the joint explicitly removed: the limiter needs
+  // one, so the removal itself is the error, at its line.
+  const std::string with_default =
+      "[safety]\n[safety.default_limits]\nmax_velocity=1\nmax_acceleration=1\nmax_jerk=1\n"
+      "[safety.joint_limits.wheel]\nhas_velocity_limits = false\n";
+  auto d = parse_safety_config(with_default, "f.toml", mini_limits());
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.message().find("f.toml:7"), std::string::npos) << d.message();
+  EXPECT_NE(d.message().find("safety.joint_limits.wheel.has_velocity_limits"), std::string::npos)
+      << d.message();
 }
 
 // A joint_order entry the URDF does not have (a typo) used to be accepted without its URDF
@@ -194,6 +206,90 @@ TEST(SafetyConfig, JointOrderNameMustBeInTheUrdf) {
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.message().find("f.toml:2"), std::string::npos) << r.message();
   EXPECT_NE(r.message().find("'wheeel' is not in the URDF"), std::string::npos) << r.message();
+}
+
+// [safety.default_limits] min/max_position used to be parsed and then dropped, so a joint with
+// no range of its own was unlimited although the config gave one.
+TEST(SafetyConfig, DefaultPositionRangeFillsJointsWithoutOne) {
+  const char* t = R"([safety]
+rate_hz = 100
+joint_order = ["a", "b"]
+position_margin = 0.1
+[safety.default_limits]
+min_position = -1
+max_position = 1
+max_velocity = 10
+max_acceleration = 100
+max_jerk = 2000
+[safety.joint_limits.b]
+min_position = -2
+max_position = 2
+)";
+  auto r = parse_safety_config(t, "d.toml");
+  ASSERT_TRUE(r.ok()) << r.message();
+  ASSERT_EQ(r->joints.size(), 2u);
+  EXPECT_TRUE(r->joints[0].has_position_limits);
+  EXPECT_NEAR(r->joints[0].min_position, -0.9, 1e-12);  // default range, then margin
+  EXPECT_NEAR(r->joints[0].max_position, 0.9, 1e-12);
+  EXPECT_NEAR(r->joints[1].min_position, -1.9, 1e-12);  // the joint's own range wins
+  EXPECT_NEAR(r->joints[1].max_position, 1.9, 1e-12);
+
+  // And the layer enforces it: a target far beyond the range ends on the (margined) limit.
+  SafetyLayer layer;
+  ASSERT_TRUE(layer.configure(*r).is_ok());
+  FakeEStopInput estop;
+  FakeEnableOutput enable;
+  ASSERT_TRUE(enable.open().is_ok());
+  layer.attach_io(&estop, &enable);
+  ASSERT_TRUE(layer.set_positions(std::vector<double>{0.0, 0.0}).is_ok());
+  layer.request_enable();
+  const double targets[2] = {5.0, 5.0};
+  double max_a = -1e9, max_b = -1e9;
+  for (int k = 1; k <= 300; ++k) {
+    const SafetyOutput out = layer.update(targets, 2, 10.0 + k * 0.01);
+    max_a = std::max(max_a, out.positions[0]);
+    max_b = std::max(max_b, out.positions[1]);
+  }
+  EXPECT_NEAR(max_a, 0.9, 1e-6);  // reaches the limit (so the check below can fail) ...
+  EXPECT_LE(max_a, 0.9 + 1e-9);   // ... and never passes it
+  EXPECT_NEAR(max_b, 1.9, 1e-6);
+}
+
+TEST(SafetyConfig, DefaultPositionRangeRanksBelowTheUrdfAndCanBeOptedOutOf) {
+  const char* t =
+      "[safety]\n[safety.default_limits]\nmin_position = -0.5\nmax_position = 0.5\n"
+      "max_acceleration = 30\nmax_jerk = 600\n";
+  auto r = parse_safety_config(t, "u.toml", mini_limits());
+  ASSERT_TRUE(r.ok()) << r.message();
+  ASSERT_EQ(r->joints.size(), 3u);
+  EXPECT_DOUBLE_EQ(r->joints[0].min_position, -1.5);  // hip: URDF range kept
+  EXPECT_DOUBLE_EQ(r->joints[0].max_position, 2.0);
+  EXPECT_TRUE(r->joints[1].has_position_limits);  // wheel: continuous in the URDF
+  EXPECT_DOUBLE_EQ(r->joints[1].min_position, -0.5);
+  EXPECT_DOUBLE_EQ(r->joints[1].max_position, 0.5);
+  EXPECT_DOUBLE_EQ(r->joints[2].max_position, 0.3);  // slide: URDF range kept
+
+  // `has_position_limits = false` on a joint keeps it unlimited instead of taking the default.
+  const std::string opt_out = std::string(t) +
+                              "[safety.joint_limits.wheel]\nhas_position_limits = false\n"
+                              "[safety.joint_limits.hip]\nhas_position_limits = false\n";
+  auto o = parse_safety_config(opt_out, "u.toml", mini_limits());
+  ASSERT_TRUE(o.ok()) << o.message();
+  EXPECT_FALSE(o->joints[0].has_position_limits);
+  EXPECT_FALSE(o->joints[1].has_position_limits);
+  EXPECT_TRUE(o->joints[2].has_position_limits);
+}
+
+TEST(SafetyConfig, DefaultLimitFlagWithoutValueIsAnError) {
+  const char* t =
+      "[safety]\njoint_order = [\"a\"]\n[safety.default_limits]\nmax_velocity = 1\n"
+      "max_acceleration = 1\nmax_jerk = 1\nhas_position_limits = true\n";
+  auto r = parse_safety_config(t, "f.toml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("f.toml:7"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("safety.default_limits.has_position_limits"), std::string::npos)
+      << r.message();
+  EXPECT_NE(r.message().find("min_position and max_position"), std::string::npos) << r.message();
 }
 
 TEST(SafetyConfig, ArraysConstructor) {

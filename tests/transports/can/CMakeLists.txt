@@ -7,6 +7,8 @@ anim_add_test(test_can_config SOURCES test_can_config.cpp LIBS anim::can)
 anim_add_test(test_sim_motor SOURCES test_sim_motor.cpp LIBS anim::can)
 anim_add_test(test_can_sink SOURCES test_can_sink.cpp LIBS anim::can)
 anim_add_test(test_replay SOURCES test_replay.cpp LIBS anim::can_replay LABELS integration)
+anim_add_test(test_replay_safety SOURCES test_replay_safety.cpp LIBS anim::can_replay
+              LABELS integration)
 anim_add_test(test_canutils_compat SOURCES test_canutils_compat.cpp LIBS anim::can LABELS integration)
 anim_add_test(test_can_e2e SOURCES test_can_e2e.cpp LIBS anim::can_replay LABELS integration)
 if(TARGET test_can_e2e)

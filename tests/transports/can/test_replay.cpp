@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "runtime/safety/safety_layer.hpp"
+#include "tests/transports/can/replay_rig.hpp"
 #include "transports/can/replay.hpp"
 #include "transports/can/sim_bus.hpp"
 
@@ -235,11 +236,12 @@ max_jerk = 200.0
   anim::safety::SafetyLayer safety;
   ASSERT_TRUE(safety.configure(*params));
 
-  // 100 Hz recording: joint a at 0 for 0.2 s, then a step to 3 rad (beyond its limit);
-  // joint b constant. Plus a recorded motor reply (id 0) and a set-zero frame.
+  // 100 Hz recording: joint a at 0 for 0.2 s, then a step to 3 rad (beyond its limit) held
+  // for 1.8 s, long enough at 1 rad/s to pass the 1 rad limit if nothing enforced it; joint b
+  // constant. Plus a recorded motor reply (id 0) and a set-zero frame.
   std::vector<LogEntry> log;
   const std::int64_t t0 = 1'700'000'000'000'000'000LL;
-  for (int k = 0; k < 60; ++k) {
+  for (int k = 0; k < 200; ++k) {
     for (std::uint32_t id = 1; id <= 2; ++id) {
       LogEntry e;
       e.t_ns = t0 + k * 10'000'000LL + id * 100'000;
@@ -260,24 +262,31 @@ max_jerk = 200.0
     }
   }
   EXPECT_NEAR(command_rate_hz(log, *cfg), 100.0, 0.5);
-  auto rx = member("safe");
+  // Motors answer (the limiter starts from their feedback) and record what reaches them.
+  anim::test::MotorRig rig(*cfg, spec("safe"));
   ReplayOptions o;
   o.to = spec("safe");
   o.robot = &*cfg;
   o.safety = &safety;
   auto rep = replay_log(log, o);
+  rig.stop();
   ASSERT_TRUE(rep) << rep.message();
   EXPECT_EQ(rep->frames_filtered, 2u);  // the reply and the set-zero frame
-  EXPECT_EQ(rep->cycles, 60u);
+  EXPECT_EQ(rep->cycles, 200u);
   EXPECT_GT(rep->cycles_limited, 0u);
-  auto got = drain(*rx, 120);
-  ASSERT_EQ(got.size(), 120u);
+  EXPECT_EQ(rep->joints_from_feedback, 2u);
+  std::size_t commands = 0;
   float prev = 0.f, max_p = -1e9f;
   const float q = quantum(-12.5f, 12.5f, 16);
-  for (const auto& [f, m] : got) {
-    ASSERT_FALSE(as_special(f));
+  for (const auto& r : rig.received()) {
+    const CanFrame& f = r.frame;
+    if (auto s = as_special(f)) {
+      EXPECT_EQ(*s, MitSpecial::kEnter);  // the feedback probe; never the recorded set-zero
+      continue;
+    }
     auto c = decode_command(f, cfg->joints[0].ranges);
     ASSERT_TRUE(c);
+    ++commands;
     if (f.id != 1) continue;
     // Velocity limit 1 rad/s at 100 Hz: at most 0.01 rad per cycle (plus quantisation).
     EXPECT_LE(std::abs(c->p - prev), 0.01f + 2 * q);
@@ -285,5 +294,7 @@ max_jerk = 200.0
     prev = c->p;
     max_p = std::max(max_p, c->p);
   }
-  EXPECT_GT(max_p, 0.2f);  // and it did move towards the target
+  EXPECT_EQ(commands, 400u);
+  // It moved towards the target until the position limit, not the velocity limit, stopped it.
+  EXPECT_NEAR(max_p, 1.0f, 0.05f);
 }

@@ -94,6 +94,7 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
       if (Status st = r->add_sink(std::move(s)); !st) return st;
   }
   r->meta_bytes_ = mpk::encode(r->meta_value());
+  r->sample_host();
   r->meta_period_ns_ = static_cast<int64_t>(p.meta_period_s * 1e9);
   r->status_period_ns_ = static_cast<int64_t>(p.status_period_s * 1e9);
 
@@ -325,9 +326,11 @@ mpk::Value Runtime::status_value() const {
   }
   m.emplace_back("sinks", mpk::Value(std::move(sinks)));
   m.emplace_back("uptime_s", mpk::Value(active_ ? (mono_now() - started_ns_) / 1e9 : 0.0));
-  m.emplace_back("rss_bytes", mpk::Value(resident_bytes()));
+  m.emplace_back("rss_bytes", mpk::Value(rss_bytes_.load(std::memory_order_relaxed)));
   return m;
 }
+
+void Runtime::sample_host() { rss_bytes_.store(resident_bytes(), std::memory_order_relaxed); }
 
 bool Runtime::publisher_ticking(int64_t max_age_ns) const {
   const int64_t last = last_tick_ns_.load(std::memory_order_relaxed);

@@ -58,6 +58,9 @@ class Runtime {
   // True when the publisher thread ticked within max_age_ns (steady clock). That thread reads
   // the e-stop and drives the robot path, so the systemd watchdog is fed only while it runs.
   bool publisher_ticking(int64_t max_age_ns) const;
+  // Reads the process's resident memory for the status. Called from the main loop: status
+  // messages are also built on the publisher thread, which must not do file I/O.
+  void sample_host();
   const RuntimeParams& params() const { return p_; }
   zmq::context_t& zmq_context() { return ctx_; }
   std::string stream_endpoint() const { return pose_sink_ ? pose_sink_->endpoint() : ""; }
@@ -90,6 +93,7 @@ class Runtime {
   // Written by reload() on the main thread, read on every tick.
   std::atomic<int64_t> meta_period_ns_{0}, status_period_ns_{0};
   std::atomic<int64_t> last_tick_ns_{0};
+  std::atomic<uint64_t> rss_bytes_{0};
   uint64_t last_segment_ = 0;
   std::atomic<bool> shutdown_{false};
   bool active_ = false;

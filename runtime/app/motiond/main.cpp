@@ -197,6 +197,7 @@ int main(int argc, char** argv) {
     const auto now = std::chrono::steady_clock::now();
     if (now - last_status > std::chrono::seconds(2)) {
       last_status = now;
+      runtime.sample_host();
       anim::motiond::notify("STATUS=" + runtime.status_line());
     }
     if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {

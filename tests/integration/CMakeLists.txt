@@ -13,3 +13,12 @@ if(ANIM_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_robot_e2e.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR} 10)
   set_tests_properties(robot_path_e2e PROPERTIES LABELS integration TIMEOUT 60)
 endif()
+
+# Raw frames typed at the CLI reach the motors without the safety layer: on a real bus that
+# needs --raw (the refusal comes before the bus is opened, so it is checked here without one).
+if(ANIM_BUILD_TESTS)
+  add_test(NAME motion_can_send_real_bus_needs_raw
+           COMMAND $<TARGET_FILE:motion> can send --bus socketcan:can0 "001#FFFFFFFFFFFFFFFC")
+  set_tests_properties(motion_can_send_real_bus_needs_raw PROPERTIES LABELS integration
+                       PASS_REGULAR_EXPRESSION "add --raw to send them anyway")
+endif()

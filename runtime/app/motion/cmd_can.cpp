@@ -175,9 +175,16 @@ struct SendArgs {
   std::string bus;
   std::vector<std::string> frames;
   int wait_ms = 20;
+  bool raw = false;
 };
 
 void send(const SendArgs& a) {
+  // Frames typed here reach the motors without the safety layer; on a real bus that must be a
+  // deliberate choice, as `motion replay --raw` is.
+  if (a.bus.rfind("socketcan:", 0) == 0 && !a.raw)
+    fail("send", "frames to " + a.bus +
+                     " bypass every joint limit; add --raw to send them anyway (sim: buses "
+                     "need no flag)");
   auto bus = can::open_bus(a.bus);
   if (!bus) fail("send", bus.message());
   std::vector<can::CanFrame> fs;
@@ -222,6 +229,7 @@ void reg(CLI::App& app) {
   s->add_option("--bus", sa.bus, "sim:NAME or socketcan:IFACE")->required();
   s->add_option("FRAMES", sa.frames, "frames")->required();
   s->add_option("--wait-ms", sa.wait_ms, "print replies arriving within this time");
+  s->add_flag("--raw", sa.raw, "required for socketcan: frames bypass the safety layer");
   s->callback([] { send(sa); });
 }
 

@@ -139,6 +139,11 @@ TEST(Motiond, CommandsStreamRecordAndSigterm) {
   std::filesystem::remove(out + ".npy");
   std::filesystem::remove(out + ".json");
 
+  // An output folder that cannot be written is refused at once, not after the recording.
+  const pid_t bad_dir = spawn({kBin + "/runtime/app/motionctl/motionctl", "--stream", d.stream,
+                               "record", "/nonexistent-anim-dir/rec"});
+  EXPECT_EQ(wait_exit(bad_dir, 3000), 1);
+
   // Ctrl-C is the documented way to end an open-ended recording: it must exit 0 and keep what
   // it recorded (cppzmq throws on the interrupted receive; uncaught, that aborted and lost it).
   const pid_t rec2 =

@@ -1,6 +1,7 @@
 #include "transports/can/can_sink.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 namespace anim::transports::can {
 
@@ -39,7 +40,7 @@ Status CanSink::open() {
   batch_len_.assign(buses_.size(), 0);
   frame_to_cfg_.reserve(256);
   if (!opts_.record_path.empty())
-    if (auto st = recorder_.open(opts_.record_path); !st) return st;
+    if (auto st = recorder_.open(opts_.record_path, /*append=*/true); !st) return st;
   open_ = true;
   if (cfg.enable_on_open) send_all_special(MitSpecial::kEnter);
   return Status::ok();
@@ -59,6 +60,15 @@ std::size_t CanSink::flush_buses() noexcept {
     if (!opts_.record_path.empty())
       for (const auto& f : frames) recorder_.write(t, buses_[b]->iface(), f);
     batch_len_[b] = 0;
+  }
+  // The frames just before a crash or a watchdog kill are the ones worth having: flush about
+  // once a second instead of only at close (a write syscall per second on this thread).
+  if (!opts_.record_path.empty()) {
+    const std::int64_t now = now_mono_ns();
+    if (now - last_record_flush_ns_ >= 1'000'000'000) {
+      last_record_flush_ns_ = now;
+      if (!recorder_.flush()) record_failed_.store(true, std::memory_order_relaxed);
+    }
   }
   return dropped;
 }
@@ -166,13 +176,17 @@ void CanSink::poll() noexcept {
 SinkStats CanSink::stats() const {
   SinkStats s = counters_.snapshot();
   s.detail = bus_off_.load(std::memory_order_relaxed) ? "bus-off" : (open_ ? "ok" : "closed");
+  if (record_failed_.load(std::memory_order_relaxed)) s.detail += ", recording failed";
   return s;
 }
 
 void CanSink::close() noexcept {
   if (!open_) return;
   if (opts_.config.disable_on_close) send_all_special(MitSpecial::kExit);
-  recorder_.close();
+  if (auto st = recorder_.close(); !st) {
+    record_failed_.store(true, std::memory_order_relaxed);
+    std::fprintf(stderr, "CAN sink %s: %s\n", name_.c_str(), st.message().c_str());
+  }
   buses_.clear();
   open_ = false;
 }

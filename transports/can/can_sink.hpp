@@ -74,6 +74,8 @@ class CanSink final : public Sink {
   bool estop_disabled_ = false;  // estop="disable": FD already sent for this e-stop
   bool open_ = false;
   CandumpWriter recorder_;
+  std::int64_t last_record_flush_ns_ = 0;
+  std::atomic<bool> record_failed_{false};
   SinkCounters counters_;
   std::atomic<bool> bus_off_{false};
 };

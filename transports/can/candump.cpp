@@ -248,16 +248,19 @@ Result<std::vector<LogEntry>> read_candump_file(const std::string& path) {
   return r;
 }
 
-CandumpWriter::~CandumpWriter() { close(); }
+CandumpWriter::~CandumpWriter() { (void)close(); }
 
-Status CandumpWriter::open(const std::string& path) {
-  close();
+Status CandumpWriter::open(const std::string& path, bool append) {
+  (void)close();
+  lines_ = lost_ = 0;
+  err_ = 0;
+  path_ = path;
   if (path == "-") {
     f_ = stdout;
     owns_ = false;
     return Status::ok();
   }
-  f_ = std::fopen(path.c_str(), "w");
+  f_ = std::fopen(path.c_str(), append ? "a" : "w");
   if (f_ == nullptr)
     return error(Errc::kIoError,
                  "cannot write candump log '" + path + "': " + std::strerror(errno));
@@ -267,26 +270,39 @@ Status CandumpWriter::open(const std::string& path) {
 
 bool CandumpWriter::write(std::int64_t t_ns, std::string_view iface, const CanFrame& f) noexcept {
   if (f_ == nullptr) return false;
+  if (err_ != 0) {
+    ++lost_;
+    return false;
+  }
   char buf[kMaxCandumpLine + 8];
   const std::size_t n = format_candump_line(buf, sizeof buf, t_ns, iface, f);
   if (n == 0) return false;
-  if (std::fwrite(buf, 1, n, f_) != n) return false;
+  if (std::fwrite(buf, 1, n, f_) != n) {
+    fail(errno);
+    ++lost_;
+    return false;
+  }
   ++lines_;
   return true;
 }
 
-void CandumpWriter::flush() noexcept {
-  if (f_ != nullptr) std::fflush(f_);
+bool CandumpWriter::flush() noexcept {
+  if (f_ == nullptr) return err_ == 0;
+  if (std::fflush(f_) != 0) fail(errno);
+  return err_ == 0;
 }
 
-void CandumpWriter::close() noexcept {
-  if (f_ == nullptr) return;
-  if (owns_)
-    std::fclose(f_);
-  else
-    std::fflush(f_);
-  f_ = nullptr;
-  owns_ = false;
+Status CandumpWriter::close() noexcept {
+  if (f_ != nullptr) {
+    if (std::fflush(f_) != 0 || std::ferror(f_)) fail(errno);
+    if (owns_ && std::fclose(f_) != 0) fail(errno);
+    f_ = nullptr;
+    owns_ = false;
+  }
+  if (err_ == 0) return Status::ok();
+  return error(Errc::kIoError, "candump log '" + path_ + "': " + std::strerror(err_) + " (" +
+                                   std::to_string(lines_) + " lines written, " +
+                                   std::to_string(lost_) + " lost)");
 }
 
 }  // namespace anim::transports::can

@@ -4,6 +4,7 @@
 // 3 hex id digits = standard id, 8 = extended (error frames carry 0x20000000), `#R` = RTR,
 // `##<flags nibble><data>` = CAN FD. Readers skip lines that do not start with '(' (like
 // canplayer) and accept a trailing R/T direction field (candump -x).
+#include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <string>
@@ -49,16 +50,27 @@ class CandumpWriter {
   CandumpWriter(const CandumpWriter&) = delete;
   CandumpWriter& operator=(const CandumpWriter&) = delete;
 
-  Status open(const std::string& path);  // "-" = stdout
+  // "-" = stdout. append: keep what the file holds (a daemon restarted after a crash must not
+  // truncate the log of the run that crashed).
+  Status open(const std::string& path, bool append = false);
+  // False once any write failed (e.g. disk full); later writes are dropped and counted.
   bool write(std::int64_t t_ns, std::string_view iface, const CanFrame& f) noexcept;
-  void flush() noexcept;
-  void close() noexcept;
+  bool flush() noexcept;
+  // Flushes and closes; the first error of the whole log (a failed write, flush or close).
+  Status close() noexcept;
   std::uint64_t lines() const { return lines_; }
+  std::uint64_t lines_lost() const { return lost_; }
+  bool failed() const { return err_ != 0; }
 
  private:
+  void fail(int e) noexcept {
+    if (err_ == 0) err_ = e != 0 ? e : EIO;
+  }
   std::FILE* f_ = nullptr;
   bool owns_ = false;
-  std::uint64_t lines_ = 0;
+  std::string path_;
+  std::uint64_t lines_ = 0, lost_ = 0;
+  int err_ = 0;  // errno of the first failure
 };
 
 }  // namespace anim::transports::can

@@ -76,12 +76,14 @@ void record(const RecordArgs& a) {
       pending.push_back({m.t_sent_wall_ns != 0 ? m.t_sent_wall_ns : m.t_wall_ns, counter++, f});
     write_older_than(can::now_wall_ns() - kWindowNs);
     if (can::now_mono_ns() - last_flush > 200'000'000) {
-      w.flush();
+      // Stop at the first failed write (disk full): a log with a hole in it reads as a bus
+      // that went quiet, so it must not end with a success message.
+      if (!w.flush()) break;
       last_flush = can::now_mono_ns();
     }
   }
   write_older_than(INT64_MAX);
-  w.close();
+  if (auto cst = w.close(); !cst) fail("record", cst.message());
   const auto st = (*bus)->stats();
   std::cerr << "motion can record: " << w.lines() << " frames from " << a.bus << " to " << a.out;
   if (st.rx_gaps) std::cerr << " (" << st.rx_gaps << " frames missed: recorder too slow)";

@@ -1,13 +1,17 @@
 // motionctl: command-line client of motiond (commands over the command socket, live readout
 // and recording from the pose stream). Wire formats: docs/protocol.md.
 #include <signal.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <zmq.hpp>
@@ -152,6 +156,7 @@ int main(int argc, char** argv) {
 
   signal(SIGINT, on_sigint);
   signal(SIGTERM, on_sigint);
+  signal(SIGHUP, on_sigint);  // a closed terminal or SSH session ends a recording, keeping it
   zmq::context_t ctx(1);
   if (say->parsed() || queue->parsed()) {
     mpk::Map m = base("say");
@@ -197,8 +202,19 @@ int main(int argc, char** argv) {
   }
 
   if (record->parsed()) {
+    // Refuse before recording, not after an hour of it: the files are written at the end.
+    {
+      const std::filesystem::path parent = std::filesystem::path(file).parent_path();
+      const std::string dir = parent.empty() ? "." : parent.string();
+      if (::access(dir.c_str(), W_OK) != 0) {
+        std::cerr << "motionctl record: cannot write to " << dir << ": " << std::strerror(errno)
+                  << "\n";
+        return 1;
+      }
+    }
     auto s = subscribe(ctx, g, {"frame", "meta"});
     motionctl::Recording rec;
+    int64_t newest = INT64_MIN;
     const auto t0 = std::chrono::steady_clock::now();
     auto last_msg = t0;
     while (!g_interrupted) {
@@ -220,7 +236,16 @@ int main(int argc, char** argv) {
         if (v) rec.meta = *v;
       } else if (topic == "frame") {
         auto f = mpk::decode_frame(body);
-        if (f) rec.frames.push_back(std::move(*f));
+        if (!f) continue;
+        // Frame indices start again at 0 when motiond restarts; merging the two runs would
+        // interleave them, so the recording ends with the first.
+        if (newest != INT64_MIN && f->index + 30 < newest) {
+          std::cerr << "motionctl record: the stream restarted (frame " << f->index << " after "
+                    << newest << "); keeping the frames before the restart\n";
+          break;
+        }
+        newest = std::max(newest, f->index);
+        rec.frames.push_back(std::move(*f));
       }
     }
     if (Status st = motionctl::write_recording(file, rec, g.stream); !st) {

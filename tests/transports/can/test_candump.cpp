@@ -102,6 +102,46 @@ TEST(Candump, RejectsBadLinesWithReasons) {
   EXPECT_EQ(parse_candump_line(nul).status().code(), anim::Errc::kParseError);
 }
 
+// A full disk must not pass for a quiet bus: the writer reports the first failed write or
+// flush, and close() says how many lines were lost.
+TEST(Candump, WriterReportsAFullDisk) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  CandumpWriter w;
+  ASSERT_TRUE(w.open("/dev/full"));
+  const CanFrame f = CanFrame::standard(1, std::array<std::uint8_t, 1>{0x11});
+  bool all_ok = true;
+  for (int i = 0; i < 1000; ++i)
+    all_ok = w.write(1'700'000'000'000'000'000LL + i, "can0", f) && all_ok;
+  all_ok = w.flush() && all_ok;
+  EXPECT_FALSE(all_ok);
+  EXPECT_TRUE(w.failed());
+  auto st = w.close();
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.message().find("No space left"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("lost"), std::string::npos) << st.message();
+}
+
+// The daemon's CAN sink appends: a restart after a crash keeps the crashed run's log.
+TEST(Candump, AppendKeepsTheEarlierLog) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("anim_candump_append_" + std::to_string(::getpid()) + ".log");
+  const CanFrame f = CanFrame::standard(7, std::array<std::uint8_t, 1>{0x22});
+  for (int run = 0; run < 2; ++run) {
+    CandumpWriter w;
+    ASSERT_TRUE(w.open(path.string(), /*append=*/true));
+    ASSERT_TRUE(w.write(1'700'000'000'000'000'000LL + run, "robot", f));
+    ASSERT_TRUE(w.close());
+  }
+  auto r = read_candump_file(path.string());
+  ASSERT_TRUE(r) << r.message();
+  EXPECT_EQ(r->size(), 2u);
+  CandumpWriter t;
+  ASSERT_TRUE(t.open(path.string()));  // the default (motion can record OUT) truncates
+  ASSERT_TRUE(t.close());
+  EXPECT_EQ(std::filesystem::file_size(path), 0u);
+  std::filesystem::remove(path);
+}
+
 TEST(Candump, FileRoundTripAndLineNumbersInErrors) {
   const auto dir =
       std::filesystem::temp_directory_path() / ("anim_candump_" + std::to_string(::getpid()));

@@ -384,7 +384,10 @@ void check_canplayer(const std::string& canplayer, const std::string& tmp) {
     w.write(t, "can0", f);
     t += 2'000'000;
   }
-  w.close();
+  if (auto s = w.close(); !s) {
+    report(false, "canplayer", s.message());
+    return;
+  }
   const pid_t pid = spawn({canplayer, "-I", path, "vcan0=can0"});
   const int rc = pid ? wait_child(pid, 10s) : -2;
   const auto got = collect(*r, frames.size());

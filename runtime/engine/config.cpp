@@ -162,7 +162,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("model", "attention_window_min_t", m.attention_window_min_t, -1, 999);
   r.get_in("model", "attention_full_zone", m.attention_full_zone, -1, 1000);
   auto& s = p.stream;
-  r.get_in("stream", "context_frames", s.context_frames, 0, 300);
+  // At least two context frames: with none the window is placed at the origin (nothing to fit
+  // it to) and nothing is held by inpainting, so the character teleports every cycle.
+  r.get_in("stream", "context_frames", s.context_frames, 2, 300);
   r.get_in("stream", "horizon_frames", s.horizon_frames, 8, 600);
   r.get_in("stream", "safety_frames", s.safety_frames, 1, 120);
   r.get_in("stream", "lookahead_frames", s.lookahead_frames, 0, 600);
@@ -220,6 +222,11 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.required_if(rb.can, "robot", "retarget", rb.retarget);
   r.check_unknown();
   if (!r.status().is_ok()) return r.status();
+  if (s.interrupt_context_frames == 0 || s.interrupt_context_frames == 1)
+    return error(Errc::kOutOfRange, path +
+                                        ": [stream] interrupt_context_frames must be -1 (= "
+                                        "context_frames) or at least 2 (the window is placed "
+                                        "by fitting it to its context frames)");
   if (s.horizon_frames <= s.min_commit_frames + 2)
     return error(Errc::kInvalidArgument,
                  path + ": [stream] horizon_frames must exceed min_commit_frames + 2");

@@ -96,7 +96,7 @@ class Runtime {
   std::atomic<uint64_t> rss_bytes_{0};
   uint64_t last_segment_ = 0;
   std::atomic<bool> shutdown_{false};
-  bool active_ = false;
+  std::atomic<bool> active_{false};  // read by status_value() on the publisher thread
   int64_t started_ns_ = 0;
 };
 

@@ -1,6 +1,8 @@
 #include "runtime/stream/generator_worker.hpp"
 
 #include <chrono>
+#include <exception>
+#include <string>
 
 namespace anim::stream {
 
@@ -33,7 +35,15 @@ void GeneratorWorker::wake() {
 void GeneratorWorker::run() {
   if (on_start_) on_start_();
   while (!stop_) {
-    if (core_.cycle()) continue;
+    // An exception must not end the thread (std::terminate, and the stream would starve);
+    // cycle() already turns generator failures into errors, this catches the rest.
+    try {
+      if (core_.cycle()) continue;
+    } catch (const std::exception& e) {
+      core_.abandon_cycle(std::string("cycle failed: ") + e.what());
+    } catch (...) {
+      core_.abandon_cycle("cycle failed: unknown exception");
+    }
     // Poll a few times per model frame: cheap, and bounds the reaction to a low lead.
     std::unique_lock<std::mutex> lk(mu_);
     cv_.wait_for(lk, std::chrono::milliseconds(5), [this] { return woken_ || stop_.load(); });

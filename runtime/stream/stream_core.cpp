@@ -117,8 +117,8 @@ CommandOutcome StreamCore::submit(const Command& c) {
   // commit horizon after it (two when a normal cycle must finish first).
   FrameIndex start;
   if (interrupts)
-    start = static_cast<FrameIndex>(
-        std::ceil(playhead + interrupt_lead_frames(p) * (interrupt_running_ ? 2 : 1)));
+    start = static_cast<FrameIndex>(std::ceil(
+        playhead + interrupt_lead_frames(p) * (cycle_running_ && interrupt_running_ ? 2 : 1)));
   else
     start = ahead + lead_target_ * (cycle_running_ ? 2 : 1);
   start = std::max(start, buf_.end());
@@ -191,6 +191,18 @@ int StreamCore::blend_into_old_plan(FrameIndex B, int ctx, int frames,
     for (size_t k = 0; k < J3; ++k) x[k] = old[k] + w * (x[k] - old[k]);
   }
   return frames;
+}
+
+void StreamCore::abandon_cycle(const std::string& why) noexcept {
+  buf_.unfreeze();
+  std::lock_guard<std::mutex> lk(mu_);
+  ++stats_.generator_errors;
+  try {
+    stats_.last_error = why;
+  } catch (...) {
+  }
+  cycle_running_ = false;
+  interrupt_running_ = false;
 }
 
 size_t StreamCore::apply_pending(FrameIndex commit) {

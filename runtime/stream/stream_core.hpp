@@ -135,6 +135,9 @@ class StreamCore {
   CommandOutcome submit(const Command& c);
   // Runs one cycle if one is due (or `force`); returns true when it ran.
   bool cycle(bool force = false);
+  // After cycle() threw (e.g. bad_alloc): drop that cycle as if the generator had failed, so
+  // the old plan plays on and the next cycle can run.
+  void abandon_cycle(const std::string& why) noexcept;
   // Whether a cycle is due now: a command is pending or the plan is running low.
   bool due() const;
   StreamStats stats() const;

@@ -205,11 +205,14 @@ TEST(Config, ShippedConfigParsesAndErrorsNameTheLine) {
   ASSERT_FALSE(wide);
   EXPECT_NE(wide.message().find("4294967356"), std::string::npos) << wide.message();
   for (const char* text : {"[zmq]\nmax_message_bytes = 0\n", "[stream]\nmax_segment_s = -1\n",
-                           "[publish]\nsoft_frames = -2\n"}) {
+                           "[publish]\nsoft_frames = -2\n", "[stream]\ncontext_frames = 0\n"}) {
     auto unbounded = engine::parse_config(text, "u.toml");
     ASSERT_FALSE(unbounded) << text;
     EXPECT_NE(unbounded.message().find("out of range"), std::string::npos) << unbounded.message();
   }
+  auto no_ctx = engine::parse_config("[stream]\ninterrupt_context_frames = 0\n", "c.toml");
+  ASSERT_FALSE(no_ctx);
+  EXPECT_NE(no_ctx.message().find("interrupt_context_frames"), std::string::npos);
   auto syntax = engine::parse_config("[stream\n", "w.toml");
   ASSERT_FALSE(syntax);
   EXPECT_NE(syntax.message().find("w.toml:1"), std::string::npos) << syntax.message();

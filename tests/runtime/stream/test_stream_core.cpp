@@ -2,13 +2,16 @@
 // simulated clock (cycles run synchronously between publisher ticks).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <new>
 #include <thread>
 
 #include "runtime/stream/fake_generator.hpp"
+#include "runtime/stream/generator_worker.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "runtime/stream/stream_core.hpp"
 
@@ -654,4 +657,46 @@ TEST(CommittedBuffer, ReadingCommitsAndThePlanAfterItCanBeReplaced) {
   EXPECT_EQ(f.joints[0], 5.f) << "taken frames keep their values";
   ASSERT_TRUE(buf.read(6, f, nullptr));
   EXPECT_EQ(f.joints[0], 100.f);
+}
+
+namespace {
+// Wraps the fake and throws from generate() on request: what a bad_alloc deep in a model
+// would look like to the stream core.
+class ThrowingGenerator : public WindowGenerator {
+ public:
+  std::unique_ptr<WindowGenerator> inner = make_fake_generator();
+  std::atomic<int> throws_left{0};
+  int feature_dim() const override { return inner->feature_dim(); }
+  double fps() const override { return inner->fps(); }
+  const SkeletonInfo& skeleton() const override { return inner->skeleton(); }
+  std::string describe() const override { return "throwing fake"; }
+  bool is_fake() const override { return true; }
+  anim::Result<Understanding> understand(const std::string& t) override {
+    return inner->understand(t);
+  }
+  std::vector<std::string> known_actions() const override { return inner->known_actions(); }
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    if (throws_left.load() > 0) {
+      --throws_left;
+      throw std::bad_alloc();
+    }
+    return inner->generate(req, out);
+  }
+};
+}  // namespace
+
+TEST(GeneratorWorker, AnExceptionInACycleIsCountedAndTheStreamGoesOn) {
+  ThrowingGenerator gen;
+  CommittedBuffer buf(gen.skeleton().joint_count());
+  StreamCore core({}, gen, buf);
+  gen.throws_left = 3;
+  GeneratorWorker worker(core);
+  worker.start();
+  for (int i = 0; i < 200 && buf.plan_end() < 60; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  worker.stop();
+  const auto s = core.stats();
+  EXPECT_EQ(s.generator_errors, 3u);
+  EXPECT_NE(s.last_error.find("cycle failed"), std::string::npos) << s.last_error;
+  EXPECT_GE(buf.plan_end(), 60) << "cycles after the failures must still plan frames";
 }

@@ -127,7 +127,10 @@ bool VmcSink::append(std::string_view address, const OscArg* args, std::size_t n
   }
   used_ = osc_encode_message(buf_.data(), buf_.size(), address, args, n);
   if (used_ == 0) return false;
-  return flush();
+  // A full socket buffer is a drop and a send error a failure; flush() records which. False
+  // here means only "does not fit", or a drop would be counted as an error.
+  flush();
+  return true;
 }
 
 SendResult VmcSink::send_unity(std::span<const VmcBone> bones, const VmcBone* root) noexcept {

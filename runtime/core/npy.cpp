@@ -246,6 +246,8 @@ Status write_raw(const std::string& path, const std::vector<int64_t>& shape, con
   f.write(dict.data(), static_cast<std::streamsize>(dict.size()));
   f.write(static_cast<const char*>(data),
           static_cast<std::streamsize>(n * static_cast<int64_t>(item)));
+  // Small arrays (mean/std) sit in the buffer until close, which is where a full disk shows.
+  f.close();
   if (!f) return error(Errc::kIoError, path + ": write failed");
   return Status::ok();
 }

@@ -60,6 +60,7 @@ Status write_json_file(const std::string& path, const Json& v) {
   std::ofstream out(path, std::ios::binary);
   if (!out) return error(Errc::kIoError, path + ": cannot write");
   out << text << "\n";
+  out.close();  // a small report sits in the buffer until here, where a full disk shows
   if (!out) return error(Errc::kIoError, path + ": write failed");
   return Status::ok();
 }

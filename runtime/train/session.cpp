@@ -9,6 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "runtime/train/file_io.hpp"
+
 namespace anim::train {
 
 namespace fs = std::filesystem;
@@ -144,14 +146,13 @@ Status TrainingSession::save_state(const std::string& dir) const {
       torch_state = gen.get_state();
     }
     torch::save(torch_state, dir + "/torch_rng.pt");
-    std::ofstream r(dir + "/rng.txt");
+    std::ostringstream r;
     r << rng_;
-    toml::table st{{"step", step_}, {"seed", static_cast<int64_t>(cfg_.optim.seed)}};
-    std::ofstream s(dir + "/state.toml");
-    s << st << "\n";
-    std::ofstream c(dir + "/train_config.toml");
-    c << to_toml_string(cfg_);
-    if (!r || !s || !c) return error(Errc::kIoError, "cannot write checkpoint files in " + dir);
+    if (auto w = write_text_file(dir + "/rng.txt", r.str()); !w) return w;
+    std::ostringstream s;
+    s << toml::table{{"step", step_}, {"seed", static_cast<int64_t>(cfg_.optim.seed)}} << "\n";
+    if (auto w = write_text_file(dir + "/state.toml", s.str()); !w) return w;
+    if (auto w = write_text_file(dir + "/train_config.toml", to_toml_string(cfg_)); !w) return w;
   } catch (const std::exception& e) {
     return error(Errc::kIoError, "cannot save checkpoint " + dir + ": " + e.what());
   }

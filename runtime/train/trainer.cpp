@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -12,9 +13,11 @@
 #include <set>
 #include <sstream>
 
+#include "runtime/core/npy.hpp"
 #include "runtime/data/dataset.hpp"
 #include "runtime/generate/bundle.hpp"
 #include "runtime/text/from_phrases.hpp"
+#include "runtime/train/file_io.hpp"
 #include "runtime/train/session.hpp"
 
 namespace anim::train {
@@ -50,6 +53,47 @@ std::string step_name(int64_t step) {
   return o.str();
 }
 
+// step-NNNNNNNNN exactly: not the .tmp folders being written nor the .broken ones set aside.
+bool is_step_dir(const fs::path& p) {
+  const std::string n = p.filename().string();
+  if (n.size() != 14 || n.rfind("step-", 0) != 0) return false;
+  for (size_t i = 5; i < n.size(); ++i)
+    if (n[i] < '0' || n[i] > '9') return false;
+  return true;
+}
+
+// The dataset a checkpoint's weights were trained on: they only fit this normalisation, feature
+// layout and frame rate, so --resume refuses another (checkpoint file dataset.toml).
+struct DataFingerprint {
+  std::string layout;
+  int64_t feature_dim = 0;
+  int64_t fps = 0;
+  std::string normalisation;  // fnv1a64 of mean then std (float32 bits); empty = unknown
+  std::string dir;            // where it was read from, for messages only
+};
+
+std::string normalisation_hash(const std::vector<float>& mean, const std::vector<float>& stdv) {
+  uint64_t h = 14695981039346656037ULL;
+  for (const auto* v : {&mean, &stdv})
+    for (const float x : *v) {
+      uint32_t bits = 0;
+      std::memcpy(&bits, &x, sizeof bits);
+      for (int b = 0; b < 4; ++b) {
+        h ^= (bits >> (8 * b)) & 0xffU;
+        h *= 1099511628211ULL;
+      }
+    }
+  std::ostringstream o;
+  o << "fnv1a64:" << std::hex << std::setw(16) << std::setfill('0') << h;
+  return o.str();
+}
+
+std::string describe(const DataFingerprint& f) {
+  return f.dir + " (layout " + f.layout + ", " + std::to_string(f.feature_dim) + " features, " +
+         std::to_string(f.fps) + " fps, normalisation " +
+         (f.normalisation.empty() ? "unknown" : f.normalisation) + ")";
+}
+
 // Extra files that make a checkpoint exportable as a bundle without the dataset.
 struct RunInfo {
   std::string layout_name;
@@ -58,7 +102,199 @@ struct RunInfo {
   int fps = 30;
   std::string dataset_dir;
   std::string command_line;
+  DataFingerprint data;
 };
+
+std::string fingerprint_toml(const DataFingerprint& f) {
+  toml::table t{{"layout", f.layout},
+                {"feature_dim", f.feature_dim},
+                {"fps", f.fps},
+                {"normalisation", f.normalisation},
+                {"dir", f.dir}};
+  std::ostringstream o;
+  o << "# The dataset these weights were trained on; --resume refuses another.\n" << t << "\n";
+  return o.str();
+}
+
+// kNotFound: a checkpoint from before dataset.toml (the caller falls back to its bundle files);
+// any other error: the checkpoint is damaged.
+Result<DataFingerprint> read_fingerprint(const fs::path& ckpt) {
+  const fs::path p = ckpt / "dataset.toml";
+  if (!fs::exists(p)) return error(Errc::kNotFound, p.string() + ": missing");
+  try {
+    const auto t = toml::parse_file(p.string());
+    DataFingerprint f;
+    const auto layout = t["layout"].value<std::string>();
+    const auto dim = t["feature_dim"].value<int64_t>();
+    const auto fps = t["fps"].value<int64_t>();
+    const auto norm = t["normalisation"].value<std::string>();
+    if (!layout || !dim || !fps || !norm)
+      return error(Errc::kParseError,
+                   p.string() + ": needs layout, feature_dim, fps and normalisation");
+    f.layout = *layout;
+    f.feature_dim = *dim;
+    f.fps = *fps;
+    f.normalisation = *norm;
+    f.dir = t["dir"].value_or(std::string("?"));
+    return f;
+  } catch (const toml::parse_error& e) {
+    return error(Errc::kParseError, p.string() + ": " + std::string(e.description()));
+  }
+}
+
+// The same facts from the bundle every checkpoint holds (bundle.toml, mean.npy, std.npy).
+Result<DataFingerprint> fingerprint_from_bundle(const fs::path& ckpt) {
+  try {
+    const auto t = toml::parse_file((ckpt / "bundle.toml").string());
+    auto mean = npy::read((ckpt / "mean.npy").string());
+    if (!mean) return mean.status();
+    auto stdv = npy::read((ckpt / "std.npy").string());
+    if (!stdv) return stdv.status();
+    DataFingerprint f;
+    f.layout = t["bundle"]["feature_layout"].value_or(std::string("?"));
+    f.feature_dim = t["bundle"]["feature_dim"].value_or(int64_t{0});
+    f.fps = t["bundle"]["fps"].value_or(int64_t{0});
+    f.normalisation = normalisation_hash(mean->to_float(), stdv->to_float());
+    f.dir = t["training"]["dataset"].value_or(std::string("?"));
+    return f;
+  } catch (const toml::parse_error& e) {
+    return error(Errc::kParseError,
+                 (ckpt / "bundle.toml").string() + ": " + std::string(e.description()));
+  }
+}
+
+// Hard error (kInvalidArgument) when the checkpoint was trained on other data; other errors
+// mean the checkpoint is damaged.
+Status check_dataset(const fs::path& ckpt, const DataFingerprint& now, std::ostream& log) {
+  auto was = read_fingerprint(ckpt);
+  if (!was && was.status().code() == Errc::kNotFound) {
+    was = fingerprint_from_bundle(ckpt);
+    if (!was) {
+      log << "warning: " << ckpt.string()
+          << " records no dataset (written before dataset.toml) and its mean.npy/std.npy do "
+             "not read ("
+          << was.message() << "); make sure this is the dataset it was trained on\n";
+      return Status::ok();
+    }
+    log << "warning: " << ckpt.string()
+        << " records no dataset (written before dataset.toml); compared the normalisation "
+           "of its bundle instead\n";
+  }
+  if (!was) return was.status();
+  if (was->layout == now.layout && was->feature_dim == now.feature_dim && was->fps == now.fps &&
+      was->normalisation == now.normalisation)
+    return Status::ok();
+  return error(Errc::kInvalidArgument,
+               "--resume: checkpoint " + ckpt.string() + " was trained on dataset " +
+                   describe(*was) + " but this run's dataset is " + describe(now) +
+                   "; its weights only fit the data they were trained on. Resume with that "
+                   "dataset cache ([data] dir / --data) or start a new run in another --out");
+}
+
+// Architecture keys: weights of the same shapes can still mean a different model (2 heads of 32
+// vs 4 of 16), so they are compared by value. Dropouts and the recipe may change on resume.
+constexpr const char* kArchitectureKeys[][2] = {
+    {"model", "input_feats"}, {"model", "latent_dim"}, {"model", "num_layers"},
+    {"model", "heads"},       {"model", "dim_head"},   {"model", "ff_size"},
+    {"model", "clip_dim"},    {"model", "rotary_dim"}, {"model", "rpe_horizon"},
+    {"text", "embed_dim"},    {"text", "hidden_dim"},  {"text", "layers"},
+    {"text", "heads"},        {"text", "max_tokens"}};
+
+// The checkpoint's train_config.toml; an error means the checkpoint is damaged.
+Result<toml::table> read_checkpoint_config(const fs::path& ckpt) {
+  const fs::path p = ckpt / "train_config.toml";
+  try {
+    auto t = toml::parse_file(p.string());
+    if (!t["model"].is_table() || !t["text"].is_table())
+      return error(Errc::kParseError, p.string() + ": no [model] and [text] tables");
+    return t;
+  } catch (const toml::parse_error& e) {
+    return error(Errc::kParseError, p.string() + ": " + std::string(e.description()));
+  }
+}
+
+// Keys absent from an older checkpoint's config are not compared.
+Status check_architecture(const fs::path& ckpt, const toml::table& was, const TrainConfig& cfg) {
+  const auto now = toml::parse(to_toml_string(cfg));
+  std::string diff;
+  for (const auto& [table, key] : kArchitectureKeys) {
+    const auto a = was[table][key].value<int64_t>();
+    const auto b = now[table][key].value<int64_t>();
+    if (a && b && *a != *b)
+      diff += std::string(diff.empty() ? "" : "; ") + table + "." + key + " " + std::to_string(*a) +
+              " in the checkpoint vs " + std::to_string(*b) + " now";
+  }
+  if (diff.empty()) return Status::ok();
+  return error(Errc::kInvalidArgument, "--resume: the model architecture of " + cfg.source +
+                                           " differs from checkpoint " +
+                                           (ckpt / "train_config.toml").string() + ": " + diff +
+                                           ". Resume with the configuration the run started with");
+}
+
+// Loads the checkpoint LATEST names into `s`, or, when that one is missing or damaged (an
+// earlier failed write), the newest one that loads, with a warning; damaged ones are renamed
+// to *.broken so that pruning cannot keep them in place of good ones. A checkpoint of another
+// dataset or architecture is an error, not a reason to go further back.
+Result<std::string> resume_run(TrainingSession& s, const TrainConfig& cfg,
+                               const DataFingerprint& data, const fs::path& ckpt_root,
+                               std::ostream& log) {
+  std::vector<fs::path> candidates;
+  std::vector<std::string> problems;  // why a newer checkpoint was passed over
+  {
+    std::ifstream l(ckpt_root / "LATEST");
+    std::string name;
+    if (!l)
+      problems.push_back((ckpt_root / "LATEST").string() + " is missing");
+    else if (!(l >> name))
+      problems.push_back((ckpt_root / "LATEST").string() + " is empty");
+    else if (!fs::is_directory(ckpt_root / name))
+      problems.push_back((ckpt_root / "LATEST").string() + " names missing checkpoint " + name);
+    else
+      candidates.push_back(ckpt_root / name);
+  }
+  std::vector<fs::path> others;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(ckpt_root, ec))
+    if (e.is_directory() && is_step_dir(e.path()) &&
+        (candidates.empty() || e.path() != candidates.front()))
+      others.push_back(e.path());
+  std::sort(others.rbegin(), others.rend());
+  candidates.insert(candidates.end(), others.begin(), others.end());
+
+  std::vector<fs::path> broken;
+  for (const auto& c : candidates) {
+    Status st = Status::ok();
+    if (auto was = read_checkpoint_config(c); !was)
+      st = was.status();
+    else if (auto arch = check_architecture(c, *was, cfg); !arch)
+      return arch;
+    if (st) {
+      st = check_dataset(c, data, log);
+      if (!st && st.code() == Errc::kInvalidArgument) return st;
+    }
+    if (st) st = s.load_state(c.string());
+    if (!st) {
+      problems.push_back(st.message());
+      broken.push_back(c);
+      continue;
+    }
+    if (!problems.empty()) {
+      log << "warning: resuming from " << c.string()
+          << ", the newest checkpoint that loads, because:\n";
+      for (const auto& p : problems) log << "  " << p << "\n";
+      for (const auto& b : broken) {
+        fs::rename(b, b.string() + ".broken", ec);
+        log << "  " << (ec ? "could not rename " : "renamed ") << b.string() << " to " << b.string()
+            << ".broken" << (ec ? ": " + ec.message() : std::string()) << "\n";
+      }
+    }
+    return c.string();
+  }
+  std::string why;
+  for (const auto& p : problems) why += "\n  " + p;
+  return error(Errc::kNotFound, "--resume: no checkpoint in " + ckpt_root.string() +
+                                    " can be resumed:" + (why.empty() ? " none found" : why));
+}
 
 Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path& ckpt_root,
                         int64_t keep, double train_loss, double val_loss, std::string* out_dir) {
@@ -67,7 +303,14 @@ Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path&
   const fs::path dst = ckpt_root / name;
   std::error_code ec;
   fs::remove_all(tmp, ec);
-  if (auto st = s.save_state(tmp.string()); !st) return st;
+  // A failed checkpoint must not stay behind filling the disk that made it fail.
+  auto failed = [&](Status st) {
+    fs::remove_all(tmp, ec);
+    return st;
+  };
+  if (auto st = s.save_state(tmp.string()); !st) return failed(st);
+  if (auto st = write_text_file(tmp / "dataset.toml", fingerprint_toml(info.data)); !st)
+    return failed(st);
   generate::BundleContents bc;
   bc.fps = info.fps;
   bc.layout_name = info.layout_name;
@@ -97,24 +340,27 @@ Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path&
                  {"saved_at", utc_now()},
                  {"parameters", std::to_string(s.num_parameters())},
                  {"data_license", "CC BY-NC 4.0 (Bandai Namco Research Motion Dataset)"}};
-  if (auto st = generate::write_bundle(tmp.string(), bc); !st) return st;
+  if (auto st = generate::write_bundle(tmp.string(), bc); !st) return failed(st);
+  // Read the bundle back before it can become LATEST (and older checkpoints get pruned): a write
+  // error the writers missed shows here as a truncated or unparsable file.
+  if (auto b = generate::load_bundle(tmp.string()); !b)
+    return failed(error(Errc::kIoError,
+                        "checkpoint " + tmp.string() + " does not read back: " + b.message()));
+  if (auto st = sync_folder_files(tmp); !st) return failed(st);
   fs::remove_all(dst, ec);
   fs::rename(tmp, dst, ec);
-  if (ec) return error(Errc::kIoError, "cannot rename checkpoint " + tmp.string());
-  {
-    std::ofstream l(ckpt_root / "LATEST.tmp");
-    l << name << "\n";
-  }
-  fs::rename(ckpt_root / "LATEST.tmp", ckpt_root / "LATEST", ec);
-  if (ec) return error(Errc::kIoError, "cannot update " + (ckpt_root / "LATEST").string());
-  // Keep the newest `keep` checkpoints.
-  std::vector<fs::path> all;
+  if (ec) return failed(error(Errc::kIoError, "cannot rename checkpoint " + tmp.string()));
+  if (auto st = sync_path(ckpt_root); !st) return st;
+  if (auto st = write_text_durable(ckpt_root / "LATEST", name + "\n"); !st)
+    return error(st.code(), "cannot update LATEST: " + st.message());
+  // Keep the newest `keep` checkpoints, always including the one just written (a resumed run
+  // can be behind checkpoints of an abandoned continuation).
+  std::vector<fs::path> older;
   for (const auto& e : fs::directory_iterator(ckpt_root))
-    if (e.is_directory() && e.path().filename().string().rfind("step-", 0) == 0 &&
-        e.path().extension() != ".tmp")
-      all.push_back(e.path());
-  std::sort(all.begin(), all.end());
-  for (size_t i = 0; i + static_cast<size_t>(keep) < all.size(); ++i) fs::remove_all(all[i], ec);
+    if (e.is_directory() && is_step_dir(e.path()) && e.path() != dst) older.push_back(e.path());
+  std::sort(older.begin(), older.end());
+  const size_t keep_older = keep > 0 ? static_cast<size_t>(keep - 1) : 0;
+  for (size_t i = 0; i + keep_older < older.size(); ++i) fs::remove_all(older[i], ec);
   *out_dir = dst.string();
   return Status::ok();
 }
@@ -127,6 +373,17 @@ const std::atomic<bool>& install_stop_handlers() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  // An SSH disconnect sends SIGHUP, whose default kills the run without a checkpoint. Under
+  // nohup it is already ignored: the user asked for the run to outlive the session, keep that.
+  struct sigaction hup {};
+  if (sigaction(SIGHUP, nullptr, &hup) == 0 && hup.sa_handler != SIG_IGN)
+    sigaction(SIGHUP, &sa, nullptr);
+  // The same disconnect closes a `| tee` log pipe; the next progress line would then die of
+  // SIGPIPE before the checkpoint. Ignored, the write just fails and training goes on.
+  struct sigaction pipe {};
+  pipe.sa_handler = SIG_IGN;
+  sigemptyset(&pipe.sa_mask);
+  sigaction(SIGPIPE, &pipe, nullptr);
   return g_stop;
 }
 
@@ -158,13 +415,14 @@ Status export_bundle(const std::string& checkpoint_dir, const std::string& out_d
                         "skeleton.toml", "train_config.toml", "bundle.toml"}) {
     const fs::path src = fs::path(*ck) / f;
     if (!fs::exists(src)) continue;
-    fs::copy_file(src, fs::path(out_dir) / (std::string(f) + ".tmp"),
-                  fs::copy_options::overwrite_existing, ec);
+    const fs::path tmp = fs::path(out_dir) / (std::string(f) + ".tmp");
+    fs::copy_file(src, tmp, fs::copy_options::overwrite_existing, ec);
     if (ec) return error(Errc::kIoError, "cannot copy " + src.string() + ": " + ec.message());
-    fs::rename(fs::path(out_dir) / (std::string(f) + ".tmp"), fs::path(out_dir) / f, ec);
+    if (auto st = sync_path(tmp); !st) return st;
+    fs::rename(tmp, fs::path(out_dir) / f, ec);
     if (ec) return error(Errc::kIoError, "cannot write " + out_dir + "/" + f);
   }
-  return Status::ok();
+  return sync_path(out_dir);
 }
 
 Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions& opts) {
@@ -213,6 +471,11 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   info.fps = ds->fps();
   info.dataset_dir = cfg.data_dir;
   info.command_line = opts.command_line;
+  info.data.layout = info.layout_name;
+  info.data.feature_dim = ds->feature_dim();
+  info.data.fps = info.fps;
+  info.data.normalisation = normalisation_hash(info.mean, info.std);
+  info.data.dir = cfg.data_dir;
 
   TrainingSession s(cfg, std::move(*vocab), train, &val);
   const fs::path out(opts.out_dir);
@@ -221,9 +484,8 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   fs::create_directories(ckpt_root, ec);
   if (ec) return error(Errc::kIoError, "cannot create " + ckpt_root.string() + ": " + ec.message());
   if (opts.resume) {
-    auto ck = resolve_checkpoint(out.string());
+    auto ck = resume_run(s, cfg, info.data, ckpt_root, log);
     if (!ck) return ck.status();
-    if (auto st = s.load_state(*ck); !st) return st;
     log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
   } else if (fs::exists(ckpt_root / "LATEST")) {
     return error(Errc::kInvalidArgument, ckpt_root.string() +
@@ -233,10 +495,7 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     if (auto st = s.load_weights(opts.init_from); !st) return st;
     log << "initialised from the weights of " << opts.init_from << "\n";
   }
-  {
-    std::ofstream c(out / "train_config.toml");
-    c << to_toml_string(cfg);
-  }
+  if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st) return st;
   log << "training: " << train.clips.size() << " train clips (" << train.total_frames()
       << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
       << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "

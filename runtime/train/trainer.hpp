@@ -1,7 +1,7 @@
 #pragma once
 // `motion train`: the full run on the dataset cache — progress lines, periodic validation,
-// checkpoints every few minutes and on a stop request (SIGINT/SIGTERM), exact resume, and the
-// model bundle at the end.
+// checkpoints every few minutes and on a stop request (SIGINT/SIGTERM/SIGHUP), exact resume, and
+// the model bundle at the end.
 #include <atomic>
 #include <iosfwd>
 #include <string>
@@ -12,8 +12,10 @@
 namespace anim::train {
 
 struct TrainOptions {
-  std::string out_dir;       // checkpoints/ and bundle/ go here
-  bool resume = false;       // continue from out_dir/checkpoints/LATEST
+  std::string out_dir;  // checkpoints/ and bundle/ go here
+  // Continue from out_dir/checkpoints/LATEST (or, if that one is damaged, the newest checkpoint
+  // that loads). Refused when the checkpoint's dataset or architecture differs from this run's.
+  bool resume = false;
   std::string init_from;     // new run starting from these weights (bundle or checkpoint)
   int64_t max_steps = -1;    // stop (with a checkpoint) after this many steps of this invocation
   std::string command_line;  // recorded in the bundle's provenance
@@ -38,8 +40,8 @@ Status export_bundle(const std::string& checkpoint_dir, const std::string& out_d
 // Resolves "DIR" (a checkpoint) or "RUN_DIR" (uses RUN_DIR/checkpoints/LATEST).
 Result<std::string> resolve_checkpoint(const std::string& path);
 
-// Installs SIGINT/SIGTERM handlers that set the returned flag (the training loop finishes its
-// step, saves and exits 0).
+// Installs SIGINT/SIGTERM/SIGHUP handlers that set the returned flag (the training loop finishes
+// its step, saves and exits 0); SIGHUP stays ignored if it was (nohup). Ignores SIGPIPE.
 const std::atomic<bool>& install_stop_handlers();
 
 }  // namespace anim::train

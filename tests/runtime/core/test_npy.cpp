@@ -19,6 +19,16 @@ TEST(Npy, RoundTripFloat32) {
   EXPECT_EQ(a->to_float(), v);
 }
 
+// A small array stays in the stream buffer until close: a full disk (/dev/full fails every
+// write with ENOSPC) must still be reported.
+TEST(Npy, WriteReportsAFullDisk) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const std::vector<float> v(16, 1.0f);
+  auto st = npy::write("/dev/full", {16}, v);
+  EXPECT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("/dev/full"), std::string::npos) << st.message();
+}
+
 TEST(Npy, ReadsSharedHumanML3DSample) {
   auto a = npy::read(std::string(ANIM_SHARED_DIR) + "/data/humanml3d-sample/new_joints_012314.npy");
   ASSERT_TRUE(a.ok()) << a.message();

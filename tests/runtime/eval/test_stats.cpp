@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "runtime/eval/json_io.hpp"
@@ -98,6 +99,15 @@ TEST(Json, FilesNameThePath) {
   auto missing = read_json_file(p + ".nope");
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.message().find(".nope"), std::string::npos);
+}
+
+// A small report stays in the stream buffer until close: a full disk (/dev/full fails every
+// write with ENOSPC) must still be reported.
+TEST(Json, WriteReportsAFullDisk) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  auto st = write_json_file("/dev/full", Json{{"a", 1}});
+  EXPECT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("/dev/full"), std::string::npos) << st.message();
 }
 
 }  // namespace

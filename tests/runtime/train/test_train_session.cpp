@@ -144,6 +144,26 @@ TEST(TrainingSession, ResumeIsExact) {
   fs::remove_all(dir);
 }
 
+// A small checkpoint file that cannot be written (here /dev/full: every write fails with
+// ENOSPC, but only once the stream's buffer is flushed) fails save_state, naming the file.
+TEST(TrainingSession, SaveStateReportsFailedSmallFileWrites) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  auto cfg = testing::tiny_config();
+  const testing::OneClip clip(60, cfg.model.input_feats);
+  TrainingSession s(cfg, testing::tiny_vocabulary(), clip.set, nullptr);
+  s.step();
+  const auto dir = fs::temp_directory_path() / "anim_train_full_disk_test";
+  for (const char* file : {"rng.txt", "state.toml", "train_config.toml"}) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    fs::create_symlink("/dev/full", dir / file);
+    auto st = s.save_state(dir.string());
+    EXPECT_FALSE(st.is_ok()) << file;
+    EXPECT_NE(st.message().find(file), std::string::npos) << st.message();
+  }
+  fs::remove_all(dir);
+}
+
 // --init: the weights of a checkpoint, but step 0 and an untouched optimiser.
 TEST(TrainingSession, LoadWeightsStartsAFreshRunFromTrainedWeights) {
   auto cfg = testing::tiny_config();

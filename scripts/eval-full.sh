@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The full evaluation protocol on one model (docs/evaluation.md section 5): every composition of
 # config/eval/protocol_v1.json, R = 10, BPE at 10/20/50 sampler steps and the APE-only, RPE-only
-# and naive-concatenation ablations at the bundle's 20 steps. About 19 core-hours on this
+# and naive-concatenation ablations at the bundle's 20 steps. About 13 core-hours on this
 # machine class, more than one sitting, so it is resumable and keeps its replications in the
 # repository (bench/results/eval-full, a few KB each): rerun the same command on any machine and
 # the finished replications are reused; commit them so the next sitting goes on from there.

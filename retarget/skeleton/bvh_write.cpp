@@ -169,6 +169,7 @@ Status write_bvh(const std::string& path, const BvhMotion& motion, const BvhWrit
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return error(Errc::kIoError, path + ": cannot open for writing");
   out.write(text.data(), static_cast<std::streamsize>(text.size()));
+  out.close();  // the tail of the file is written here, where a full disk shows
   if (!out) return error(Errc::kIoError, path + ": write failed");
   return Status::ok();
 }

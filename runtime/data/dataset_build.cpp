@@ -40,6 +40,8 @@ Status write_side_files(const std::string& out, const std::vector<ClipInfo>& cli
   }
   std::ofstream sum(out + "/summary.txt");
   sum << summary;
+  tsv.close();  // buffers are written at close, where a full disk shows
+  sum.close();
   if (!tsv || !sum) return error(Errc::kIoError, out + ": writing clips.tsv/summary.txt failed");
   return Status::ok();
 }

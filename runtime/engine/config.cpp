@@ -96,8 +96,8 @@ class Reader {
       if (!t) {
         std::ostringstream m;
         m << path_ << ":" << tv.source().begin.line << ": top-level key \"" << tk.str()
-          << "\" is not a [table]; expected [model], [stream], [publish], [zmq], [robot], "
-             "[safety], [can], [vmc]";
+          << "\" is not a [table]; expected [model], [stream], [publish], [host], [zmq], "
+             "[robot], [safety], [can], [vmc]";
         err_ = error(Errc::kInvalidArgument, m.str());
         return;
       }

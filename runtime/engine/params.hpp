@@ -12,8 +12,9 @@
 namespace anim::engine {
 
 struct ModelParams {
-  // FlowMDM bundle directory (models/default). Relative paths resolve against the config
-  // file's directory's parent (the repo or install prefix), then the working directory.
+  // FlowMDM bundle directory (models/default). motiond resolves a relative path against the
+  // working directory, then the config file's directory's parent (the repo), then the source
+  // tree it was built from.
   std::string bundle = "models/default";
   bool fake = false;                     // synthetic generator instead of the model (tests)
   double fake_delay_ms_per_frame = 0.0;  // simulated cost of the fake

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "runtime/engine/model_generator.hpp"
+#include "runtime/engine/reload_diff.hpp"
 #include "runtime/stream/fake_generator.hpp"
 #include "transports/msgpack/command_codec.hpp"
 
@@ -430,22 +431,9 @@ std::string Runtime::handle_request(std::string_view bytes) {
 }
 
 Result<std::string> Runtime::reload(const RuntimeParams& np) {
-  std::ostringstream note;
-  auto differs = [&](bool d, const char* key) {
-    if (d) note << (note.tellp() > 0 ? ", " : "") << key;
-  };
-  differs(np.command.endpoint != p_.command.endpoint, "[zmq] command");
-  differs(np.pub.endpoint != p_.pub.endpoint, "[zmq] stream");
-  differs(np.publish.rate_hz != p_.publish.rate_hz, "[publish] rate_hz");
-  differs(np.model.bundle != p_.model.bundle || np.model.fake != p_.model.fake,
-          "[model] bundle/fake");
-  const auto& a = np.robot;
-  const auto& b = p_.robot;
-  differs(a.retarget != b.retarget || a.urdf != b.urdf || a.safety != b.safety ||
-              a.estop != b.estop || a.can != b.can || a.can_robot != b.can_robot ||
-              a.can_bus != b.can_bus || a.can_record != b.can_record || a.vmc != b.vmc ||
-              a.vmc_host != b.vmc_host || a.vmc_port != b.vmc_port,
-          "[robot]/[safety]/[can]/[vmc]");
+  std::string restart;
+  for (const std::string& k : keys_needing_restart(p_, np))
+    restart += (restart.empty() ? "" : ", ") + k;
   if (auto u = gen_->understand(np.stream.idle_text); !u)
     return error(Errc::kInvalidArgument, "reload refused: [stream] idle_text: " + u.message());
   core_->update_params(np.stream);
@@ -456,9 +444,8 @@ Result<std::string> Runtime::reload(const RuntimeParams& np) {
   status_period_ns_ = static_cast<int64_t>(np.status_period_s * 1e9);
   p_.settle_s = np.settle_s;
   p_.max_request_bytes = np.max_request_bytes;
-  const std::string n = note.str();
-  return n.empty() ? std::string("all changes applied")
-                   : "applied; these need a restart and kept their old values: " + n;
+  return restart.empty() ? std::string("all changes applied")
+                         : "applied; these need a restart and kept their old values: " + restart;
 }
 
 }  // namespace anim::engine

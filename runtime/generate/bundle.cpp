@@ -29,6 +29,7 @@ Status write_text_atomic(const fs::path& p, const std::string& text) {
     std::ofstream f(tmp, std::ios::binary);
     if (!f) return error(Errc::kIoError, "cannot write " + tmp.string());
     f << text;
+    f.close();  // small files sit in the buffer until close, where a full disk shows
     if (!f) return error(Errc::kIoError, "write failed: " + tmp.string());
   }
   std::error_code ec;

@@ -169,6 +169,7 @@ Status save_weights(const FlowMDM& m, const std::string& path) {
       for (auto s : c.sizes()) put(o, static_cast<int64_t>(s));
       o.write(reinterpret_cast<const char*>(c.data_ptr<float>()), c.numel() * 4);
     }
+    o.close();  // the last buffer is written here, and a full disk shows only here
     if (!o) return error(Errc::kIoError, tmp + ": write failed");
   }
   std::error_code ec;

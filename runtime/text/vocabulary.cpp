@@ -254,6 +254,7 @@ Status Vocabulary::save(const std::string& path) const {
   std::ofstream f(path, std::ios::binary);
   if (!f) return error(Errc::kIoError, "cannot write " + path);
   f << serialize();
+  f.close();  // the whole file sits in the buffer until close, where a full disk shows
   return f ? Status::ok() : error(Errc::kIoError, "write failed: " + path);
 }
 

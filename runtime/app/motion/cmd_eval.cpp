@@ -262,6 +262,8 @@ void run_measure(const DatasetArgs& a) {
       r->window_pj.p90, r->window_pj.p99, r->window_pj.max, r->windows, r->windows_jerk.pj,
       r->windows_jerk.auj);
   out << buf;
+  out.close();  // the file sits in the buffer until close, where a full disk shows
+  if (!out) fail(cmd, a.out + ": write failed");
   std::printf("wrote %s\n", a.out.c_str());
 }
 

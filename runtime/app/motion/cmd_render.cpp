@@ -140,7 +140,7 @@ void reg(CLI::App& app) {
   r->add_option("--boundaries", a.boundaries, "segment boundary frames, comma-separated");
   r->add_option("--captions", a.captions, "segment captions separated by '|'");
   r->add_option("--parents", a.parents,
-                "JSON parents list or edge list (default: SMPL-22 / Bandai-20 by joint count)");
+                "JSON parents list or edge list (default: SMPL-22 / Bandai-21 by joint count)");
   r->add_option("--robot", a.robot,
                 "second skeleton drawn beside the human: link positions [T,L,3] .npy");
   r->add_option("--robot-edges", a.robot_edges,

@@ -127,6 +127,7 @@ void run(const Args& a) {
       o << "[";
       for (size_t i = 0; i < sf.parents.size(); ++i) o << (i ? "," : "") << sf.parents[i];
       o << "]\n";
+      o.close();
       if (!o) fail("cannot write " + a.links_parents_out);
     }
   }

@@ -213,14 +213,13 @@ int main(int argc, char** argv) {
       }
     }
     auto s = subscribe(ctx, g, {"frame", "meta"});
-    motionctl::Recording rec;
-    int64_t newest = INT64_MIN;
+    motionctl::Recorder rec;
     const auto t0 = std::chrono::steady_clock::now();
     auto last_msg = t0;
     while (!g_interrupted) {
       const auto now = std::chrono::steady_clock::now();
       if (rec_s > 0 && now - t0 > std::chrono::duration<double>(rec_s)) break;
-      if (rec_frames > 0 && static_cast<int64_t>(rec.frames.size()) >= rec_frames) break;
+      if (rec_frames > 0 && static_cast<int64_t>(rec.size()) >= rec_frames) break;
       if (now - last_msg > std::chrono::seconds(5)) {
         std::cerr << "motionctl record: no messages from " << g.stream << " for 5 s\n";
         break;
@@ -233,26 +232,29 @@ int main(int argc, char** argv) {
       if (topic == "meta") {
         auto v = mpk::decode(
             body, {.max_bytes = 1 << 20, .max_depth = 8, .max_items = 4096, .max_string = 4096});
-        if (v) rec.meta = *v;
+        if (v) rec.set_meta(std::move(*v));
       } else if (topic == "frame") {
         auto f = mpk::decode_frame(body);
         if (!f) continue;
-        // Frame indices start again at 0 when motiond restarts; merging the two runs would
-        // interleave them, so the recording ends with the first.
-        if (newest != INT64_MIN && f->index + 30 < newest) {
-          std::cerr << "motionctl record: the stream restarted (frame " << f->index << " after "
+        const int64_t index = f->index, newest = rec.newest();
+        const motionctl::Arrival a = rec.add(std::move(*f));
+        if (a == motionctl::Arrival::kRestarted) {
+          std::cerr << "motionctl record: the stream restarted (frame " << index << " after "
                     << newest << "); keeping the frames before the restart\n";
           break;
         }
-        newest = std::max(newest, f->index);
-        rec.frames.push_back(std::move(*f));
+        if (a == motionctl::Arrival::kJumped) {
+          std::cerr << "motionctl record: frame index jumped from " << newest << " to " << index
+                    << "; keeping the frames before the jump\n";
+          break;
+        }
       }
     }
-    if (Status st = motionctl::write_recording(file, rec, g.stream); !st) {
+    if (Status st = motionctl::write_recording(file, rec.recording(), g.stream); !st) {
       std::cerr << "motionctl record: " << st.message() << "\n";
       return 1;
     }
-    std::cout << "recorded " << rec.frames.size() << " frames to " << file << "\n";
+    std::cout << "recorded " << rec.size() << " frames to " << file << "\n";
     return 0;
   }
   return 0;

@@ -7,6 +7,26 @@
 #include "runtime/core/npy.hpp"
 
 namespace anim::motionctl {
+namespace {
+
+// b - a for a < b without overflow: indices come from the network and may be anything.
+uint64_t distance(int64_t a, int64_t b) {
+  return static_cast<uint64_t>(b) - static_cast<uint64_t>(a);
+}
+
+}  // namespace
+
+Arrival Recorder::add(mpk::DecodedFrame f) {
+  if (newest_ != std::numeric_limits<int64_t>::min()) {
+    // Frame indices start again at 0 when motiond restarts; merging the two runs would
+    // interleave them. A small step back is a reordered message, not a restart.
+    if (f.index < newest_ && distance(f.index, newest_) > 30) return Arrival::kRestarted;
+    if (f.index > newest_ && distance(newest_, f.index) > kMaxFilledGap) return Arrival::kJumped;
+  }
+  newest_ = std::max(newest_, f.index);
+  rec_.frames.push_back(std::move(f));
+  return Arrival::kKept;
+}
 
 Status write_recording(const std::string& path, const Recording& r, const std::string& source) {
   if (r.frames.empty())
@@ -15,6 +35,12 @@ Status write_recording(const std::string& path, const Recording& r, const std::s
   if (base.size() > 4 && base.substr(base.size() - 4) == ".npy") base.resize(base.size() - 4);
   std::map<int64_t, const mpk::DecodedFrame*> by_index;
   for (const auto& f : r.frames) by_index[f.index] = &f;
+  for (auto it = std::next(by_index.begin()); it != by_index.end(); ++it) {
+    if (distance(std::prev(it)->first, it->first) > kMaxFilledGap) {
+      by_index.erase(it, by_index.end());
+      break;
+    }
+  }
   const int64_t first = by_index.begin()->first, last = by_index.rbegin()->first;
   const size_t J3 = by_index.begin()->second->joints.size();
   if (J3 == 0 || J3 % 3 != 0)
@@ -89,6 +115,7 @@ Status write_recording(const std::string& path, const Recording& r, const std::s
   std::ofstream out(base + ".json");
   if (!out) return error(Errc::kIoError, "record: cannot write " + base + ".json");
   out << mpk::to_json(mpk::Value(std::move(j))) << "\n";
+  out.close();  // a short sidecar sits in the buffer until close, where a full disk shows
   return out.good() ? Status::ok()
                     : error(Errc::kIoError, "record: write failed: " + base + ".json");
 }

@@ -48,6 +48,12 @@ class BundleTest : public ::testing::Test {
     encoder_->set_training(false);
     mean_.assign(static_cast<size_t>(layout_.dim), 0.0f);
     std_.assign(static_cast<size_t>(layout_.dim), 0.05f);
+    auto st = write_bundle(dir_, contents());
+    ASSERT_TRUE(st.is_ok()) << st.message();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  BundleContents contents() {
     BundleContents c;
     c.layout_name = "bandai";
     c.skeleton = &layout_.skeleton;
@@ -62,10 +68,8 @@ class BundleTest : public ::testing::Test {
     c.sampling.attention_window_min_t = 250;
     c.sampling.attention_full_zone = 9;
     c.training = {{"steps", "0"}, {"note", "test"}};
-    auto st = write_bundle(dir_, c);
-    ASSERT_TRUE(st.is_ok()) << st.message();
+    return c;
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   std::string dir_;
   skeleton::FeatureLayout layout_;
@@ -100,6 +104,20 @@ TEST_F(BundleTest, RoundTrip) {
   auto y1 = model_->forward(x, t, c, torch::ones({1}));
   auto y2 = (*b)->model->forward(x, t, c, torch::ones({1}));
   EXPECT_TRUE(torch::allclose(y1, y2));
+}
+
+// The small text files stay in the stream buffer until close: a full disk (here /dev/full, which
+// fails every write with ENOSPC) shows only there, and must not pass for a written bundle.
+TEST_F(BundleTest, AFullDiskIsAnError) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const fs::path d = dir_ + "_full";
+  fs::remove_all(d);
+  fs::create_directories(d);
+  fs::create_symlink("/dev/full", d / "skeleton.toml.tmp");
+  auto st = write_bundle(d.string(), contents());
+  EXPECT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("skeleton.toml"), std::string::npos) << st.message();
+  fs::remove_all(d);
 }
 
 TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {

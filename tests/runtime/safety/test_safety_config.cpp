@@ -354,5 +354,24 @@ TEST(SafetyConfig, ShippedDefaultWorksWithTheRealG1) {
   EXPECT_FALSE(limits_from_urdf_file("/nonexistent/x.urdf").ok());
 }
 
+// H1 has no waist_yaw_joint: default.toml's override is refused for it (a misspelt joint name
+// must not drop a limit silently), and the shipped H1 file loads.
+TEST(SafetyConfig, ShippedH1FileWorksWithTheRealH1) {
+  const std::string urdf = std::string(ANIM_SHARED_DIR) + "/data/robots/unitree/h1.urdf";
+  if (!std::filesystem::exists(urdf)) GTEST_SKIP() << "no " << urdf;
+  auto lim = limits_from_urdf_file(urdf);
+  ASSERT_TRUE(lim.ok()) << lim.message();
+  auto wrong =
+      load_safety_config(std::string(ANIM_SOURCE_DIR) + "/config/safety/default.toml", *lim);
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.message().find("waist_yaw_joint"), std::string::npos) << wrong.message();
+  auto p = load_safety_config(std::string(ANIM_SOURCE_DIR) + "/config/safety/h1.toml", *lim);
+  ASSERT_TRUE(p.ok()) << p.message();
+  EXPECT_EQ(p->joints.size(), lim->size());
+  for (const auto& j : p->joints) EXPECT_TRUE(j.has_position_limits) << j.name;
+  SafetyLayer layer;
+  EXPECT_TRUE(layer.configure(*p).is_ok());
+}
+
 }  // namespace
 }  // namespace anim::safety

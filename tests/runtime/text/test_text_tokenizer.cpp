@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "runtime/text/stem.hpp"
 #include "runtime/text/understanding.hpp"
 #include "tests/runtime/text/test_vocab_fixture.hpp"
@@ -89,6 +91,14 @@ TEST(Understand, NoActionIsRejectedWithKnownActions) {
       << u.error;
   EXPECT_FALSE(understand(v, "").accepted);
   EXPECT_FALSE(understand(v, "happily to the left").accepted);
+}
+
+// The file stays in the stream buffer until close; /dev/full fails every write with ENOSPC.
+TEST(Vocabulary, SaveReportsAFullDisk) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const auto st = testing::small_vocabulary().save("/dev/full");
+  EXPECT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("/dev/full"), std::string::npos) << st.message();
 }
 
 TEST(Vocabulary, SerializeRoundTrip) {

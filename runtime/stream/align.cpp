@@ -74,8 +74,8 @@ float heading_from_joints(const float* j, int lh, int rh, int ls, int rs) {
   return static_cast<float>(std::atan2(fx, fz));
 }
 
-std::array<float, 4> yaw_quaternion(float yaw) {
-  return {0.f, std::sin(yaw / 2), 0.f, std::cos(yaw / 2)};
+std::array<float, 4> yaw_quaternion(double yaw) {
+  return {0.f, static_cast<float>(std::sin(yaw / 2)), 0.f, static_cast<float>(std::cos(yaw / 2))};
 }
 
 }  // namespace anim::stream

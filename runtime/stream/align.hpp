@@ -28,7 +28,8 @@ GroundTransform fit_ground_transform(const float* local, const float* global, in
 float heading_from_joints(const float* joints, int left_hip, int right_hip, int left_shoulder,
                           int right_shoulder);
 
-// Quaternion (x y z w) for a rotation `yaw` about +y.
-std::array<float, 4> yaw_quaternion(float yaw);
+// Quaternion (x y z w) for a rotation `yaw` about +y. Continuous in `yaw` (no reduction to
+// +-pi, which would flip its sign at the half turn); double for unwrapped headings.
+std::array<float, 4> yaw_quaternion(double yaw);
 
 }  // namespace anim::stream

@@ -19,12 +19,26 @@ void CommittedBuffer::put(FrameIndex at, const ModelFrame& f) {
 }
 
 void CommittedBuffer::drop_old_texts() {
-  // Segment texts no longer referenced by any held frame are dropped to bound memory.
+  // Segment texts no longer referenced by any held frame are dropped to bound memory. Found by
+  // reference, not by id: ids do not rise in play order (an idle filler allocated by one cycle
+  // gets a higher id than a command submitted before it that plays after it). A segment not in
+  // the plan yet is registered again by the cycle that plans it.
   if (texts_.size() <= 256) return;
-  const FrameIndex b = begin_.load();
-  const uint64_t min_id = ring_[static_cast<size_t>(b % static_cast<FrameIndex>(cap_))].segment_id;
+  held_ids_.clear();
+  const FrameIndex e = plan_end_.load();
+  for (FrameIndex i = begin_.load(); i < e; ++i) {
+    const uint64_t id = ring_[static_cast<size_t>(i % static_cast<FrameIndex>(cap_))].segment_id;
+    if (held_ids_.empty() || held_ids_.back() != id) held_ids_.push_back(id);  // runs of frames
+  }
+  std::sort(held_ids_.begin(), held_ids_.end());
   for (auto it = texts_.begin(); it != texts_.end();)
-    it = it->first < min_id ? texts_.erase(it) : std::next(it);
+    it = std::binary_search(held_ids_.begin(), held_ids_.end(), it->first) ? std::next(it)
+                                                                           : texts_.erase(it);
+}
+
+size_t CommittedBuffer::segment_texts() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return texts_.size();
 }
 
 void CommittedBuffer::write_plan(FrameIndex from, const std::vector<ModelFrame>& frames) {

@@ -51,6 +51,8 @@ class CommittedBuffer {
   FrameIndex readable_end() const noexcept;
   FrameIndex plan_end() const noexcept { return plan_end_.load(std::memory_order_acquire); }
   int joints() const noexcept { return joints_; }
+  // Segment texts held (bounded: those of frames in [begin, plan_end), or a few hundred).
+  size_t segment_texts() const;
 
   // Reader (RT-safe): copies frame `i` (must be in [begin, readable_end)) and commits every
   // frame up to it; false when the lock is busy or the frame is not readable. `text`
@@ -70,6 +72,7 @@ class CommittedBuffer {
   size_t cap_;
   std::vector<ModelFrame> ring_;
   std::unordered_map<uint64_t, std::shared_ptr<const std::string>> texts_;
+  std::vector<uint64_t> held_ids_;  // scratch of drop_old_texts()
   std::atomic<FrameIndex> begin_{0}, end_{0}, plan_end_{0}, limit_{kNoLimit};
   mutable std::mutex mu_;
 };

@@ -119,9 +119,13 @@ void Publisher::tick(int64_t mono, int64_t wall) noexcept {
     for (int k = 0; k < 3; ++k)
       pose_frame_.root_pos[k] = catmull_rom_scalar(cache_[0].root_pos[k], cache_[1].root_pos[k],
                                                    cache_[2].root_pos[k], cache_[3].root_pos[k], u);
-    const float yaw = catmull_rom_scalar(cache_[0].root_yaw, cache_[1].root_yaw, cache_[2].root_yaw,
-                                         cache_[3].root_yaw, u);
-    pose_frame_.root_quat = yaw_quaternion(yaw);
+    // As offsets from frame i: the unwrapped yaw grows without bound, and a float cubic of values
+    // in the tens of thousands of radians rounds to mrad.
+    const double y1 = cache_[1].root_yaw;
+    const float dyaw = catmull_rom_scalar(static_cast<float>(cache_[0].root_yaw - y1), 0.f,
+                                          static_cast<float>(cache_[2].root_yaw - y1),
+                                          static_cast<float>(cache_[3].root_yaw - y1), u);
+    pose_frame_.root_quat = yaw_quaternion(y1 + dyaw);
     const int near = u < 0.5f ? 1 : 2;
     pose_frame_.segment_id = cache_[near].segment_id;
     pose_frame_.segment_text = cache_text_[near];

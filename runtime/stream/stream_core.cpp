@@ -22,12 +22,9 @@ int find_joint(const SkeletonInfo& sk, std::initializer_list<const char*> names)
   return -1;
 }
 
-float wrap_pi(float a) {
-  constexpr float kPi = 3.14159265358979f;
-  while (a > kPi) a -= 2 * kPi;
-  while (a < -kPi) a += 2 * kPi;
-  return a;
-}
+// O(1) and exact: a loop of float 2*pi steps costs |a|/2pi iterations against an unbounded
+// unwrapped yaw, and its rounding put the heading 0.1 rad off the body after ~5000 turns.
+double wrap_pi(double a) { return std::remainder(a, 2 * 3.14159265358979323846); }
 
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\r\n");
@@ -203,6 +200,7 @@ void StreamCore::abandon_cycle(const std::string& why) noexcept {
   }
   cycle_running_ = false;
   interrupt_running_ = false;
+  ++failures_in_row_;
 }
 
 size_t StreamCore::apply_pending(FrameIndex commit) {
@@ -365,6 +363,7 @@ bool StreamCore::cycle(bool force) {
       ++stats_.generator_errors;
       stats_.last_error = st.message();
       ++stats_.cycles;
+      ++failures_in_row_;
     }
     cycle_running_ = false;
     return true;
@@ -411,7 +410,7 @@ bool StreamCore::cycle(bool force) {
   // The new plan replaces everything from B on (rows and buffer alike).
   rows_.resize(static_cast<size_t>(B - rows_first_));
   bool have_yaw = !rows_.empty();
-  float prev_yaw = have_yaw ? rows_.back().yaw : 0.f;
+  double prev_yaw = have_yaw ? rows_.back().yaw : 0.0;
   std::vector<ModelFrame> frames;
   frames.reserve(static_cast<size_t>(H));
   for (FrameIndex f = B; f < B + H; ++f) {
@@ -423,7 +422,7 @@ bool StreamCore::cycle(bool force) {
                     global.begin() + static_cast<std::ptrdiff_t>((w + 1) * J * 3));
     m.root_pos = {m.joints[0], m.joints[1], m.joints[2]};
     const float h = heading_from_joints(m.joints.data(), lh, rh, ls, rs);
-    m.root_yaw = have_yaw ? prev_yaw + wrap_pi(h - prev_yaw) : h;
+    m.root_yaw = have_yaw ? prev_yaw + wrap_pi(static_cast<double>(h) - prev_yaw) : h;
     prev_yaw = m.root_yaw;
     have_yaw = true;
     PlanRow row;
@@ -469,6 +468,9 @@ bool StreamCore::cycle(bool force) {
     ++stats_.generator_errors;
     stats_.last_error = "internal: plan boundary already taken by the publisher";
     buf_.unfreeze();
+    ++failures_in_row_;
+  } else {
+    failures_in_row_ = 0;
   }
   stats_.generated_frames += H;
   stats_.generation_s += ms / 1000.0;

@@ -140,6 +140,9 @@ class StreamCore {
   void abandon_cycle(const std::string& why) noexcept;
   // Whether a cycle is due now: a command is pending or the plan is running low.
   bool due() const;
+  // Cycles in a row that failed (generator error or abandon_cycle()); 0 once a cycle placed
+  // its plan. A cancelled cycle is not a failure. Thread-safe.
+  uint32_t consecutive_failures() const noexcept { return failures_in_row_.load(); }
   StreamStats stats() const;
   void set_cycle_observer(std::function<void(const CycleRecord&)> f) { observer_ = std::move(f); }
   void update_params(const StreamParams& p);  // hot reload (SIGHUP); shapes may change
@@ -163,7 +166,7 @@ class StreamCore {
   struct PlanRow {
     std::vector<float> features;
     std::vector<float> joints;
-    float yaw = 0;
+    double yaw = 0;        // ModelFrame::root_yaw
     bool blended = false;  // joints cross-faded from an older plan: they no longer match features
   };
 
@@ -184,6 +187,7 @@ class StreamCore {
   bool cycle_running_ = false;
   bool interrupt_running_ = false;
   std::atomic<bool> cancel_{false};  // the running normal cycle's result is obsolete
+  std::atomic<uint32_t> failures_in_row_{0};
   std::function<void(const CycleRecord&)> observer_;
 };
 

@@ -38,7 +38,10 @@ struct ModelFrame {
   uint64_t segment_id = 0;
   std::vector<float> joints;        // [J*3] global joint positions [m]
   std::array<float, 3> root_pos{};  // global root position [m]
-  float root_yaw = 0.f;             // heading about +y [rad], unwrapped (continuous)
+  // Heading about +y [rad], unwrapped (continuous). Double because it grows without bound and
+  // root_quat is computed from it: as a float it steps by 4 mrad after 6000 turns (as the
+  // float32 copy on the wire does, docs/protocol.md).
+  double root_yaw = 0.0;
 };
 
 // One published pose (output rate). Filled by the publisher thread; buffers are reused.

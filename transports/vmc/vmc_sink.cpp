@@ -80,9 +80,20 @@ Status VmcSink::open() {
   offsets_by_index_.reserve(cfg_.max_bones);
   cached_names_ = nullptr;
   cached_count_ = 0;
-  t0_ns_ = now_ns();
+  t0_ns_ = now();
   counters_.healthy.store(true);
   return Status::ok();
+}
+
+std::int64_t VmcSink::now() const noexcept { return cfg_.clock_ns ? cfg_.clock_ns() : now_ns(); }
+
+float VmcSink::wire_time(std::int64_t elapsed_ns) noexcept {
+  constexpr std::int64_t kPeriod = kTimeWrapSeconds * 1'000'000'000;
+  // Reduced as an integer (exact), so only the final value is rounded to float.
+  const std::int64_t r = (elapsed_ns % kPeriod + kPeriod) % kPeriod;
+  const float t = static_cast<float>(static_cast<double>(r) * 1e-9);
+  // The last 0.12 ms of a period round up to the period itself, which is 0 after the wrap.
+  return t < static_cast<float>(kTimeWrapSeconds) ? t : 0.f;
 }
 
 void VmcSink::close() noexcept {
@@ -158,7 +169,7 @@ SendResult VmcSink::send_unity(std::span<const VmcBone> bones, const VmcBone* ro
     too_big |= !append("/VMC/Ext/OK", args, 1);
   }
   if (cfg_.send_time) {
-    args[0] = OscArg::Float(static_cast<float>((now_ns() - t0_ns_) * 1e-9));
+    args[0] = OscArg::Float(wire_time(now() - t0_ns_));
     too_big |= !append("/VMC/Ext/T", args, 1);
   }
   if (cfg_.bundle) flush();

@@ -5,13 +5,15 @@
 // Per frame it sends /VMC/Ext/Root/Pos "root" (pose of the avatar root; origin by default),
 // /VMC/Ext/Bone/Pos <HumanBodyBones name> p.xyz q.xyzw for every bone (local transforms, Unity
 // frame: left-handed, y up, metres; Hips carries the hips position), /VMC/Ext/OK 1 and
-// /VMC/Ext/T <seconds since open()>. Bundled (default) into datagrams of at most max_datagram
-// bytes, or one datagram per message (bundle = false, for receivers without bundle support).
+// /VMC/Ext/T <seconds since open(), modulo kTimeWrapSeconds>. Bundled (default) into datagrams
+// of at most max_datagram bytes, or one datagram per message (bundle = false, for receivers
+// without bundle support).
 //
 // As a transports::Sink it reads OutputFrame::avatar_bone_names / avatar_bone_rotations_xyzw
 // (local rotations in the model's right-handed y-up frame) and root_position (the hips), and
 // mirrors them to Unity itself: p = (-x, y, z), q = (qx, -qy, -qz, qw) (docs/retarget.md).
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -34,6 +36,9 @@ struct VmcSinkConfig {
   // Receivers that apply positions need plausible offsets; empty = built-in humanoid T-pose table.
   std::vector<std::pair<std::string, std::array<float, 3>>> bone_offsets;
   std::size_t max_bones = 64;  // capacity preallocated in open()
+  // CLOCK_MONOTONIC-like source of /VMC/Ext/T [ns] (nullptr = std::chrono::steady_clock), so
+  // tests can simulate days of uptime.
+  std::int64_t (*clock_ns)() = nullptr;
 };
 
 // One bone, already in the Unity frame.
@@ -61,8 +66,16 @@ class VmcSink final : public Sink {
   // Built-in T-pose offsets (Unity frame) used when the config gives none.
   static std::vector<std::pair<std::string, std::array<float, 3>>> default_bone_offsets();
 
+  // /VMC/Ext/T is a float32: seconds since open() as one float step by 15.6 ms after 36 h
+  // (coarser than a 50 Hz tick), so the value restarts at 0 every kTimeWrapSeconds, where the
+  // float32 spacing stays at most 0.25 ms.
+  static constexpr std::int64_t kTimeWrapSeconds = 4096;
+  // The /VMC/Ext/T value for `elapsed_ns` since open().
+  static float wire_time(std::int64_t elapsed_ns) noexcept;
+
  private:
   bool append(std::string_view address, const OscArg* args, std::size_t n) noexcept;
+  std::int64_t now() const noexcept;
   bool flush() noexcept;
 
   VmcSinkConfig cfg_;

@@ -10,6 +10,7 @@
 #include <new>
 #include <thread>
 
+#include "runtime/stream/align.hpp"
 #include "runtime/stream/fake_generator.hpp"
 #include "runtime/stream/generator_worker.hpp"
 #include "runtime/stream/publisher.hpp"
@@ -699,4 +700,210 @@ TEST(GeneratorWorker, AnExceptionInACycleIsCountedAndTheStreamGoesOn) {
   EXPECT_EQ(s.generator_errors, 3u);
   EXPECT_NE(s.last_error.find("cycle failed"), std::string::npos) << s.last_error;
   EXPECT_GE(buf.plan_end(), 60) << "cycles after the failures must still plan frames";
+}
+
+namespace {
+
+// Walks a tight circle turning `turn` rad per model frame: thousands of net turns in a test's
+// worth of frames. One feature per frame (the turn); joints are root, hips and head in the
+// window's local frame (frame 0 at the origin facing +z), so every window fits its context
+// exactly and the joints' heading is known in closed form.
+class CirclingGenerator final : public WindowGenerator {
+ public:
+  explicit CirclingGenerator(double turn) : turn_(turn) {
+    skel_.joint_names = {"Hips", "Hip_L", "Hip_R", "Head"};
+    skel_.parents = {-1, 0, 0, 0};
+    skel_.hip_left = 1;
+    skel_.hip_right = 2;
+  }
+  int feature_dim() const override { return 1; }
+  double fps() const override { return 30.0; }
+  const SkeletonInfo& skeleton() const override { return skel_; }
+  std::string describe() const override { return "circling"; }
+  bool is_fake() const override { return true; }
+  anim::Result<Understanding> understand(const std::string&) override { return Understanding{}; }
+  std::vector<std::string> known_actions() const override { return {}; }
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    const int T = req.total_frames;
+    out.features.assign(static_cast<size_t>(T), static_cast<float>(turn_));
+    out.joints.assign(static_cast<size_t>(T) * 12, 0.f);
+    double x = 0, z = 0;
+    for (int i = 0; i < T; ++i) {
+      const double yaw = turn_ * i, c = std::cos(yaw), s = std::sin(yaw);
+      // Body frame (x to the left, z forward) rotated by R_y(yaw) as GroundTransform does.
+      const double body[4][3] = {{0, 0.9, 0}, {0.1, 0.85, 0}, {-0.1, 0.85, 0}, {0, 1.6, 0.05}};
+      for (int j = 0; j < 4; ++j) {
+        float* o = &out.joints[static_cast<size_t>(i * 4 + j) * 3];
+        o[0] = static_cast<float>(c * body[j][0] + s * body[j][2] + x);
+        o[1] = static_cast<float>(body[j][1]);
+        o[2] = static_cast<float>(-s * body[j][0] + c * body[j][2] + z);
+      }
+      x += 0.05 * s;
+      z += 0.05 * c;
+    }
+    return anim::Status::ok();
+  }
+
+ private:
+  double turn_;
+  SkeletonInfo skel_;
+};
+
+double angle_diff(double a, double b) { return std::remainder(a - b, 2 * 3.14159265358979323846); }
+
+}  // namespace
+
+// The published heading (ModelFrame::root_yaw, and root_quat of the poses at model frames) stays
+// the joints' heading after thousands of net turns (a day of walking in circles): the unwrapped
+// yaw must not pick up the rounding of a float accumulation.
+TEST(StreamCore, HeadingStaysOnTheBodyOverThousandsOfTurns) {
+  CirclingGenerator gen(2.0);  // < pi per frame, so unwrapping is unambiguous
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamCore core(StreamParams{}, gen, buf);
+  Publisher pub({}, buf);
+  double worst_frame = 0, worst_pose = 0, last_yaw = 0;
+  size_t frames = 0, poses = 0;
+  pub.add_frame_consumer([&](const ModelFrame& f, const std::shared_ptr<const std::string>&) {
+    const double h = heading_from_joints(f.joints.data(), 1, 2, -1, -1);
+    worst_frame = std::max(worst_frame, std::fabs(angle_diff(f.root_yaw, h)));
+    last_yaw = f.root_yaw;
+    ++frames;
+  });
+  pub.add_pose_consumer([&](const PoseFrame& p) {
+    // At a model frame the pose is that frame (between frames the joints of a body turning
+    // 2 rad per frame interpolate to no meaningful heading).
+    if (std::fabs(p.frame - std::round(p.frame)) > 1e-6) return;
+    const double h = heading_from_joints(p.joints.data(), 1, 2, -1, -1);
+    const double q = 2 * std::atan2(static_cast<double>(p.root_quat[1]), p.root_quat[3]);
+    worst_pose = std::max(worst_pose, std::fabs(angle_diff(q, h)));
+    ++poses;
+  });
+  int64_t t = 0;
+  const double turns = 6000;
+  while (last_yaw < turns * 2 * 3.14159265358979323846) {
+    core.cycle();
+    t += 20'000'000;
+    pub.tick(t, t);
+    ASSERT_LT(t, 3600LL * 1'000'000'000) << "the stream stalled";
+  }
+  EXPECT_GT(frames, 18000u);
+  EXPECT_GT(poses, 1000u);
+  EXPECT_EQ(core.stats().generator_errors, 0u);
+  EXPECT_LT(worst_frame, 1e-6) << "root_yaw left the joints' heading";
+  EXPECT_LT(worst_pose, 1e-5) << "root_quat left the joints' heading";
+}
+
+// Segment ids are not in play order (an idle filler allocated by a cycle gets a higher id than
+// a command submitted before it and played after it): pruning the segment texts must keep every
+// text a held frame refers to, whatever its id.
+TEST(CommittedBuffer, KeepsTheTextsOfHeldFramesWhateverTheirIds) {
+  CommittedBuffer buf(1);
+  for (uint64_t id = 1; id <= 400; ++id) buf.register_segment(id, "text " + std::to_string(id));
+  std::vector<ModelFrame> plan(20);
+  for (size_t i = 0; i < plan.size(); ++i) {
+    plan[i].joints.assign(3, 0.f);
+    plan[i].segment_id = i < 10 ? 400 : 7;  // the filler (400) plays first, then the command
+  }
+  ASSERT_TRUE(buf.replace_plan(0, plan));
+  std::shared_ptr<const std::string> text;
+  ModelFrame f;
+  ASSERT_TRUE(buf.read(15, f, &text));
+  ASSERT_TRUE(text);
+  EXPECT_EQ(*text, "text 7");
+  ASSERT_TRUE(buf.read(5, f, &text));
+  EXPECT_EQ(*text, "text 400");
+}
+
+TEST(CommittedBuffer, DropsTheTextsNoHeldFrameRefersTo) {
+  CommittedBuffer buf(1);
+  std::vector<ModelFrame> plan(8);
+  for (auto& f : plan) f.joints.assign(3, 0.f);
+  for (uint64_t id = 1; id <= 2000; ++id) {
+    buf.register_segment(id, "text " + std::to_string(id));
+    if (id % 100 != 0) continue;
+    for (size_t i = 0; i < plan.size(); ++i) plan[i].segment_id = i < 4 ? id : id - 50;
+    ASSERT_TRUE(buf.replace_plan(0, plan));
+    EXPECT_LE(buf.segment_texts(), 257u);
+  }
+  std::shared_ptr<const std::string> text;
+  ModelFrame f;
+  ASSERT_TRUE(buf.read(6, f, &text));
+  ASSERT_TRUE(text);
+  EXPECT_EQ(*text, "text 1950");
+}
+
+namespace {
+// Every window fails, as with a broken CUDA context; can be healed.
+class FailingGenerator final : public WrappedFake {
+ public:
+  std::atomic<int> calls{0};
+  std::atomic<bool> failing{true};
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    ++calls;
+    if (failing) return anim::error(anim::Errc::kInternal, "torch: CUDA error");
+    return inner->generate(req, out);
+  }
+};
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+// A persistent generator error leaves a cycle due forever: the worker must back off instead of
+// retrying at once (a pinned core, and the stream core's lock hammered next to the publisher).
+TEST(GeneratorWorker, BacksOffWhileTheGeneratorKeepsFailing) {
+  FailingGenerator gen;
+  CommittedBuffer buf(gen.skeleton().joint_count());
+  StreamCore core({}, gen, buf);
+  GeneratorWorker worker(core);
+  worker.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const int calls = gen.calls.load();
+  const auto t0 = std::chrono::steady_clock::now();
+  worker.stop();
+  EXPECT_LT(ms_since(t0), 1000.0);
+  // 5 ms doubling to 160 ms: 8 attempts in 500 ms (fewer on a loaded machine).
+  EXPECT_GE(calls, 2) << "it must keep retrying";
+  EXPECT_LT(calls, 30);
+  EXPECT_EQ(core.stats().generator_errors, static_cast<uint64_t>(gen.calls.load()));
+  EXPECT_GE(core.consecutive_failures(), 2u);
+}
+
+// The retry wait gives way to stop() and to a command (wake()). A long backoff makes the
+// difference plain: 200 ms doubling, so after the 4th attempt (at ~1.4 s) the next is ~1.6 s off.
+struct LongBackoffRig {
+  FailingGenerator gen;
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamCore core{{}, gen, buf};
+  GeneratorWorker worker{core};
+  LongBackoffRig() {
+    worker.set_retry_backoff(std::chrono::milliseconds(200), std::chrono::seconds(20));
+    worker.start();
+    for (int i = 0; i < 1000 && gen.calls.load() < 4; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+};
+
+TEST(GeneratorWorker, StopDoesNotWaitOutTheRetryBackoff) {
+  LongBackoffRig rig;
+  ASSERT_GE(rig.gen.calls.load(), 4);
+  const auto t0 = std::chrono::steady_clock::now();
+  rig.worker.stop();
+  EXPECT_LT(ms_since(t0), 800.0);
+}
+
+TEST(GeneratorWorker, ACommandDoesNotWaitOutTheRetryBackoff) {
+  LongBackoffRig rig;
+  ASSERT_GE(rig.gen.calls.load(), 4);
+  rig.gen.failing = false;
+  ASSERT_TRUE(rig.core.submit({Command::Op::kSay, "wave", std::nullopt, SayMode::kNow}).ok);
+  const auto t0 = std::chrono::steady_clock::now();
+  rig.worker.wake();
+  while (rig.core.consecutive_failures() > 0 && ms_since(t0) < 5000)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_LT(ms_since(t0), 800.0);
+  EXPECT_EQ(rig.core.consecutive_failures(), 0u) << "a success ends the backoff";
+  EXPECT_EQ(rig.core.stats().commands_applied, 1u);
+  rig.worker.stop();
 }

@@ -10,10 +10,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <thread>
 
@@ -157,9 +159,11 @@ int on_bundle_start(lo_timetag, void* user) {
 }
 int on_bundle_end(void*) { return 0; }
 
-// Receives everything the sink sends for `frames` frames with a liblo server.
+// Receives everything the sink sends for `frames` frames with a liblo server; `before_send`
+// runs before each frame (after open()).
 Capture receive_with_liblo(VmcSinkConfig cfg, const OutputFrame* frame,
-                           const std::vector<VmcBone>* bones, int frames) {
+                           const std::vector<VmcBone>* bones, int frames,
+                           const std::function<void(int)>& before_send = {}) {
   Capture cap;
   const int port = free_udp_port();
   lo_server s = lo_server_new_with_proto(std::to_string(port).c_str(), LO_UDP, nullptr);
@@ -172,6 +176,7 @@ Capture receive_with_liblo(VmcSinkConfig cfg, const OutputFrame* frame,
   const Status os = sink.open();
   EXPECT_TRUE(os.is_ok()) << os.message();
   for (int f = 0; f < frames; ++f) {
+    if (before_send) before_send(f);
     const SendResult r = frame ? sink.send(*frame) : sink.send_unity(*bones);
     EXPECT_EQ(r, SendResult::kSent);
   }
@@ -236,6 +241,55 @@ TEST(VmcLiblo, OutputFrameIsMirroredToUnity) {
   for (size_t i = 0; i < 7; ++i) EXPECT_FLOAT_EQ(c.floats[0][i], hips[i]) << i;
   // Non-hips bones carry the built-in T-pose offset (left arm toward Unity -x).
   EXPECT_FLOAT_EQ(c.floats[1][0], -0.10f);
+}
+
+std::atomic<std::int64_t> g_fake_ns{0};
+std::int64_t fake_clock() { return g_fake_ns.load(); }
+
+constexpr std::int64_t kTickNs = 20'000'000;  // 50 Hz
+constexpr std::int64_t kThreeDaysNs = 3LL * 86400 * 1'000'000'000;
+
+// /VMC/Ext/T is a float32: after days of uptime consecutive 50 Hz frames must still carry
+// distinct times 20 ms apart (as plain seconds since open they step by 15.6 or 31.3 ms).
+TEST(VmcLiblo, TimeKeepsTickResolutionAfterDaysOfUptime) {
+  const auto bones = sample_bones();
+  VmcSinkConfig cfg;
+  cfg.send_root = false;
+  cfg.clock_ns = fake_clock;
+  g_fake_ns = 123'456'789'000;  // the clock's origin is not the sink's
+  const std::int64_t opened = g_fake_ns.load();
+  Capture c = receive_with_liblo(cfg, nullptr, &bones, 8,
+                                 [&](int f) { g_fake_ns = opened + kThreeDaysNs + f * kTickNs; });
+  std::vector<float> t;
+  for (size_t i = 0; i < c.paths.size(); ++i)
+    if (c.paths[i] == "/VMC/Ext/T" && c.floats[i].size() == 1) t.push_back(c.floats[i][0]);
+  ASSERT_EQ(t.size(), 8u);
+  for (size_t i = 0; i < t.size(); ++i) {
+    EXPECT_GE(t[i], 0.f);
+    EXPECT_LT(t[i], static_cast<float>(VmcSink::kTimeWrapSeconds));
+    if (i > 0) {
+      EXPECT_NEAR(t[i] - t[i - 1], 0.020, 0.0005) << i;
+    }
+  }
+}
+
+TEST(VmcSink, WireTimeWrapsAndKeepsSubMillisecondSteps) {
+  int wraps = 0;
+  float prev = VmcSink::wire_time(0);
+  EXPECT_EQ(prev, 0.f);
+  for (std::int64_t ns = kTickNs; ns <= kThreeDaysNs; ns += kTickNs) {
+    const float t = VmcSink::wire_time(ns);
+    ASSERT_GE(t, 0.f);
+    ASSERT_LT(t, static_cast<float>(VmcSink::kTimeWrapSeconds));
+    if (t < prev) {
+      ++wraps;  // restarts at (about) 0, never somewhere in between
+      ASSERT_LT(t, 0.021f) << ns;
+    } else {
+      ASSERT_NEAR(t - prev, 0.020, 0.0005) << ns;
+    }
+    prev = t;
+  }
+  EXPECT_EQ(wraps, static_cast<int>(kThreeDaysNs / (VmcSink::kTimeWrapSeconds * 1'000'000'000)));
 }
 
 TEST(VmcSinkContract, ClosedSkippedAndBadConfig) {

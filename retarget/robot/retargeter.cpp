@@ -157,14 +157,17 @@ Status Retargeter::bind() {
   const int cols = 6 + n;
   J_ = Eigen::MatrixXd::Zero(rows, cols);
   H_ = Eigen::MatrixXd::Zero(cols, cols);
+  JtW_ = Eigen::MatrixXd::Zero(cols, rows);
   e_ = Eigen::VectorXd::Zero(rows);
   w_ = Eigen::VectorXd::Zero(rows);
+  we_ = Eigen::VectorXd::Zero(rows);
   g_ = Eigen::VectorXd::Zero(cols);
   dx_ = Eigen::VectorXd::Zero(cols);
   // Sizes the factorisation's storage here, off the per-frame path. Not by assigning
   // LDLT(cols): that constructor leaves its info field unset and the move then reads it (UBSan).
   ldlt_.compute(H_);
   human_ = Eigen::Matrix3Xd::Zero(3, static_cast<Eigen::Index>(human_names_.size()));
+  human_in_.assign(3 * human_names_.size(), 0.0);
   poses_.resize(model_.links().size());
   task_results_.resize(tasks_.size());
   for (size_t i = 0; i < tasks_.size(); ++i) {
@@ -201,11 +204,11 @@ void Retargeter::resolve_scale(const Eigen::Matrix3Xd& h) {
   // Leg length ratio: pose-independent on the human side (sum of bone lengths), measured on the
   // robot at the initial pose between the links the same joints map to.
   double human_len = 0.0, robot_len = 0.0;
-  std::vector<Eigen::Isometry3d> poses;
-  model_.forward_kinematics(Eigen::Isometry3d::Identity(), q_init_, poses);
+  // poses_ is scratch here: solve() recomputes it before reading it.
+  model_.forward_kinematics(Eigen::Isometry3d::Identity(), q_init_, poses_);
   auto robot_point = [&](const std::string& human) -> Eigen::Vector3d {
     for (const auto& t : tasks_)
-      if (t->cfg.human == human) return poses[static_cast<size_t>(t->link)].translation();
+      if (t->cfg.human == human) return poses_[static_cast<size_t>(t->link)].translation();
     return Eigen::Vector3d::Zero();
   };
   for (size_t i = 0; i + 1 < config_.auto_scale_joints.size(); ++i) {
@@ -336,8 +339,12 @@ void Retargeter::solve() {
     }
     // Normal equations of: sum w |e - J dx|^2 + damping |dx|^2 + reg |q + dq - q_prev|^2
     // + posture |q + dq - q_init|^2 (+ the same pull of the base toward its previous pose).
-    H_.noalias() = J_.transpose() * w_.asDiagonal() * J_;
-    g_.noalias() = J_.transpose() * w_.cwiseProduct(e_);
+    // Evaluated into members: written as one expression each, Eigen would heap-allocate the
+    // inner product / cwise product as a temporary in every iteration.
+    JtW_.noalias() = J_.transpose() * w_.asDiagonal();
+    H_.noalias() = JtW_ * J_;
+    we_ = w_.cwiseProduct(e_);
+    g_.noalias() = J_.transpose() * we_;
     for (int k = 0; k < 6; ++k) H_(k, k) += sc.damping + base_reg;
     g_.segment<3>(0) += base_reg * (base_p_prev_ - base_p_);
     g_.segment<3>(3) += base_reg * rotation_log(base_R_prev_ * base_R_.transpose());
@@ -388,7 +395,7 @@ void Retargeter::solve() {
   base_R_ = Eigen::Quaterniond(base_R_).normalized().toRotationMatrix();
 }
 
-Result<RobotState> Retargeter::step(const double* human) {
+Status Retargeter::step(const double* human, RobotState& out) {
   const int J = num_human_joints();
   for (int i = 0; i < 3 * J; ++i)
     if (!std::isfinite(human[i]))
@@ -413,12 +420,13 @@ Result<RobotState> Retargeter::step(const double* human) {
   }
   solve();
 
-  RobotState s;
-  s.root_position = base_p_;
-  s.root_orientation = Eigen::Quaterniond(base_R_).normalized();
-  s.q = q_;
-  s.qd = have_prev_ ? Eigen::VectorXd((q_ - q_prev_) * config_.fps)
-                    : Eigen::VectorXd(Eigen::VectorXd::Zero(model_.dof()));
+  out.root_position = base_p_;
+  out.root_orientation = Eigen::Quaterniond(base_R_).normalized();
+  out.q = q_;
+  if (have_prev_)
+    out.qd = (q_ - q_prev_) * config_.fps;
+  else
+    out.qd.setZero(model_.dof());
   // Achieved task points, for quality reports.
   Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
   base.linear() = base_R_;
@@ -437,20 +445,24 @@ Result<RobotState> Retargeter::step(const double* human) {
   base_p_prev_ = base_p_;
   base_R_prev_ = base_R_;
   have_prev_ = true;
+  return Status::ok();
+}
+
+Status Retargeter::step(const float* human, RobotState& out) {
+  for (size_t i = 0; i < human_in_.size(); ++i) human_in_[i] = human[i];
+  return step(human_in_.data(), out);
+}
+
+Result<RobotState> Retargeter::step(const double* human) {
+  RobotState s;
+  if (Status st = step(human, s); !st) return st;
   return s;
 }
 
 Result<RobotState> Retargeter::step(const float* human) {
-  const int J = num_human_joints();
-  double buf[3 * 256];
-  std::vector<double> big;
-  double* d = buf;
-  if (3 * J > 3 * 256) {
-    big.resize(static_cast<size_t>(3 * J));
-    d = big.data();
-  }
-  for (int i = 0; i < 3 * J; ++i) d[i] = human[i];
-  return step(d);
+  RobotState s;
+  if (Status st = step(human, s); !st) return st;
+  return s;
 }
 
 Result<RetargetTrajectory> retarget_trajectory(Retargeter& r, const float* human, int frames) {

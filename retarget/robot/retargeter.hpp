@@ -5,7 +5,8 @@
 // z-up frame), then a few damped Gauss-Newton (Levenberg-Marquardt) steps on the stacked, weighted
 // task Jacobian over [base position, base rotation, q], warm-started from the previous frame, with
 // a small quadratic pull toward the previous solution (anti-jitter) and joint-limit clamping after
-// every step. No allocation after construction.
+// every step. step(human, out) does not allocate after construction once `out` has been filled
+// once (test_retarget_alloc), so it can run on a real-time thread.
 //
 // Human frame (input): right-handed, y up, metres, the character's forward +z (so left is +x).
 // Robot frame: right-handed, z up, x forward, y left (REP-103). Mapping: robot (x, y, z) =
@@ -54,8 +55,13 @@ class Retargeter {
   void reset();
 
   // One frame: `human` holds num_human_joints()*3 values (x,y,z per joint, human frame).
-  // Returns the robot state (q in URDF order, qd by backward difference). Non-finite input
-  // returns kInvalidArgument and leaves the solver state unchanged.
+  // Fills `out` (q in URDF order, qd by backward difference), reusing its vectors: from the
+  // second call with the same `out` on, nothing is allocated. Non-finite input returns
+  // kInvalidArgument (only that message allocates) and leaves the solver state and `out`
+  // unchanged.
+  Status step(const float* human, RobotState& out);
+  Status step(const double* human, RobotState& out);
+  // The same, returning a fresh state: allocates its two vectors every frame.
   Result<RobotState> step(const float* human);
   Result<RobotState> step(const double* human);
 
@@ -97,10 +103,14 @@ class Retargeter {
   Eigen::VectorXd q_, q_prev_, q_init_, q_lo_, q_hi_;
   Eigen::Vector3d base_p_prev_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d base_R_prev_ = Eigen::Matrix3d::Identity();
-  Eigen::Matrix3Xd human_;  // current frame, robot frame (unscaled)
+  Eigen::Matrix3Xd human_;        // current frame, robot frame (unscaled)
+  std::vector<double> human_in_;  // float input widened to double
   std::vector<Eigen::Isometry3d> poses_;
   Eigen::MatrixXd J_, H_;
-  Eigen::VectorXd e_, w_, g_, dx_;
+  // J^T diag(w): the factor Eigen put in a heap temporary for J^T * diag(w) * J. Grouped the same
+  // way (not J^T (diag(w) J)) so the normal matrix stays bit-identical to that expression.
+  Eigen::MatrixXd JtW_;
+  Eigen::VectorXd e_, w_, we_, g_, dx_;
   Eigen::LDLT<Eigen::MatrixXd> ldlt_;
   std::vector<std::vector<int>> link_joint_chain_;  // actuated joints on the path base -> link
 };

@@ -5,3 +5,6 @@ anim_add_test(test_retarget_solver SOURCES test_retarget_solver.cpp LIBS anim::r
               LABELS unit)
 anim_add_test(test_retarget_mocap SOURCES test_retarget_mocap.cpp
               LIBS anim::retarget_robot anim::skeleton LABELS integration)
+# Own executable: it replaces malloc to count allocations.
+anim_add_test(test_retarget_alloc SOURCES test_retarget_alloc.cpp LIBS anim::retarget_robot
+              LABELS unit)

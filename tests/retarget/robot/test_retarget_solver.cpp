@@ -114,6 +114,31 @@ TEST(RetargetSolver, RejectsNonFiniteInputAndKeepsState) {
   EXPECT_LT((c->q - a->q).cwiseAbs().maxCoeff(), 1e-3);  // same target: stays put
 }
 
+TEST(RetargetSolver, StepIntoStateMatchesReturningStep) {
+  Fixture f = make();
+  auto a = Retargeter::create(f.model, f.cfg, f.names);
+  auto b = Retargeter::create(f.model, f.cfg, f.names);
+  ASSERT_TRUE(a.ok() && b.ok());
+  RobotState into;
+  for (int k = 0; k < 20; ++k) {
+    const auto h = human_from_robot(f.model, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.75)),
+                                    pose_at(f.model, k * 0.1));
+    auto s = (*a)->step(h.data());
+    ASSERT_TRUE(s.ok());
+    ASSERT_TRUE((*b)->step(h.data(), into).is_ok());
+    EXPECT_EQ(s->q, into.q);
+    EXPECT_EQ(s->qd, into.qd);
+    EXPECT_EQ(s->root_position, into.root_position);
+    EXPECT_EQ(s->root_orientation.coeffs(), into.root_orientation.coeffs());
+  }
+  // A rejected frame leaves the caller's state as the last good frame left it.
+  const RobotState before = into;
+  std::vector<double> bad(f.names.size() * 3, std::nan(""));
+  EXPECT_EQ((*b)->step(bad.data(), into).code(), Errc::kInvalidArgument);
+  EXPECT_EQ(into.q, before.q);
+  EXPECT_EQ(into.qd, before.qd);
+}
+
 TEST(RetargetSolver, AbsurdTargetsStayWithinLimits) {
   Fixture f = make();
   auto r = Retargeter::create(f.model, f.cfg, f.names);

@@ -145,8 +145,21 @@ void AvatarRetargeter::world_from_positions(const std::vector<Eigen::Vector3d>& 
   }
 }
 
-void AvatarRetargeter::finish(const std::vector<Eigen::Vector3d>& p,
-                              const std::vector<Eigen::Matrix3d>& rot, AvatarPose& out) const {
+void AvatarRetargeter::prepare(AvatarPose& out) const {
+  const size_t n = bones_.size();
+  const auto J = static_cast<size_t>(num_joints_);
+  out.names = &names_;
+  out.local_rotations.resize(n);
+  out.local_positions.resize(n);
+  out.world_rotations.resize(n);
+  out.scratch.joint_positions.resize(J);
+  out.scratch.joint_rotations.resize(J);
+  out.scratch.bone_rotations.resize(n);
+}
+
+void AvatarRetargeter::finish(AvatarPose& out) const {
+  const std::vector<Eigen::Vector3d>& p = out.scratch.joint_positions;
+  const std::vector<Eigen::Matrix3d>& rot = out.scratch.bone_rotations;
   const size_t n = bones_.size();
   out.names = &names_;
   out.local_rotations.resize(n);
@@ -171,7 +184,8 @@ void AvatarRetargeter::finish(const std::vector<Eigen::Vector3d>& p,
 }
 
 Status AvatarRetargeter::from_positions(const float* joints, AvatarPose& out) const {
-  std::vector<Eigen::Vector3d> p(static_cast<size_t>(num_joints_));
+  std::vector<Eigen::Vector3d>& p = out.scratch.joint_positions;
+  p.resize(static_cast<size_t>(num_joints_));
   for (int j = 0; j < num_joints_; ++j) {
     p[static_cast<size_t>(j)] =
         Eigen::Vector3d(joints[3 * j], joints[3 * j + 1], joints[3 * j + 2]);
@@ -179,28 +193,30 @@ Status AvatarRetargeter::from_positions(const float* joints, AvatarPose& out) co
       return error(Errc::kInvalidArgument, "avatar: non-finite position of joint '" +
                                                skel_.names[static_cast<size_t>(j)] + "'");
   }
-  std::vector<Eigen::Matrix3d> rot;
-  world_from_positions(p, rot);
-  finish(p, rot, out);
+  world_from_positions(p, out.scratch.bone_rotations);
+  finish(out);
   return Status::ok();
 }
 
 Status AvatarRetargeter::from_rotations(const Eigen::Quaterniond* local_rotations,
                                         const Eigen::Vector3d* local_translations,
                                         AvatarPose& out) const {
-  std::vector<Eigen::Vector3d> p(static_cast<size_t>(num_joints_));
-  std::vector<Eigen::Quaterniond> w(static_cast<size_t>(num_joints_));
+  std::vector<Eigen::Vector3d>& p = out.scratch.joint_positions;
+  std::vector<Eigen::Quaterniond>& w = out.scratch.joint_rotations;
+  p.resize(static_cast<size_t>(num_joints_));
+  w.resize(static_cast<size_t>(num_joints_));
   skeleton::forward_kinematics_frame(skel_, local_rotations, local_translations, p.data(),
                                      w.data());
   for (int j = 0; j < num_joints_; ++j)
     if (!p[static_cast<size_t>(j)].allFinite() || !w[static_cast<size_t>(j)].coeffs().allFinite())
       return error(Errc::kInvalidArgument, "avatar: non-finite rotation/translation of joint '" +
                                                skel_.names[static_cast<size_t>(j)] + "'");
-  std::vector<Eigen::Matrix3d> rot(bones_.size());
+  std::vector<Eigen::Matrix3d>& rot = out.scratch.bone_rotations;
+  rot.resize(bones_.size());
   for (size_t i = 0; i < bones_.size(); ++i)
     rot[i] = w[static_cast<size_t>(bones_[i].joint)].normalized().toRotationMatrix() *
              rest_correction_[i];
-  finish(p, rot, out);
+  finish(out);
   return Status::ok();
 }
 

@@ -44,12 +44,23 @@ struct BoneSpec {
 // to 21 HumanBodyBones (Hips ... RightToes; Shoulder_* -> *Shoulder).
 std::vector<BoneSpec> bandai_bone_map();
 
+// Output of AvatarRetargeter. Reuse one pose per stream: its vectors (and the scratch) keep their
+// size, so after the first frame - or from the start, after AvatarRetargeter::prepare() - a call
+// does not allocate (the daemon runs it on its real-time publisher thread).
 struct AvatarPose {
   std::vector<std::string> const* names = nullptr;          // bone names (owned by the retargeter)
   Eigen::Vector3d hips_position = Eigen::Vector3d::Zero();  // Unity frame, metres
   std::vector<Eigen::Quaterniond> local_rotations;          // Unity frame, per bone
   std::vector<Eigen::Vector3d> local_positions;             // Unity frame, offset from parent
   std::vector<Eigen::Quaterniond> world_rotations;          // Unity frame, per bone
+
+  // Working memory of the retargeter, not results. It lives here rather than in the retargeter
+  // so that its methods stay const and safe to call from several threads, one pose each.
+  struct Scratch {
+    std::vector<Eigen::Vector3d> joint_positions;     // per source joint, our frame
+    std::vector<Eigen::Quaterniond> joint_rotations;  // per source joint, our frame
+    std::vector<Eigen::Matrix3d> bone_rotations;      // per bone, world, our frame
+  } scratch;
 };
 
 class AvatarRetargeter {
@@ -62,6 +73,10 @@ class AvatarRetargeter {
   const std::vector<std::string>& bone_names() const { return names_; }
   int num_bones() const { return static_cast<int>(names_.size()); }
   int num_joints() const { return num_joints_; }
+
+  // Sizes every vector of `out` for this retargeter (allocates; call it outside the real-time
+  // loop), so that even the first from_positions()/from_rotations() into it does not allocate.
+  void prepare(AvatarPose& out) const;
 
   // From world joint positions (J*3 values, metres, our frame, y up). Twist about a limb's own
   // axis is not observable from positions; limbs take the minimal rotation from their parent.
@@ -77,8 +92,7 @@ class AvatarRetargeter {
     int joint = -1, child = -1, parent = -1, left_from = -1, left_to = -1;
     Eigen::Vector3d tpose_dir;
   };
-  void finish(const std::vector<Eigen::Vector3d>& world_pos,
-              const std::vector<Eigen::Matrix3d>& world_rot, AvatarPose& out) const;
+  void finish(AvatarPose& out) const;
   void world_from_positions(const std::vector<Eigen::Vector3d>& p,
                             std::vector<Eigen::Matrix3d>& rot) const;
 

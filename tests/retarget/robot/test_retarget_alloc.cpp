@@ -1,115 +1,25 @@
 // The per-frame retargeting step runs on the daemon's SCHED_FIFO publisher thread, where a malloc
 // can block on the allocator's lock or fault in fresh pages: after warm-up it must not allocate.
-//
-// How allocations are seen: this executable defines malloc/calloc/realloc/free and the aligned
-// variants itself, forwarding to glibc's __libc_* entry points. The dynamic linker resolves every
-// library's malloc to the executable's definition (glibc supports replacing malloc this way), so
-// one counter sees operator new (libstdc++ calls malloc), Eigen's aligned allocator (std::malloc)
-// and plain C allocations alike; replacing only operator new would miss Eigen.
+// Allocations are counted by tests/support/malloc_counter.hpp (this executable replaces malloc).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
-#include <cerrno>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "retarget/robot/retargeter.hpp"
-
-// Sanitizer runtimes own malloc; a second definition here would break them.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define ANIM_COUNT_MALLOC 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
-    __has_feature(memory_sanitizer)
-#define ANIM_COUNT_MALLOC 0
-#endif
-#endif
-#if !defined(ANIM_COUNT_MALLOC) && defined(__GLIBC__)
-#define ANIM_COUNT_MALLOC 1
-#elif !defined(ANIM_COUNT_MALLOC)
-#define ANIM_COUNT_MALLOC 0
-#endif
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-#if ANIM_COUNT_MALLOC
-namespace {
-void note_allocation() {
-  if (g_counting.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* __libc_malloc(size_t size);
-void* __libc_calloc(size_t n, size_t size);
-void* __libc_realloc(void* p, size_t size);
-void* __libc_memalign(size_t alignment, size_t size);
-void __libc_free(void* p);
-
-void* malloc(size_t size) noexcept {
-  note_allocation();
-  return __libc_malloc(size);
-}
-void* calloc(size_t n, size_t size) noexcept {
-  note_allocation();
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, size_t size) noexcept {
-  note_allocation();
-  return __libc_realloc(p, size);
-}
-void free(void* p) noexcept { __libc_free(p); }
-void* memalign(size_t alignment, size_t size) noexcept {
-  note_allocation();
-  return __libc_memalign(alignment, size);
-}
-void* aligned_alloc(size_t alignment, size_t size) noexcept {
-  note_allocation();
-  return __libc_memalign(alignment, size);
-}
-int posix_memalign(void** out, size_t alignment, size_t size) noexcept {
-  note_allocation();
-  if (alignment % sizeof(void*) != 0 || (alignment & (alignment - 1)) != 0) return EINVAL;
-  void* p = __libc_memalign(alignment, size);
-  if (!p) return ENOMEM;
-  *out = p;
-  return 0;
-}
-}  // extern "C"
-#endif
+#include "tests/support/malloc_counter.hpp"
 
 namespace anim::retarget {
 namespace {
 
-// Counts allocations made between construction and stop().
-class AllocationCounter {
- public:
-  AllocationCounter() {
-    g_allocations.store(0);
-    g_counting.store(true);
-  }
-  ~AllocationCounter() { g_counting.store(false); }
-  long stop() {
-    g_counting.store(false);
-    return g_allocations.load();
-  }
-};
-
-constexpr bool kCounting = ANIM_COUNT_MALLOC;
-constexpr const char* kNoCounter =
-    "malloc cannot be replaced in this build (sanitizer runtime or not glibc)";
-
-// Keeps the compiler from eliding an allocation whose result is otherwise unused.
-void escape(const void* p) { asm volatile("" : : "r"(p) : "memory"); }
+using test::AllocationCounter;
+using test::escape;
+constexpr bool kCounting = test::kMallocCounting;
+constexpr const char* kNoCounter = test::kNoMallocCounter;
 
 TEST(RetargetAlloc, CounterSeesNewAndEigen) {
   if (!kCounting) GTEST_SKIP() << kNoCounter;

@@ -48,6 +48,9 @@ std::vector<std::string> keys_needing_restart(const RuntimeParams& a, const Runt
   check(a.robot.can_robot != b.robot.can_robot, "[can] robot");
   check(a.robot.can_bus != b.robot.can_bus, "[can] bus");
   check(a.robot.can_record != b.robot.can_record, "[can] record");
+  check(a.robot.can_record_max_mb != b.robot.can_record_max_mb, "[can] record_max_mb");
+  check(a.robot.can_feedback_timeout_ms != b.robot.can_feedback_timeout_ms,
+        "[can] feedback_timeout_ms");
   check(a.robot.vmc != b.robot.vmc, "[vmc] enabled");
   check(a.robot.vmc_host != b.robot.vmc_host, "[vmc] host");
   check(a.robot.vmc_port != b.robot.vmc_port, "[vmc] port");

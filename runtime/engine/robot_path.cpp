@@ -19,15 +19,25 @@ namespace {
 // Start-up state of the motor feedback the layer's start positions come from.
 enum Feedback : int { kFeedbackNotNeeded, kFeedbackWaiting, kFeedbackComplete, kFeedbackTimedOut };
 
-// How long the first good frames wait for every mapped motor to reply before the motors are
-// blocked for the run. Replies to the enable and damping frames take milliseconds; seconds of
-// silence mean a dead bus, unpowered motors or wrong reply ids, none of which fix themselves.
+// How long the first good frames wait for every mapped motor to reply before
+// the motors are blocked for the run. Replies to the enable and damping frames
+// take milliseconds; seconds of silence mean a dead bus, unpowered motors or
+// wrong reply ids, none of which fix themselves.
 constexpr int64_t kFeedbackWaitNs = 3'000'000'000;
+
+// Replies are looked at once a frame: a shorter timeout would fault a healthy
+// robot whenever a reply arrives a frame late.
+constexpr double kMinFeedbackTimeoutFrames = 3.0;
+
+// Why the CAN watchdog faulted the layer (stored last, after the details it
+// describes).
+enum CanFault : int { kCanFaultNone, kCanFaultFeedback, kCanFaultLink };
 
 }  // namespace
 
 struct RobotPath::Impl {
   std::unique_ptr<retarget::Retargeter> rt;
+  retarget::RobotState rt_state;  // reused every frame: step(human, state) does not allocate
   safety::SafetyLayer safety;
   safety::FakeEStopInput fake_estop;
   safety::FakeEnableOutput fake_enable;
@@ -37,13 +47,32 @@ struct RobotPath::Impl {
   std::vector<float> pos, vel;
   transports::can::CanSink* can = nullptr;  // owned by the Runtime's sink list
   std::vector<std::unique_ptr<transports::Sink>> sinks;
-  std::string enable_blocked;  // why motors must never be enabled (e-stop backend failed)
+  std::string enable_blocked;  // why motors must never be enabled (e-stop
+                               // backend failed)
   bool started = false;
   std::vector<double> start;            // start positions, preallocated: filled on the RT path
   int64_t feedback_wait_start_ns = -1;  // first frame that could have started (-1 = not yet)
   std::atomic<int> feedback{kFeedbackNotNeeded};
   std::atomic<int> missing_feedback{0};  // mapped joints that have not replied yet
   std::atomic<int> first_missing{-1};    // URDF index of the first of them
+
+  // CAN watchdog while the motors are enabled (check_can()); `watch` is filled
+  // in create().
+  struct Watch {
+    size_t joint = 0;        // URDF index
+    size_t cfg = 0;          // CAN config index
+    int64_t last_reply = 0;  // the joint's feedback t_mono_ns when last looked at
+    int64_t since = 0;       // frame time that reply was first seen (or the motors enabled)
+  };
+  std::vector<Watch> watch;
+  int feedback_timeout_ms = 0;  // [can] feedback_timeout_ms, 0 = off
+  std::atomic<int> can_fault{kCanFaultNone};
+  std::atomic<int> can_fault_joint{-1};  // URDF index of the first silent joint
+  std::atomic<int> can_fault_silent{0};  // how many joints were silent
+  std::atomic<int64_t> can_fault_age_ms{0};
+  std::atomic<int> can_fault_errno{0};
+  void check_can(int64_t now, bool enabled) noexcept;
+  std::string can_fault_text() const;
   std::array<float, 3> root_pos{0.f, 0.f, 0.f};
   std::array<float, 4> root_quat{0.f, 0.f, 0.f, 1.f};
   msgpack::sbuffer joints_buf{4096};  // reused (clear() keeps capacity): no steady-state allocation
@@ -60,8 +89,8 @@ struct RobotPath::Impl {
 
 namespace {
 
-// Our skeleton may lack joints of the Bandai bone map (the fake has no toes): keep the bones
-// whose joints exist, drop their dangling references.
+// Our skeleton may lack joints of the Bandai bone map (the fake has no toes):
+// keep the bones whose joints exist, drop their dangling references.
 std::vector<avatar::BoneSpec> bones_for(const skeleton::Skeleton& sk) {
   std::vector<avatar::BoneSpec> out;
   std::set<std::string> kept;
@@ -110,7 +139,8 @@ Status check_joint_order(const std::vector<safety::JointLimits>& safety_joints,
                      std::to_string(i) + ": " + s + " in the safety config, " + r +
                      " in the robot (" + std::to_string(safety_joints.size()) + " vs " +
                      std::to_string(names.size()) +
-                     " joints); list safety.joint_order in the robot's order or drop it");
+                     " joints); list safety.joint_order in the robot's order "
+                     "or drop it");
   }
   return Status::ok();
 }
@@ -143,8 +173,9 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
       return error(Errc::kInvalidArgument, p.safety +
                                                ": [safety.gpio] enabled = true needs [safety] "
                                                "estop = \"gpio\" in the daemon config");
-    // safety.joint_order may reorder the joints; the layer indexes limits by position, so any
-    // difference from the retargeter's order would limit each target with another joint's limits.
+    // safety.joint_order may reorder the joints; the layer indexes limits by
+    // position, so any difference from the retargeter's order would limit each
+    // target with another joint's limits.
     if (Status st = check_joint_order(sp->joints, m.names, p.safety); !st) return st;
     if (Status st = m.safety.configure(*sp); !st)
       return error(st.code(), "[safety] " + p.safety + ": " + st.message());
@@ -154,7 +185,8 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
       (void)m.fake_enable.open();
       m.safety.attach_io(&m.fake_estop, &m.fake_enable);
     } else if (gpio) {
-      // A missing/broken e-stop must not crash the daemon, but motors then stay disabled.
+      // A missing/broken e-stop must not crash the daemon, but motors then stay
+      // disabled.
       if (Status st = m.safety.open_gpio(); !st) m.enable_blocked = "e-stop GPIO: " + st.message();
     }
     const size_t n = m.names.size();
@@ -175,11 +207,25 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     if (mapped == 0)
       return error(Errc::kInvalidArgument, "[can] robot " + p.can_robot +
                                                ": no joint of the [robot] URDF is in the CAN map");
+    for (size_t j = 0; j < m.names.size(); ++j)
+      if (m.can_index[j] >= 0) m.watch.push_back({j, static_cast<size_t>(m.can_index[j]), 0, 0});
+    m.feedback_timeout_ms = p.can_feedback_timeout_ms;
+    const double min_timeout_ms = kMinFeedbackTimeoutFrames * 1000.0 / rate_hz;
+    if (m.feedback_timeout_ms > 0 && m.feedback_timeout_ms < min_timeout_ms)
+      return error(
+          Errc::kOutOfRange,
+          "[can] feedback_timeout_ms = " + std::to_string(m.feedback_timeout_ms) +
+              " is shorter than 3 frames at [publish] rate_hz = " + std::to_string(rate_hz) + " (" +
+              std::to_string(static_cast<int>(std::ceil(min_timeout_ms))) +
+              " ms): replies are read once a frame, so one late reply would "
+              "fault a "
+              "healthy robot; raise it, or set 0 to turn the watchdog off");
     m.feedback = kFeedbackWaiting;
     transports::can::CanSinkOptions so;
     so.config = std::move(*cfg);
     if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
     so.record_path = p.can_record;
+    so.record_max_bytes = static_cast<std::uint64_t>(p.can_record_max_mb) << 20;
     auto s = transports::can::make_can_sink(std::move(so));
     if (!s) return error(s.status().code(), "[can] " + s.status().message());
     m.can = s->get();
@@ -195,6 +241,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     auto av = avatar::AvatarRetargeter::create(sk, bones_for(sk));
     if (!av) return error(av.status().code(), "[vmc] avatar bones: " + av.message());
     m.avatar.emplace(std::move(*av));
+    m.avatar->prepare(m.avatar_pose);  // sized here, so the first RT tick does not allocate
     m.avatar_rot.assign(static_cast<size_t>(m.avatar->num_bones()) * 4, 0.f);
     transports::vmc::VmcSinkConfig vc;
     vc.host = p.vmc_host;
@@ -212,6 +259,76 @@ std::vector<std::unique_ptr<transports::Sink>> RobotPath::take_sinks() {
 
 bool RobotPath::has_robot() const noexcept { return impl_->rt != nullptr; }
 
+void RobotPath::reopen_logs() noexcept {
+  if (impl_->can) impl_->can->request_record_reopen();
+}
+
+void RobotPath::Impl::check_can(int64_t now, bool enabled) noexcept {
+  // Once is enough: the layer latches the fault, and the first cause is the one
+  // to report.
+  if (can_fault.load(std::memory_order_relaxed) != kCanFaultNone) return;
+  if (enabled) {
+    if (const int e = can->link_error(); e != 0) {
+      can_fault_errno.store(e, std::memory_order_relaxed);
+      can_fault.store(kCanFaultLink, std::memory_order_release);
+      safety.report_fault();
+      return;
+    }
+  }
+  if (feedback_timeout_ms <= 0) return;
+  // Staleness runs on the frame clock the layer uses, from the frame a new
+  // reply was first seen: it does not rely on the buses' reception stamps
+  // sharing that clock. While the motors are off the clock restarts every
+  // frame, so enabling gives every motor a full timeout to answer (with estop =
+  // "disable" nothing is sent, so nothing answers, while they are off).
+  const int64_t timeout_ns = static_cast<int64_t>(feedback_timeout_ms) * 1'000'000;
+  int first = -1, silent = 0;
+  int64_t first_age = 0;
+  for (Watch& w : watch) {
+    const int64_t t = can->feedback(w.cfg).t_mono_ns.load(std::memory_order_relaxed);
+    if (!enabled || t != w.last_reply) {
+      w.last_reply = t;
+      w.since = now;
+      continue;
+    }
+    const int64_t age = now - w.since;
+    if (age <= timeout_ns) continue;
+    if (silent++ == 0) {
+      first = static_cast<int>(w.joint);
+      first_age = age;
+    }
+  }
+  if (silent == 0) return;
+  can_fault_joint.store(first, std::memory_order_relaxed);
+  can_fault_silent.store(silent, std::memory_order_relaxed);
+  can_fault_age_ms.store(first_age / 1'000'000, std::memory_order_relaxed);
+  can_fault.store(kCanFaultFeedback, std::memory_order_release);
+  safety.report_fault();
+}
+
+std::string RobotPath::Impl::can_fault_text() const {
+  const int kind = can_fault.load(std::memory_order_acquire);
+  if (kind == kCanFaultLink)
+    return "CAN link lost while the motors were enabled: writes fail with " +
+           transports::can::describe_link_error(can_fault_errno.load()) +
+           " (interface gone or down), so the layer faulted; motors stay off "
+           "until motiond is "
+           "restarted";
+  if (kind != kCanFaultFeedback) return "";
+  const int j = can_fault_joint.load();
+  const std::string who =
+      j >= 0 && static_cast<size_t>(j) < names.size() ? names[static_cast<size_t>(j)] : "?";
+  const int silent = can_fault_silent.load();
+  return "no CAN motor feedback from " + who +
+         (silent > 1 ? " (and " + std::to_string(silent - 1) + " more joint(s))" : "") + " for " +
+         std::to_string(can_fault_age_ms.load()) +
+         " ms while the motors were enabled ([can] feedback_timeout_ms = " +
+         std::to_string(feedback_timeout_ms) +
+         "), so the layer faulted: check motor power, the bus and the adapter; "
+         "motors stay off "
+         "until motiond is restarted";
+}
+
 void RobotPath::request_disable() noexcept {
   impl_->disable_req = true;
   impl_->safety.request_disable();
@@ -219,11 +336,14 @@ void RobotPath::request_disable() noexcept {
 
 void RobotPath::process(transports::OutputFrame& o) noexcept {
   Impl& m = *impl_;
-  if (m.avatar && all_finite(o.human_joints)) {
+  // A frame of another skeleton (joint count) would be read past its end.
+  if (m.avatar && all_finite(o.human_joints) &&
+      static_cast<int>(o.human_joint_count()) == m.avatar->num_joints()) {
     try {
       if (m.avatar->from_positions(o.human_joints.data(), m.avatar_pose).is_ok()) {
         for (size_t b = 0; b < m.avatar_pose.local_rotations.size(); ++b) {
-          // The VMC sink mirrors to Unity itself; AvatarPose is already Unity, so undo it.
+          // The VMC sink mirrors to Unity itself; AvatarPose is already Unity,
+          // so undo it.
           const Eigen::Quaterniond q = avatar::to_unity(m.avatar_pose.local_rotations[b]);
           m.avatar_rot[b * 4 + 0] = static_cast<float>(q.x());
           m.avatar_rot[b * 4 + 1] = static_cast<float>(q.y());
@@ -243,7 +363,8 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   if (all_finite(o.human_joints) &&
       static_cast<int>(o.human_joint_count()) == m.rt->num_human_joints()) {
     try {
-      auto s = m.rt->step(o.human_joints.data());
+      const retarget::RobotState* s =
+          m.rt->step(o.human_joints.data(), m.rt_state).is_ok() ? &m.rt_state : nullptr;
       bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
       for (size_t j = 0; ok && j < n; ++j) {
         m.q[j] = s->q[static_cast<Eigen::Index>(j)];
@@ -262,10 +383,10 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   }
   if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
   if (targets && !m.started && !m.disable_req && m.feedback != kFeedbackTimedOut) {
-    // Start where the motors are. A motor that has not replied has no known position, and
-    // starting it anywhere else (e.g. the first pose) would make enabling command a jump, so the
-    // start waits for every mapped joint; joints off the bus are never commanded and start at
-    // the first pose.
+    // Start where the motors are. A motor that has not replied has no known
+    // position, and starting it anywhere else (e.g. the first pose) would make
+    // enabling command a jump, so the start waits for every mapped joint;
+    // joints off the bus are never commanded and start at the first pose.
     std::copy(m.q.begin(), m.q.end(), m.start.begin());
     int missing = 0, first = -1;
     if (m.can)
@@ -289,6 +410,8 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
       if (m.enable_blocked.empty()) m.safety.request_enable();
     }
   }
+  // Before update(), so a fault found here already shapes this frame.
+  if (m.can && m.started) m.check_can(o.t_mono_ns, motors_enabled_.load(std::memory_order_relaxed));
   const auto out = m.safety.update(targets, n, static_cast<double>(o.t_mono_ns) * 1e-9);
   for (size_t j = 0; j < n; ++j) {
     m.pos[j] = static_cast<float>(out.positions[j]);
@@ -309,7 +432,8 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   m.state = static_cast<int>(out.state);
   m.reason = static_cast<int>(out.reason);
 
-  // `joints` topic (docs/protocol.md): targets exactly as the robot transports got them.
+  // `joints` topic (docs/protocol.md): targets exactly as the robot transports
+  // got them.
   try {
     m.joints_buf.clear();
     msgpack::packer<msgpack::sbuffer> pk(m.joints_buf);
@@ -368,6 +492,12 @@ mpk::Value RobotPath::status_value() const {
   r.emplace_back("enable_blocked", mpk::Value(blocked_reason()));
   r.emplace_back("motor_feedback", mpk::Value(std::string(feedback_name(m.feedback.load()))));
   r.emplace_back("joints_without_feedback", mpk::Value(m.missing_feedback.load()));
+  if (m.can) {
+    r.emplace_back("feedback_timeout_ms", mpk::Value(m.feedback_timeout_ms));
+    r.emplace_back("can_fault", mpk::Value(m.can_fault_text()));
+    r.emplace_back("can_link", mpk::Value(m.can->link_detail()));
+    r.emplace_back("can_record", mpk::Value(m.can->record_detail()));
+  }
   r.emplace_back("frames", mpk::Value(m.frames.load()));
   r.emplace_back("fresh_frames", mpk::Value(m.fresh.load()));
   r.emplace_back("retarget_failures", mpk::Value(m.retarget_failures.load()));
@@ -386,6 +516,8 @@ std::string RobotPath::summary() const {
   } else if (m.feedback.load() == kFeedbackWaiting && m.missing_feedback.load() > 0) {
     s += ", waiting for motor feedback";
   }
+  if (m.can && m.can->link_error() != 0 && m.can_fault.load() == kCanFaultNone)
+    s += ", CAN link lost (" + transports::can::describe_link_error(m.can->link_error()) + ")";
   return s;
 }
 
@@ -393,7 +525,8 @@ std::string RobotPath::blocked_reason() const {
   const Impl& m = *impl_;
   std::string s = m.enable_blocked;
   if (m.feedback.load() == kFeedbackTimedOut) {
-    // The publisher thread stores feedback last, after the count and index it describes.
+    // The publisher thread stores feedback last, after the count and index it
+    // describes.
     const int first = m.first_missing.load();
     const std::string who = first >= 0 && static_cast<size_t>(first) < m.names.size()
                                 ? m.names[static_cast<size_t>(first)]
@@ -402,8 +535,13 @@ std::string RobotPath::blocked_reason() const {
     s += "no CAN motor feedback from " + std::to_string(m.missing_feedback.load()) +
          " mapped joint(s) (first: " + who + ") within " +
          std::to_string(kFeedbackWaitNs / 1'000'000'000) +
-         " s: start positions unknown, so motors stay disabled (check power, bus and reply ids, "
+         " s: start positions unknown, so motors stay disabled (check power, "
+         "bus and reply ids, "
          "then restart)";
+  }
+  if (const std::string c = m.can_fault_text(); !c.empty()) {
+    if (!s.empty()) s += "; ";
+    s += c;
   }
   return s;
 }

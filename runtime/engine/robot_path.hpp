@@ -10,6 +10,9 @@
 // every CAN-mapped joint has replied sets the start positions (from that motor feedback) and
 // requests enable, unless the e-stop backend failed. Without feedback from every mapped joint
 // within a few seconds the motors stay disabled for the run; status says why in both cases.
+// While the motors are enabled, a CAN joint without a new reply for [can] feedback_timeout_ms, or
+// a CAN link that is gone (the sink's link_error()), faults the safety layer (controlled stop,
+// then motors off for the run); status and summary name the joint or the link.
 // request_disable() + motors_enabled() let the daemon stop the motors before exiting.
 #include <atomic>
 #include <memory>
@@ -46,6 +49,9 @@ class RobotPath {
   std::string_view joints_payload() const noexcept;
 
   void request_disable() noexcept;
+  // Any thread (SIGHUP): the [can] record log is closed and opened again at its path on the
+  // publisher thread's next frame, so lines go to a new file after logrotate moved the old one.
+  void reopen_logs() noexcept;
   bool motors_enabled() const noexcept { return motors_enabled_.load(); }
   bool has_robot() const noexcept;
 

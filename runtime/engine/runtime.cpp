@@ -431,6 +431,7 @@ std::string Runtime::handle_request(std::string_view bytes) {
 }
 
 Result<std::string> Runtime::reload(const RuntimeParams& np) {
+  if (robot_) robot_->reopen_logs();  // SIGHUP after logrotate moved the [can] record log
   std::string restart;
   for (const std::string& k : keys_needing_restart(p_, np))
     restart += (restart.empty() ? "" : ", ") + k;

@@ -29,6 +29,7 @@ struct BusStats {
   std::uint64_t error_frames = 0;
   std::uint64_t bus_off_events = 0;
   int last_errno = 0;
+  int link_errno = 0;  // see CanBus::link_error()
   bool bus_off = false;
   std::string state;  // "ok", "error-warning", "error-passive", "bus-off", ...
 };
@@ -53,6 +54,10 @@ class CanBus {
   // Retries queued frames (SocketCAN latest-wins queue); cheap when nothing is queued.
   virtual void flush() noexcept {}
   virtual BusStats stats() const = 0;
+  // errno of the last write refused because the interface itself is gone or down (see
+  // link_gone()), 0 again after a write succeeds. Cheap (the sink checks it after every send):
+  // while it is set, frames reach no motor, which no drop counter would make obvious.
+  virtual int link_error() const noexcept { return 0; }
   // File descriptor for epoll (readable when frames may be ready), -1 if none.
   virtual int fd() const = 0;
 };
@@ -68,6 +73,13 @@ struct BusOptions {
 //   sim:NAME[?loss=P&latency_us=N&seed=S]   simulated bus (Unix datagram sockets)
 //   socketcan:IFACE[?fd=1]  or just IFACE   Linux SocketCAN (can0, vcan0, ...)
 Result<std::unique_ptr<CanBus>> open_bus(std::string_view spec, const BusOptions& opts = {});
+
+// Write errors that mean the interface is gone or down rather than busy: ENODEV (a USB-CAN
+// adapter unplugged or re-enumerated: the socket stays bound to an ifindex that no longer
+// exists), ENETDOWN (`ip link set down`, bus-off without restart-ms), ENXIO.
+bool link_gone(int err) noexcept;
+// "ENODEV (No such device)" for the errors above, else strerror's text.
+std::string describe_link_error(int err);
 
 std::int64_t now_mono_ns() noexcept;
 std::int64_t now_wall_ns() noexcept;

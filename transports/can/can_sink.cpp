@@ -40,7 +40,8 @@ Status CanSink::open() {
   batch_len_.assign(buses_.size(), 0);
   frame_to_cfg_.reserve(256);
   if (!opts_.record_path.empty())
-    if (auto st = recorder_.open(opts_.record_path, /*append=*/true); !st) return st;
+    if (auto st = recorder_.open(opts_.record_path, /*append=*/true, opts_.record_max_bytes); !st)
+      return st;
   open_ = true;
   if (cfg.enable_on_open) send_all_special(MitSpecial::kEnter);
   return Status::ok();
@@ -49,6 +50,9 @@ Status CanSink::open() {
 std::size_t CanSink::flush_buses() noexcept {
   std::size_t dropped = 0;
   const std::int64_t t = opts_.record_path.empty() ? 0 : now_wall_ns();
+  if (!opts_.record_path.empty() && reopen_req_.load(std::memory_order_relaxed) &&
+      reopen_req_.exchange(false))
+    recorder_.reopen();
   for (std::size_t b = 0; b < buses_.size(); ++b) {
     const std::size_t n = batch_len_[b];
     if (n == 0) continue;
@@ -67,10 +71,42 @@ std::size_t CanSink::flush_buses() noexcept {
     const std::int64_t now = now_mono_ns();
     if (now - last_record_flush_ns_ >= 1'000'000'000) {
       last_record_flush_ns_ = now;
-      if (!recorder_.flush()) record_failed_.store(true, std::memory_order_relaxed);
+      recorder_.flush();
     }
+    publish_record_state();
   }
+  update_link();
   return dropped;
+}
+
+void CanSink::publish_record_state() noexcept {
+  record_op_.store(recorder_.error_op(), std::memory_order_relaxed);
+  record_rotations_.store(recorder_.rotations(), std::memory_order_relaxed);
+  record_lost_.store(recorder_.lines_lost(), std::memory_order_relaxed);
+  record_errno_.store(recorder_.error_errno(), std::memory_order_release);
+}
+
+void CanSink::update_link() noexcept {
+  int err = 0, bus = -1;
+  for (std::size_t b = 0; b < buses_.size() && err == 0; ++b)
+    if (const int e = buses_[b]->link_error(); e != 0) {
+      err = e;
+      bus = static_cast<int>(b);
+    }
+  link_bus_.store(bus, std::memory_order_relaxed);
+  link_errno_.store(err, std::memory_order_release);
+  counters_.healthy.store(err == 0 && !bus_off_.load(std::memory_order_relaxed),
+                          std::memory_order_relaxed);
+}
+
+SendResult CanSink::sent_or_dropped(std::size_t dropped) noexcept {
+  if (dropped == 0) return counters_.count(SendResult::kSent);
+  // Not a busy bus but a missing one: the frames went nowhere and will keep going nowhere.
+  if (const int e = link_errno_.load(std::memory_order_relaxed); e != 0) {
+    counters_.last_errno.store(e, std::memory_order_relaxed);
+    return counters_.count(SendResult::kError);
+  }
+  return counters_.count(SendResult::kDropped);
 }
 
 void CanSink::send_all_special(MitSpecial s) noexcept {
@@ -102,7 +138,7 @@ SendResult CanSink::send(const OutputFrame& f) noexcept {
       const MitCommand c{0.f, 0.f, 0.f, cfg.damping_kd, 0.f};
       batch_[j.bus][batch_len_[j.bus]++] = encode_command(j.can_id, c, j.ranges).frame;
     }
-    return counters_.count(flush_buses() == 0 ? SendResult::kSent : SendResult::kDropped);
+    return sent_or_dropped(flush_buses());
   }
   if (estop_disabled_) {
     // Leaving an e-stop with estop="disable": motors must be re-enabled before commands count.
@@ -134,7 +170,7 @@ SendResult CanSink::send(const OutputFrame& f) noexcept {
     ++mapped;
   }
   if (mapped == 0) return counters_.count(SendResult::kSkipped);
-  return counters_.count(flush_buses() == 0 ? SendResult::kSent : SendResult::kDropped);
+  return sent_or_dropped(flush_buses());
 }
 
 void CanSink::poll() noexcept {
@@ -170,23 +206,47 @@ void CanSink::poll() noexcept {
     if (bus.stats().bus_off) any_off = true;
   }
   bus_off_.store(any_off, std::memory_order_relaxed);
-  counters_.healthy.store(!any_off, std::memory_order_relaxed);
+  update_link();  // bus.flush() above may have met the lost link first
+}
+
+std::string CanSink::link_detail() const {
+  if (const int err = link_errno_.load(std::memory_order_acquire); err != 0) {
+    const int b = link_bus_.load(std::memory_order_relaxed);
+    const std::string spec = b >= 0 && static_cast<std::size_t>(b) < bus_specs_.size()
+                                 ? bus_specs_[static_cast<std::size_t>(b)]
+                                 : "?";
+    return "link lost on " + spec + ": writes fail with " + describe_link_error(err) +
+           ": the CAN interface is gone or down (USB-CAN adapter unplugged or re-enumerated, "
+           "`ip link set down`), no motor gets commands; restart motiond once it is back";
+  }
+  if (bus_off_.load(std::memory_order_relaxed)) return "bus-off";
+  return open_ ? "ok" : "closed";
+}
+
+std::string CanSink::record_detail() const {
+  if (opts_.record_path.empty()) return "off";
+  if (const int err = record_errno_.load(std::memory_order_acquire); err != 0)
+    return describe_candump_error(opts_.record_path, record_op_.load(std::memory_order_relaxed),
+                                  err) +
+           " (" + std::to_string(record_lost_.load(std::memory_order_relaxed)) + " lines lost)";
+  const std::uint64_t r = record_rotations_.load(std::memory_order_relaxed);
+  return r == 0 ? std::string("ok") : "ok, " + std::to_string(r) + " rotation(s)";
 }
 
 SinkStats CanSink::stats() const {
   SinkStats s = counters_.snapshot();
-  s.detail = bus_off_.load(std::memory_order_relaxed) ? "bus-off" : (open_ ? "ok" : "closed");
-  if (record_failed_.load(std::memory_order_relaxed)) s.detail += ", recording failed";
+  s.detail = link_detail();
+  if (record_errno_.load(std::memory_order_acquire) != 0)
+    s.detail += ", recording failed: " + record_detail();
   return s;
 }
 
 void CanSink::close() noexcept {
   if (!open_) return;
   if (opts_.config.disable_on_close) send_all_special(MitSpecial::kExit);
-  if (auto st = recorder_.close(); !st) {
-    record_failed_.store(true, std::memory_order_relaxed);
+  if (auto st = recorder_.close(); !st)
     std::fprintf(stderr, "CAN sink %s: %s\n", name_.c_str(), st.message().c_str());
-  }
+  publish_record_state();
   buses_.clear();
   open_ = false;
 }

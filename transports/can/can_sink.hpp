@@ -6,6 +6,11 @@
 // E-stop (OutputFrame kFlagEstop): no motion targets are forwarded; instead every motor gets
 // the damping command (kp=0, v=0, t=0, kd=damping_kd) or, with estop="disable", one exit-motor-
 // mode frame. Non-finite targets for a joint are replaced by the damping command and counted.
+//
+// Link loss: a write refused because the interface is gone or down (link_gone(): an unplugged
+// or re-enumerated USB-CAN adapter) makes the sink unhealthy, send() return kError and
+// link_error() non-zero until a write succeeds again; the robot path faults the safety layer on
+// it. The record log is capped (record_max_bytes, rotated to PATH.1) and can be reopened.
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -19,12 +24,17 @@
 
 namespace anim::transports::can {
 
+// [can] record_max_mb default: about 4 h of a 29-joint robot at 50 Hz (~5.5 GiB a day).
+inline constexpr std::uint64_t kDefaultRecordMaxMb = 1024;
+
 struct CanSinkOptions {
   RobotCanConfig config;
   // Overrides bus specs by bus name ("main" -> "sim:test"); a single unnamed override applies to
   // the first bus.
   std::vector<std::pair<std::string, std::string>> bus_overrides;
   std::string record_path;  // optional: also write every sent frame to this candump log
+  // Rotate the log to record_path + ".1" before it grows past this (0 = unlimited).
+  std::uint64_t record_max_bytes = kDefaultRecordMaxMb << 20;
 };
 
 struct JointFeedback {
@@ -54,10 +64,23 @@ class CanSink final : public Sink {
   std::uint64_t replies() const { return replies_.load(); }
   CanBus* bus(std::size_t i) { return i < buses_.size() ? buses_[i].get() : nullptr; }
 
+  // errno of the lost link (see the top of this file), 0 while every bus takes frames. Any thread.
+  int link_error() const noexcept { return link_errno_.load(std::memory_order_acquire); }
+  // "ok", "bus-off", "closed", or which bus lost its link and why. Any thread; allocates.
+  std::string link_detail() const;
+  // "off", "ok" (with the rotation count), or the recording's first error. Any thread; allocates.
+  std::string record_detail() const;
+  // Any thread (SIGHUP after logrotate moved the file): the publisher thread closes the record
+  // log and opens its path again at its next send, which also retries after a failure.
+  void request_record_reopen() noexcept { reopen_req_.store(true, std::memory_order_relaxed); }
+
  private:
   void rebuild_map(const OutputFrame& f) noexcept;
   void send_all_special(MitSpecial s) noexcept;
   std::size_t flush_buses() noexcept;
+  SendResult sent_or_dropped(std::size_t dropped) noexcept;
+  void update_link() noexcept;
+  void publish_record_state() noexcept;
 
   CanSinkOptions opts_;
   std::string name_;
@@ -75,9 +98,14 @@ class CanSink final : public Sink {
   bool open_ = false;
   CandumpWriter recorder_;
   std::int64_t last_record_flush_ns_ = 0;
-  std::atomic<bool> record_failed_{false};
+  // Mirror of the recorder's state for other threads (the recorder is publisher-thread only).
+  std::atomic<int> record_errno_{0};
+  std::atomic<CandumpWriter::Op> record_op_{CandumpWriter::Op::kNone};
+  std::atomic<std::uint64_t> record_rotations_{0}, record_lost_{0};
+  std::atomic<bool> reopen_req_{false};
   SinkCounters counters_;
   std::atomic<bool> bus_off_{false};
+  std::atomic<int> link_errno_{0}, link_bus_{-1};
 };
 
 Result<std::unique_ptr<CanSink>> make_can_sink(CanSinkOptions opts);

@@ -1,5 +1,7 @@
 #include "transports/can/candump.hpp"
 
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <cinttypes>
 #include <cstring>
@@ -250,14 +252,18 @@ Result<std::vector<LogEntry>> read_candump_file(const std::string& path) {
 
 CandumpWriter::~CandumpWriter() { (void)close(); }
 
-Status CandumpWriter::open(const std::string& path, bool append) {
+Status CandumpWriter::open(const std::string& path, bool append, std::uint64_t max_bytes) {
   (void)close();
-  lines_ = lost_ = 0;
+  lines_ = lost_ = rotations_ = bytes_ = 0;
   err_ = 0;
+  err_op_ = Op::kNone;
   path_ = path;
+  rotated_path_ = path + ".1";
+  max_bytes_ = max_bytes;
   if (path == "-") {
     f_ = stdout;
     owns_ = false;
+    max_bytes_ = 0;  // stdout cannot be renamed
     return Status::ok();
   }
   f_ = std::fopen(path.c_str(), append ? "a" : "w");
@@ -265,44 +271,108 @@ Status CandumpWriter::open(const std::string& path, bool append) {
     return error(Errc::kIoError,
                  "cannot write candump log '" + path + "': " + std::strerror(errno));
   owns_ = true;
+  measure();
   return Status::ok();
 }
 
+void CandumpWriter::measure() noexcept {
+  struct stat st {};
+  bytes_ =
+      f_ != nullptr && ::fstat(::fileno(f_), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+}
+
+bool CandumpWriter::rotate() noexcept {
+  // Renamed while still open: if the rename fails nothing is lost yet, and what stdio still
+  // buffers lands in the renamed file, where it belongs, when fclose flushes it.
+  if (std::rename(path_.c_str(), rotated_path_.c_str()) != 0) {
+    fail(errno, Op::kRotate);
+    return false;
+  }
+  ++rotations_;
+  if (std::fclose(f_) != 0) fail(errno, Op::kRotate);  // the tail of PATH.1 is missing
+  f_ = std::fopen(path_.c_str(), "a");
+  bytes_ = 0;
+  if (f_ == nullptr) fail(errno, Op::kRotate);
+  return err_ == 0;
+}
+
 bool CandumpWriter::write(std::int64_t t_ns, std::string_view iface, const CanFrame& f) noexcept {
-  if (f_ == nullptr) return false;
   if (err_ != 0) {
     ++lost_;
     return false;
   }
+  if (f_ == nullptr) return false;
   char buf[kMaxCandumpLine + 8];
   const std::size_t n = format_candump_line(buf, sizeof buf, t_ns, iface, f);
   if (n == 0) return false;
-  if (std::fwrite(buf, 1, n, f_) != n) {
-    fail(errno);
+  // bytes_ > 0: a cap below one line must not rotate before every line.
+  if (max_bytes_ != 0 && bytes_ > 0 && bytes_ + n > max_bytes_ && !rotate()) {
     ++lost_;
     return false;
   }
+  if (std::fwrite(buf, 1, n, f_) != n) {
+    fail(errno, Op::kWrite);
+    ++lost_;
+    return false;
+  }
+  bytes_ += n;
   ++lines_;
   return true;
 }
 
 bool CandumpWriter::flush() noexcept {
   if (f_ == nullptr) return err_ == 0;
-  if (std::fflush(f_) != 0) fail(errno);
+  if (std::fflush(f_) != 0) fail(errno, Op::kFlush);
   return err_ == 0;
+}
+
+bool CandumpWriter::reopen() noexcept {
+  if (!owns_) return err_ == 0;
+  err_ = 0;
+  err_op_ = Op::kNone;
+  if (f_ != nullptr && std::fclose(f_) != 0) fail(errno, Op::kReopen);
+  f_ = std::fopen(path_.c_str(), "a");
+  if (f_ == nullptr) fail(errno, Op::kReopen);
+  measure();
+  return err_ == 0;
+}
+
+std::string describe_candump_error(const std::string& path, CandumpWriter::Op op, int err) {
+  const char* what = "write failed";
+  switch (op) {
+    case CandumpWriter::Op::kRotate:
+      return "candump log '" + path + "': cannot rotate to '" + path +
+             ".1' (logging stopped): " + std::strerror(err);
+    case CandumpWriter::Op::kReopen:
+      what = "cannot reopen";
+      break;
+    case CandumpWriter::Op::kFlush:
+      what = "flush failed";
+      break;
+    case CandumpWriter::Op::kClose:
+      what = "close failed";
+      break;
+    default:
+      break;
+  }
+  return "candump log '" + path + "': " + what + ": " + std::strerror(err);
+}
+
+std::string CandumpWriter::error_message() const {
+  if (err_ == 0) return "";
+  return describe_candump_error(path_, err_op_, err_) + " (" + std::to_string(lines_) +
+         " lines written, " + std::to_string(lost_) + " lost)";
 }
 
 Status CandumpWriter::close() noexcept {
   if (f_ != nullptr) {
-    if (std::fflush(f_) != 0 || std::ferror(f_)) fail(errno);
-    if (owns_ && std::fclose(f_) != 0) fail(errno);
+    if (std::fflush(f_) != 0 || std::ferror(f_)) fail(errno, Op::kClose);
+    if (owns_ && std::fclose(f_) != 0) fail(errno, Op::kClose);
     f_ = nullptr;
-    owns_ = false;
   }
+  owns_ = false;
   if (err_ == 0) return Status::ok();
-  return error(Errc::kIoError, "candump log '" + path_ + "': " + std::strerror(err_) + " (" +
-                                   std::to_string(lines_) + " lines written, " +
-                                   std::to_string(lost_) + " lost)");
+  return error(Errc::kIoError, error_message());
 }
 
 }  // namespace anim::transports::can

@@ -1,7 +1,21 @@
+#include <cerrno>
+#include <cstring>
+
 #include "transports/can/sim_bus.hpp"
 #include "transports/can/socketcan_bus.hpp"
 
 namespace anim::transports::can {
+
+bool link_gone(int err) noexcept { return err == ENODEV || err == ENETDOWN || err == ENXIO; }
+
+std::string describe_link_error(int err) {
+  const char* name = err == ENODEV     ? "ENODEV"
+                     : err == ENETDOWN ? "ENETDOWN"
+                     : err == ENXIO    ? "ENXIO"
+                                       : nullptr;
+  const std::string text = std::strerror(err);
+  return name != nullptr ? std::string(name) + " (" + text + ")" : text;
+}
 
 Result<std::unique_ptr<CanBus>> open_bus(std::string_view spec, const BusOptions& opts) {
   if (spec.substr(0, 4) == "sim:") {

@@ -228,6 +228,10 @@ bool SimBus::next_loss() noexcept {
 
 std::size_t SimBus::send(std::span<const CanFrame> frames) noexcept {
   if (sock_ < 0) return 0;
+  if (stats_.link_errno != 0) {
+    stats_.tx_dropped += frames.size();
+    return 0;
+  }
   rescan_if_changed();
   std::size_t offset = 0;
   bool any_peer_ok = peers_.empty();

@@ -43,8 +43,15 @@ class SimBus final : public CanBus {
   bool receive(CanFrame& out, RxMeta* meta) noexcept override;
   bool wait(std::chrono::microseconds timeout) noexcept override;
   BusStats stats() const override;
+  int link_error() const noexcept override { return stats_.link_errno; }
   int fd() const override { return sock_; }
   std::size_t peer_count() noexcept;  // rescans membership
+  // Tests: from now on every send() fails with `err` as a vanished SocketCAN interface would
+  // (e.g. ENODEV for an unplugged USB adapter); 0 plugs it back in. Same thread as send().
+  void inject_link_error(int err) noexcept {
+    stats_.link_errno = err;
+    if (err != 0) stats_.last_errno = err;
+  }
 
  private:
   explicit SimBus(SimBusOptions o) : opts_(std::move(o)) {}

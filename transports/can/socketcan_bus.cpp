@@ -139,12 +139,15 @@ SocketCanBus::Write SocketCanBus::write_one(const CanFrame& f) noexcept {
   const ssize_t r = ::send(fd_, buf, n, MSG_DONTWAIT | MSG_NOSIGNAL);
   if (r == static_cast<ssize_t>(n)) {
     ++stats_.tx_frames;
+    stats_.link_errno = 0;  // an interface brought back up carries frames again
     return Write::kOk;
   }
   const int e = r < 0 ? errno : EIO;
   stats_.last_errno = e;
   if (e == ENOBUFS || e == EAGAIN) return Write::kBlocked;
-  // ENETDOWN / ENODEV: interface down (bus-off without restart-ms, adapter unplugged).
+  // Counting these as drops alone hid a vanished adapter: the daemon kept reporting motors on
+  // while nothing reached them. link_error() lets the sink report the link as lost.
+  if (link_gone(e)) stats_.link_errno = e;
   ++stats_.tx_dropped;
   return Write::kFailed;
 }

@@ -37,6 +37,7 @@ class SocketCanBus final : public CanBus {
   bool wait(std::chrono::microseconds timeout) noexcept override;
   void flush() noexcept override;
   BusStats stats() const override;
+  int link_error() const noexcept override { return stats_.link_errno; }
   int fd() const override { return fd_; }
   BusState state() const { return state_; }
   std::size_t pending() const { return pending_.size(); }

@@ -44,6 +44,8 @@ TEST(ReloadDiff, EachStartBoundKeyIsNamed) {
       {"[zmq]\nsndhwm = 100\n", "[zmq] sndhwm"},
       {"[zmq]\nmax_message_bytes = 4096\n", "[zmq] max_message_bytes"},
       {"[zmq]\ntopic_pose = \"p\"\n", "[zmq] topic_*"},
+      {"[can]\nrecord_max_mb = 10\n", "[can] record_max_mb"},
+      {"[can]\nfeedback_timeout_ms = 500\n", "[can] feedback_timeout_ms"},
       {"[vmc]\nport = 40000\n", "[vmc] port"},
       {"[vmc]\nhost = \"10.0.0.2\"\n", "[vmc] host"},
   };

@@ -55,6 +55,49 @@ TEST(RobotPathConfig, ErrorsNameKeyAndLine) {
   EXPECT_NE(no_robot.message().find("[can] robot"), std::string::npos) << no_robot.message();
 }
 
+TEST(RobotPathConfig, CanWatchdogAndRecordCapKeys) {
+  auto d = engine::parse_config("[model]\nfake = true\n", "t.toml");
+  ASSERT_TRUE(d) << d.message();
+  EXPECT_EQ(d->robot.can_feedback_timeout_ms, 200);
+  EXPECT_EQ(d->robot.can_record_max_mb, 1024);
+  auto p = engine::parse_config("[can]\nfeedback_timeout_ms = 0\nrecord_max_mb = 0\n", "t.toml");
+  ASSERT_TRUE(p) << p.message();
+  EXPECT_EQ(p->robot.can_feedback_timeout_ms, 0);
+  EXPECT_EQ(p->robot.can_record_max_mb, 0);
+  for (const char* text :
+       {"[can]\n\nfeedback_timeout_ms = -1\n", "[can]\n\nfeedback_timeout_ms = 600000\n",
+        "[can]\n\nrecord_max_mb = -5\n", "[can]\n\nrecord_max_mb = 1.5\n"}) {
+    auto bad = engine::parse_config(text, "t.toml");
+    ASSERT_FALSE(bad) << text;
+    EXPECT_NE(bad.message().find("t.toml:3"), std::string::npos) << bad.message();
+  }
+}
+
+// The watchdog's lower bound depends on the frame rate, so RobotPath checks it, naming the key.
+TEST(RobotPathConfig, FeedbackTimeoutIsCheckedAgainstTheFrameRate) {
+  engine::RobotPathParams rp;
+  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
+  rp.safety = kSrc + "/config/safety/default.toml";
+  rp.can = true;
+  rp.can_robot = kSrc + "/config/robots/default_humanoid_can.toml";
+  rp.can_bus = "sim:unused";
+  stream::SkeletonInfo sk;
+  sk.joint_names = {
+      "Hips",       "Spine",  "Chest",      "Neck",       "Head",       "Shoulder_L", "UpperArm_L",
+      "LowerArm_L", "Hand_L", "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L",
+      "LowerLeg_L", "Foot_L", "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",     "Toes_R"};
+  sk.parents.assign(sk.joint_names.size(), 0);
+  sk.parents[0] = -1;
+  rp.can_feedback_timeout_ms = 50;  // 2.5 frames at 50 Hz
+  auto r = engine::RobotPath::create(rp, sk, 50.0);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("[can] feedback_timeout_ms = 50"), std::string::npos) << r.message();
+  rp.can_feedback_timeout_ms = 60;
+  EXPECT_TRUE(engine::RobotPath::create(rp, sk, 50.0));
+  rp.can_feedback_timeout_ms = 0;  // off: no bound
+  EXPECT_TRUE(engine::RobotPath::create(rp, sk, 1.0));
+}
+
 TEST(RobotPath, MissingRetargetConfigIsAnErrorNotACrash) {
   engine::RobotPathParams rp;
   rp.retarget = "/nonexistent/robot.toml";

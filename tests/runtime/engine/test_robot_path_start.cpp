@@ -1,9 +1,11 @@
 // RobotPath start-up against a simulated CAN bus: the layer starts from motor feedback only,
-// waits for it, and keeps the motors disabled when a mapped joint never replies; and the safety
-// config's joint order must name the robot's joints in the robot's order.
+// waits for it, and keeps the motors disabled when a mapped joint never replies; while running,
+// a motor that stops answering or a lost CAN link faults the layer; and the safety config's
+// joint order must name the robot's joints in the robot's order.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -15,6 +17,8 @@
 #include "runtime/engine/robot_path.hpp"
 #include "transports/can/bus.hpp"
 #include "transports/can/can_config.hpp"
+#include "transports/can/can_sink.hpp"
+#include "transports/can/sim_bus.hpp"
 #include "transports/can/sim_motor.hpp"
 
 using namespace anim;
@@ -124,6 +128,22 @@ struct Rig {
     return o;
   }
 
+  can::CanSink* can_sink() {
+    for (auto& s : sinks)
+      if (auto* c = dynamic_cast<can::CanSink*>(s.get())) return c;
+    ADD_FAILURE() << "no CAN sink";
+    return nullptr;
+  }
+
+  // Runs frames with answering motors until the layer is running (or gives up).
+  bool run_until_running() {
+    for (int k = 0; k < 200; ++k) {
+      frame(true);
+      if (status_string(*path, "safety_state") == "running") return true;
+    }
+    return false;
+  }
+
   // Joint position the motor of URDF joint `name` reports (motor frame -> joint frame).
   float motor_joint_position(const std::string& name) {
     const int ci = cfg.joint_index(name);
@@ -200,6 +220,102 @@ TEST(RobotPathStart, AJointWithoutFeedbackKeepsTheMotorsDisabled) {
     rig.frame(true);
     ASSERT_FALSE(rig.path->motors_enabled()) << "frame " << k;
   }
+}
+
+// Feedback age was only checked at start-up: a motor that stopped answering (or a whole bus
+// after its adapter vanished) left the daemon reporting "running, motors on" indefinitely.
+TEST(RobotPathCanWatchdog, AMotorThatStopsAnsweringFaultsWithinTheTimeoutAndIsNamed) {
+  Rig rig;
+  ASSERT_TRUE(rig.run_until_running()) << rig.path->summary();
+  for (int k = 0; k < 25; ++k) rig.frame(true);  // half a second of normal running
+  ASSERT_EQ(status_string(*rig.path, "safety_state"), "running");
+  ASSERT_EQ(status_string(*rig.path, "can_fault"), "");
+
+  const std::string silent_joint = "left_knee_joint";
+  const int ci = rig.cfg.joint_index(silent_joint);
+  ASSERT_GE(ci, 0);
+  rig.silent.push_back(rig.cfg.joints[static_cast<size_t>(ci)].can_id);
+  // 200 ms default at 20 ms a frame: the last reply was read the frame before the silence, so
+  // the age passes the timeout at frame 10 (220 ms); up to two more frames for a reply that
+  // was late on the loopback socket.
+  int faulted_at = -1;
+  for (int k = 0; k < 40 && faulted_at < 0; ++k) {
+    rig.frame(true);
+    if (status_string(*rig.path, "safety_state") != "running") faulted_at = k;
+  }
+  ASSERT_GE(faulted_at, 0) << "never faulted: " << rig.path->summary();
+  EXPECT_GE(faulted_at, 9) << "faulted before the timeout";
+  EXPECT_LE(faulted_at, 12) << "faulted late";
+  EXPECT_EQ(status_string(*rig.path, "fault_reason"), "external");
+  const std::string why = status_string(*rig.path, "can_fault");
+  EXPECT_NE(why.find("no CAN motor feedback from " + silent_joint + " for "), std::string::npos)
+      << why;
+  EXPECT_EQ(why.find("more joint"), std::string::npos) << "only one joint was silent: " << why;
+  EXPECT_NE(status_string(*rig.path, "enable_blocked").find(silent_joint), std::string::npos);
+
+  // Controlled stop, then the motors stay off for the run: damping (e-stop flag) on the wire.
+  for (int k = 0; k < 200 && rig.path->motors_enabled(); ++k) rig.frame(true);
+  ASSERT_FALSE(rig.path->motors_enabled()) << rig.path->summary();
+  rig.silent.clear();
+  for (int k = 0; k < 50; ++k) {
+    const auto o = rig.frame(true);
+    ASSERT_FALSE(rig.path->motors_enabled()) << "frame " << k;
+    ASSERT_TRUE(o.has_flag(transports::kFlagEstop));
+  }
+  EXPECT_NE(rig.path->summary().find("MOTORS BLOCKED: no CAN motor feedback from " + silent_joint),
+            std::string::npos)
+      << rig.path->summary();
+}
+
+TEST(RobotPathCanWatchdog, AHealthyRunNeverTripsIt) {
+  Rig rig;
+  ASSERT_TRUE(rig.run_until_running()) << rig.path->summary();
+  for (int k = 0; k < 300; ++k) {  // 6 s of frame time
+    rig.frame(true);
+    ASSERT_TRUE(rig.path->motors_enabled()) << "frame " << k << ": " << rig.path->summary();
+  }
+  EXPECT_EQ(status_string(*rig.path, "safety_state"), "running");
+  EXPECT_EQ(status_string(*rig.path, "can_fault"), "");
+  EXPECT_EQ(status_string(*rig.path, "can_link"), "ok");
+  EXPECT_EQ(status_string(*rig.path, "can_record"), "off");
+  const mpk::Value st = rig.path->status_value();
+  const mpk::Value* timeout = st.find("feedback_timeout_ms");
+  ASSERT_NE(timeout, nullptr);
+  EXPECT_EQ(timeout->as_double(), 200.0);
+}
+
+// The adapter vanishing (ENODEV on every write) faults at once, without waiting for the
+// feedback timeout.
+TEST(RobotPathCanWatchdog, ALostCanLinkFaultsAtOnce) {
+  Rig rig;
+  ASSERT_TRUE(rig.run_until_running()) << rig.path->summary();
+  can::CanSink* sink = rig.can_sink();
+  ASSERT_NE(sink, nullptr);
+  auto* bus = dynamic_cast<can::SimBus*>(sink->bus(0));
+  ASSERT_NE(bus, nullptr);
+  bus->inject_link_error(ENODEV);
+  rig.frame(true);  // its send meets the missing interface
+  rig.frame(true);  // the next frame's check faults the layer
+  EXPECT_NE(status_string(*rig.path, "safety_state"), "running") << rig.path->summary();
+  const std::string why = status_string(*rig.path, "can_fault");
+  EXPECT_NE(why.find("CAN link lost"), std::string::npos) << why;
+  EXPECT_NE(why.find("ENODEV"), std::string::npos) << why;
+  EXPECT_NE(status_string(*rig.path, "can_link").find("link lost"), std::string::npos);
+  EXPECT_FALSE(sink->stats().healthy);
+}
+
+// Replies are only read once a frame, so a timeout of under 3 frames would fault a healthy robot.
+TEST(RobotPathCanWatchdog, ATimeoutShorterThanThreeFramesIsRefused) {
+  engine::RobotPathParams rp;
+  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
+  rp.safety = kSrc + "/config/safety/default.toml";
+  rp.can = true;
+  rp.can_robot = kCanConfig;
+  rp.can_bus = "sim:unused";
+  auto r = engine::RobotPath::create(rp, skeleton(), 10.0);  // 3 frames = 300 ms > 200 ms
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("[can] feedback_timeout_ms = 200"), std::string::npos) << r.message();
+  EXPECT_TRUE(engine::RobotPath::create(rp, skeleton(), 50.0));
 }
 
 std::vector<std::string> robot_joint_names() {

@@ -187,3 +187,110 @@ TEST_F(CanSinkTest, DisableOnEstopSendsExitOnceThenReenables) {
   EXPECT_FALSE(as_special(got[5]));
   for (const auto& m : motors.motors()) EXPECT_TRUE(m.enabled());
 }
+
+namespace {
+OutputFrame abc_frame(const std::vector<std::string>& names, const std::vector<float>& pos) {
+  OutputFrame f;
+  f.robot_joint_names = names;
+  f.robot_position = pos;
+  return f;
+}
+}  // namespace
+
+// Write errors that mean the interface is gone (USB-CAN adapter re-enumerated: ENODEV) were
+// only counted as drops and `healthy` only tracked bus-off, so status said all was well while
+// no motor got a frame.
+TEST_F(CanSinkTest, AVanishedInterfaceMarksTheSinkUnhealthyWithAReason) {
+  auto motors_bus = open_bus(spec);
+  ASSERT_TRUE(motors_bus);
+  auto sink = make_can_sink({cfg, {{"", spec}}, ""});
+  ASSERT_TRUE(sink);
+  CanSink& s = **sink;
+  ASSERT_TRUE(s.open());
+  const std::vector<std::string> names{"a", "b", "c"};
+  const std::vector<float> pos{0.f, 0.f, 0.f};
+  const OutputFrame f = abc_frame(names, pos);
+  EXPECT_EQ(s.send(f), SendResult::kSent);
+  s.poll();
+  EXPECT_TRUE(s.stats().healthy);
+  EXPECT_EQ(s.stats().detail, "ok");
+
+  auto* bus = dynamic_cast<SimBus*>(s.bus(0));
+  ASSERT_NE(bus, nullptr);
+  bus->inject_link_error(ENODEV);
+  EXPECT_EQ(s.send(f), SendResult::kError);
+  for (int k = 0; k < 2; ++k) {  // poll() must not declare it healthy again
+    const SinkStats st = s.stats();
+    EXPECT_FALSE(st.healthy);
+    EXPECT_EQ(st.last_errno, ENODEV);
+    EXPECT_EQ(s.link_error(), ENODEV);
+    EXPECT_NE(st.detail.find("link lost on " + spec), std::string::npos) << st.detail;
+    EXPECT_NE(st.detail.find("ENODEV"), std::string::npos) << st.detail;
+    s.poll();
+  }
+  EXPECT_GE(s.stats().errors, 1u);
+
+  // Back (e.g. `ip link set can0 up` after ENETDOWN): healthy once frames go out again.
+  bus->inject_link_error(0);
+  EXPECT_EQ(s.send(f), SendResult::kSent);
+  EXPECT_TRUE(s.stats().healthy);
+  EXPECT_EQ(s.link_error(), 0);
+  s.close();
+}
+
+// The [can] record log grew without limit; with a cap it rotates to PATH.1.
+TEST_F(CanSinkTest, RecordLogIsCappedAndRotated) {
+  auto motors_bus = open_bus(spec);
+  ASSERT_TRUE(motors_bus);
+  const std::string rec = dir + "/cap.log";
+  CanSinkOptions o{cfg, {{"", spec}}, rec};
+  o.record_max_bytes = 400;  // about 9 lines
+  auto sink = make_can_sink(std::move(o));
+  ASSERT_TRUE(sink);
+  CanSink& s = **sink;
+  ASSERT_TRUE(s.open());
+  const std::vector<std::string> names{"a", "b", "c"};
+  const std::vector<float> pos{0.f, 0.f, 0.f};
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
+  s.close();  // 3 enable + 60 command + 3 disable frames
+  EXPECT_NE(s.record_detail().find("rotation(s)"), std::string::npos) << s.record_detail();
+  EXPECT_EQ(s.stats().detail.find("recording failed"), std::string::npos) << s.stats().detail;
+  EXPECT_LE(std::filesystem::file_size(rec), 400u);
+  EXPECT_LE(std::filesystem::file_size(rec + ".1"), 400u);
+  auto cur = read_candump_file(rec);
+  auto old = read_candump_file(rec + ".1");
+  ASSERT_TRUE(cur) << cur.message();
+  ASSERT_TRUE(old) << old.message();
+  EXPECT_GT(old->size(), 5u);
+  EXPECT_EQ(as_special(cur->back().frame), MitSpecial::kExit);  // the newest lines are in PATH
+}
+
+// A recording that cannot rotate is reported and stops; the motors keep getting their frames.
+// SIGHUP's reopen tries again once the operator has fixed it.
+TEST_F(CanSinkTest, AFailedRotationIsReportedAndNeverStopsTheRobot) {
+  auto motors_bus = open_bus(spec);
+  ASSERT_TRUE(motors_bus);
+  const std::string rec = dir + "/stuck.log";
+  std::filesystem::create_directories(rec + ".1/keep");  // a directory cannot be replaced
+  CanSinkOptions o{cfg, {{"", spec}}, rec};
+  o.record_max_bytes = 200;
+  auto sink = make_can_sink(std::move(o));
+  ASSERT_TRUE(sink);
+  CanSink& s = **sink;
+  ASSERT_TRUE(s.open());
+  const std::vector<std::string> names{"a", "b", "c"};
+  const std::vector<float> pos{0.f, 0.f, 0.f};
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
+  SinkStats st = s.stats();
+  EXPECT_TRUE(st.healthy) << "the recording is not the link";
+  EXPECT_NE(st.detail.find("recording failed"), std::string::npos) << st.detail;
+  EXPECT_NE(st.detail.find("cannot rotate to '" + rec + ".1'"), std::string::npos) << st.detail;
+  EXPECT_LE(std::filesystem::file_size(rec), 200u);
+
+  std::filesystem::remove_all(rec + ".1");
+  s.request_record_reopen();
+  EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
+  EXPECT_NE(s.record_detail().find("ok, 1 rotation(s)"), std::string::npos) << s.record_detail();
+  EXPECT_TRUE(std::filesystem::exists(rec + ".1"));
+  s.close();
+}

@@ -175,3 +175,106 @@ TEST(Candump, FileRoundTripAndLineNumbersInErrors) {
   EXPECT_FALSE(read_candump_file((dir / "missing.log").string()));
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const char* tag)
+      : path(std::filesystem::temp_directory_path() /
+             (std::string("anim_candump_") + tag + "_" + std::to_string(::getpid()))) {
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+};
+
+CanFrame numbered(int i) {
+  return CanFrame::standard(1, std::array<std::uint8_t, 2>{static_cast<std::uint8_t>(i >> 8),
+                                                           static_cast<std::uint8_t>(i)});
+}
+int number_of(const LogEntry& e) { return (e.frame.data[0] << 8) | e.frame.data[1]; }
+constexpr std::int64_t kT0 = 1'700'000'000'000'000'000LL;
+}  // namespace
+
+// The daemon's log grew without bound (~5 GB a day for a G1) and was never reopened, so
+// logrotate freed nothing: past the cap the file becomes PATH.1 (replacing the older one).
+TEST(Candump, SizeCapRotatesToDotOne) {
+  TempDir dir("cap");
+  const std::string path = (dir.path / "robot.log").string();
+  const std::size_t line = format_candump_line(kT0, "robot", numbered(0)).size();
+  const std::uint64_t cap = 5 * line + line / 2;  // room for 5 lines
+  CandumpWriter w;
+  ASSERT_TRUE(w.open(path, /*append=*/true, cap));
+  for (int i = 0; i < 23; ++i) ASSERT_TRUE(w.write(kT0 + i, "robot", numbered(i))) << i;
+  EXPECT_EQ(w.rotations(), 4u);  // 23 lines = 4 full files of 5 + 3
+  ASSERT_TRUE(w.close());
+  EXPECT_LE(std::filesystem::file_size(path), cap);
+  EXPECT_LE(std::filesystem::file_size(path + ".1"), cap);
+  EXPECT_FALSE(std::filesystem::exists(path + ".2"));
+  auto cur = read_candump_file(path);
+  auto old = read_candump_file(path + ".1");
+  ASSERT_TRUE(cur) << cur.message();
+  ASSERT_TRUE(old) << old.message();
+  // Nothing between the two files is lost: PATH.1 holds 15..19, PATH 20..22.
+  ASSERT_EQ(old->size(), 5u);
+  ASSERT_EQ(cur->size(), 3u);
+  for (int k = 0; k < 5; ++k) EXPECT_EQ(number_of((*old)[static_cast<std::size_t>(k)]), 15 + k);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(number_of((*cur)[static_cast<std::size_t>(k)]), 20 + k);
+
+  // A restart appends to PATH and counts what it already holds toward the cap.
+  CandumpWriter again;
+  ASSERT_TRUE(again.open(path, /*append=*/true, cap));
+  EXPECT_EQ(again.bytes(), 3 * line);
+  for (int i = 23; i < 26; ++i) ASSERT_TRUE(again.write(kT0 + i, "robot", numbered(i)));
+  EXPECT_EQ(again.rotations(), 1u);
+  ASSERT_TRUE(again.close());
+  auto rotated = read_candump_file(path + ".1");
+  ASSERT_TRUE(rotated) << rotated.message();
+  ASSERT_EQ(rotated->size(), 5u);
+  EXPECT_EQ(number_of(rotated->back()), 24);
+}
+
+// A rotation that cannot happen must say so and stop the log, not grow it past the cap.
+TEST(Candump, AFailedRotationStopsTheLogAndSaysWhy) {
+  TempDir dir("rotfail");
+  const std::string path = (dir.path / "robot.log").string();
+  std::filesystem::create_directories(path + ".1/keep");  // a directory cannot be replaced
+  const std::size_t line = format_candump_line(kT0, "robot", numbered(0)).size();
+  CandumpWriter w;
+  ASSERT_TRUE(w.open(path, /*append=*/true, 2 * line));
+  EXPECT_TRUE(w.write(kT0, "robot", numbered(0)));
+  EXPECT_TRUE(w.write(kT0 + 1, "robot", numbered(1)));
+  EXPECT_FALSE(w.write(kT0 + 2, "robot", numbered(2)));
+  EXPECT_FALSE(w.write(kT0 + 3, "robot", numbered(3)));
+  EXPECT_TRUE(w.failed());
+  EXPECT_EQ(w.error_op(), CandumpWriter::Op::kRotate);
+  EXPECT_EQ(w.lines_lost(), 2u);
+  const std::string msg = w.error_message();
+  EXPECT_NE(msg.find("cannot rotate to '" + path + ".1'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("2 lost"), std::string::npos) << msg;
+  auto st = w.close();
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.message().find("cannot rotate"), std::string::npos) << st.message();
+  EXPECT_EQ(std::filesystem::file_size(path), 2 * line);  // the two lines before the failure
+}
+
+// logrotate (without copytruncate) moves the file and signals: reopen() starts a new PATH.
+TEST(Candump, ReopenStartsANewFileAfterLogrotateMovedIt) {
+  TempDir dir("reopen");
+  const std::string path = (dir.path / "robot.log").string();
+  CandumpWriter w;
+  ASSERT_TRUE(w.open(path, /*append=*/true));
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(w.write(kT0 + i, "robot", numbered(i)));
+  ASSERT_TRUE(w.flush());
+  std::filesystem::rename(path, path + ".moved");
+  ASSERT_TRUE(w.reopen());
+  for (int i = 3; i < 5; ++i) ASSERT_TRUE(w.write(kT0 + i, "robot", numbered(i)));
+  ASSERT_TRUE(w.close());
+  auto moved = read_candump_file(path + ".moved");
+  auto fresh = read_candump_file(path);
+  ASSERT_TRUE(moved) << moved.message();
+  ASSERT_TRUE(fresh) << fresh.message();
+  EXPECT_EQ(moved->size(), 3u);
+  ASSERT_EQ(fresh->size(), 2u);
+  EXPECT_EQ(number_of(fresh->front()), 3);
+}

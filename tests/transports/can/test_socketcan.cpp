@@ -5,12 +5,26 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 
 #include "transports/can/socketcan_bus.hpp"
 
 using namespace anim::transports::can;
+
+// What the kernel answers on a CAN_RAW socket whose adapter vanished (ENODEV, ENETDOWN) cannot
+// be produced here without AF_CAN and CAP_NET_ADMIN. This binary's own send() stands in for
+// libc's (a definition in the executable wins over the shared library's) and fails with
+// g_send_errno while it is set; otherwise it does what send() does.
+static std::atomic<int> g_send_errno{0};
+extern "C" ssize_t send(int fd, const void* buf, size_t n, int flags) {
+  if (const int e = g_send_errno.load(); e != 0) {
+    errno = e;
+    return -1;
+  }
+  return ::sendto(fd, buf, n, flags, nullptr, 0);
+}
 
 namespace {
 CanFrame cmd(std::uint32_t id, std::uint8_t v) {
@@ -173,4 +187,36 @@ TEST(CanError, DescribeNamesTheProblem) {
   ASSERT_TRUE(decode_error_frame(f, &e));
   EXPECT_EQ(describe(e), "controller: tx-passive tec=128 rec=3");
   EXPECT_FALSE(decode_error_frame(CanFrame{}, &e));
+}
+
+// A USB-CAN adapter that re-enumerates leaves the socket bound to an interface that no longer
+// exists: every write fails with ENODEV. That used to be counted as a drop only, so nothing
+// above the bus could tell a dead link from a busy one.
+TEST(SocketCan, VanishedInterfaceIsReportedAsALostLink) {
+  int sv[2];
+  ASSERT_EQ(::socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, sv), 0);
+  auto bus = SocketCanBus::adopt(sv[0], "can0", {});
+  EXPECT_EQ(bus->send(cmd(1, 1)), 1u);
+  EXPECT_EQ(bus->link_error(), 0);
+
+  g_send_errno = ENOBUFS;  // a full queue is not a lost link
+  EXPECT_EQ(bus->send(cmd(1, 2)), 0u);
+  EXPECT_EQ(bus->pending(), 1u);
+  EXPECT_EQ(bus->link_error(), 0);
+
+  for (int e : {ENODEV, ENETDOWN, ENXIO}) {
+    g_send_errno = e;
+    EXPECT_EQ(bus->send(cmd(2, 3)), 0u);
+    EXPECT_EQ(bus->link_error(), e) << std::strerror(e);
+    EXPECT_EQ(bus->stats().link_errno, e);
+    EXPECT_EQ(bus->pending(), 0u) << "frames for a missing interface must not pile up";
+  }
+  EXPECT_EQ(bus->stats().tx_dropped, 4u);  // the queued frame and 3 new ones
+  EXPECT_NE(describe_link_error(ENODEV).find("ENODEV"), std::string::npos);
+
+  // `ip link set up` again: the next write that goes through clears it.
+  g_send_errno = 0;
+  EXPECT_EQ(bus->send(cmd(1, 4)), 1u);
+  EXPECT_EQ(bus->link_error(), 0);
+  ::close(sv[1]);
 }

@@ -151,7 +151,8 @@ RobotPath::~RobotPath() = default;
 
 Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
                                                      const stream::SkeletonInfo& human,
-                                                     double rate_hz) {
+                                                     double rate_hz, Mode mode) {
+  const bool run = mode == Mode::kRun;
   std::unique_ptr<RobotPath> r(new RobotPath());
   r->impl_ = std::make_unique<Impl>();
   Impl& m = *r->impl_;
@@ -184,7 +185,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
       (void)m.fake_estop.open();
       (void)m.fake_enable.open();
       m.safety.attach_io(&m.fake_estop, &m.fake_enable);
-    } else if (gpio) {
+    } else if (gpio && run) {
       // A missing/broken e-stop must not crash the daemon, but motors then stay
       // disabled.
       if (Status st = m.safety.open_gpio(); !st) m.enable_blocked = "e-stop GPIO: " + st.message();
@@ -226,10 +227,12 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
     so.record_path = p.can_record;
     so.record_max_bytes = static_cast<std::uint64_t>(p.can_record_max_mb) << 20;
-    auto s = transports::can::make_can_sink(std::move(so));
-    if (!s) return error(s.status().code(), "[can] " + s.status().message());
-    m.can = s->get();
-    m.sinks.push_back(std::move(*s));
+    if (run) {  // the sink opens the record log
+      auto s = transports::can::make_can_sink(std::move(so));
+      if (!s) return error(s.status().code(), "[can] " + s.status().message());
+      m.can = s->get();
+      m.sinks.push_back(std::move(*s));
+    }
   }
   if (p.vmc) {
     skeleton::Skeleton sk;
@@ -246,9 +249,11 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     transports::vmc::VmcSinkConfig vc;
     vc.host = p.vmc_host;
     vc.port = p.vmc_port;
-    auto s = transports::vmc::make_vmc_sink(vc);
-    if (!s) return error(s.status().code(), "[vmc] " + s.status().message());
-    m.sinks.push_back(std::move(*s));
+    if (run) {
+      auto s = transports::vmc::make_vmc_sink(vc);
+      if (!s) return error(s.status().code(), "[vmc] " + s.status().message());
+      m.sinks.push_back(std::move(*s));
+    }
   }
   return r;
 }

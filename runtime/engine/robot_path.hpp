@@ -32,9 +32,13 @@ namespace anim::engine {
 
 class RobotPath {
  public:
+  // kCheckOnly (motiond --check-config) loads and cross-checks every file but touches no
+  // hardware and builds no sink: no GPIO line is requested, no bus or socket opened, no log
+  // created. The result is for the check only.
+  enum class Mode { kRun, kCheckOnly };
   static Result<std::unique_ptr<RobotPath>> create(const RobotPathParams& p,
                                                    const stream::SkeletonInfo& human,
-                                                   double rate_hz);
+                                                   double rate_hz, Mode mode = Mode::kRun);
   ~RobotPath();
   RobotPath(const RobotPath&) = delete;
   RobotPath& operator=(const RobotPath&) = delete;

@@ -49,26 +49,56 @@ uint64_t resident_bytes() {
   return n == 2 ? static_cast<uint64_t>(rss) * static_cast<uint64_t>(sysconf(_SC_PAGESIZE)) : 0;
 }
 
+namespace {
+
+Result<std::unique_ptr<stream::WindowGenerator>> make_generator(const RuntimeParams& p) {
+  if (p.model.fake) {
+    stream::FakeGeneratorParams fp;
+    fp.delay_ms_per_frame = p.model.fake_delay_ms_per_frame;
+    return stream::make_fake_generator(fp);
+  }
+  return make_model_generator(p.model);
+}
+
+// The idle action must be something the text front-end accepts, or every idle cycle fails.
+Status check_idle_text(stream::WindowGenerator& gen, const std::string& idle_text) {
+  if (auto u = gen.understand(idle_text); !u)
+    return error(Errc::kInvalidArgument, "[stream] idle_text \"" + idle_text +
+                                             "\" is not accepted by the model: " + u.message());
+  return Status::ok();
+}
+
+}  // namespace
+
+Result<std::string> Runtime::check(const RuntimeParams& p) {
+  auto gen = make_generator(p);
+  if (!gen) return gen.status();
+  if (Status st = check_idle_text(**gen, p.stream.idle_text); !st) return st;
+  std::string what = (*gen)->describe();
+  if (p.robot.enabled()) {
+    auto rp = RobotPath::create(p.robot, (*gen)->skeleton(), p.publish.rate_hz,
+                                RobotPath::Mode::kCheckOnly);
+    if (!rp) return rp.status();
+    if (!p.robot.retarget.empty())
+      what += "; robot " + p.robot.retarget + ", safety " + p.robot.safety;
+    if (p.robot.can) what += ", CAN map " + p.robot.can_robot;
+    if (p.robot.vmc)
+      what += "; VMC avatar to " + p.robot.vmc_host + ":" + std::to_string(p.robot.vmc_port);
+  }
+  return what;
+}
+
 Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
                                                  std::unique_ptr<stream::WindowGenerator> gen) {
   std::unique_ptr<Runtime> r(new Runtime());
   r->p_ = p;
   if (!gen) {
-    if (p.model.fake) {
-      stream::FakeGeneratorParams fp;
-      fp.delay_ms_per_frame = p.model.fake_delay_ms_per_frame;
-      gen = stream::make_fake_generator(fp);
-    } else {
-      auto g = make_model_generator(p.model);
-      if (!g) return g.status();
-      gen = std::move(*g);
-    }
+    auto g = make_generator(p);
+    if (!g) return g.status();
+    gen = std::move(*g);
   }
   r->gen_ = std::move(gen);
-  // The idle action must be something the text front-end accepts, or every idle cycle fails.
-  if (auto u = r->gen_->understand(p.stream.idle_text); !u)
-    return error(Errc::kInvalidArgument, "[stream] idle_text \"" + p.stream.idle_text +
-                                             "\" is not accepted by the model: " + u.message());
+  if (Status st = check_idle_text(*r->gen_, p.stream.idle_text); !st) return st;
   const auto& sk = r->gen_->skeleton();
   r->joint_names_ = sk.joint_names;
   r->buf_ = std::make_unique<stream::CommittedBuffer>(sk.joint_count());

@@ -32,6 +32,11 @@ class Runtime {
   // `gen` overrides the model selection (tests); otherwise p.model decides (fake or bundle).
   static Result<std::unique_ptr<Runtime>> create(
       const RuntimeParams& p, std::unique_ptr<stream::WindowGenerator> gen = nullptr);
+  // motiond --check-config: loads the model (or the fake) and checks the idle text and every
+  // robot-path file (retarget config, URDF, safety config, CAN map) against it, as create()
+  // would, without binding sockets, starting threads or touching hardware. Returns what would
+  // run, in one line.
+  static Result<std::string> check(const RuntimeParams& p);
   ~Runtime();
   Runtime(const Runtime&) = delete;
   Runtime& operator=(const Runtime&) = delete;

@@ -177,6 +177,28 @@ TEST(Motiond, ShutdownOpExitsZero) {
   d.pid = -1;
 }
 
+// --check-config loads the model and the robot-path files, so a config that cannot start is
+// refused there and not only when the daemon starts (here: the G1 waist override of the default
+// safety file names a joint the H1 lacks).
+TEST(Motiond, CheckConfigLoadsTheRobotPathFiles) {
+  const std::string src = ANIM_SOURCE_DIR;
+  if (!std::filesystem::exists(std::string(ANIM_SHARED_DIR) + "/data/robots/unitree/h1.urdf"))
+    GTEST_SKIP() << "no H1 URDF in " << ANIM_SHARED_DIR;
+  if (!std::filesystem::exists(src + "/models/default/bundle.toml")) GTEST_SKIP() << "no model";
+  const std::string cfg = "/tmp/anim-test-" + std::to_string(getpid()) + "-h1.toml";
+  auto check = [&](const std::string& safety) {
+    std::ofstream(cfg) << "[model]\nbundle = \"" << src
+                       << "/models/default\"\n[robot]\nretarget = \"" << src
+                       << "/config/robots/h1.toml\"\n[safety]\nconfig = \"" << src
+                       << "/config/safety/" << safety << "\"\n";
+    return wait_exit(
+        spawn({kBin + "/runtime/app/motiond/motiond", "--config", cfg, "--check-config"}), 60000);
+  };
+  EXPECT_EQ(check("default.toml"), 2);
+  EXPECT_EQ(check("h1.toml"), 0);
+  std::filesystem::remove(cfg);
+}
+
 TEST(Motiond, BadConfigFailsWithTheLine) {
   const std::string cfg = "/tmp/anim-test-" + std::to_string(getpid()) + "-bad.toml";
   std::ofstream(cfg) << "[stream]\nsteps = \"many\"\n";

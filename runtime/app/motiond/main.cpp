@@ -97,7 +97,9 @@ int main(int argc, char** argv) {
   app.add_option("--stream", o.stream, "pose stream endpoint (overrides [zmq] stream)");
   app.add_option("--idle", o.idle, "idle action text (overrides [stream] idle_text)");
   app.add_option("--rate", o.rate_hz, "publish rate [Hz] (overrides [publish] rate_hz)");
-  app.add_flag("--check-config", check_only, "parse the config, print the result and exit");
+  app.add_flag("--check-config", check_only,
+               "load the config, the model and the robot-path files, print what would run and "
+               "exit (2 on any error); opens no socket, bus or GPIO");
   CLI11_PARSE(app, argc, argv);
 
   auto params = load(config, o);
@@ -106,9 +108,16 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (check_only) {
-    std::cout << "config OK: model " << (params->model.fake ? "fake" : params->model.bundle)
-              << ", command " << params->command.endpoint << ", stream " << params->pub.endpoint
-              << ", rate " << params->publish.rate_hz << " Hz\n";
+    // Loads the model and every robot-path file like a start would, so "OK" means it starts
+    // (hardware aside: no GPIO, bus or socket is opened).
+    auto what = anim::engine::Runtime::check(*params);
+    if (!what) {
+      log(kErr, "config: " + what.message());
+      return 2;
+    }
+    std::cout << "config OK: model " << (params->model.fake ? "fake" : params->model.bundle) << " ("
+              << *what << "), command " << params->command.endpoint << ", stream "
+              << params->pub.endpoint << ", rate " << params->publish.rate_hz << " Hz\n";
     return 0;
   }
 

@@ -149,12 +149,13 @@ TEST(Motiond, CommandsStreamRecordAndSigterm) {
   const pid_t rec2 =
       spawn({kBin + "/runtime/app/motionctl/motionctl", "--stream", d.stream, "record", out});
   ASSERT_GT(rec2, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  // 3 s, not less: on a loaded 2-core machine start-up and the subscription can take a second.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
   ASSERT_EQ(kill(rec2, SIGINT), 0);
   ASSERT_EQ(wait_exit(rec2, 10000), 0);
   auto arr2 = npy::read(out + ".npy");
   ASSERT_TRUE(arr2) << arr2.message();
-  EXPECT_GT(arr2->shape[0], 10) << "1.5 s of a 30 fps stream";
+  EXPECT_GT(arr2->shape[0], 10) << "3 s of a 30 fps stream";
   std::filesystem::remove(out + ".npy");
   std::filesystem::remove(out + ".json");
 

@@ -216,7 +216,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("can", "record", rb.can_record);
   r.get_in("can", "record_max_mb", rb.can_record_max_mb, 0, 1 << 20);
   // The lower bound in frames depends on [publish] rate_hz: RobotPath::create checks it.
-  r.get_in("can", "feedback_timeout_ms", rb.can_feedback_timeout_ms, 0, 10000);
+  r.get_in("can", "feedback_timeout_ms", rb.can_feedback_timeout_ms, -1, 10000);
   r.get("vmc", "enabled", rb.vmc);
   r.get("vmc", "host", rb.vmc_host);
   r.get_in("vmc", "port", rb.vmc_port, 1, 65535);

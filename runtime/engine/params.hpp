@@ -38,13 +38,14 @@ struct RobotPathParams {
   std::string can_robot;       // [can] robot: robot CAN config (ids, ranges)
   std::string can_bus;         // [can] bus: overrides the first bus, sim:NAME / socketcan:can0
   std::string can_record;      // [can] record: candump log of every frame sent
-  // [can] record_max_mb: rotate the record log to PATH.1 past this size (0 = unlimited); about
+  // [can] record_max_mb: rotate the record log to PATH.prev past this size (0 = unlimited); about
   // 4 h of a 29-joint robot at 50 Hz (transports::can::kDefaultRecordMaxMb).
   int can_record_max_mb = 1024;
   // [can] feedback_timeout_ms: while the motors are enabled, a CAN joint silent this long faults
-  // the safety layer (0 = off). Motors answer every command within a millisecond or two, so 10
-  // frames at 50 Hz is a dead link or motor, not jitter.
-  int can_feedback_timeout_ms = 200;
+  // the safety layer (0 = off; -1 = 200 ms, or 3 frames of the publish rate if longer). Motors
+  // answer every command within a millisecond or two, so 10 frames at 50 Hz is a dead link or
+  // motor, not jitter. An explicit value under 3 frames is refused.
+  int can_feedback_timeout_ms = -1;
   bool vmc = false;  // [vmc] enabled
   std::string vmc_host = "127.0.0.1";
   int vmc_port = 39539;

@@ -47,6 +47,7 @@ struct RobotPath::Impl {
   std::vector<float> pos, vel;
   transports::can::CanSink* can = nullptr;  // owned by the Runtime's sink list
   std::vector<std::unique_ptr<transports::Sink>> sinks;
+  bool check_only = false;     // created by Mode::kCheckOnly: process() does nothing
   std::string enable_blocked;  // why motors must never be enabled (e-stop
                                // backend failed)
   bool started = false;
@@ -156,6 +157,9 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
   std::unique_ptr<RobotPath> r(new RobotPath());
   r->impl_ = std::make_unique<Impl>();
   Impl& m = *r->impl_;
+  // A checked path has no e-stop, motor feedback or CAN watchdog attached: it must never drive.
+  m.check_only = !run;
+  if (m.check_only) m.enable_blocked = "check-only robot path (motiond --check-config)";
   if (!p.retarget.empty()) {
     auto rt = retarget::Retargeter::from_config_file(p.retarget, human.joint_names, p.urdf);
     if (!rt) return error(rt.status().code(), "[robot] retarget: " + rt.status().message());
@@ -191,6 +195,9 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
       if (Status st = m.safety.open_gpio(); !st) m.enable_blocked = "e-stop GPIO: " + st.message();
     }
     const size_t n = m.names.size();
+    // Sized here so that the first frame on the publisher thread does not allocate either.
+    m.rt_state.q.setZero(static_cast<Eigen::Index>(n));
+    m.rt_state.qd.setZero(static_cast<Eigen::Index>(n));
     m.q.assign(n, 0.0);
     m.pos.assign(n, 0.f);
     m.vel.assign(n, 0.f);
@@ -210,8 +217,11 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
                                                ": no joint of the [robot] URDF is in the CAN map");
     for (size_t j = 0; j < m.names.size(); ++j)
       if (m.can_index[j] >= 0) m.watch.push_back({j, static_cast<size_t>(m.can_index[j]), 0, 0});
-    m.feedback_timeout_ms = p.can_feedback_timeout_ms;
     const double min_timeout_ms = kMinFeedbackTimeoutFrames * 1000.0 / rate_hz;
+    // The default follows the rate, so a slow robot that never set the key still starts.
+    m.feedback_timeout_ms = p.can_feedback_timeout_ms >= 0
+                                ? p.can_feedback_timeout_ms
+                                : std::max(200, static_cast<int>(std::ceil(min_timeout_ms)));
     if (m.feedback_timeout_ms > 0 && m.feedback_timeout_ms < min_timeout_ms)
       return error(
           Errc::kOutOfRange,
@@ -341,6 +351,7 @@ void RobotPath::request_disable() noexcept {
 
 void RobotPath::process(transports::OutputFrame& o) noexcept {
   Impl& m = *impl_;
+  if (m.check_only) return;
   // A frame of another skeleton (joint count) would be read past its end.
   if (m.avatar && all_finite(o.human_joints) &&
       static_cast<int>(o.human_joint_count()) == m.avatar->num_joints()) {

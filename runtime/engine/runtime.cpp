@@ -460,8 +460,11 @@ std::string Runtime::handle_request(std::string_view bytes) {
   }
 }
 
+void Runtime::reopen_logs() noexcept {
+  if (robot_) robot_->reopen_logs();
+}
+
 Result<std::string> Runtime::reload(const RuntimeParams& np) {
-  if (robot_) robot_->reopen_logs();  // SIGHUP after logrotate moved the [can] record log
   std::string restart;
   for (const std::string& k : keys_needing_restart(p_, np))
     restart += (restart.empty() ? "" : ", ") + k;

@@ -37,6 +37,8 @@ class Runtime {
   // would, without binding sockets, starting threads or touching hardware. Returns what would
   // run, in one line.
   static Result<std::string> check(const RuntimeParams& p);
+  // SIGHUP: logrotate moved the [can] record log; reopened whether or not the config reloads.
+  void reopen_logs() noexcept;
   ~Runtime();
   Runtime(const Runtime&) = delete;
   Runtime& operator=(const Runtime&) = delete;

@@ -10,7 +10,7 @@
 // Link loss: a write refused because the interface is gone or down (link_gone(): an unplugged
 // or re-enumerated USB-CAN adapter) makes the sink unhealthy, send() return kError and
 // link_error() non-zero until a write succeeds again; the robot path faults the safety layer on
-// it. The record log is capped (record_max_bytes, rotated to PATH.1) and can be reopened.
+// it. The record log is capped (record_max_bytes, rotated to PATH.prev) and can be reopened.
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -33,8 +33,9 @@ struct CanSinkOptions {
   // the first bus.
   std::vector<std::pair<std::string, std::string>> bus_overrides;
   std::string record_path;  // optional: also write every sent frame to this candump log
-  // Rotate the log to record_path + ".1" before it grows past this (0 = unlimited).
-  std::uint64_t record_max_bytes = kDefaultRecordMaxMb << 20;
+  // Rotate the log to record_path + ".prev" before it grows past this (0 = unlimited, the
+  // default for offline tools; the daemon sets [can] record_max_mb, kDefaultRecordMaxMb).
+  std::uint64_t record_max_bytes = 0;
 };
 
 struct JointFeedback {

@@ -258,7 +258,8 @@ Status CandumpWriter::open(const std::string& path, bool append, std::uint64_t m
   err_ = 0;
   err_op_ = Op::kNone;
   path_ = path;
-  rotated_path_ = path + ".1";
+  // Not ".1": that is logrotate's name, and rotating onto it would replace its archive.
+  rotated_path_ = path + ".prev";
   max_bytes_ = max_bytes;
   if (path == "-") {
     f_ = stdout;
@@ -277,8 +278,10 @@ Status CandumpWriter::open(const std::string& path, bool append, std::uint64_t m
 
 void CandumpWriter::measure() noexcept {
   struct stat st {};
-  bytes_ =
-      f_ != nullptr && ::fstat(::fileno(f_), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+  const bool ok = f_ != nullptr && ::fstat(::fileno(f_), &st) == 0;
+  bytes_ = ok ? static_cast<std::uint64_t>(st.st_size) : 0;
+  // A FIFO or a device (a live consumer, /dev/stderr) is not a file to rename.
+  if (ok && !S_ISREG(st.st_mode)) max_bytes_ = 0;
 }
 
 bool CandumpWriter::rotate() noexcept {
@@ -342,7 +345,7 @@ std::string describe_candump_error(const std::string& path, CandumpWriter::Op op
   switch (op) {
     case CandumpWriter::Op::kRotate:
       return "candump log '" + path + "': cannot rotate to '" + path +
-             ".1' (logging stopped): " + std::strerror(err);
+             ".prev' (logging stopped): " + std::strerror(err);
     case CandumpWriter::Op::kReopen:
       what = "cannot reopen";
       break;

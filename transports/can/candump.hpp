@@ -45,7 +45,7 @@ Result<std::vector<LogEntry>> read_candump_stream(std::FILE* in, const std::stri
 // Appends lines to a file. Writes through stdio buffering; flush() on demand and on close.
 //
 // Size cap (max_bytes > 0): a line that would take the file past the cap first renames it to
-// PATH.1 (replacing an older PATH.1) and starts a new PATH, so a long-running daemon keeps at
+// PATH.prev (replacing an older PATH.prev) and starts a new PATH, so a long-running daemon keeps at
 // most about twice the cap on disk. A failed rotation stops the log (later lines are dropped
 // and counted, like after a failed write) rather than growing it past the cap. Rotation and
 // reopen() run on the writing thread: a rename and an open once per cap, next to the write
@@ -79,7 +79,7 @@ class CandumpWriter {
   bool failed() const { return err_ != 0; }
   int error_errno() const { return err_; }
   Op error_op() const { return err_op_; }
-  // "candump log 'PATH': cannot rotate to 'PATH.1' (logging stopped): Is a directory (3 lines
+  // "candump log 'PATH': cannot rotate to 'PATH.prev' (logging stopped): Is a directory (3 lines
   // written, 1 lost)"; "" without an error.
   std::string error_message() const;
 

@@ -45,35 +45,33 @@ Status write_recording(const std::string& path, const Recording& r, const std::s
   const size_t J3 = by_index.begin()->second->joints.size();
   if (J3 == 0 || J3 % 3 != 0)
     return error(Errc::kInvalidArgument, "record: frames carry no joints");
-  const int64_t N = last - first + 1;
+  // Rows, not indices, from here on: an index may sit at INT64_MAX, where i + 1 overflows.
+  const int64_t N = static_cast<int64_t>(distance(first, last)) + 1;
   std::vector<float> data(static_cast<size_t>(N) * J3, 0.f);
   std::vector<float> yaw(static_cast<size_t>(N), 0.f);
   std::vector<uint64_t> seg(static_cast<size_t>(N), 0);
   mpk::Array filled;
   const mpk::DecodedFrame* prev = nullptr;
-  int64_t prev_i = 0;
-  for (int64_t i = first; i <= last; ++i) {
-    auto it = by_index.find(i);
-    if (it == by_index.end() || it->second->joints.size() != J3) continue;
-    const auto* f = it->second;
-    const size_t row = static_cast<size_t>(i - first);
+  size_t prev_row = 0;
+  for (const auto& [i, f] : by_index) {
+    if (f->joints.size() != J3) continue;
+    const size_t row = static_cast<size_t>(distance(first, i));
     std::copy(f->joints.begin(), f->joints.end(),
               data.begin() + static_cast<std::ptrdiff_t>(row * J3));
     yaw[row] = f->root_yaw;
     seg[row] = f->segment_id;
-    if (prev && i - prev_i > 1) {
-      for (int64_t k = prev_i + 1; k < i; ++k) {
-        const float u = static_cast<float>(k - prev_i) / static_cast<float>(i - prev_i);
-        const size_t rk = static_cast<size_t>(k - first);
+    if (prev && row - prev_row > 1) {
+      for (size_t rk = prev_row + 1; rk < row; ++rk) {
+        const float u = static_cast<float>(rk - prev_row) / static_cast<float>(row - prev_row);
         for (size_t c = 0; c < J3; ++c)
           data[rk * J3 + c] = (1 - u) * prev->joints[c] + u * f->joints[c];
         yaw[rk] = (1 - u) * prev->root_yaw + u * f->root_yaw;
         seg[rk] = u < 0.5f ? prev->segment_id : f->segment_id;
-        filled.emplace_back(static_cast<int64_t>(k - first));
+        filled.emplace_back(static_cast<int64_t>(rk));
       }
     }
     prev = f;
-    prev_i = i;
+    prev_row = row;
   }
   const int64_t J = static_cast<int64_t>(J3 / 3);
   if (Status s = npy::write(base + ".npy", {N, J, 3}, data); !s) return s;

@@ -181,6 +181,7 @@ int main(int argc, char** argv) {
       while (read(sfd, &signo, 1) == 1) {
         if (signo == SIGHUP) {
           anim::motiond::notify("RELOADING=1\nMONOTONIC_USEC=" + std::to_string(mono_usec()));
+          runtime.reopen_logs();  // first: logrotate's move must not depend on the new config
           auto np = load(config, o);
           if (!np) {
             log(kErr, "reload failed, keeping the running config: " + np.message());

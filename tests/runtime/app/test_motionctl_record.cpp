@@ -106,6 +106,20 @@ TEST(MotionctlWriteRecording, AFullDiskIsAnError) {
   EXPECT_NE(st.message().find(".json"), std::string::npos) << st.message();
 }
 
+// Rows are counted from the first index, not by stepping the index: at INT64_MAX, i + 1 overflows
+// (the loop never ended).
+TEST(MotionctlWriteRecording, AnIndexAtTheInt64LimitIsWritten) {
+  Recording rec;
+  constexpr int64_t kMax = std::numeric_limits<int64_t>::max();
+  rec.frames = {frame(kMax - 2, 0.f), frame(kMax, 2.f)};
+  const std::string base = temp_base("anim_record_max");
+  ASSERT_TRUE(write_recording(base, rec, "test").is_ok());
+  auto a = npy::read(base + ".npy");
+  ASSERT_TRUE(a.ok()) << a.status().message();
+  ASSERT_EQ(a->shape, (std::vector<int64_t>{3, 2, 3}));
+  EXPECT_FLOAT_EQ(a->to_float()[6], 1.f);  // the filled middle row
+}
+
 TEST(MotionctlWriteRecording, RefusesAnEmptyRecording) {
   EXPECT_FALSE(write_recording(temp_base("anim_record_empty"), Recording{}, "test").is_ok());
 }

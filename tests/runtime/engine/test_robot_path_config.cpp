@@ -58,14 +58,14 @@ TEST(RobotPathConfig, ErrorsNameKeyAndLine) {
 TEST(RobotPathConfig, CanWatchdogAndRecordCapKeys) {
   auto d = engine::parse_config("[model]\nfake = true\n", "t.toml");
   ASSERT_TRUE(d) << d.message();
-  EXPECT_EQ(d->robot.can_feedback_timeout_ms, 200);
+  EXPECT_EQ(d->robot.can_feedback_timeout_ms, -1);  // 200 ms, or 3 frames if longer
   EXPECT_EQ(d->robot.can_record_max_mb, 1024);
   auto p = engine::parse_config("[can]\nfeedback_timeout_ms = 0\nrecord_max_mb = 0\n", "t.toml");
   ASSERT_TRUE(p) << p.message();
   EXPECT_EQ(p->robot.can_feedback_timeout_ms, 0);
   EXPECT_EQ(p->robot.can_record_max_mb, 0);
   for (const char* text :
-       {"[can]\n\nfeedback_timeout_ms = -1\n", "[can]\n\nfeedback_timeout_ms = 600000\n",
+       {"[can]\n\nfeedback_timeout_ms = -2\n", "[can]\n\nfeedback_timeout_ms = 600000\n",
         "[can]\n\nrecord_max_mb = -5\n", "[can]\n\nrecord_max_mb = 1.5\n"}) {
     auto bad = engine::parse_config(text, "t.toml");
     ASSERT_FALSE(bad) << text;

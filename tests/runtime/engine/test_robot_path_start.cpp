@@ -304,7 +304,33 @@ TEST(RobotPathCanWatchdog, ALostCanLinkFaultsAtOnce) {
   EXPECT_FALSE(sink->stats().healthy);
 }
 
-// Replies are only read once a frame, so a timeout of under 3 frames would fault a healthy robot.
+// A path built for --check-config has no e-stop, motor feedback or CAN watchdog attached: fed
+// frames it must neither enable nor produce targets, and it builds no sink.
+TEST(RobotPathCheckOnly, NeverDrives) {
+  engine::RobotPathParams rp;
+  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
+  rp.safety = kSrc + "/config/safety/default.toml";
+  rp.estop = "fake";
+  rp.can = true;
+  rp.can_robot = kCanConfig;
+  rp.can_bus = "sim:unused-check";
+  auto r = engine::RobotPath::create(rp, skeleton(), 50.0, engine::RobotPath::Mode::kCheckOnly);
+  ASSERT_TRUE(r) << r.message();
+  EXPECT_TRUE((*r)->take_sinks().empty());
+  const std::vector<float> pose = standing_pose();
+  int64_t t = 1'000'000'000;
+  for (int k = 0; k < 100; ++k, t += kFrameNs) {
+    transports::OutputFrame o;
+    o.human_joints = pose;
+    o.t_mono_ns = t;
+    (*r)->process(o);
+    ASSERT_FALSE((*r)->motors_enabled()) << "frame " << k;
+    ASSERT_TRUE(o.robot_position.empty()) << "frame " << k;
+  }
+}
+
+// An explicit timeout under 3 frames would fault a healthy robot (replies are read once a
+// frame); the default (-1) follows the rate instead.
 TEST(RobotPathCanWatchdog, ATimeoutShorterThanThreeFramesIsRefused) {
   engine::RobotPathParams rp;
   rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
@@ -312,6 +338,8 @@ TEST(RobotPathCanWatchdog, ATimeoutShorterThanThreeFramesIsRefused) {
   rp.can = true;
   rp.can_robot = kCanConfig;
   rp.can_bus = "sim:unused";
+  EXPECT_TRUE(engine::RobotPath::create(rp, skeleton(), 10.0));  // default: 300 ms at 10 Hz
+  rp.can_feedback_timeout_ms = 200;
   auto r = engine::RobotPath::create(rp, skeleton(), 10.0);  // 3 frames = 300 ms > 200 ms
   ASSERT_FALSE(r);
   EXPECT_NE(r.message().find("[can] feedback_timeout_ms = 200"), std::string::npos) << r.message();

@@ -368,7 +368,12 @@ TEST(SafetyConfig, ShippedH1FileWorksWithTheRealH1) {
   auto p = load_safety_config(std::string(ANIM_SOURCE_DIR) + "/config/safety/h1.toml", *lim);
   ASSERT_TRUE(p.ok()) << p.message();
   EXPECT_EQ(p->joints.size(), lim->size());
-  for (const auto& j : p->joints) EXPECT_TRUE(j.has_position_limits) << j.name;
+  for (const auto& j : p->joints) {
+    EXPECT_TRUE(j.has_position_limits) << j.name;
+    if (j.name == "torso_joint") {
+      EXPECT_DOUBLE_EQ(j.max_velocity, 6.0);  // the softened waist
+    }
+  }
   SafetyLayer layer;
   EXPECT_TRUE(layer.configure(*p).is_ok());
 }

@@ -238,7 +238,7 @@ TEST_F(CanSinkTest, AVanishedInterfaceMarksTheSinkUnhealthyWithAReason) {
   s.close();
 }
 
-// The [can] record log grew without limit; with a cap it rotates to PATH.1.
+// The [can] record log grew without limit; with a cap it rotates to PATH.prev.
 TEST_F(CanSinkTest, RecordLogIsCappedAndRotated) {
   auto motors_bus = open_bus(spec);
   ASSERT_TRUE(motors_bus);
@@ -256,9 +256,9 @@ TEST_F(CanSinkTest, RecordLogIsCappedAndRotated) {
   EXPECT_NE(s.record_detail().find("rotation(s)"), std::string::npos) << s.record_detail();
   EXPECT_EQ(s.stats().detail.find("recording failed"), std::string::npos) << s.stats().detail;
   EXPECT_LE(std::filesystem::file_size(rec), 400u);
-  EXPECT_LE(std::filesystem::file_size(rec + ".1"), 400u);
+  EXPECT_LE(std::filesystem::file_size(rec + ".prev"), 400u);
   auto cur = read_candump_file(rec);
-  auto old = read_candump_file(rec + ".1");
+  auto old = read_candump_file(rec + ".prev");
   ASSERT_TRUE(cur) << cur.message();
   ASSERT_TRUE(old) << old.message();
   EXPECT_GT(old->size(), 5u);
@@ -271,7 +271,7 @@ TEST_F(CanSinkTest, AFailedRotationIsReportedAndNeverStopsTheRobot) {
   auto motors_bus = open_bus(spec);
   ASSERT_TRUE(motors_bus);
   const std::string rec = dir + "/stuck.log";
-  std::filesystem::create_directories(rec + ".1/keep");  // a directory cannot be replaced
+  std::filesystem::create_directories(rec + ".prev/keep");  // a directory cannot be replaced
   CanSinkOptions o{cfg, {{"", spec}}, rec};
   o.record_max_bytes = 200;
   auto sink = make_can_sink(std::move(o));
@@ -284,13 +284,13 @@ TEST_F(CanSinkTest, AFailedRotationIsReportedAndNeverStopsTheRobot) {
   SinkStats st = s.stats();
   EXPECT_TRUE(st.healthy) << "the recording is not the link";
   EXPECT_NE(st.detail.find("recording failed"), std::string::npos) << st.detail;
-  EXPECT_NE(st.detail.find("cannot rotate to '" + rec + ".1'"), std::string::npos) << st.detail;
+  EXPECT_NE(st.detail.find("cannot rotate to '" + rec + ".prev'"), std::string::npos) << st.detail;
   EXPECT_LE(std::filesystem::file_size(rec), 200u);
 
-  std::filesystem::remove_all(rec + ".1");
+  std::filesystem::remove_all(rec + ".prev");
   s.request_record_reopen();
   EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
   EXPECT_NE(s.record_detail().find("ok, 1 rotation(s)"), std::string::npos) << s.record_detail();
-  EXPECT_TRUE(std::filesystem::exists(rec + ".1"));
+  EXPECT_TRUE(std::filesystem::exists(rec + ".prev"));
   s.close();
 }

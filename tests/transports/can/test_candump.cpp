@@ -197,7 +197,7 @@ constexpr std::int64_t kT0 = 1'700'000'000'000'000'000LL;
 }  // namespace
 
 // The daemon's log grew without bound (~5 GB a day for a G1) and was never reopened, so
-// logrotate freed nothing: past the cap the file becomes PATH.1 (replacing the older one).
+// logrotate freed nothing: past the cap the file becomes PATH.prev (replacing the older one).
 TEST(Candump, SizeCapRotatesToDotOne) {
   TempDir dir("cap");
   const std::string path = (dir.path / "robot.log").string();
@@ -209,13 +209,13 @@ TEST(Candump, SizeCapRotatesToDotOne) {
   EXPECT_EQ(w.rotations(), 4u);  // 23 lines = 4 full files of 5 + 3
   ASSERT_TRUE(w.close());
   EXPECT_LE(std::filesystem::file_size(path), cap);
-  EXPECT_LE(std::filesystem::file_size(path + ".1"), cap);
+  EXPECT_LE(std::filesystem::file_size(path + ".prev"), cap);
   EXPECT_FALSE(std::filesystem::exists(path + ".2"));
   auto cur = read_candump_file(path);
-  auto old = read_candump_file(path + ".1");
+  auto old = read_candump_file(path + ".prev");
   ASSERT_TRUE(cur) << cur.message();
   ASSERT_TRUE(old) << old.message();
-  // Nothing between the two files is lost: PATH.1 holds 15..19, PATH 20..22.
+  // Nothing between the two files is lost: PATH.prev holds 15..19, PATH 20..22.
   ASSERT_EQ(old->size(), 5u);
   ASSERT_EQ(cur->size(), 3u);
   for (int k = 0; k < 5; ++k) EXPECT_EQ(number_of((*old)[static_cast<std::size_t>(k)]), 15 + k);
@@ -228,7 +228,7 @@ TEST(Candump, SizeCapRotatesToDotOne) {
   for (int i = 23; i < 26; ++i) ASSERT_TRUE(again.write(kT0 + i, "robot", numbered(i)));
   EXPECT_EQ(again.rotations(), 1u);
   ASSERT_TRUE(again.close());
-  auto rotated = read_candump_file(path + ".1");
+  auto rotated = read_candump_file(path + ".prev");
   ASSERT_TRUE(rotated) << rotated.message();
   ASSERT_EQ(rotated->size(), 5u);
   EXPECT_EQ(number_of(rotated->back()), 24);
@@ -238,7 +238,7 @@ TEST(Candump, SizeCapRotatesToDotOne) {
 TEST(Candump, AFailedRotationStopsTheLogAndSaysWhy) {
   TempDir dir("rotfail");
   const std::string path = (dir.path / "robot.log").string();
-  std::filesystem::create_directories(path + ".1/keep");  // a directory cannot be replaced
+  std::filesystem::create_directories(path + ".prev/keep");  // a directory cannot be replaced
   const std::size_t line = format_candump_line(kT0, "robot", numbered(0)).size();
   CandumpWriter w;
   ASSERT_TRUE(w.open(path, /*append=*/true, 2 * line));
@@ -250,7 +250,7 @@ TEST(Candump, AFailedRotationStopsTheLogAndSaysWhy) {
   EXPECT_EQ(w.error_op(), CandumpWriter::Op::kRotate);
   EXPECT_EQ(w.lines_lost(), 2u);
   const std::string msg = w.error_message();
-  EXPECT_NE(msg.find("cannot rotate to '" + path + ".1'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("cannot rotate to '" + path + ".prev'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("2 lost"), std::string::npos) << msg;
   auto st = w.close();
   ASSERT_FALSE(st);

@@ -3,7 +3,7 @@
 # bundle's sampler defaults), for N seeds: each segment is measured as in action_rate.sh
 # against the real clips of its label. Actions that show alone can fade in a composition,
 # where the RPE steps let each segment attend to its neighbours.
-# Also prints the boundary PJ (mean and max over the seeds).
+# Also prints the boundary PJ (mean and max over the seeds) and the one-frame joint steps.
 #
 # Usage: bench/model/composition_rate.sh [BUILD_DIR] [MODEL_DIR] [SEEDS] [FIRST_SEED] [-- extra
 #        motion generate options, e.g. --pe ape]
@@ -43,3 +43,17 @@ for f in "${gen[@]}"; do
   "$MOTION" eval jerk "$f" --boundaries 120,210 | awk '$1 == "PJ" { print $2 }'
 done | awk '{ s += $1; if ($1 > m) m = $1; n++ }
   END { if (n) printf "boundary PJ (m/frame^3) over %d seeds: mean %.3f  max %.3f\n", n, s / n, m }'
+# One-frame steps (docs/model.md "Jump guard"): no real clip moves a joint more than 0.343 m
+# between two frames.
+/usr/bin/python3 - "${gen[@]}" <<'PY'
+import sys
+import numpy as np
+n, top = 0, 0.0
+for f in sys.argv[1:]:
+    j = np.load(f)
+    step = np.linalg.norm(j[1:] - j[:-1], axis=2).max(axis=1)
+    n += bool((step > 0.4).any())
+    top = max(top, float(step.max()))
+print("compositions with a joint step > 0.4 m/frame: %d of %d, largest step %.2f m"
+      % (n, len(sys.argv) - 1, top))
+PY

@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <mutex>
 #include <sstream>
 #include <unordered_map>
@@ -12,6 +13,7 @@
 #include "retarget/skeleton/features.hpp"
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/generate/jump_guard.hpp"
 
 namespace anim::engine {
 namespace {
@@ -127,6 +129,28 @@ class ModelGenerator final : public stream::WindowGenerator {
       std::copy(req.known.begin(), req.known.end(), out.features.begin());
       std::vector<float> denorm = out.features;
       skeleton::denormalize(denorm, b_->mean, b_->std);
+      const double guard_speed =
+          p_.jump_guard_speed >= 0 ? p_.jump_guard_speed : b_->sampling.jump_guard_speed;
+      // Only output the sanitiser below would leave as it is (finite, within +-1e4).
+      const bool sane = std::all_of(denorm.begin(), denorm.end(), [](float v) {
+        return std::isfinite(v) && std::abs(v) <= 1e4f;
+      });
+      if (guard_speed > 0 && sane) {
+        // The context rows are history and stay as they are; a step into the new frames is
+        // spread over the new frames alone.
+        generate::JumpGuardOptions jg;
+        jg.max_joint_speed = guard_speed;
+        jg.fps = b_->fps;
+        auto g = generate::smooth_jumps(b_->layout, denorm, T, C, jg, out.joints);
+        if (!g) return g.status();
+        if (g->jumps_found > 0) {
+          std::vector<float> tail(denorm.begin() + C * F, denorm.end());
+          skeleton::normalize(tail, b_->mean, b_->std);
+          std::copy(tail.begin(), tail.end(), out.features.begin() + C * F);
+        }
+        return Status::ok();
+      }
+      // Non-finite output (the stream core rejects such windows) still gets finite joints.
       auto pos = skeleton::recover_positions(b_->layout, denorm.data(), T,
                                              skeleton::NonFinitePolicy::kSanitize);
       if (!pos) return pos.status();

@@ -20,6 +20,7 @@ std::vector<std::string> keys_needing_restart(const RuntimeParams& a, const Runt
   check(a.model.attention_window_min_t != b.model.attention_window_min_t,
         "[model] attention_window_min_t");
   check(a.model.attention_full_zone != b.model.attention_full_zone, "[model] attention_full_zone");
+  check(a.model.jump_guard_speed != b.model.jump_guard_speed, "[model] jump_guard_speed");
   // [publish]; fps comes from the model, not from the file.
   check(a.publish.rate_hz != b.publish.rate_hz, "[publish] rate_hz");
   check(a.publish.soft_frames != b.publish.soft_frames, "[publish] soft_frames");

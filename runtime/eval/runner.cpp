@@ -150,6 +150,9 @@ Result<Json> run_identity(const RunOptions& o, const std::string& protocol_versi
   id["attention_window"] = o.attention_window;
   id["attention_window_min_t"] = o.attention_window_min_t;
   id["attention_full_zone"] = o.attention_full_zone;
+  // Only an override is named: a bundle's own setting is in its fingerprint already, and the
+  // replications stored before the option existed keep their identity.
+  if (o.jump_guard >= 0) id["jump_guard"] = o.jump_guard;
   id["seed"] = o.seed;
   id["compositions"] = o.max_compositions;
   id["segments"] = o.max_segments;
@@ -269,6 +272,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     }
     if (o.attention_window_min_t >= 0) base_opts.attention_window_min_t = o.attention_window_min_t;
     if (o.attention_full_zone >= 0) base_opts.attention_full_zone = o.attention_full_zone;
+    if (o.jump_guard >= 0) gen.set_jump_guard_speed(o.jump_guard);
   }
 
   if (!o.resume_dir.empty()) {
@@ -338,6 +342,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     report["attention_window"] = base_opts.attention_window;
     report["attention_window_min_t"] = base_opts.attention_window_min_t;
     report["attention_full_zone"] = base_opts.attention_full_zone;
+    report["jump_guard_speed"] = gen.jump_guard_speed();
   }
   report["transition_len"] = tr_len;
   auto rows = Json::array();

@@ -27,6 +27,7 @@ struct RunOptions {
   int attention_window = -1;        // narrowed attention window; <0: bundle default
   int attention_window_min_t = -1;  // its lowest t; <0: bundle default
   int attention_full_zone = -1;     // full horizon near boundaries; <0: bundle default
+  double jump_guard = -1;           // jump guard speed (m/s, 0 = off); <0: bundle default
   uint64_t seed = 1000;
   double j_avg = -1;  // <0: config/eval/constants.toml, else the reference
   std::string json_out;

@@ -1,6 +1,12 @@
 # anim_generate: model bundles and offline composition generation (motion generate, eval, daemon).
+# The jump guard is feature arithmetic only: its own library, so its tests build without
+# LibTorch and run under the sanitizers.
+add_library(anim_jump_guard STATIC jump_guard.cpp)
+add_library(anim::jump_guard ALIAS anim_jump_guard)
+target_link_libraries(anim_jump_guard PUBLIC anim::skeleton PRIVATE anim_warnings)
+
 add_library(anim_generate STATIC bundle.cpp bundle_average.cpp generator.cpp)
 add_library(anim::generate ALIAS anim_generate)
 target_link_libraries(anim_generate PUBLIC anim::model anim::diffusion anim::text anim::skeleton
-                      tomlplusplus::tomlplusplus PRIVATE anim_warnings)
+                      anim::jump_guard tomlplusplus::tomlplusplus PRIVATE anim_warnings)
 target_precompile_headers(anim_generate REUSE_FROM anim_torch_pch)

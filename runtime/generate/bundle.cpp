@@ -250,6 +250,10 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   if (auto st = sampling_int("attention_full_zone", 1000, "", &b->sampling.attention_full_zone);
       !st)
     return st;
+  b->sampling.jump_guard_speed = root.at_path("sampling.jump_guard_speed").value_or(0.0);
+  if (!(b->sampling.jump_guard_speed >= 0.0 && b->sampling.jump_guard_speed <= 1000.0))
+    return error(Errc::kParseError,
+                 toml_file + ": [sampling] jump_guard_speed must be in [0, 1000] m/s (0 = off)");
   if (auto* t = root.at_path("training").as_table()) {
     for (const auto& [k, v] : *t) {
       std::ostringstream s;
@@ -322,7 +326,8 @@ Status write_bundle(const std::string& dir_in, const BundleContents& c) {
                    {"condition_blend", int64_t{c.sampling.condition_blend}},
                    {"attention_window", int64_t{c.sampling.attention_window}},
                    {"attention_window_min_t", int64_t{c.sampling.attention_window_min_t}},
-                   {"attention_full_zone", int64_t{c.sampling.attention_full_zone}}}},
+                   {"attention_full_zone", int64_t{c.sampling.attention_full_zone}},
+                   {"jump_guard_speed", c.sampling.jump_guard_speed}}},
       {"training", training}};
   std::ostringstream o;
   o << "# FlowMDM model bundle (see models/MODEL_CARD.md and docs/training.md)\n" << root << "\n";

@@ -36,6 +36,9 @@ struct SamplingDefaults {
   int attention_window = 0;
   int attention_window_min_t = 0;
   int attention_full_zone = 0;
+  // JumpGuardOptions::max_joint_speed (m/s) for what the bundle generates; 0 = off, also for
+  // bundles written before the key existed.
+  double jump_guard_speed = 0.0;
 };
 
 struct Bundle {

@@ -88,12 +88,22 @@ Result<Composition> Generator::compose(const std::vector<SegmentRequest>& segmen
     return error(Errc::kInternal, "model produced non-finite values");
   out.frames = total;
   out.feature_dim = F;
-  out.features_normalised.assign(x0.data_ptr<float>(), x0.data_ptr<float>() + total * F);
-  out.features = out.features_normalised;
+  out.features.assign(x0.data_ptr<float>(), x0.data_ptr<float>() + total * F);
   skeleton::denormalize(out.features, bundle_->mean, bundle_->std);
-  auto j = skeleton::recover_positions(bundle_->layout, out.features.data(), total);
-  if (!j) return error(j.status().code(), "joint recovery: " + j.message());
-  out.joints = std::move(*j);
+  JumpGuardOptions jg;
+  jg.max_joint_speed = jump_guard_speed_;
+  jg.fps = bundle_->fps;
+  auto guard = smooth_jumps(bundle_->layout, out.features, total, 0, jg, out.joints);
+  if (!guard) return error(guard.status().code(), "joint recovery: " + guard.message());
+  out.jump_guard = *guard;
+  // The normalised copy follows the guard, so both describe the same motion; untouched, it is
+  // the model's output bit for bit (a round trip through denormalise would round).
+  if (guard->jumps_found == 0) {
+    out.features_normalised.assign(x0.data_ptr<float>(), x0.data_ptr<float>() + total * F);
+  } else {
+    out.features_normalised = out.features;
+    skeleton::normalize(out.features_normalised, bundle_->mean, bundle_->std);
+  }
   out.num_joints = bundle_->layout.num_joints;
   out.seconds_taken = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

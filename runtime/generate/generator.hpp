@@ -8,6 +8,7 @@
 #include "runtime/core/status.hpp"
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/generate/jump_guard.hpp"
 #include "runtime/text/understanding.hpp"
 
 namespace anim::generate {
@@ -30,14 +31,16 @@ struct Composition {
   std::vector<float> joints;               // [frames, J, 3] metres, y up
   std::vector<int64_t> segment_starts;     // first frame of each segment (+ frames at the end)
   std::vector<text::Understanding> understood;
-  double seconds_taken = 0;  // wall time of encoding + sampling + recovery
+  JumpGuardReport jump_guard;  // what the guard found and spread (features/joints are after it)
+  double seconds_taken = 0;    // wall time of encoding + sampling + recovery
 };
 
 class Generator {
  public:
   explicit Generator(std::shared_ptr<Bundle> bundle)
       : bundle_(std::move(bundle)),
-        condition_blend_(bundle_ ? bundle_->sampling.condition_blend : 0) {}
+        condition_blend_(bundle_ ? bundle_->sampling.condition_blend : 0),
+        jump_guard_speed_(bundle_ ? bundle_->sampling.jump_guard_speed : 0.0) {}
   // Options with the bundle's sampling defaults (steps, guidance, BPE step).
   diffusion::SampleOptions default_options() const;
   // Errors: a segment whose text has no known action (message lists the known actions), empty or
@@ -48,10 +51,14 @@ class Generator {
   // Overrides the bundle's [sampling] condition_blend (0 = the reference's hard switch).
   void set_condition_blend(int frames) { condition_blend_ = frames; }
   int condition_blend() const { return condition_blend_; }
+  // Overrides the bundle's [sampling] jump_guard_speed (m/s; 0 = off: the sampler's output as is).
+  void set_jump_guard_speed(double metres_per_second) { jump_guard_speed_ = metres_per_second; }
+  double jump_guard_speed() const { return jump_guard_speed_; }
 
  private:
   std::shared_ptr<Bundle> bundle_;
   int condition_blend_ = 0;
+  double jump_guard_speed_ = 0.0;
 };
 
 // Denormalise + recover joint positions [T, J, 3] (the same path compose() uses).

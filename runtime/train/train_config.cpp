@@ -162,7 +162,8 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
         {"condition_blend", int_setter(&p.condition_blend, 0, 100)},
         {"attention_window", int_setter(&p.attention_window, 0, 100000)},
         {"attention_window_min_t", int_setter(&p.attention_window_min_t, 0, 999)},
-        {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)}};
+        {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)},
+        {"jump_guard_speed", num_setter(&p.jump_guard_speed, 0.0, 1000.0)}};
     if (auto st = apply(*t, source, "sampling", s); !st) return st;
     if (p.attention_window > c.model.rpe_horizon)
       return error(Errc::kInvalidArgument,
@@ -220,7 +221,8 @@ std::string to_toml_string(const TrainConfig& c) {
                                       {"condition_blend", c.sampling.condition_blend},
                                       {"attention_window", c.sampling.attention_window},
                                       {"attention_window_min_t", c.sampling.attention_window_min_t},
-                                      {"attention_full_zone", c.sampling.attention_full_zone}});
+                                      {"attention_full_zone", c.sampling.attention_full_zone},
+                                      {"jump_guard_speed", c.sampling.jump_guard_speed}});
   std::ostringstream out;
   out << root;
   return out.str();

@@ -46,6 +46,7 @@ struct SamplingDefaults {  // stored in the bundle; used by `motion generate` an
   int64_t attention_window = 0;  // narrowed attention window (0 = rpe_horizon)
   int64_t attention_window_min_t = 0;  // ... on the steps with t >= this
   int64_t attention_full_zone = 0;     // queries this close to a boundary keep the horizon
+  double jump_guard_speed = 0.0;       // m/s; one-frame steps faster than this are spread (0 = off)
 };
 
 struct TrainConfig {

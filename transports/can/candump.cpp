@@ -55,6 +55,9 @@ std::size_t put_frame(char* p, const CanFrame& f) {
   return static_cast<std::size_t>(p - start);
 }
 
+// Not ".1": that is logrotate's name, and rotating onto it would replace its archive.
+std::string rotated_candump_path(const std::string& path) { return path + ".prev"; }
+
 }  // namespace
 
 std::size_t format_candump_line(char* buf, std::size_t cap, std::int64_t t_ns,
@@ -258,8 +261,7 @@ Status CandumpWriter::open(const std::string& path, bool append, std::uint64_t m
   err_ = 0;
   err_op_ = Op::kNone;
   path_ = path;
-  // Not ".1": that is logrotate's name, and rotating onto it would replace its archive.
-  rotated_path_ = path + ".prev";
+  rotated_path_ = rotated_candump_path(path);
   max_bytes_ = max_bytes;
   if (path == "-") {
     f_ = stdout;
@@ -292,7 +294,7 @@ bool CandumpWriter::rotate() noexcept {
     return false;
   }
   ++rotations_;
-  if (std::fclose(f_) != 0) fail(errno, Op::kRotate);  // the tail of PATH.1 is missing
+  if (std::fclose(f_) != 0) fail(errno, Op::kRotate);  // the tail of PATH.prev is missing
   f_ = std::fopen(path_.c_str(), "a");
   bytes_ = 0;
   if (f_ == nullptr) fail(errno, Op::kRotate);
@@ -340,12 +342,16 @@ bool CandumpWriter::reopen() noexcept {
   return err_ == 0;
 }
 
-std::string describe_candump_error(const std::string& path, CandumpWriter::Op op, int err) {
+namespace {
+
+// The writer passes the path it renames to; the sink kept only PATH and derives it.
+std::string describe_error(const std::string& path, const std::string& rotated_path,
+                           CandumpWriter::Op op, int err) {
   const char* what = "write failed";
   switch (op) {
     case CandumpWriter::Op::kRotate:
-      return "candump log '" + path + "': cannot rotate to '" + path +
-             ".prev' (logging stopped): " + std::strerror(err);
+      return "candump log '" + path + "': cannot rotate to '" + rotated_path +
+             "' (logging stopped): " + std::strerror(err);
     case CandumpWriter::Op::kReopen:
       what = "cannot reopen";
       break;
@@ -361,9 +367,15 @@ std::string describe_candump_error(const std::string& path, CandumpWriter::Op op
   return "candump log '" + path + "': " + what + ": " + std::strerror(err);
 }
 
+}  // namespace
+
+std::string describe_candump_error(const std::string& path, CandumpWriter::Op op, int err) {
+  return describe_error(path, rotated_candump_path(path), op, err);
+}
+
 std::string CandumpWriter::error_message() const {
   if (err_ == 0) return "";
-  return describe_candump_error(path_, err_op_, err_) + " (" + std::to_string(lines_) +
+  return describe_error(path_, rotated_path_, err_op_, err_) + " (" + std::to_string(lines_) +
          " lines written, " + std::to_string(lost_) + " lost)";
 }
 

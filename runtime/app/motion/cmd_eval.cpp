@@ -391,6 +391,10 @@ void reg(CLI::App& app) {
   ev->add_option("--attention-full-zone", ra.o.attention_full_zone,
                  "frames either side of a boundary that keep the full horizon (default: bundle)")
       ->check(CLI::Range(-1, 1000));
+  ev->add_option("--jump-guard", ra.o.jump_guard,
+                 "spread one-frame joint steps faster than this many m/s (0 = off; default: "
+                 "bundle)")
+      ->check(CLI::Range(0.0, 1000.0));
   ev->add_option("--j-avg", ra.o.j_avg, "AUJ reference (default config/eval/constants.toml)");
   ev->add_option("--resume-dir", ra.o.resume_dir,
                  "keep every finished replication here and reuse it on the next run with the "

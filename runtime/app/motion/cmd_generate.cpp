@@ -26,6 +26,7 @@ struct GenArgs {
   int attention_window = -1;
   int attention_window_min_t = -1;
   int attention_full_zone = -1;
+  double jump_guard = -1;
 };
 
 [[noreturn]] void fail(const std::string& msg, int code = 1) {
@@ -51,6 +52,7 @@ void run(const GenArgs& a) {
     segs.push_back(*r);
   }
   if (a.condition_blend >= 0) gen.set_condition_blend(a.condition_blend);
+  if (a.jump_guard >= 0) gen.set_jump_guard_speed(a.jump_guard);
   auto opt = gen.default_options();
   opt.seed = a.seed;
   if (a.steps > 0) opt.steps = a.steps;
@@ -110,6 +112,11 @@ void run(const GenArgs& a) {
                           std::to_string(opt.attention_full_zone) + " of boundaries"
                     : std::string("full"))
             << ", model " << dir << ")\n";
+  if (gen.jump_guard_speed() > 0)
+    std::cout << std::setprecision(2) << "jump guard (" << gen.jump_guard_speed()
+              << " m/s): " << c.jump_guard.jumps_found << " one-frame steps spread, "
+              << c.jump_guard.jumps_left << " left; largest joint step "
+              << c.jump_guard.max_step_before << " -> " << c.jump_guard.max_step_after << " m\n";
   std::cout << "segments start at frames:";
   for (auto s : c.segment_starts) std::cout << " " << s;
   std::cout << "\n";
@@ -149,6 +156,10 @@ void reg(CLI::App& app) {
                   "queries this many frames either side of a segment boundary keep the full "
                   "horizon (default: the bundle's)")
       ->check(CLI::Range(0, 1000));
+  sub->add_option("--jump-guard", a.jump_guard,
+                  "spread one-frame joint steps faster than this many m/s over a short ramp "
+                  "(0 = off; default: the bundle's)")
+      ->check(CLI::Range(0.0, 1000.0));
   sub->callback([] { run(a); });
 }
 

@@ -28,6 +28,7 @@ TEST(ReloadDiff, EachStartBoundKeyIsNamed) {
       {"[model]\neta = 0.5\n", "[model] eta"},
       {"[model]\nattention_window = 20\n", "[model] attention_window"},
       {"[model]\nattention_full_zone = 10\n", "[model] attention_full_zone"},
+      {"[model]\njump_guard_speed = 9.0\n", "[model] jump_guard_speed"},
       {"[model]\nattention_window_min_t = 300\n", "[model] attention_window_min_t"},
       {"[model]\nbpe_denoising_step = 250\n", "[model] bpe_denoising_step"},
       {"[model]\ntorch_threads = 2\n", "[model] torch_threads"},

@@ -12,7 +12,29 @@ using namespace anim;
 
 namespace {
 const std::string kSrc = ANIM_SOURCE_DIR;
+
+// The shipped humanoid retarget and safety configs, by absolute path so the working directory
+// does not matter.
+engine::RobotPathParams humanoid_params() {
+  engine::RobotPathParams rp;
+  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
+  rp.safety = kSrc + "/config/safety/default.toml";
+  return rp;
 }
+
+// The human joints the humanoid retarget config maps. Flat under Hips: only the avatar ([vmc],
+// off here) reads the hierarchy.
+stream::SkeletonInfo humanoid_skeleton() {
+  stream::SkeletonInfo sk;
+  sk.joint_names = {
+      "Hips",       "Spine",  "Chest",      "Neck",       "Head",       "Shoulder_L", "UpperArm_L",
+      "LowerArm_L", "Hand_L", "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L",
+      "LowerLeg_L", "Foot_L", "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",     "Toes_R"};
+  sk.parents.assign(sk.joint_names.size(), 0);
+  sk.parents[0] = -1;
+  return sk;
+}
+}  // namespace
 
 TEST(RobotPathConfig, DefaultsLeaveTheRobotPathOff) {
   auto p = engine::parse_config("[model]\nfake = true\n", "t.toml");
@@ -75,19 +97,11 @@ TEST(RobotPathConfig, CanWatchdogAndRecordCapKeys) {
 
 // The watchdog's lower bound depends on the frame rate, so RobotPath checks it, naming the key.
 TEST(RobotPathConfig, FeedbackTimeoutIsCheckedAgainstTheFrameRate) {
-  engine::RobotPathParams rp;
-  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
-  rp.safety = kSrc + "/config/safety/default.toml";
+  engine::RobotPathParams rp = humanoid_params();
   rp.can = true;
   rp.can_robot = kSrc + "/config/robots/default_humanoid_can.toml";
   rp.can_bus = "sim:unused";
-  stream::SkeletonInfo sk;
-  sk.joint_names = {
-      "Hips",       "Spine",  "Chest",      "Neck",       "Head",       "Shoulder_L", "UpperArm_L",
-      "LowerArm_L", "Hand_L", "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L",
-      "LowerLeg_L", "Foot_L", "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",     "Toes_R"};
-  sk.parents.assign(sk.joint_names.size(), 0);
-  sk.parents[0] = -1;
+  const stream::SkeletonInfo sk = humanoid_skeleton();
   rp.can_feedback_timeout_ms = 50;  // 2.5 frames at 50 Hz
   auto r = engine::RobotPath::create(rp, sk, 50.0);
   ASSERT_FALSE(r);
@@ -110,17 +124,9 @@ TEST(RobotPath, MissingRetargetConfigIsAnErrorNotACrash) {
 }
 
 TEST(RobotPath, GpioFailureBlocksMotorsButRuns) {
-  engine::RobotPathParams rp;
-  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
-  rp.safety = kSrc + "/config/safety/default.toml";
+  engine::RobotPathParams rp = humanoid_params();
   rp.estop = "gpio";
-  stream::SkeletonInfo sk;
-  sk.joint_names = {
-      "Hips",       "Spine",  "Chest",      "Neck",       "Head",       "Shoulder_L", "UpperArm_L",
-      "LowerArm_L", "Hand_L", "Shoulder_R", "UpperArm_R", "LowerArm_R", "Hand_R",     "UpperLeg_L",
-      "LowerLeg_L", "Foot_L", "Toes_L",     "UpperLeg_R", "LowerLeg_R", "Foot_R",     "Toes_R"};
-  sk.parents.assign(sk.joint_names.size(), 0);
-  sk.parents[0] = -1;
+  const stream::SkeletonInfo sk = humanoid_skeleton();
   auto r = engine::RobotPath::create(rp, sk, 50.0);
   ASSERT_TRUE(r) << r.message();
   // A NaN frame must reach safety as "no fresh frame": motors stay off, targets finite.

@@ -41,6 +41,17 @@ stream::SkeletonInfo skeleton() {
   return sk;
 }
 
+// The e-stop stays the default (none): the tests that run the layer choose one themselves.
+engine::RobotPathParams can_params(const std::string& bus) {
+  engine::RobotPathParams rp;
+  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
+  rp.safety = kSrc + "/config/safety/default.toml";
+  rp.can = true;
+  rp.can_robot = kCanConfig;
+  rp.can_bus = bus;
+  return rp;
+}
+
 // A standing pose (metres, +y up, facing +z, left = +x) in skeleton() order.
 std::vector<float> standing_pose() {
   return {0.00f,  1.00f, 0.00f, 0.00f,  1.10f, 0.00f, 0.00f,  1.30f, 0.00f,  // hips..chest
@@ -86,13 +97,8 @@ struct Rig {
     motors = std::make_unique<can::SimMotorGroup>(cfg, 0);
     for (size_t i = 0; i < motors->motors().size(); ++i)
       motors->motors()[i].set_position(0.2 + 0.01 * static_cast<double>(i));
-    engine::RobotPathParams rp;
-    rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
-    rp.safety = kSrc + "/config/safety/default.toml";
+    engine::RobotPathParams rp = can_params("sim:" + bus_name);
     rp.estop = "fake";
-    rp.can = true;
-    rp.can_robot = kCanConfig;
-    rp.can_bus = "sim:" + bus_name;
     auto r = engine::RobotPath::create(rp, skeleton(), 50.0);
     EXPECT_TRUE(r) << r.message();
     path = std::move(*r);
@@ -307,13 +313,8 @@ TEST(RobotPathCanWatchdog, ALostCanLinkFaultsAtOnce) {
 // A path built for --check-config has no e-stop, motor feedback or CAN watchdog attached: fed
 // frames it must neither enable nor produce targets, and it builds no sink.
 TEST(RobotPathCheckOnly, NeverDrives) {
-  engine::RobotPathParams rp;
-  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
-  rp.safety = kSrc + "/config/safety/default.toml";
+  engine::RobotPathParams rp = can_params("sim:unused-check");
   rp.estop = "fake";
-  rp.can = true;
-  rp.can_robot = kCanConfig;
-  rp.can_bus = "sim:unused-check";
   auto r = engine::RobotPath::create(rp, skeleton(), 50.0, engine::RobotPath::Mode::kCheckOnly);
   ASSERT_TRUE(r) << r.message();
   EXPECT_TRUE((*r)->take_sinks().empty());
@@ -332,12 +333,7 @@ TEST(RobotPathCheckOnly, NeverDrives) {
 // An explicit timeout under 3 frames would fault a healthy robot (replies are read once a
 // frame); the default (-1) follows the rate instead.
 TEST(RobotPathCanWatchdog, ATimeoutShorterThanThreeFramesIsRefused) {
-  engine::RobotPathParams rp;
-  rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
-  rp.safety = kSrc + "/config/safety/default.toml";
-  rp.can = true;
-  rp.can_robot = kCanConfig;
-  rp.can_bus = "sim:unused";
+  engine::RobotPathParams rp = can_params("sim:unused");
   EXPECT_TRUE(engine::RobotPath::create(rp, skeleton(), 10.0));  // default: 300 ms at 10 Hz
   rp.can_feedback_timeout_ms = 200;
   auto r = engine::RobotPath::create(rp, skeleton(), 10.0);  // 3 frames = 300 ms > 200 ms

@@ -1,1 +1,2 @@
 anim_add_test(test_bundle SOURCES test_bundle.cpp LIBS anim::generate anim::text LABELS unit)
+anim_add_test(test_jump_guard SOURCES test_jump_guard.cpp LIBS anim::jump_guard anim::data LABELS unit)

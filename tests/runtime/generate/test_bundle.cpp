@@ -67,6 +67,7 @@ class BundleTest : public ::testing::Test {
     c.sampling.attention_window = 7;
     c.sampling.attention_window_min_t = 250;
     c.sampling.attention_full_zone = 9;
+    c.sampling.jump_guard_speed = 11.5;
     c.training = {{"steps", "0"}, {"note", "test"}};
     return c;
   }
@@ -92,6 +93,8 @@ TEST_F(BundleTest, RoundTrip) {
   EXPECT_EQ(o.attention_window, 7);
   EXPECT_EQ(o.attention_window_min_t, 250);
   EXPECT_EQ(o.attention_full_zone, 9);
+  EXPECT_EQ((*b)->sampling.jump_guard_speed, 11.5);
+  EXPECT_EQ(Generator(*b).jump_guard_speed(), 11.5);
   EXPECT_EQ((*b)->training.at("note"), "test");
   torch::NoGradGuard ng;
   auto e1 = encoder_->encode({"wave right hand"});
@@ -164,6 +167,14 @@ TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
     ASSERT_FALSE(r4.ok());
     EXPECT_NE(r4.message().find("attention_window"), std::string::npos) << r4.message();
     EXPECT_NE(r4.message().find("rpe_horizon"), std::string::npos) << r4.message();
+    // A negative guard speed is refused rather than read as "off".
+    s.replace(s.find(wide), wide.size(), "attention_window = 7");
+    ASSERT_NE(s.find("jump_guard_speed = 11.5"), std::string::npos) << s;
+    s.replace(s.find("jump_guard_speed = 11.5"), 23, "jump_guard_speed = -2.0");
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r5 = load_bundle(dir_);
+    ASSERT_FALSE(r5.ok());
+    EXPECT_NE(r5.message().find("jump_guard_speed"), std::string::npos) << r5.message();
   }
 }
 

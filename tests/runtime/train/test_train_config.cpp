@@ -76,7 +76,9 @@ TEST(TrainConfig, SpeedAugmentationKeys) {
   EXPECT_EQ(again->optim.speed_max, 2.5);
   auto plain = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/default.toml");
   ASSERT_TRUE(plain.ok());
-  EXPECT_EQ(to_toml_string(*plain).find("speed"), std::string::npos);
+  // Without augmentation none of its keys is written (older runs' stored text stays the same).
+  for (const char* key : {"speed_prob", "speed_max", "speed_contents"})
+    EXPECT_EQ(to_toml_string(*plain).find(key), std::string::npos) << key;
 
   auto no_max = parse_train_config("[train]\nspeed_prob = 0.5\n", "x.toml");
   ASSERT_FALSE(no_max.ok());

@@ -53,6 +53,23 @@ t = 10
   }
   void TearDown() override { std::filesystem::remove_all(dir); }
 
+  // An open sink recording to rec with the log capped at max_bytes; null (the failure already
+  // reported) if it cannot be made or opened, so callers can ASSERT on it.
+  std::unique_ptr<CanSink> open_capped_recorder(const std::string& rec, std::uint64_t max_bytes) {
+    CanSinkOptions o{cfg, {{"", spec}}, rec};
+    o.record_max_bytes = max_bytes;
+    auto sink = make_can_sink(std::move(o));
+    if (!sink) {
+      ADD_FAILURE() << sink.message();
+      return nullptr;
+    }
+    if (!(*sink)->open()) {
+      ADD_FAILURE() << "open";
+      return nullptr;
+    }
+    return std::move(*sink);
+  }
+
   // Motor-side bus member: receive everything pending, answer, return the frames.
   std::vector<CanFrame> serve(SimBus& bus, SimMotorGroup& motors, std::size_t expect) {
     std::vector<CanFrame> got, replies;
@@ -243,12 +260,9 @@ TEST_F(CanSinkTest, RecordLogIsCappedAndRotated) {
   auto motors_bus = open_bus(spec);
   ASSERT_TRUE(motors_bus);
   const std::string rec = dir + "/cap.log";
-  CanSinkOptions o{cfg, {{"", spec}}, rec};
-  o.record_max_bytes = 400;  // about 9 lines
-  auto sink = make_can_sink(std::move(o));
+  const auto sink = open_capped_recorder(rec, 400);  // about 9 lines
   ASSERT_TRUE(sink);
-  CanSink& s = **sink;
-  ASSERT_TRUE(s.open());
+  CanSink& s = *sink;
   const std::vector<std::string> names{"a", "b", "c"};
   const std::vector<float> pos{0.f, 0.f, 0.f};
   for (int i = 0; i < 20; ++i) EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
@@ -272,12 +286,9 @@ TEST_F(CanSinkTest, AFailedRotationIsReportedAndNeverStopsTheRobot) {
   ASSERT_TRUE(motors_bus);
   const std::string rec = dir + "/stuck.log";
   std::filesystem::create_directories(rec + ".prev/keep");  // a directory cannot be replaced
-  CanSinkOptions o{cfg, {{"", spec}}, rec};
-  o.record_max_bytes = 200;
-  auto sink = make_can_sink(std::move(o));
+  const auto sink = open_capped_recorder(rec, 200);
   ASSERT_TRUE(sink);
-  CanSink& s = **sink;
-  ASSERT_TRUE(s.open());
+  CanSink& s = *sink;
   const std::vector<std::string> names{"a", "b", "c"};
   const std::vector<float> pos{0.f, 0.f, 0.f};
   for (int i = 0; i < 10; ++i) EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);

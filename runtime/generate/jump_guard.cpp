@@ -1,0 +1,162 @@
+#include "runtime/generate/jump_guard.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace anim::generate {
+namespace {
+
+// Largest joint displacement from frame k to k+1, for every k (size frames - 1).
+std::vector<double> frame_steps(const std::vector<float>& joints, int64_t frames, int J) {
+  std::vector<double> out(static_cast<size_t>(std::max<int64_t>(0, frames - 1)), 0.0);
+  for (int64_t k = 0; k + 1 < frames; ++k) {
+    double m = 0.0;
+    for (int j = 0; j < J; ++j) {
+      const float* a = joints.data() + (k * J + j) * 3;
+      const float* b = a + J * 3;
+      const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+      m = std::max(m, std::sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    out[static_cast<size_t>(k)] = m;
+  }
+  return out;
+}
+
+double root_step(const std::vector<float>& joints, int64_t k, int J) {
+  const float* a = joints.data() + k * J * 3;
+  const float* b = a + J * 3;
+  const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+double smoothstep(double u) {
+  u = std::clamp(u, 0.0, 1.0);
+  return u * u * (3.0 - 2.0 * u);
+}
+
+// Feature frames [lo, hi) of the ramp around the step k -> k+1, and the fraction of the step
+// each frame carries (0 at the far start, 1 at the far end, ~0.5 at the step).
+struct Ramp {
+  int64_t lo = 0, hi = 0;
+  std::vector<double> r;
+};
+
+Ramp make_ramp(int64_t k, int64_t frames, int64_t first_mutable, int ramp) {
+  Ramp out;
+  const int64_t before = std::clamp<int64_t>(k + 1 - first_mutable, 0, ramp);
+  const int64_t after = std::min<int64_t>(ramp, frames - 1 - k);
+  out.lo = k + 1 - before;
+  out.hi = k + 1 + after;
+  const int64_t n = out.hi - out.lo;
+  for (int64_t i = 0; i < n; ++i) out.r.push_back(smoothstep((static_cast<double>(i) + 0.5) / n));
+  return out;
+}
+
+// Pose channels: the step's excess over the local velocity is taken away by adding r * excess
+// before the step and subtracting (1 - r) * excess after it.
+void spread_step(std::vector<float>& f, int F, int64_t frames, int64_t k, const Ramp& ramp,
+                 int offset, int size) {
+  auto at = [&](int64_t t, int c) -> float& { return f[static_cast<size_t>(t * F + c)]; };
+  for (int c = offset; c < offset + size; ++c) {
+    const double step = at(k + 1, c) - at(k, c);
+    const double v_before = k > 0 ? at(k, c) - at(k - 1, c) : 0.0;
+    const double v_after = k + 2 < frames ? at(k + 2, c) - at(k + 1, c) : 0.0;
+    const double excess = step - 0.5 * (v_before + v_after);
+    for (int64_t t = ramp.lo; t < ramp.hi; ++t) {
+      const double r = ramp.r[static_cast<size_t>(t - ramp.lo)];
+      at(t, c) += static_cast<float>(t <= k ? r * excess : -(1.0 - r) * excess);
+    }
+  }
+}
+
+// Velocity channels: position frame k+1 integrates velocity frame k, so a root jump is a spike
+// there. Its excess is handed out over the ramp's velocity frames with weights summing to 1: the
+// same total displacement, at a speed the body can have.
+double spike_excess(const std::vector<float>& f, int F, int64_t frames, int64_t k, int c) {
+  auto at = [&](int64_t t) { return static_cast<double>(f[static_cast<size_t>(t * F + c)]); };
+  const double a = k > 0 ? at(k - 1) : at(k);
+  const double b = k + 1 < frames ? at(k + 1) : at(k);
+  return at(k) - 0.5 * (a + b);
+}
+
+void spread_spike(std::vector<float>& f, int F, int64_t frames, int64_t k, int64_t lo, int64_t hi,
+                  int offset, int size) {
+  if (hi - lo < 2 || k < lo || k >= hi) return;
+  const int64_t n = hi - lo;
+  for (int c = offset; c < offset + size; ++c) {
+    const double excess = spike_excess(f, F, frames, k, c);
+    f[static_cast<size_t>(k * F + c)] -= static_cast<float>(excess);
+    for (int64_t t = lo; t < hi; ++t) {
+      const double w = smoothstep(static_cast<double>(t - lo + 1) / static_cast<double>(n)) -
+                       smoothstep(static_cast<double>(t - lo) / static_cast<double>(n));
+      f[static_cast<size_t>(t * F + c)] += static_cast<float>(w * excess);
+    }
+  }
+}
+
+}  // namespace
+
+Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
+                                     std::vector<float>& features, int64_t frames,
+                                     int64_t first_mutable, const JumpGuardOptions& o,
+                                     std::vector<float>& joints) {
+  const int F = layout.dim, J = layout.num_joints;
+  if (frames < 0 || static_cast<int64_t>(features.size()) != frames * F)
+    return error(Errc::kInvalidArgument, "jump guard: features are not [frames, F]");
+  if (!(o.max_joint_speed >= 0.0) || !(o.fps > 0.0) || o.ramp_frames < 1 || o.max_passes < 1)
+    return error(Errc::kInvalidArgument, "jump guard: bad options");
+  auto recover = [&]() -> Status {
+    auto p = skeleton::recover_positions(layout, features.data(), frames);
+    if (!p) return p.status();
+    joints = std::move(*p);
+    return Status::ok();
+  };
+  if (Status s = recover(); !s) return s;
+  JumpGuardReport rep;
+  auto steps = frame_steps(joints, frames, J);
+  for (double s : steps) rep.max_step_before = std::max(rep.max_step_before, s);
+  rep.max_step_after = rep.max_step_before;
+  if (o.max_joint_speed == 0.0) return rep;
+  const double limit = o.max_joint_speed / o.fps;  // metres per frame
+  first_mutable = std::clamp<int64_t>(first_mutable, 0, frames);
+  auto count = [&](const std::vector<double>& st) {
+    int n = 0;
+    // Steps into or inside the committed frames are history: nothing can change them.
+    for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k)
+      n += st[static_cast<size_t>(k)] > limit;
+    return n;
+  };
+  rep.jumps_found = count(steps);
+  for (int pass = 0; pass < o.max_passes && count(steps) > 0; ++pass) {
+    for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) {
+      if (steps[static_cast<size_t>(k)] <= limit) continue;
+      const Ramp ramp = make_ramp(k, frames, first_mutable, o.ramp_frames);
+      if (ramp.hi - ramp.lo < 2) continue;
+      spread_step(features, F, frames, k, ramp, layout.root_height.offset, layout.root_height.size);
+      spread_step(features, F, frames, k, ramp, layout.ric.offset, layout.ric.size);
+      spread_step(features, F, frames, k, ramp, layout.rot6d.offset, layout.rot6d.size);
+      // The facing frame turns by 2 * root_ang_vel, so a yaw spike e swings a point 1 m from
+      // the root by about 2e metres: a jump of the whole body while the root stays put.
+      const bool root_jumped =
+          root_step(joints, k, J) > limit ||
+          2.0 * std::abs(spike_excess(features, F, frames, k, layout.root_ang_vel.offset)) >
+              0.5 * limit;
+      // Velocity rows before first_mutable are committed, like every other channel there.
+      if (root_jumped) {
+        const int64_t lo = std::max<int64_t>(ramp.lo - 1, first_mutable), hi = ramp.hi - 1;
+        spread_spike(features, F, frames, k, lo, hi, layout.root_ang_vel.offset,
+                     layout.root_ang_vel.size);
+        spread_spike(features, F, frames, k, lo, hi, layout.root_lin_vel.offset,
+                     layout.root_lin_vel.size);
+      }
+    }
+    if (Status s = recover(); !s) return s;
+    steps = frame_steps(joints, frames, J);
+  }
+  rep.jumps_left = count(steps);
+  rep.max_step_after = 0.0;
+  for (double s : steps) rep.max_step_after = std::max(rep.max_step_after, s);
+  return rep;
+}
+
+}  // namespace anim::generate

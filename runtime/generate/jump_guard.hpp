@@ -1,0 +1,46 @@
+#pragma once
+// Jump guard: spreads one-frame steps of generated motion over a short ramp.
+//
+// The sampler now and then puts two neighbouring frames in different modes (the hand at the hip
+// in one frame and above the head in the next: 0.76 m in 1/30 s, where no real clip moves any
+// joint more than 0.343 m per frame). Re-sampling does not guarantee a cure and costs a second
+// chain, which a stream cannot afford, so the step is removed in feature space instead: the pose
+// channels (root height, ric, rot6d) get a ramp that takes the step's excess over the local
+// velocity away on both sides of it, and, when the root itself jumped, the root velocity spike is
+// spread over the same frames so the trajectory ends where it did. Motion outside the ramp is
+// untouched; frames before `first_mutable` (committed stream frames) are never changed.
+#include <cstdint>
+#include <vector>
+
+#include "retarget/skeleton/features.hpp"
+#include "runtime/core/status.hpp"
+
+namespace anim::generate {
+
+struct JumpGuardOptions {
+  // A joint moving faster than this between two frames is a jump (m/s). 0 = guard off.
+  double max_joint_speed = 0.0;
+  double fps = 30.0;
+  // Frames on each side of a jump that share the step (the ramp is up to 2x this long).
+  int ramp_frames = 8;
+  // Detect-and-spread rounds; a ramp can leave a smaller step next to a second jump.
+  int max_passes = 3;
+};
+
+struct JumpGuardReport {
+  int jumps_found = 0;           // frame pairs above the limit before the guard
+  int jumps_left = 0;            // ... after it (0 unless a jump sits where no ramp fits)
+  double max_step_before = 0.0;  // largest joint displacement between two frames (m)
+  double max_step_after = 0.0;
+};
+
+// `features` is denormalised [frames, layout.dim], changed in place (frames >= first_mutable
+// only). `joints` receives the positions of the result ([frames, J, 3], as recover_positions),
+// so callers need not recover them again. Non-finite features are an error (the callers reject
+// or sanitise them before).
+Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
+                                     std::vector<float>& features, int64_t frames,
+                                     int64_t first_mutable, const JumpGuardOptions& options,
+                                     std::vector<float>& joints);
+
+}  // namespace anim::generate

@@ -1,0 +1,159 @@
+// The jump guard on real motion: real clips pass untouched, an injected one-frame step of a hand
+// or of the whole body is spread below the limit, and nothing outside the ramp (or before the
+// committed boundary) changes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../data/bandai_fixture.hpp"
+#include "retarget/skeleton/bvh.hpp"
+#include "runtime/data/bandai.hpp"
+#include "runtime/generate/jump_guard.hpp"
+
+namespace sk = anim::skeleton;
+using anim::generate::JumpGuardOptions;
+using anim::generate::smooth_jumps;
+
+namespace {
+
+constexpr int kHandR = 12;  // Hand_R in the Bandai layout (joint 0 = Hips)
+
+class JumpGuard : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (anim::test::bandai_sample_dir().empty()) GTEST_SKIP() << "Bandai archive not available";
+    const std::string path = anim::test::bandai_sample_dir() + "/dataset-1_walk_normal_001.bvh";
+    auto m = sk::read_bvh(path);
+    ASSERT_TRUE(m.ok()) << m.message();
+    auto p = anim::data::bandai_pose(*m, "dataset-1_walk_normal_001");
+    ASSERT_TRUE(p.ok()) << p.message();
+    auto f = sk::encode(L, {p->positions.data(), p->rotations.data(), p->frames});
+    ASSERT_TRUE(f.ok()) << f.message();
+    features = std::move(*f);
+    frames = p->frames - 1;
+    ASSERT_GT(frames, 100);
+  }
+
+  static double max_step(const std::vector<float>& joints, int64_t from, int64_t to, int J) {
+    double m = 0;
+    for (int64_t k = from; k + 1 < to; ++k)
+      for (int j = 0; j < J; ++j) {
+        const float* a = joints.data() + (k * J + j) * 3;
+        const float* b = a + J * 3;
+        m = std::max(m, std::hypot(double{b[0]} - a[0], double{b[1]} - a[1], double{b[2]} - a[2]));
+      }
+    return m;
+  }
+
+  // Raises the hand's ric by `up` metres from frame `at` on: a step no body can make.
+  void raise_hand_from(int64_t at, float up) {
+    for (int64_t t = at; t < frames; ++t) features[t * L.dim + L.ric_index(kHandR) + 1] += up;
+  }
+
+  const sk::FeatureLayout& L = sk::bandai_layout();
+  std::vector<float> features;
+  int64_t frames = 0;
+  JumpGuardOptions opts{.max_joint_speed = 12.0, .fps = 30.0};
+};
+
+}  // namespace
+
+TEST_F(JumpGuard, RealMotionIsLeftBitIdentical) {
+  const std::vector<float> before = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_found, 0);
+  EXPECT_LT(r->max_step_before, 0.4);
+  EXPECT_EQ(features, before);
+  EXPECT_EQ(joints.size(), static_cast<size_t>(frames * L.num_joints * 3));
+}
+
+TEST_F(JumpGuard, HandStepIsSpreadOverTheRampOnly) {
+  const int64_t at = 60;
+  raise_hand_from(at, 0.7f);
+  const std::vector<float> stepped = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_found, 1);
+  EXPECT_EQ(r->jumps_left, 0);
+  EXPECT_GT(r->max_step_before, 0.6);
+  EXPECT_LE(r->max_step_after, 12.0 / 30.0);
+  EXPECT_LE(max_step(joints, 0, frames, L.num_joints), 12.0 / 30.0);
+  // The hand still ends up raised: the step is spread, not undone.
+  auto ref = sk::recover_positions(L, stepped.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  const int64_t late = at + opts.ramp_frames + 5;
+  const size_t y = static_cast<size_t>((late * L.num_joints + kHandR) * 3 + 1);
+  EXPECT_NEAR(joints[y], (*ref)[y], 1e-5);
+  // Rows outside [at - ramp, at + ramp) are bit-identical.
+  for (int64_t t = 0; t < frames; ++t) {
+    if (t >= at - opts.ramp_frames && t < at + opts.ramp_frames) continue;
+    for (int c = 0; c < L.dim; ++c)
+      ASSERT_EQ(features[t * L.dim + c], stepped[t * L.dim + c]) << "row " << t << " col " << c;
+  }
+}
+
+TEST_F(JumpGuard, CommittedFramesNeverChange) {
+  // The step sits right at the committed boundary, so only the frames after it can take it.
+  const int64_t committed = 40;
+  raise_hand_from(committed, 0.7f);
+  const std::vector<float> stepped = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, committed, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_found, 1);
+  EXPECT_EQ(r->jumps_left, 0);
+  for (int64_t i = 0; i < committed * L.dim; ++i) ASSERT_EQ(features[i], stepped[i]) << i;
+  EXPECT_LE(max_step(joints, committed - 1, frames, L.num_joints), 12.0 / 30.0);
+}
+
+TEST_F(JumpGuard, RootTeleportKeepsWhereTheBodyEndsUp) {
+  // 0.8 m of extra root travel in one velocity row: the whole body jumps between two frames.
+  const int64_t at = 50;
+  features[at * L.dim + L.root_lin_vel.offset + 1] += 0.8f;
+  auto ref = sk::recover_positions(L, features.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_GE(r->jumps_found, 1);
+  EXPECT_EQ(r->jumps_left, 0);
+  EXPECT_LE(max_step(joints, 0, frames, L.num_joints), 12.0 / 30.0);
+  // Velocities were redistributed, not removed: the end of the clip is where it was, up to the
+  // facing direction of the frames the travel moved to (they sway by a few degrees in a walk).
+  const size_t last = static_cast<size_t>((frames - 1) * L.num_joints * 3);
+  EXPECT_NEAR(joints[last + 0], (*ref)[last + 0], 0.03);
+  EXPECT_NEAR(joints[last + 2], (*ref)[last + 2], 0.03);
+}
+
+TEST_F(JumpGuard, OffChangesNothingButReports) {
+  raise_hand_from(60, 0.7f);
+  const std::vector<float> stepped = features;
+  std::vector<float> joints;
+  opts.max_joint_speed = 0.0;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_found, 0);
+  EXPECT_GT(r->max_step_before, 0.6);
+  EXPECT_EQ(features, stepped);
+}
+
+TEST_F(JumpGuard, BadInputIsAnErrorNotACrash) {
+  std::vector<float> joints;
+  std::vector<float> short_features(features.begin(), features.begin() + 10);
+  EXPECT_FALSE(smooth_jumps(L, short_features, frames, 0, opts, joints).ok());
+  JumpGuardOptions bad = opts;
+  bad.max_joint_speed = std::nan("");
+  EXPECT_FALSE(smooth_jumps(L, features, frames, 0, bad, joints).ok());
+  bad = opts;
+  bad.ramp_frames = 0;
+  EXPECT_FALSE(smooth_jumps(L, features, frames, 0, bad, joints).ok());
+  features[5 * L.dim + 7] = std::nanf("");
+  EXPECT_FALSE(smooth_jumps(L, features, frames, 0, opts, joints).ok());
+  // Shorter than a step: nothing to do, and no out-of-range access.
+  std::vector<float> one(features.begin(), features.begin() + L.dim);
+  one[7] = 0.f;
+  EXPECT_TRUE(smooth_jumps(L, one, 1, 0, opts, joints).ok());
+}

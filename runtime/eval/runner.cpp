@@ -294,6 +294,14 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
                            "); use another directory");
         }
       }
+      // Keys named only when set (an override such as jump_guard) must not be dropped either:
+      // the stored replications were made with it.
+      for (const auto& [k, v] : old->items()) {
+        if (!find(*id, k))
+          return error(Errc::kInvalidArgument, "resume dir " + o.resume_dir + " holds a run with " +
+                                                   k + " = " + v.dump() +
+                                                   ", now not set; use another directory");
+      }
     } else {
       // Jobs of one run may start together (scripts/eval-full.sh): each writes under its own
       // name and renames, so none reads another's half-written identity.

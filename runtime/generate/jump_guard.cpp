@@ -59,9 +59,14 @@ void spread_step(std::vector<float>& f, int F, int64_t frames, int64_t k, const 
   auto at = [&](int64_t t, int c) -> float& { return f[static_cast<size_t>(t * F + c)]; };
   for (int c = offset; c < offset + size; ++c) {
     const double step = at(k + 1, c) - at(k, c);
-    const double v_before = k > 0 ? at(k, c) - at(k - 1, c) : 0.0;
-    const double v_after = k + 2 < frames ? at(k + 2, c) - at(k + 1, c) : 0.0;
-    const double excess = step - 0.5 * (v_before + v_after);
+    // At either end of the sequence the one neighbouring velocity there is stands for both.
+    const bool has_before = k > 0, has_after = k + 2 < frames;
+    const double v_before = has_before ? at(k, c) - at(k - 1, c) : 0.0;
+    const double v_after = has_after ? at(k + 2, c) - at(k + 1, c) : 0.0;
+    const double v_local = has_before && has_after ? 0.5 * (v_before + v_after)
+                           : has_before            ? v_before
+                                                   : v_after;
+    const double excess = step - v_local;
     for (int64_t t = ramp.lo; t < ramp.hi; ++t) {
       const double r = ramp.r[static_cast<size_t>(t - ramp.lo)];
       at(t, c) += static_cast<float>(t <= k ? r * excess : -(1.0 - r) * excess);
@@ -74,8 +79,9 @@ void spread_step(std::vector<float>& f, int F, int64_t frames, int64_t k, const 
 // same total displacement, at a speed the body can have.
 double spike_excess(const std::vector<float>& f, int F, int64_t frames, int64_t k, int c) {
   auto at = [&](int64_t t) { return static_cast<double>(f[static_cast<size_t>(t * F + c)]); };
-  const double a = k > 0 ? at(k - 1) : at(k);
-  const double b = k + 1 < frames ? at(k + 1) : at(k);
+  const double after = k + 1 < frames ? at(k + 1) : at(k);
+  const double a = k > 0 ? at(k - 1) : after;
+  const double b = k + 1 < frames ? at(k + 1) : a;
   return at(k) - 0.5 * (a + b);
 }
 
@@ -90,6 +96,78 @@ void spread_spike(std::vector<float>& f, int F, int64_t frames, int64_t k, int64
       const double w = smoothstep(static_cast<double>(t - lo + 1) / static_cast<double>(n)) -
                        smoothstep(static_cast<double>(t - lo) / static_cast<double>(n));
       f[static_cast<size_t>(t * F + c)] += static_cast<float>(w * excess);
+    }
+  }
+}
+
+// A single frame out of line (the joint goes there and comes straight back): frame k+1 is
+// replaced by the mean of its neighbours. Spreading its two steps as steps would overshoot,
+// because each step's neighbouring velocity is the other one.
+bool is_outlier(const std::vector<float>& joints, int64_t k, int64_t frames, int J, double limit) {
+  if (k + 2 >= frames) return false;
+  int worst = 0;
+  double best = -1.0;
+  for (int j = 0; j < J; ++j) {
+    const float* a = joints.data() + (k * J + j) * 3;
+    double d2 = 0;
+    for (int x = 0; x < 3; ++x) d2 += (a[J * 3 + x] - a[x]) * (a[J * 3 + x] - a[x]);
+    if (d2 > best) best = d2, worst = j;
+  }
+  const float* a = joints.data() + (k * J + worst) * 3;
+  const float* b = a + J * 3;
+  const float* c = b + J * 3;
+  double dot = 0, back = 0;
+  for (int x = 0; x < 3; ++x) {
+    dot += (b[x] - a[x]) * (c[x] - b[x]);
+    back += (c[x] - a[x]) * (c[x] - a[x]);
+  }
+  return dot < 0.0 && std::sqrt(back) <= limit;
+}
+
+void replace_by_neighbours(std::vector<float>& f, int F, int64_t t, int offset, int size) {
+  for (int c = offset; c < offset + size; ++c) {
+    float& x = f[static_cast<size_t>(t * F + c)];
+    x = 0.5f * (f[static_cast<size_t>((t - 1) * F + c)] + f[static_cast<size_t>((t + 1) * F + c)]);
+  }
+}
+
+// The out-and-back root travel of velocity rows k and k+1, shared equally: the same total.
+void even_out(std::vector<float>& f, int F, int64_t k, int offset, int size) {
+  for (int c = offset; c < offset + size; ++c) {
+    float& a = f[static_cast<size_t>(k * F + c)];
+    float& b = f[static_cast<size_t>((k + 1) * F + c)];
+    a = b = 0.5f * (a + b);
+  }
+}
+
+// local_vel and contacts of the rows whose motion changed, from the result, as encode() writes
+// them: row k holds the displacement k -> k+1 in the facing frame of k (yaw 2 * theta_k, the
+// integrated root_ang_vel that recover_positions used). Otherwise a stream's next window would
+// be given, as context, a velocity jump the positions no longer have.
+void refresh_velocities(const skeleton::FeatureLayout& L, std::vector<float>& f, int64_t frames,
+                        int64_t first_mutable, const std::vector<float>& joints,
+                        const std::vector<char>& touched) {
+  const int F = L.dim, J = L.num_joints;
+  double theta = 0.0;
+  for (int64_t k = 0; k + 1 < frames; ++k) {
+    if (k > 0) theta += f[static_cast<size_t>((k - 1) * F + L.root_ang_vel.offset)];
+    if (k < first_mutable ||
+        !(touched[static_cast<size_t>(k)] || touched[static_cast<size_t>(k + 1)]))
+      continue;
+    const double c = std::cos(2.0 * theta), s = std::sin(2.0 * theta);
+    for (int j = 0; j < J; ++j) {
+      const float* a = joints.data() + (k * J + j) * 3;
+      const double dx = a[J * 3] - a[0], dy = a[J * 3 + 1] - a[1], dz = a[J * 3 + 2] - a[2];
+      float* lv = f.data() + k * F + L.local_vel_index(j);
+      lv[0] = static_cast<float>(c * dx + s * dz);
+      lv[1] = static_cast<float>(dy);
+      lv[2] = static_cast<float>(-s * dx + c * dz);
+    }
+    for (size_t i = 0; i < L.contact_joints.size(); ++i) {
+      const float* a = joints.data() + (k * J + L.contact_joints[i]) * 3;
+      double d2 = 0;
+      for (int x = 0; x < 3; ++x) d2 += (a[J * 3 + x] - a[x]) * (a[J * 3 + x] - a[x]);
+      f[static_cast<size_t>(k * F + L.contacts.offset) + i] = d2 < L.contact_threshold ? 1.f : 0.f;
     }
   }
 }
@@ -127,14 +205,34 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
     return n;
   };
   rep.jumps_found = count(steps);
+  std::vector<char> touched(static_cast<size_t>(frames), 0);
+  auto mark = [&](int64_t lo, int64_t hi) {
+    for (int64_t t = std::max<int64_t>(lo, 0); t < std::min(hi, frames); ++t)
+      touched[static_cast<size_t>(t)] = 1;
+  };
+  const skeleton::FeaturePart pose_parts[] = {layout.root_height, layout.ric, layout.rot6d};
   for (int pass = 0; pass < o.max_passes && count(steps) > 0; ++pass) {
     for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) {
       if (steps[static_cast<size_t>(k)] <= limit) continue;
+      if (k + 1 >= first_mutable && steps[static_cast<size_t>(k + 1)] > limit &&
+          is_outlier(joints, k, frames, J, limit)) {
+        for (const auto& part : pose_parts)
+          replace_by_neighbours(features, F, k + 1, part.offset, part.size);
+        mark(k + 1, k + 2);
+        // Velocity row k leads into the outlier; it is history when k is committed.
+        if (k >= first_mutable && root_step(joints, k, J) > limit) {
+          even_out(features, F, k, layout.root_ang_vel.offset, layout.root_ang_vel.size);
+          even_out(features, F, k, layout.root_lin_vel.offset, layout.root_lin_vel.size);
+          mark(k, k + 1);
+        }
+        ++k;  // the way back is handled with it
+        continue;
+      }
       const Ramp ramp = make_ramp(k, frames, first_mutable, o.ramp_frames);
       if (ramp.hi - ramp.lo < 2) continue;
-      spread_step(features, F, frames, k, ramp, layout.root_height.offset, layout.root_height.size);
-      spread_step(features, F, frames, k, ramp, layout.ric.offset, layout.ric.size);
-      spread_step(features, F, frames, k, ramp, layout.rot6d.offset, layout.rot6d.size);
+      for (const auto& part : pose_parts)
+        spread_step(features, F, frames, k, ramp, part.offset, part.size);
+      mark(ramp.lo, ramp.hi);
       // The facing frame turns by 2 * root_ang_vel, so a yaw spike e swings a point 1 m from
       // the root by about 2e metres: a jump of the whole body while the root stays put.
       const bool root_jumped =
@@ -148,11 +246,14 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
                      layout.root_ang_vel.size);
         spread_spike(features, F, frames, k, lo, hi, layout.root_lin_vel.offset,
                      layout.root_lin_vel.size);
+        mark(lo, hi);
       }
     }
-    if (Status s = recover(); !s) return s;
+    if (Status st = recover(); !st) return st;
     steps = frame_steps(joints, frames, J);
   }
+  if (std::find(touched.begin(), touched.end(), 1) != touched.end())
+    refresh_velocities(layout, features, frames, first_mutable, joints, touched);
   rep.jumps_left = count(steps);
   rep.max_step_after = 0.0;
   for (double s : steps) rep.max_step_after = std::max(rep.max_step_after, s);

@@ -7,8 +7,10 @@
 // chain, which a stream cannot afford, so the step is removed in feature space instead: the pose
 // channels (root height, ric, rot6d) get a ramp that takes the step's excess over the local
 // velocity away on both sides of it, and, when the root itself jumped, the root velocity spike is
-// spread over the same frames so the trajectory ends where it did. Motion outside the ramp is
-// untouched; frames before `first_mutable` (committed stream frames) are never changed.
+// spread over the same frames: the same travel, moved to frames whose facing can differ by a few
+// degrees. A single frame out of line (there and straight back) is replaced by the mean of its
+// neighbours instead. local_vel and contacts of the changed rows are recomputed from the result.
+// Frames before `first_mutable` (committed stream frames) are never changed.
 #include <cstdint>
 #include <vector>
 
@@ -28,8 +30,10 @@ struct JumpGuardOptions {
 };
 
 struct JumpGuardReport {
-  int jumps_found = 0;           // frame pairs above the limit before the guard
-  int jumps_left = 0;            // ... after it (0 unless a jump sits where no ramp fits)
+  int jumps_found = 0;  // frame pairs above the limit before the guard
+  // ... after it: a root step out of the committed frames (their velocity rows are history),
+  // or what the passes did not reach.
+  int jumps_left = 0;
   double max_step_before = 0.0;  // largest joint displacement between two frames (m)
   double max_step_after = 0.0;
 };

@@ -221,8 +221,9 @@ std::string to_toml_string(const TrainConfig& c) {
                                       {"condition_blend", c.sampling.condition_blend},
                                       {"attention_window", c.sampling.attention_window},
                                       {"attention_window_min_t", c.sampling.attention_window_min_t},
-                                      {"attention_full_zone", c.sampling.attention_full_zone},
-                                      {"jump_guard_speed", c.sampling.jump_guard_speed}});
+                                      {"attention_full_zone", c.sampling.attention_full_zone}});
+  if (c.sampling.jump_guard_speed > 0)  // as speed_prob: older configs keep their exact text
+    root["sampling"].as_table()->insert("jump_guard_speed", c.sampling.jump_guard_speed);
   std::ostringstream out;
   out << root;
   return out.str();

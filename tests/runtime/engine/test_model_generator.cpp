@@ -80,6 +80,9 @@ TEST_F(ModelGeneratorGuard, ContextStaysAndStepsShrink) {
     ASSERT_EQ(off.features[i], known[i]) << i;
     ASSERT_EQ(on.features[i], known[i]) << i;
   }
+  // The stream fits the new window to the published frames through these: they must not move.
+  for (size_t i = 0; i < static_cast<size_t>(kContext * J * 3); ++i)
+    ASSERT_EQ(on.joints[i], off.joints[i]) << i;
   const double step_off = max_step(off.joints, J, kContext - 1);
   const double step_on = max_step(on.joints, J, kContext - 1);
   ASSERT_GT(step_off, limit / 30.0) << "the unguarded window has nothing to spread";

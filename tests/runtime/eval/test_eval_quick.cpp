@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "runtime/eval/evaluator.hpp"
@@ -156,6 +157,27 @@ TEST(EvalQuick, ResumeDirReusesReplicationsAndRefusesOtherSettings) {
   auto refused = run_evaluation(other, out4, log4);
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("guidance"), std::string::npos) << refused.message();
+  // A jump-guard override is part of the identity in both directions: given now but not then,
+  // or given then (as in this edited run.json) but not now.
+  RunOptions guarded = o;
+  guarded.jump_guard = 0.0;
+  auto refused_guard = run_evaluation(guarded, out4, log4);
+  ASSERT_FALSE(refused_guard.ok());
+  EXPECT_NE(refused_guard.message().find("jump_guard"), std::string::npos)
+      << refused_guard.message();
+  {
+    const std::string id_path = o.resume_dir + "/run.json";
+    std::ifstream in(id_path);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto brace = text.find('{');
+    ASSERT_NE(brace, std::string::npos) << text;
+    text.insert(brace + 1, "\"jump_guard\": 0.0, ");
+    std::ofstream(id_path) << text;
+  }
+  auto dropped_guard = run_evaluation(o, out4, log4);
+  ASSERT_FALSE(dropped_guard.ok());
+  EXPECT_NE(dropped_guard.message().find("jump_guard"), std::string::npos)
+      << dropped_guard.message();
 
   RunOptions wide = o;
   wide.resume_dir.clear();

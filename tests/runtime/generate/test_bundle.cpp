@@ -175,6 +175,12 @@ TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
     auto r5 = load_bundle(dir_);
     ASSERT_FALSE(r5.ok());
     EXPECT_NE(r5.message().find("jump_guard_speed"), std::string::npos) << r5.message();
+    // Bundles written before the key existed: the guard is off.
+    s.replace(s.find("jump_guard_speed = -2.0"), 23, "");
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r6 = load_bundle(dir_);
+    ASSERT_TRUE(r6.ok()) << r6.message();
+    EXPECT_EQ((*r6)->sampling.jump_guard_speed, 0.0);
   }
 }
 

@@ -87,12 +87,25 @@ TEST_F(JumpGuard, HandStepIsSpreadOverTheRampOnly) {
   const int64_t late = at + opts.ramp_frames + 5;
   const size_t y = static_cast<size_t>((late * L.num_joints + kHandR) * 3 + 1);
   EXPECT_NEAR(joints[y], (*ref)[y], 1e-5);
-  // Rows outside [at - ramp, at + ramp) are bit-identical.
+  // Rows outside [at - ramp, at + ramp) are bit-identical, except the velocities of the row
+  // before, which lead into the first changed frame.
   for (int64_t t = 0; t < frames; ++t) {
     if (t >= at - opts.ramp_frames && t < at + opts.ramp_frames) continue;
-    for (int c = 0; c < L.dim; ++c)
+    const bool leads_in = t == at - opts.ramp_frames - 1;
+    for (int c = 0; c < L.dim; ++c) {
+      if (leads_in && c >= L.local_vel.offset) continue;
       ASSERT_EQ(features[t * L.dim + c], stepped[t * L.dim + c]) << "row " << t << " col " << c;
+    }
   }
+  // The velocities follow the result: what encode() writes for the guarded joints.
+  auto again = sk::encode(L, {joints.data(), nullptr, frames});
+  ASSERT_TRUE(again.ok()) << again.message();
+  double lv_err = 0;
+  for (int64_t t = 0; t + 1 < frames; ++t)
+    for (int c = L.local_vel.offset; c < L.local_vel.offset + L.local_vel.size; ++c)
+      lv_err =
+          std::max(lv_err, double{std::abs(features[t * L.dim + c] - (*again)[t * L.dim + c])});
+  EXPECT_LT(lv_err, 1e-4) << "local_vel against a fresh encode";
 }
 
 TEST_F(JumpGuard, CommittedFramesNeverChange) {
@@ -106,6 +119,44 @@ TEST_F(JumpGuard, CommittedFramesNeverChange) {
   EXPECT_EQ(r->jumps_found, 1);
   EXPECT_EQ(r->jumps_left, 0);
   for (int64_t i = 0; i < committed * L.dim; ++i) ASSERT_EQ(features[i], stepped[i]) << i;
+  EXPECT_LE(max_step(joints, committed - 1, frames, L.num_joints), 12.0 / 30.0);
+}
+
+TEST_F(JumpGuard, OneFrameOutlierIsReplacedNotOvershot) {
+  const std::vector<float> clean = features;
+  const int64_t at = 60;
+  features[at * L.dim + L.ric_index(kHandR) + 1] += 0.7f;  // there in frame 60, back in 61
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_found, 2);
+  EXPECT_EQ(r->jumps_left, 0);
+  auto ref = sk::recover_positions(L, clean.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  // Every joint of every frame is within a few millimetres of the clip without the outlier
+  // (frame 60 is now the mean of 59 and 61), nowhere pushed the other way.
+  double err = 0;
+  for (size_t i = 0; i < joints.size(); ++i)
+    err = std::max(err, double{std::abs(joints[i] - (*ref)[i])});
+  EXPECT_LT(err, 0.02);
+  for (int64_t t = 0; t < frames; ++t) {
+    if (t == at) continue;
+    for (int c = 0; c < L.local_vel.offset; ++c)
+      ASSERT_EQ(features[t * L.dim + c], clean[t * L.dim + c]) << "row " << t << " col " << c;
+  }
+}
+
+TEST_F(JumpGuard, RootSpikeAtTheCommittedBoundaryLeavesHistory) {
+  // Extra root travel in the first new velocity row: its ramp may not reach back into row C-1.
+  const int64_t committed = 40;
+  features[committed * L.dim + L.root_lin_vel.offset + 1] += 0.8f;
+  const std::vector<float> spiked = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, committed, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_GE(r->jumps_found, 1);
+  EXPECT_EQ(r->jumps_left, 0);
+  for (int64_t i = 0; i < committed * L.dim; ++i) ASSERT_EQ(features[i], spiked[i]) << i;
   EXPECT_LE(max_step(joints, committed - 1, frames, L.num_joints), 12.0 / 30.0);
 }
 

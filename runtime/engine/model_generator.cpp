@@ -68,6 +68,7 @@ class ModelGenerator final : public stream::WindowGenerator {
   }
 
   Status generate(const stream::WindowRequest& req, stream::WindowResult& out) override {
+    out.jump_guard = {};
     try {
       std::call_once(threads_once_, [this] { at::set_num_threads(std::max(1, p_.torch_threads)); });
       c10::InferenceMode guard;
@@ -140,10 +141,17 @@ class ModelGenerator final : public stream::WindowGenerator {
         // spread over the new frames alone.
         generate::JumpGuardOptions jg;
         jg.max_joint_speed = guard_speed;
+        jg.max_joint_deviation = b_->sampling.jump_guard_deviation;
         jg.fps = b_->fps;
         auto g = generate::smooth_jumps(b_->layout, denorm, T, C, jg, out.joints);
         if (!g) return g.status();
-        if (g->jumps_found > 0) {
+        out.jump_guard = {.ran = true,
+                          .jumps_found = g->jumps_found,
+                          .jumps_left = g->jumps_left,
+                          .max_step_m = g->max_step_before,
+                          .flickers_found = g->flickers_found,
+                          .flickers_left = g->flickers_left};
+        if (g->changed()) {
           std::vector<float> tail(denorm.begin() + C * F, denorm.end());
           skeleton::normalize(tail, b_->mean, b_->std);
           std::copy(tail.begin(), tail.end(), out.features.begin() + C * F);

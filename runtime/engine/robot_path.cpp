@@ -31,7 +31,7 @@ constexpr double kMinFeedbackTimeoutFrames = 3.0;
 
 // Why the CAN watchdog faulted the layer (stored last, after the details it
 // describes).
-enum CanFault : int { kCanFaultNone, kCanFaultFeedback, kCanFaultLink };
+enum CanFault : int { kCanFaultNone, kCanFaultFeedback, kCanFaultLink, kCanFaultMotor };
 
 }  // namespace
 
@@ -60,18 +60,22 @@ struct RobotPath::Impl {
   // CAN watchdog while the motors are enabled (check_can()); `watch` is filled
   // in create().
   struct Watch {
-    size_t joint = 0;        // URDF index
-    size_t cfg = 0;          // CAN config index
-    int64_t last_reply = 0;  // the joint's feedback t_mono_ns when last looked at
-    int64_t since = 0;       // frame time that reply was first seen (or the motors enabled)
+    size_t joint = 0;            // URDF index
+    size_t cfg = 0;              // CAN config index
+    int64_t last_reply = 0;      // the joint's feedback t_mono_ns when last looked at
+    int64_t since = 0;           // frame time that reply was first seen (or the motors enabled)
+    uint64_t fault_replies = 0;  // the joint's feedback fault_replies when last looked at
   };
   std::vector<Watch> watch;
   int feedback_timeout_ms = 0;  // [can] feedback_timeout_ms, 0 = off
   std::atomic<int> can_fault{kCanFaultNone};
-  std::atomic<int> can_fault_joint{-1};  // URDF index of the first silent joint
+  std::atomic<int> can_fault_joint{-1};  // URDF index of the first silent / faulting joint
   std::atomic<int> can_fault_silent{0};  // how many joints were silent
   std::atomic<int64_t> can_fault_age_ms{0};
   std::atomic<int> can_fault_errno{0};
+  std::atomic<int> can_fault_code{0};      // kCanFaultMotor: the error field the motor sent
+  std::atomic<int> can_fault_faulting{0};  // kCanFaultMotor: how many joints reported a fault
+  transports::can::MitVariant can_protocol = transports::can::MitVariant::kCubeMars;
   void check_can(int64_t now, bool enabled) noexcept;
   std::string can_fault_text() const;
   std::array<float, 3> root_pos{0.f, 0.f, 0.f};
@@ -232,6 +236,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
               "fault a "
               "healthy robot; raise it, or set 0 to turn the watchdog off");
     m.feedback = kFeedbackWaiting;
+    m.can_protocol = cfg->protocol;
     transports::can::CanSinkOptions so;
     so.config = std::move(*cfg);
     if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
@@ -290,6 +295,37 @@ void RobotPath::Impl::check_can(int64_t now, bool enabled) noexcept {
       return;
     }
   }
+  // Faults the motors themselves report (mit_codec motor_error(): over-current, over-voltage,
+  // ...), whatever feedback_timeout_ms says. One reply is enough: a motor that says it is
+  // faulting is believed. The frame is CRC-checked, so the code is not line noise; the
+  // conditions it names (over-current, over-voltage, overheating) are ones where driving on
+  // risks the hardware, and the motor may already have cut its torque, so waiting for a second
+  // reply would only add a frame of commanding a joint that may no longer follow. Only
+  // replies that arrived while the motors were on count: the baseline follows the sink's count
+  // every frame they are off, so a fault reported (and cleared) before enabling, or a code left
+  // in the stored feedback from then, does not trip a fresh run; a fault that persists is
+  // reported again in the motor's next reply and trips then (in `enabling`, before any motion).
+  int faulting = 0, faulted_joint = -1, code = 0;
+  for (Watch& w : watch) {
+    const auto& fb = can->feedback(w.cfg);
+    const uint64_t n = fb.fault_replies.load(std::memory_order_acquire);
+    if (!enabled || n == w.fault_replies) {
+      w.fault_replies = n;
+      continue;
+    }
+    if (faulting++ == 0) {
+      faulted_joint = static_cast<int>(w.joint);
+      code = fb.fault_code.load(std::memory_order_relaxed);
+    }
+  }
+  if (faulting > 0) {
+    can_fault_joint.store(faulted_joint, std::memory_order_relaxed);
+    can_fault_code.store(code, std::memory_order_relaxed);
+    can_fault_faulting.store(faulting, std::memory_order_relaxed);
+    can_fault.store(kCanFaultMotor, std::memory_order_release);
+    safety.report_fault();
+    return;
+  }
   if (feedback_timeout_ms <= 0) return;
   // Staleness runs on the frame clock the layer uses, from the frame a new
   // reply was first seen: it does not rely on the buses' reception stamps
@@ -329,10 +365,20 @@ std::string RobotPath::Impl::can_fault_text() const {
            " (interface gone or down), so the layer faulted; motors stay off "
            "until motiond is "
            "restarted";
-  if (kind != kCanFaultFeedback) return "";
   const int j = can_fault_joint.load();
   const std::string who =
       j >= 0 && static_cast<size_t>(j) < names.size() ? names[static_cast<size_t>(j)] : "?";
+  if (kind == kCanFaultMotor) {
+    const int more = can_fault_faulting.load() - 1;
+    return "motor of " + who + " reports a fault: " +
+           transports::can::motor_error_text(can_protocol,
+                                             static_cast<uint8_t>(can_fault_code.load())) +
+           (more > 0 ? " (and " + std::to_string(more) + " more joint(s))" : "") +
+           " while the motors were enabled, so the layer faulted: check that motor (supply "
+           "voltage, temperature, load, wiring) and clear its fault; motors stay off until "
+           "motiond is restarted";
+  }
+  if (kind != kCanFaultFeedback) return "";
   const int silent = can_fault_silent.load();
   return "no CAN motor feedback from " + who +
          (silent > 1 ? " (and " + std::to_string(silent - 1) + " more joint(s))" : "") + " for " +

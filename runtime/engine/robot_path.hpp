@@ -11,8 +11,10 @@
 // requests enable, unless the e-stop backend failed. Without feedback from every mapped joint
 // within a few seconds the motors stay disabled for the run; status says why in both cases.
 // While the motors are enabled, a CAN joint without a new reply for [can] feedback_timeout_ms, or
-// a CAN link that is gone (the sink's link_error()), faults the safety layer (controlled stop,
-// then motors off for the run); status and summary name the joint or the link.
+// a CAN link that is gone (the sink's link_error()), or a motor whose reply reports a fault
+// (over-current, over-voltage, ...: mit_codec motor_error()), faults the safety layer (controlled
+// stop, then motors off for the run); status and summary name the joint (and the motor's code)
+// or the link.
 // request_disable() + motors_enabled() let the daemon stop the motors before exiting.
 #include <atomic>
 #include <memory>

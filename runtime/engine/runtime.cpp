@@ -321,6 +321,16 @@ mpk::Value Runtime::status_value() const {
   g.emplace_back("errors", mpk::Value(cs.generator_errors));
   g.emplace_back("last_error", mpk::Value(cs.last_error));
   g.emplace_back("align_rms_m", mpk::Value(static_cast<double>(cs.last_align_rms_m)));
+  mpk::Map jg;
+  jg.emplace_back("windows", mpk::Value(cs.jump_guard.windows));
+  jg.emplace_back("jump_windows", mpk::Value(cs.jump_guard.jump_windows));
+  jg.emplace_back("left_windows", mpk::Value(cs.jump_guard.left_windows));
+  jg.emplace_back("jumps_spread", mpk::Value(cs.jump_guard.jumps_spread));
+  jg.emplace_back("jumps_left", mpk::Value(cs.jump_guard.jumps_left));
+  jg.emplace_back("max_step_before_m", mpk::Value(cs.jump_guard.max_step_m));
+  jg.emplace_back("flickers_smoothed", mpk::Value(cs.jump_guard.flickers_smoothed));
+  jg.emplace_back("flickers_left", mpk::Value(cs.jump_guard.flickers_left));
+  g.emplace_back("jump_guard", mpk::Value(std::move(jg)));
   m.emplace_back("generator", mpk::Value(std::move(g)));
   mpk::Map pb;
   pb.emplace_back("published", mpk::Value(ps.published));
@@ -382,6 +392,31 @@ std::string Runtime::status_line() const {
     << (gen_->is_fake() ? ", FAKE model" : "");
   if (robot_) o << ", " << robot_->summary();
   return o.str();
+}
+
+std::string JumpGuardWarning::update(const stream::StreamStats::JumpGuardTotals& t,
+                                     int64_t now_ns) {
+  if (t.jumps_left <= seen_.jumps_left) return "";
+  if (warned_ && now_ns - last_ns_ < interval_ns_) return "";
+  std::ostringstream o;
+  o.precision(2);
+  o << std::fixed << "jump guard left " << t.jumps_left - seen_.jumps_left
+    << " one-frame joint step(s) above its limit in " << t.left_windows - seen_.left_windows
+    << " of " << t.windows - seen_.windows << " window(s) since ";
+  if (warned_)
+    o << "the last warning " << static_cast<int64_t>((now_ns - last_ns_) / 1000000000) << " s ago";
+  else
+    o << "the start";
+  o << "; largest step before the guard so far " << t.max_step_m
+    << " m (status generator.jump_guard)";
+  warned_ = true;
+  last_ns_ = now_ns;
+  seen_ = t;
+  return o.str();
+}
+
+std::string Runtime::jump_guard_warning() {
+  return jump_warning_.update(core_->stats().jump_guard, mono_now());
 }
 
 std::string Runtime::framing_error_reply(const std::string& what) {

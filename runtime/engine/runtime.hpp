@@ -27,6 +27,23 @@
 
 namespace anim::engine {
 
+// motiond's warning when the stream's jump guard left one-frame steps in the motion (a model
+// producing jumps the guard cannot spread): the first at once, then at most one per
+// min_interval_s, each counting what happened since the previous one. Main loop only.
+class JumpGuardWarning {
+ public:
+  explicit JumpGuardWarning(double min_interval_s = 60.0)
+      : interval_ns_(static_cast<int64_t>(min_interval_s * 1e9)) {}
+  // The line to log at now_ns (monotonic), or "" (no new jumps left, or too soon).
+  std::string update(const stream::StreamStats::JumpGuardTotals& t, int64_t now_ns);
+
+ private:
+  int64_t interval_ns_;
+  bool warned_ = false;
+  int64_t last_ns_ = 0;
+  stream::StreamStats::JumpGuardTotals seen_;  // the totals of the last warning
+};
+
 class Runtime {
  public:
   // `gen` overrides the model selection (tests); otherwise p.model decides (fake or bundle).
@@ -62,6 +79,8 @@ class Runtime {
 
   mpk::Value status_value() const;
   std::string status_line() const;  // one line for sd_notify STATUS= and logs
+  // Main loop: a warning to log when the jump guard left jumps (JumpGuardWarning), or "".
+  std::string jump_guard_warning();
   // True when the publisher thread ticked within max_age_ns (steady clock). That thread reads
   // the e-stop and drives the robot path, so the systemd watchdog is fed only while it runs.
   bool publisher_ticking(int64_t max_age_ns) const;
@@ -105,6 +124,7 @@ class Runtime {
   std::atomic<bool> shutdown_{false};
   std::atomic<bool> active_{false};  // read by status_value() on the publisher thread
   int64_t started_ns_ = 0;
+  JumpGuardWarning jump_warning_;  // main loop only
 };
 
 // Resident set size of this process [bytes] (Linux /proc/self/statm).

@@ -351,6 +351,7 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
     report["attention_window_min_t"] = base_opts.attention_window_min_t;
     report["attention_full_zone"] = base_opts.attention_full_zone;
     report["jump_guard_speed"] = gen.jump_guard_speed();
+    report["jump_guard_deviation"] = gen.jump_guard_deviation();
   }
   report["transition_len"] = tr_len;
   auto rows = Json::array();

@@ -254,6 +254,10 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   if (!(b->sampling.jump_guard_speed >= 0.0 && b->sampling.jump_guard_speed <= 1000.0))
     return error(Errc::kParseError,
                  toml_file + ": [sampling] jump_guard_speed must be in [0, 1000] m/s (0 = off)");
+  b->sampling.jump_guard_deviation = root.at_path("sampling.jump_guard_deviation").value_or(0.0);
+  if (!(b->sampling.jump_guard_deviation >= 0.0 && b->sampling.jump_guard_deviation <= 10.0))
+    return error(Errc::kParseError,
+                 toml_file + ": [sampling] jump_guard_deviation must be in [0, 10] m (0 = off)");
   if (auto* t = root.at_path("training").as_table()) {
     for (const auto& [k, v] : *t) {
       std::ostringstream s;
@@ -329,6 +333,8 @@ Status write_bundle(const std::string& dir_in, const BundleContents& c) {
                    {"attention_full_zone", int64_t{c.sampling.attention_full_zone}},
                    {"jump_guard_speed", c.sampling.jump_guard_speed}}},
       {"training", training}};
+  if (c.sampling.jump_guard_deviation > 0)
+    root["sampling"].as_table()->insert("jump_guard_deviation", c.sampling.jump_guard_deviation);
   std::ostringstream o;
   o << "# FlowMDM model bundle (see models/MODEL_CARD.md and docs/training.md)\n" << root << "\n";
   // bundle.toml last: its presence marks a complete bundle.

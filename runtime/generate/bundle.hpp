@@ -39,6 +39,9 @@ struct SamplingDefaults {
   // JumpGuardOptions::max_joint_speed (m/s) for what the bundle generates; 0 = off, also for
   // bundles written before the key existed.
   double jump_guard_speed = 0.0;
+  // JumpGuardOptions::max_joint_deviation (m), used while the guard is on; 0 = no flicker
+  // smoothing, also for bundles written before the key existed.
+  double jump_guard_deviation = 0.0;
 };
 
 struct Bundle {

@@ -92,13 +92,14 @@ Result<Composition> Generator::compose(const std::vector<SegmentRequest>& segmen
   skeleton::denormalize(out.features, bundle_->mean, bundle_->std);
   JumpGuardOptions jg;
   jg.max_joint_speed = jump_guard_speed_;
+  jg.max_joint_deviation = jump_guard_deviation_;
   jg.fps = bundle_->fps;
   auto guard = smooth_jumps(bundle_->layout, out.features, total, 0, jg, out.joints);
   if (!guard) return error(guard.status().code(), "joint recovery: " + guard.message());
   out.jump_guard = *guard;
   // The normalised copy follows the guard, so both describe the same motion; untouched, it is
   // the model's output bit for bit (a round trip through denormalise would round).
-  if (guard->jumps_found == 0) {
+  if (!guard->changed()) {
     out.features_normalised.assign(x0.data_ptr<float>(), x0.data_ptr<float>() + total * F);
   } else {
     out.features_normalised = out.features;

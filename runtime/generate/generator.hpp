@@ -40,7 +40,8 @@ class Generator {
   explicit Generator(std::shared_ptr<Bundle> bundle)
       : bundle_(std::move(bundle)),
         condition_blend_(bundle_ ? bundle_->sampling.condition_blend : 0),
-        jump_guard_speed_(bundle_ ? bundle_->sampling.jump_guard_speed : 0.0) {}
+        jump_guard_speed_(bundle_ ? bundle_->sampling.jump_guard_speed : 0.0),
+        jump_guard_deviation_(bundle_ ? bundle_->sampling.jump_guard_deviation : 0.0) {}
   // Options with the bundle's sampling defaults (steps, guidance, BPE step).
   diffusion::SampleOptions default_options() const;
   // Errors: a segment whose text has no known action (message lists the known actions), empty or
@@ -54,11 +55,15 @@ class Generator {
   // Overrides the bundle's [sampling] jump_guard_speed (m/s; 0 = off: the sampler's output as is).
   void set_jump_guard_speed(double metres_per_second) { jump_guard_speed_ = metres_per_second; }
   double jump_guard_speed() const { return jump_guard_speed_; }
+  // Overrides the bundle's [sampling] jump_guard_deviation (m; 0 = no flicker smoothing).
+  void set_jump_guard_deviation(double metres) { jump_guard_deviation_ = metres; }
+  double jump_guard_deviation() const { return jump_guard_deviation_; }
 
  private:
   std::shared_ptr<Bundle> bundle_;
   int condition_blend_ = 0;
   double jump_guard_speed_ = 0.0;
+  double jump_guard_deviation_ = 0.0;
 };
 
 // Denormalise + recover joint positions [T, J, 3] (the same path compose() uses).

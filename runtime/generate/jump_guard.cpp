@@ -6,27 +6,53 @@
 namespace anim::generate {
 namespace {
 
+constexpr int kRoot = 0;  // joint 0 of the layout
+
+// Distance joint j moves from frame k to k+1 (m); joints is [frames, J, 3].
+double joint_step(const std::vector<float>& joints, int64_t k, int j, int J) {
+  const float* a = joints.data() + (k * J + j) * 3;
+  const float* b = a + J * 3;
+  const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
 // Largest joint displacement from frame k to k+1, for every k (size frames - 1).
 std::vector<double> frame_steps(const std::vector<float>& joints, int64_t frames, int J) {
   std::vector<double> out(static_cast<size_t>(std::max<int64_t>(0, frames - 1)), 0.0);
   for (int64_t k = 0; k + 1 < frames; ++k) {
     double m = 0.0;
-    for (int j = 0; j < J; ++j) {
-      const float* a = joints.data() + (k * J + j) * 3;
-      const float* b = a + J * 3;
-      const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
-      m = std::max(m, std::sqrt(dx * dx + dy * dy + dz * dz));
-    }
+    for (int j = 0; j < J; ++j) m = std::max(m, joint_step(joints, k, j, J));
     out[static_cast<size_t>(k)] = m;
   }
   return out;
 }
 
-double root_step(const std::vector<float>& joints, int64_t k, int J) {
-  const float* a = joints.data() + k * J * 3;
-  const float* b = a + J * 3;
-  const double dx = b[0] - a[0], dy = b[1] - a[1], dz = b[2] - a[2];
-  return std::sqrt(dx * dx + dy * dy + dz * dz);
+// How far joint steps k -> k+1 are from the mean of their neighbouring steps (the largest over
+// the joints), for every k (size frames - 1); a step at either end is compared with its one
+// neighbour. A step that starts or stops within one frame: a kick of 0.27 m between steps of
+// 0.02 and 0.10 m scores 0.21 m, and no real clip scores more than 0.148 m.
+std::vector<double> step_excess(const std::vector<float>& joints, int64_t frames, int J) {
+  const int64_t n = std::max<int64_t>(0, frames - 1);
+  std::vector<double> out(static_cast<size_t>(n), 0.0);
+  if (n < 2) return out;
+  for (int64_t k = 0; k < n; ++k) {
+    const int64_t a = k > 0 ? k - 1 : k + 1, b = k + 1 < n ? k + 1 : k - 1;
+    double m = 0.0;
+    for (int j = 0; j < J; ++j) {
+      double e2 = 0;
+      for (int x = 0; x < 3; ++x) {
+        auto d = [&](int64_t t) {
+          return static_cast<double>(joints[static_cast<size_t>(((t + 1) * J + j) * 3 + x)]) -
+                 joints[static_cast<size_t>((t * J + j) * 3 + x)];
+        };
+        const double e = d(k) - 0.5 * (d(a) + d(b));
+        e2 += e * e;
+      }
+      m = std::max(m, e2);
+    }
+    out[static_cast<size_t>(k)] = std::sqrt(m);
+  }
+  return out;
 }
 
 double smoothstep(double u) {
@@ -107,6 +133,8 @@ bool is_outlier(const std::vector<float>& joints, int64_t k, int64_t frames, int
   if (k + 2 >= frames) return false;
   int worst = 0;
   double best = -1.0;
+  // Squared steps summed from float products (not joint_step()'s doubles): changing the
+  // rounding could pick another joint on a near tie.
   for (int j = 0; j < J; ++j) {
     const float* a = joints.data() + (k * J + j) * 3;
     double d2 = 0;
@@ -164,11 +192,64 @@ void refresh_velocities(const skeleton::FeatureLayout& L, std::vector<float>& f,
       lv[2] = static_cast<float>(-s * dx + c * dz);
     }
     for (size_t i = 0; i < L.contact_joints.size(); ++i) {
+      // Squared, as contact_threshold is (m^2), from float products (not joint_step()): a
+      // step right at the threshold keeps its contact bit.
       const float* a = joints.data() + (k * J + L.contact_joints[i]) * 3;
       double d2 = 0;
       for (int x = 0; x < 3; ++x) d2 += (a[J * 3 + x] - a[x]) * (a[J * 3 + x] - a[x]);
       f[static_cast<size_t>(k * F + L.contacts.offset) + i] = d2 < L.contact_threshold ? 1.f : 0.f;
     }
+  }
+}
+
+// Frames t (1 <= t < frames - 1) where some joint is farther than `limit` from the mean of
+// frames t - 1 and t + 1 and got there and back (two steps longer than `limit` that point
+// against each other): the signature of an alternation or a lone spike. A step between two
+// poses (one-sided) is not one; the jump rule below handles those.
+std::vector<char> flicker_frames(const std::vector<float>& joints, int64_t frames, int J,
+                                 double limit) {
+  std::vector<char> out(static_cast<size_t>(std::max<int64_t>(frames, 0)), 0);
+  for (int64_t t = 1; t + 1 < frames; ++t) {
+    for (int j = 0; j < J; ++j) {
+      const float* b = joints.data() + (t * J + j) * 3;
+      const float* a = b - J * 3;
+      const float* c = b + J * 3;
+      double dev2 = 0, dot = 0, in2 = 0, out2 = 0;
+      for (int x = 0; x < 3; ++x) {
+        const double d = b[x] - 0.5 * (a[x] + c[x]);
+        dev2 += d * d;
+        dot += (b[x] - a[x]) * (c[x] - b[x]);
+        in2 += (b[x] - a[x]) * (b[x] - a[x]);
+        out2 += (c[x] - b[x]) * (c[x] - b[x]);
+      }
+      // Both steps long: next to a step between two poses the joint's own slow motion can
+      // point back, but that frame's other step is short.
+      const double l2 = limit * limit;
+      if (dot < 0.0 && dev2 > l2 && in2 > l2 && out2 > l2) {
+        out[static_cast<size_t>(t)] = 1;
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+// [1 2 1]/4 over the rows `rows` of every channel but local_vel and contacts (recomputed later),
+// from a copy, so the result does not depend on the order. It has no response at the
+// alternation frequency and keeps slow motion (a walk's poses move < 0.01 m from it).
+void filter_rows(const skeleton::FeatureLayout& L, std::vector<float>& f, int64_t frames,
+                 const std::vector<int64_t>& rows) {
+  const int F = L.dim;
+  const std::vector<float> o = f;
+  const skeleton::FeaturePart parts[] = {L.root_ang_vel, L.root_lin_vel, L.root_height, L.ric,
+                                         L.rot6d};
+  for (int64_t t : rows) {
+    if (t < 1 || t + 1 >= frames) continue;
+    for (const auto& part : parts)
+      for (int c = part.offset; c < part.offset + part.size; ++c)
+        f[static_cast<size_t>(t * F + c)] = 0.25f * (o[static_cast<size_t>((t - 1) * F + c)] +
+                                                     o[static_cast<size_t>((t + 1) * F + c)]) +
+                                            0.5f * o[static_cast<size_t>(t * F + c)];
   }
 }
 
@@ -181,7 +262,8 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
   const int F = layout.dim, J = layout.num_joints;
   if (frames < 0 || static_cast<int64_t>(features.size()) != frames * F)
     return error(Errc::kInvalidArgument, "jump guard: features are not [frames, F]");
-  if (!(o.max_joint_speed >= 0.0) || !(o.fps > 0.0) || o.ramp_frames < 1 || o.max_passes < 1)
+  if (!(o.max_joint_speed >= 0.0) || !(o.fps > 0.0) || o.ramp_frames < 1 || o.max_passes < 1 ||
+      !(o.max_joint_deviation >= 0.0))
     return error(Errc::kInvalidArgument, "jump guard: bad options");
   auto recover = [&]() -> Status {
     auto p = skeleton::recover_positions(layout, features.data(), frames);
@@ -197,30 +279,75 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
   if (o.max_joint_speed == 0.0) return rep;
   const double limit = o.max_joint_speed / o.fps;  // metres per frame
   first_mutable = std::clamp<int64_t>(first_mutable, 0, frames);
-  auto count = [&](const std::vector<double>& st) {
+  // A jump: a step faster than the limit, or (with max_joint_deviation) one that differs from
+  // its neighbouring steps by more than that: the same excess over the local velocity that the
+  // ramp takes away.
+  const bool use_excess = o.max_joint_deviation > 0.0;
+  std::vector<double> excess;
+  if (use_excess) excess = step_excess(joints, frames, J);
+  // Only the step that scores highest around it: the steps next to a jump score half of it,
+  // and spreading them as well would push the other way.
+  auto is_jump = [&](int64_t k) {
+    if (steps[static_cast<size_t>(k)] > limit) return true;
+    if (!use_excess) return false;
+    const auto e = [&](int64_t i) {
+      return i < 0 || i >= frames - 1 ? 0.0 : excess[static_cast<size_t>(i)];
+    };
+    return e(k) > o.max_joint_deviation && e(k) >= e(k - 1) && e(k) >= e(k + 1);
+  };
+  auto count = [&]() {
     int n = 0;
     // Steps into or inside the committed frames are history: nothing can change them.
-    for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k)
-      n += st[static_cast<size_t>(k)] > limit;
+    for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) n += is_jump(k);
     return n;
   };
-  rep.jumps_found = count(steps);
+  rep.jumps_found = count();
   std::vector<char> touched(static_cast<size_t>(frames), 0);
   auto mark = [&](int64_t lo, int64_t hi) {
     for (int64_t t = std::max<int64_t>(lo, 0); t < std::min(hi, frames); ++t)
       touched[static_cast<size_t>(t)] = 1;
   };
+  if (o.max_joint_deviation > 0.0) {
+    // A flicker at frame t needs rows t-1..t+1 of poses and velocity rows t-1, t (position t
+    // integrates row t-1); committed rows stay as they are and only serve as neighbours.
+    auto count_flickers = [&](const std::vector<char>& fl) {
+      int n = 0;
+      for (int64_t t = std::max<int64_t>(first_mutable, 1); t < frames; ++t)
+        n += fl[static_cast<size_t>(t)];
+      return n;
+    };
+    auto fl = flicker_frames(joints, frames, J, o.max_joint_deviation);
+    rep.flickers_found = count_flickers(fl);
+    for (int pass = 0; pass < o.max_passes + 1 && count_flickers(fl) > 0; ++pass) {
+      std::vector<int64_t> rows;
+      for (int64_t t = std::max<int64_t>(first_mutable, 1); t < frames; ++t) {
+        if (!fl[static_cast<size_t>(t)]) continue;
+        for (int64_t r = t - 1; r <= t + 1; ++r)
+          if (r >= first_mutable && (rows.empty() || rows.back() < r)) rows.push_back(r);
+      }
+      filter_rows(layout, features, frames, rows);
+      for (int64_t r : rows) mark(r, r + 1);
+      if (Status st = recover(); !st) return st;
+      fl = flicker_frames(joints, frames, J, o.max_joint_deviation);
+    }
+    rep.flickers_left = count_flickers(fl);
+  }
+  auto measure = [&]() {
+    steps = frame_steps(joints, frames, J);
+    if (use_excess) excess = step_excess(joints, frames, J);
+  };
+  if (rep.flickers_found > 0) measure();
   const skeleton::FeaturePart pose_parts[] = {layout.root_height, layout.ric, layout.rot6d};
-  for (int pass = 0; pass < o.max_passes && count(steps) > 0; ++pass) {
+  for (int pass = 0; pass < o.max_passes && count() > 0; ++pass) {
     for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) {
-      if (steps[static_cast<size_t>(k)] <= limit) continue;
+      if (!is_jump(k)) continue;
       if (k + 1 >= first_mutable && steps[static_cast<size_t>(k + 1)] > limit &&
           is_outlier(joints, k, frames, J, limit)) {
         for (const auto& part : pose_parts)
           replace_by_neighbours(features, F, k + 1, part.offset, part.size);
         mark(k + 1, k + 2);
         // Velocity row k leads into the outlier; it is history when k is committed.
-        if (k >= first_mutable && root_step(joints, k, J) > limit) {
+        if (k >= first_mutable && joint_step(joints, k, kRoot, J) > limit) {
           even_out(features, F, k, layout.root_ang_vel.offset, layout.root_ang_vel.size);
           even_out(features, F, k, layout.root_lin_vel.offset, layout.root_lin_vel.size);
           mark(k, k + 1);
@@ -236,7 +363,7 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
       // The facing frame turns by 2 * root_ang_vel, so a yaw spike e swings a point 1 m from
       // the root by about 2e metres: a jump of the whole body while the root stays put.
       const bool root_jumped =
-          root_step(joints, k, J) > limit ||
+          joint_step(joints, k, kRoot, J) > limit ||
           2.0 * std::abs(spike_excess(features, F, frames, k, layout.root_ang_vel.offset)) >
               0.5 * limit;
       // Velocity rows before first_mutable are committed, like every other channel there.
@@ -250,11 +377,11 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
       }
     }
     if (Status st = recover(); !st) return st;
-    steps = frame_steps(joints, frames, J);
+    measure();
   }
   if (std::find(touched.begin(), touched.end(), 1) != touched.end())
     refresh_velocities(layout, features, frames, first_mutable, joints, touched);
-  rep.jumps_left = count(steps);
+  rep.jumps_left = count();
   rep.max_step_after = 0.0;
   for (double s : steps) rep.max_step_after = std::max(rep.max_step_after, s);
   return rep;

@@ -10,6 +10,11 @@
 // spread over the same frames: the same travel, moved to frames whose facing can differ by a few
 // degrees. A single frame out of line (there and straight back) is replaced by the mean of its
 // neighbours instead. local_vel and contacts of the changed rows are recomputed from the result.
+//
+// Flickers come first: frames that alternate between two poses (a bow in every other frame, for
+// eight frames) or a single frame out of line, with steps below the speed limit. Their rows get
+// a [1 2 1]/4 filter, which removes an alternation completely and halves a lone spike, in a few
+// passes; no real clip has a joint more than 0.108 m from its neighbours' mean.
 // Frames before `first_mutable` (committed stream frames) are never changed.
 #include <cstdint>
 #include <vector>
@@ -27,6 +32,9 @@ struct JumpGuardOptions {
   int ramp_frames = 8;
   // Detect-and-spread rounds; a ramp can leave a smaller step next to a second jump.
   int max_passes = 3;
+  // A joint farther than this from the mean of its two neighbouring frames, and going there and
+  // back, is a flicker (m; 0 = no flicker smoothing). Only with max_joint_speed > 0.
+  double max_joint_deviation = 0.0;
 };
 
 struct JumpGuardReport {
@@ -36,6 +44,10 @@ struct JumpGuardReport {
   int jumps_left = 0;
   double max_step_before = 0.0;  // largest joint displacement between two frames (m)
   double max_step_after = 0.0;
+  int flickers_found = 0;  // frames above max_joint_deviation before the guard
+  int flickers_left = 0;   // ... after it
+  // Whether the features may differ from the input (otherwise they are bit-identical).
+  bool changed() const { return jumps_found > 0 || flickers_found > 0; }
 };
 
 // `features` is denormalised [frames, layout.dim], changed in place (frames >= first_mutable

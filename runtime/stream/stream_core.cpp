@@ -475,6 +475,17 @@ bool StreamCore::cycle(bool force) {
   stats_.generated_frames += H;
   stats_.generation_s += ms / 1000.0;
   stats_.last_align_rms_m = rms;
+  if (const JumpGuardWindow& jg = res.jump_guard; jg.ran) {
+    auto& t = stats_.jump_guard;
+    ++t.windows;
+    t.jump_windows += jg.jumps_found > 0;
+    t.left_windows += jg.jumps_left > 0;
+    t.jumps_spread += static_cast<uint64_t>(std::max(0, jg.jumps_found - jg.jumps_left));
+    t.jumps_left += static_cast<uint64_t>(std::max(0, jg.jumps_left));
+    t.max_step_m = std::max(t.max_step_m, jg.max_step_m);
+    t.flickers_smoothed += static_cast<uint64_t>(std::max(0, jg.flickers_found - jg.flickers_left));
+    t.flickers_left += static_cast<uint64_t>(std::max(0, jg.flickers_left));
+  }
   stats_.committed_end = buf_.end();
   stats_.plan_end = buf_.plan_end();
   stats_.last_mode = interrupt ? "interrupt" : "normal";

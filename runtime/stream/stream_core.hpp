@@ -104,6 +104,17 @@ struct StreamStats {
   bool degraded = false;
   std::string degradation;  // human-readable reason, empty when at full quality
   float last_align_rms_m = 0;
+  // The generator's jump guard over every window generated (WindowResult::jump_guard).
+  struct JumpGuardTotals {
+    uint64_t windows = 0;       // windows the guard ran on
+    uint64_t jump_windows = 0;  // ... in which it found jumps
+    uint64_t left_windows = 0;  // ... in which jumps were left after it
+    uint64_t jumps_spread = 0;  // jumps found and not left
+    uint64_t jumps_left = 0;
+    double max_step_m = 0.0;         // largest one-frame joint step seen before the guard (m)
+    uint64_t flickers_smoothed = 0;  // frames out of line with their neighbours, smoothed
+    uint64_t flickers_left = 0;
+  } jump_guard;
   FrameIndex committed_end = 0;  // frames the publisher has taken
   FrameIndex plan_end = 0;       // end of the provisional plan
   uint64_t current_segment_id = 0;

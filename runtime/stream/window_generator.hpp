@@ -44,10 +44,22 @@ struct WindowRequest {
   uint64_t seed = 0;
 };
 
+// What the generator's jump guard (runtime/generate/jump_guard.hpp) did to one window's new
+// frames; all zero when no guard ran (guard off, the fake, non-finite output).
+struct JumpGuardWindow {
+  bool ran = false;
+  int jumps_found = 0;      // one-frame joint steps above the limit before the guard
+  int jumps_left = 0;       // ... still above it after the guard
+  double max_step_m = 0.0;  // largest one-frame joint step before it (m; context included)
+  int flickers_found = 0;   // frames out of line with their neighbours before the guard
+  int flickers_left = 0;    // ... after it
+};
+
 struct WindowResult {
   std::vector<float> features;  // [total * F]; rows [0, context) equal request.known
   std::vector<float> joints;    // [total * J * 3] in the window's local frame:
                                 // root of frame 0 at x = z = 0, heading 0 (y up, m)
+  JumpGuardWindow jump_guard;
 };
 
 class WindowGenerator {

@@ -163,7 +163,8 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
         {"attention_window", int_setter(&p.attention_window, 0, 100000)},
         {"attention_window_min_t", int_setter(&p.attention_window_min_t, 0, 999)},
         {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)},
-        {"jump_guard_speed", num_setter(&p.jump_guard_speed, 0.0, 1000.0)}};
+        {"jump_guard_speed", num_setter(&p.jump_guard_speed, 0.0, 1000.0)},
+        {"jump_guard_deviation", num_setter(&p.jump_guard_deviation, 0.0, 10.0)}};
     if (auto st = apply(*t, source, "sampling", s); !st) return st;
     if (p.attention_window > c.model.rpe_horizon)
       return error(Errc::kInvalidArgument,
@@ -224,6 +225,8 @@ std::string to_toml_string(const TrainConfig& c) {
                                       {"attention_full_zone", c.sampling.attention_full_zone}});
   if (c.sampling.jump_guard_speed > 0)  // as speed_prob: older configs keep their exact text
     root["sampling"].as_table()->insert("jump_guard_speed", c.sampling.jump_guard_speed);
+  if (c.sampling.jump_guard_deviation > 0)
+    root["sampling"].as_table()->insert("jump_guard_deviation", c.sampling.jump_guard_deviation);
   std::ostringstream out;
   out << root;
   return out.str();

@@ -47,6 +47,7 @@ struct SamplingDefaults {  // stored in the bundle; used by `motion generate` an
   int64_t attention_window_min_t = 0;  // ... on the steps with t >= this
   int64_t attention_full_zone = 0;     // queries this close to a boundary keep the horizon
   double jump_guard_speed = 0.0;       // m/s; one-frame steps faster than this are spread (0 = off)
+  double jump_guard_deviation = 0.0;   // m; frames this far out of line are smoothed (0 = off)
 };
 
 struct TrainConfig {

@@ -200,6 +200,10 @@ void CanSink::poll() noexcept {
       fb.torque.store(tau, std::memory_order_relaxed);
       fb.temperature.store(r->temperature, std::memory_order_relaxed);
       fb.error.store(r->error, std::memory_order_relaxed);
+      if (motor_error(cfg.protocol, r->error).fault) {
+        fb.fault_code.store(r->error, std::memory_order_relaxed);
+        fb.fault_replies.fetch_add(1, std::memory_order_release);
+      }
       fb.t_mono_ns.store(meta.t_mono_ns, std::memory_order_relaxed);
       replies_.fetch_add(1, std::memory_order_relaxed);
     }

@@ -10,7 +10,9 @@
 // Link loss: a write refused because the interface is gone or down (link_gone(): an unplugged
 // or re-enumerated USB-CAN adapter) makes the sink unhealthy, send() return kError and
 // link_error() non-zero until a write succeeds again; the robot path faults the safety layer on
-// it. The record log is capped (record_max_bytes, rotated to PATH.prev) and can be reopened.
+// it. Motor faults that replies report (over-current, over-voltage, ...; mit_codec.hpp
+// motor_error()) are counted per joint in JointFeedback; the robot path faults the layer on
+// them too. The record log is capped (record_max_bytes, rotated to PATH.prev) and can be reopened.
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -42,7 +44,13 @@ struct JointFeedback {
   std::atomic<float> position{0.f}, velocity{0.f}, torque{0.f};  // joint frame
   std::atomic<std::int64_t> t_mono_ns{0};  // when the last reply arrived (0 = never)
   std::atomic<int> temperature{0};
-  std::atomic<int> error{0};
+  std::atomic<int> error{0};  // error field of the last reply (protocol-specific, see mit_codec)
+  // Replies whose error field reports a motor fault (motor_error()), counted since open, and
+  // the code of the last of them. Only the last reply's `error` is kept, so the count is what
+  // tells a watcher that a fault was reported since it last looked, even when later replies in
+  // the same poll() no longer say so; the code is stored before the count (release).
+  std::atomic<std::uint64_t> fault_replies{0};
+  std::atomic<int> fault_code{0};
 };
 
 class CanSink final : public Sink {

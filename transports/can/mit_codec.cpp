@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace anim::transports::can {
 
@@ -182,6 +183,75 @@ std::optional<MitReply> parse_reply(const CanFrame& f, MitVariant variant, const
     }
   }
   return out;
+}
+
+MotorError motor_error(MitVariant variant, std::uint8_t error) noexcept {
+  switch (variant) {
+    case MitVariant::kKatz:
+      return {false, nullptr};
+    case MitVariant::kCubeMars:
+      switch (error) {
+        case 0:
+          return {false, "no error"};
+        case 1:
+          return {true, "over-temperature"};
+        case 2:
+          return {true, "over-current"};
+        case 3:
+          return {true, "over-voltage"};
+        case 4:
+          return {true, "under-voltage"};
+        case 5:
+          return {true, "encoder fault"};
+        case 6:
+          return {true, "phase-current unbalance"};
+        default:
+          return {true, nullptr};
+      }
+    case MitVariant::kDamiao:
+      switch (error) {
+        case 0x0:
+          return {false, "disabled"};
+        case 0x1:
+          return {false, "enabled"};
+        case 0x8:
+          return {true, "over-voltage"};
+        case 0x9:
+          return {true, "under-voltage"};
+        case 0xA:
+          return {true, "over-current"};
+        case 0xB:
+          return {true, "MOS over-temperature"};
+        case 0xC:
+          return {true, "coil over-temperature"};
+        case 0xD:
+          return {true, "communication lost"};
+        case 0xE:
+          return {true, "overload"};
+        default:
+          return {true, nullptr};
+      }
+  }
+  return {false, nullptr};
+}
+
+std::string motor_error_text(MitVariant variant, std::uint8_t error) {
+  const MotorError e = motor_error(variant, error);
+  const std::string n = std::to_string(error);
+  switch (variant) {
+    case MitVariant::kKatz:
+      return "Katz/MIT reply (no error field)";
+    case MitVariant::kCubeMars:
+      return "CubeMars error code " + n + " (" +
+             (e.meaning ? e.meaning : "unknown error code " + n) + ")";
+    case MitVariant::kDamiao: {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%X", static_cast<unsigned>(error));
+      return std::string("Damiao status ") + hex + " (" +
+             (e.meaning ? e.meaning : "unknown status " + n) + ")";
+    }
+  }
+  return "error " + n;
 }
 
 }  // namespace anim::transports::can

@@ -8,6 +8,7 @@
 // clamped 0 and set kSatNonFinite, so callers can refuse them.
 #include <cstdint>
 #include <optional>
+#include <string>
 
 #include "transports/can/can_frame.hpp"
 
@@ -81,5 +82,22 @@ std::optional<MitSpecial> as_special(const CanFrame& f);
 CanFrame encode_reply(std::uint32_t reply_can_id, MitVariant variant, const MitReply& r,
                       const MitRanges& ranges);
 std::optional<MitReply> parse_reply(const CanFrame& f, MitVariant variant, const MitRanges& r);
+
+// What a reply's error field (MitReply::error) means under `variant` (ecosystem-conventions.md
+// §1.1, §1.2). CubeMars error code: 0 none, 1 over-temperature, 2 over-current, 3 over-voltage,
+// 4 under-voltage, 5 encoder fault, 6 phase-current unbalance; any other non-zero code is an
+// unknown fault. Damiao status nibble: 0 disabled and 1 enabled are states, not faults; 8
+// over-voltage, 9 under-voltage, A over-current, B MOS over-temperature, C coil over-temperature,
+// D communication lost, E overload; the undefined values are treated as faults too (a status the
+// motor does not document is no reason to keep driving it). Katz/plain MIT replies have no error
+// field: never a fault, whatever the byte holds.
+struct MotorError {
+  bool fault = false;
+  const char* meaning = nullptr;  // "over-current", "enabled", ...; nullptr for undefined codes
+};
+MotorError motor_error(MitVariant variant, std::uint8_t error) noexcept;
+// For status text, e.g. "CubeMars error code 2 (over-current)", "Damiao status 0xA
+// (over-current)", "Damiao status 0xF (unknown status 15)". Allocates.
+std::string motor_error_text(MitVariant variant, std::uint8_t error);
 
 }  // namespace anim::transports::can

@@ -30,6 +30,7 @@ CanFrame SimMotor::make_reply() const {
   r.rotor_temperature = 32;
   // Damiao's status nibble is the enable state; CubeMars' error byte is 0 = no error.
   r.error = variant_ == MitVariant::kDamiao ? (enabled_ ? 1 : 0) : 0;
+  if (error_) r.error = *error_;
   return encode_reply(reply_id_, variant_, r, ranges_);
 }
 

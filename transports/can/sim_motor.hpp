@@ -39,6 +39,10 @@ class SimMotor {
   const MitCommand& command() const { return cmd_; }
   const SimMotorStats& stats() const { return stats_; }
   void set_position(double p) { p_ = p; }
+  // Tests: from now on replies carry this CubeMars error code / Damiao status nibble instead of
+  // the healthy one (Katz replies have no such field); nullopt goes back to healthy. Only the
+  // report changes, the motor keeps following commands.
+  void inject_error(std::optional<std::uint8_t> code) { error_ = code; }
 
  private:
   CanFrame make_reply() const;
@@ -48,6 +52,7 @@ class SimMotor {
   double inertia_, friction_;
   bool enabled_ = false, have_cmd_ = false;
   MitCommand cmd_;
+  std::optional<std::uint8_t> error_;
   double p_ = 0.0, v_ = 0.0, tau_ = 0.0;
   SimMotorStats stats_;
 };

@@ -27,6 +27,7 @@ struct GenArgs {
   int attention_window_min_t = -1;
   int attention_full_zone = -1;
   double jump_guard = -1;
+  double jump_guard_deviation = -1;
 };
 
 [[noreturn]] void fail(const std::string& msg, int code = 1) {
@@ -53,6 +54,7 @@ void run(const GenArgs& a) {
   }
   if (a.condition_blend >= 0) gen.set_condition_blend(a.condition_blend);
   if (a.jump_guard >= 0) gen.set_jump_guard_speed(a.jump_guard);
+  if (a.jump_guard_deviation >= 0) gen.set_jump_guard_deviation(a.jump_guard_deviation);
   auto opt = gen.default_options();
   opt.seed = a.seed;
   if (a.steps > 0) opt.steps = a.steps;
@@ -116,7 +118,14 @@ void run(const GenArgs& a) {
     std::cout << std::setprecision(2) << "jump guard (" << gen.jump_guard_speed()
               << " m/s): " << c.jump_guard.jumps_found << " one-frame steps spread, "
               << c.jump_guard.jumps_left << " left; largest joint step "
-              << c.jump_guard.max_step_before << " -> " << c.jump_guard.max_step_after << " m\n";
+              << c.jump_guard.max_step_before << " -> " << c.jump_guard.max_step_after << " m"
+              << (gen.jump_guard_deviation() > 0
+                      ? "; " + std::to_string(c.jump_guard.flickers_found) +
+                            " frames out of line by more than " +
+                            std::to_string(gen.jump_guard_deviation()).substr(0, 4) +
+                            " m smoothed, " + std::to_string(c.jump_guard.flickers_left) + " left"
+                      : std::string())
+              << "\n";
   std::cout << "segments start at frames:";
   for (auto s : c.segment_starts) std::cout << " " << s;
   std::cout << "\n";
@@ -160,6 +169,10 @@ void reg(CLI::App& app) {
                   "spread one-frame joint steps faster than this many m/s over a short ramp "
                   "(0 = off; default: the bundle's)")
       ->check(CLI::Range(0.0, 1000.0));
+  sub->add_option("--jump-guard-deviation", a.jump_guard_deviation,
+                  "while the jump guard is on, smooth frames where a joint is farther than this "
+                  "many m from its two neighbours' mean (0 = off; default: the bundle's)")
+      ->check(CLI::Range(0.0, 10.0));
   sub->callback([] { run(a); });
 }
 

@@ -209,6 +209,7 @@ int main(int argc, char** argv) {
       last_status = now;
       runtime.sample_host();
       anim::motiond::notify("STATUS=" + runtime.status_line());
+      if (const std::string w = runtime.jump_guard_warning(); !w.empty()) log(kWarn, w);
     }
     if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {
       last_wd = now;

@@ -1,6 +1,6 @@
 anim_add_test(test_engine_runtime SOURCES test_runtime.cpp LIBS anim::engine)
 anim_add_test(test_engine_robot_path SOURCES test_robot_path_config.cpp test_robot_path_start.cpp
-              LIBS anim::engine anim::can LABELS unit)
+              LIBS anim::engine anim::can anim::safety LABELS unit)
 anim_add_test(test_reload_diff SOURCES test_reload_diff.cpp LIBS anim::engine)
 anim_add_test(test_model_generator SOURCES test_model_generator.cpp LIBS anim::engine anim::generate
               anim::skeleton)

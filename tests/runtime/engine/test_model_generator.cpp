@@ -1,6 +1,7 @@
 // The default model behind the stream's WindowGenerator, with the jump guard: the context rows
 // stay bit-identical, the guard lowers the largest joint step of the new frames, and the
-// features handed back (the next window's context) describe the joints that are published.
+// features handed back (the next window's context) describe the joints that are published;
+// what the guard did reaches the stream's status counters.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,6 +10,8 @@
 #include "retarget/skeleton/features.hpp"
 #include "runtime/engine/model_generator.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/stream/stream_core.hpp"
+#include "tests/support/max_step.hpp"
 
 namespace anim {
 namespace {
@@ -28,17 +31,6 @@ stream::WindowRequest walk_window(int context, std::vector<float> known) {
   r.steps = 5;
   r.seed = 7;
   return r;
-}
-
-double max_step(const std::vector<float>& joints, int J, int from) {
-  double m = 0;
-  for (int k = from; k + 1 < kTotal; ++k)
-    for (int j = 0; j < J; ++j) {
-      const float* a = joints.data() + (k * J + j) * 3;
-      const float* b = a + J * 3;
-      m = std::max(m, std::hypot(double{b[0]} - a[0], double{b[1]} - a[1], double{b[2]} - a[2]));
-    }
-  return m;
 }
 
 class ModelGeneratorGuard : public ::testing::Test {
@@ -83,11 +75,20 @@ TEST_F(ModelGeneratorGuard, ContextStaysAndStepsShrink) {
   // The stream fits the new window to the published frames through these: they must not move.
   for (size_t i = 0; i < static_cast<size_t>(kContext * J * 3); ++i)
     ASSERT_EQ(on.joints[i], off.joints[i]) << i;
-  const double step_off = max_step(off.joints, J, kContext - 1);
-  const double step_on = max_step(on.joints, J, kContext - 1);
+  const double step_off = test::max_step(off.joints, kContext - 1, kTotal, J);
+  const double step_on = test::max_step(on.joints, kContext - 1, kTotal, J);
   ASSERT_GT(step_off, limit / 30.0) << "the unguarded window has nothing to spread";
   EXPECT_LT(step_on, step_off);
   EXPECT_NE(on.features, off.features);
+  // What the stream's status adds up (StreamStats::jump_guard): the guard's work on the window
+  // (its largest step covers the context too), nothing at all with the guard off.
+  EXPECT_TRUE(on.jump_guard.ran);
+  EXPECT_GT(on.jump_guard.jumps_found, 0);
+  EXPECT_GE(on.jump_guard.max_step_m, step_off - 1e-6);
+  EXPECT_FALSE(off.jump_guard.ran);
+  EXPECT_EQ(off.jump_guard.jumps_found, 0);
+  EXPECT_EQ(off.jump_guard.jumps_left, 0);
+  EXPECT_EQ(off.jump_guard.max_step_m, 0.0);
 
   // What the next window will take as context is what was published.
   auto b = generate::load_bundle(bundle_dir());
@@ -101,6 +102,40 @@ TEST_F(ModelGeneratorGuard, ContextStaysAndStepsShrink) {
   for (size_t i = 0; i < pos->size(); ++i)
     err = std::max(err, double{std::abs((*pos)[i] - on.joints[i])});
   EXPECT_LT(err, 1e-3);
+}
+
+// The stream's counters behind status generator.jump_guard, from the model's own windows.
+stream::StreamStats::JumpGuardTotals stream_guard_totals(stream::WindowGenerator& gen, int cycles) {
+  stream::CommittedBuffer buf(gen.skeleton().joint_count());
+  stream::StreamParams sp;
+  sp.steps = sp.min_steps = 3;
+  sp.idle_text = "walk";
+  stream::StreamCore core(sp, gen, buf);
+  for (int i = 0; i < cycles; ++i) EXPECT_TRUE(core.cycle(true));
+  EXPECT_EQ(core.stats().generator_errors, 0u) << core.stats().last_error;
+  return core.stats().jump_guard;
+}
+
+TEST_F(ModelGeneratorGuard, StreamCountsWhatTheGuardDid) {
+  auto guarded = make(2.0);  // below a walking foot's swing: work in every window
+  ASSERT_TRUE(guarded);
+  const auto on = stream_guard_totals(*guarded, 3);
+  EXPECT_EQ(on.windows, 3u);
+  EXPECT_GT(on.jump_windows, 0u);
+  // Found = spread + left. At this limit most steps stay above it, and how many the ramps
+  // bring under depends on the weights; StreamCore.AddsUpWhatTheJumpGuardDid checks the split.
+  EXPECT_GT(on.jumps_spread + on.jumps_left, 0u);
+  EXPECT_LE(on.left_windows, on.windows);
+  EXPECT_GT(on.max_step_m, 2.0 / 30.0);
+
+  auto plain = make(0.0);
+  ASSERT_TRUE(plain);
+  const auto off = stream_guard_totals(*plain, 2);
+  EXPECT_EQ(off.windows, 0u);
+  EXPECT_EQ(off.jump_windows, 0u);
+  EXPECT_EQ(off.jumps_spread, 0u);
+  EXPECT_EQ(off.jumps_left, 0u);
+  EXPECT_EQ(off.max_step_m, 0.0);
 }
 
 }  // namespace

@@ -1,20 +1,27 @@
 // RobotPath start-up against a simulated CAN bus: the layer starts from motor feedback only,
 // waits for it, and keeps the motors disabled when a mapped joint never replies; while running,
-// a motor that stops answering or a lost CAN link faults the layer; and the safety config's
-// joint order must name the robot's joints in the robot's order.
+// a motor that stops answering, a lost CAN link or a motor that reports a fault (over-current,
+// ...) faults the layer; and the safety config's joint order must name the robot's joints in the
+// robot's order.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "runtime/engine/robot_path.hpp"
+#include "runtime/safety/joint_limits.hpp"
+#include "runtime/safety/safety_params.hpp"
 #include "transports/can/bus.hpp"
 #include "transports/can/can_config.hpp"
 #include "transports/can/can_sink.hpp"
@@ -42,12 +49,13 @@ stream::SkeletonInfo skeleton() {
 }
 
 // The e-stop stays the default (none): the tests that run the layer choose one themselves.
-engine::RobotPathParams can_params(const std::string& bus) {
+engine::RobotPathParams can_params(const std::string& bus,
+                                   const std::string& can_config = kCanConfig) {
   engine::RobotPathParams rp;
   rp.retarget = kSrc + "/config/robots/default_humanoid.toml";
   rp.safety = kSrc + "/config/safety/default.toml";
   rp.can = true;
-  rp.can_robot = kCanConfig;
+  rp.can_robot = can_config;
   rp.can_bus = bus;
   return rp;
 }
@@ -86,8 +94,8 @@ struct Rig {
   int64_t t = 1'000'000'000;
   std::vector<uint32_t> silent;  // CAN ids whose motors do not answer
 
-  Rig() {
-    auto c = can::load_robot_can_config(kCanConfig);
+  explicit Rig(const std::string& can_config = kCanConfig) {
+    auto c = can::load_robot_can_config(can_config);
     EXPECT_TRUE(c) << c.message();
     cfg = *c;
     // The motor side joins the bus first so it sees the sink's enable frames.
@@ -97,7 +105,7 @@ struct Rig {
     motors = std::make_unique<can::SimMotorGroup>(cfg, 0);
     for (size_t i = 0; i < motors->motors().size(); ++i)
       motors->motors()[i].set_position(0.2 + 0.01 * static_cast<double>(i));
-    engine::RobotPathParams rp = can_params("sim:" + bus_name);
+    engine::RobotPathParams rp = can_params("sim:" + bus_name, can_config);
     rp.estop = "fake";
     auto r = engine::RobotPath::create(rp, skeleton(), 50.0);
     EXPECT_TRUE(r) << r.message();
@@ -148,6 +156,13 @@ struct Rig {
       if (status_string(*path, "safety_state") == "running") return true;
     }
     return false;
+  }
+
+  // The simulated motor of URDF joint `name`.
+  can::SimMotor& motor(const std::string& name) {
+    const int ci = cfg.joint_index(name);
+    EXPECT_GE(ci, 0) << name;
+    return motors->motors()[static_cast<size_t>(std::max(ci, 0))];
   }
 
   // Joint position the motor of URDF joint `name` reports (motor frame -> joint frame).
@@ -308,6 +323,218 @@ TEST(RobotPathCanWatchdog, ALostCanLinkFaultsAtOnce) {
   EXPECT_NE(why.find("ENODEV"), std::string::npos) << why;
   EXPECT_NE(status_string(*rig.path, "can_link").find("link lost"), std::string::npos);
   EXPECT_FALSE(sink->stats().healthy);
+}
+
+// The default humanoid's CAN map for Damiao motors, in a temporary file removed with this
+// object: replies on id + 0x100 (Damiao's default id + 0x10 would land on other joints' command
+// ids).
+struct DamiaoCanConfig {
+  std::string path = (std::filesystem::temp_directory_path() /
+                      ("anim_rp_damiao_" + std::to_string(getpid()) + ".toml"))
+                         .string();
+  DamiaoCanConfig() {
+    std::ifstream in(kCanConfig);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string text = std::regex_replace(ss.str(), std::regex("protocol = \"cubemars\""),
+                                                "protocol = \"damiao\"");
+    std::ostringstream out;
+    std::istringstream lines(text);
+    const std::regex id_line("^id = 0x([0-9A-Fa-f]+)$");
+    for (std::string line; std::getline(lines, line);) {
+      out << line << "\n";
+      std::smatch m;
+      if (std::regex_match(line, m, id_line))
+        out << "reply_id = 0x" << std::hex << (0x100 + std::stoi(m[1].str(), nullptr, 16))
+            << std::dec << "\n";
+    }
+    std::ofstream(path) << out.str();
+  }
+  ~DamiaoCanConfig() {
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+  }
+  DamiaoCanConfig(const DamiaoCanConfig&) = delete;
+  DamiaoCanConfig& operator=(const DamiaoCanConfig&) = delete;
+};
+
+// Limits the layer enforces on the output frames, in URDF joint order, as the path loads them.
+std::vector<safety::JointLimits> enforced_limits(const std::vector<std::string>& names) {
+  auto urdf = safety::limits_from_urdf_file(kSrc + "/config/robots/default_humanoid.urdf", names);
+  EXPECT_TRUE(urdf) << urdf.message();
+  if (!urdf) return {};
+  auto sp = safety::load_safety_config(kSrc + "/config/safety/default.toml", *urdf);
+  EXPECT_TRUE(sp) << sp.message();
+  return sp ? sp->joints : std::vector<safety::JointLimits>{};
+}
+
+// Every output frame from the first of `frames` on stays within position, velocity,
+// acceleration and jerk limits (differences of the frames' velocities at 50 Hz).
+void expect_within_limits(const std::vector<transports::OutputFrame>& frames,
+                          const std::vector<std::vector<float>>& pos,
+                          const std::vector<std::vector<float>>& vel) {
+  ASSERT_FALSE(frames.empty());
+  const auto& names = frames.front().robot_joint_names;
+  const auto lim = enforced_limits(std::vector<std::string>(names.begin(), names.end()));
+  ASSERT_EQ(lim.size(), names.size());
+  const double dt = static_cast<double>(kFrameNs) * 1e-9;
+  for (size_t k = 0; k < pos.size(); ++k)
+    for (size_t j = 0; j < lim.size(); ++j) {
+      const auto& l = lim[j];
+      const double p = pos[k][j], v = vel[k][j];
+      if (l.has_position_limits) {
+        EXPECT_GE(p, l.min_position - 1e-5) << names[j] << " frame " << k;
+        EXPECT_LE(p, l.max_position + 1e-5) << names[j] << " frame " << k;
+      }
+      EXPECT_LE(std::abs(v), l.max_velocity * (1 + 1e-6) + 1e-4) << names[j] << " frame " << k;
+      if (k < 1) continue;
+      const double a = (v - vel[k - 1][j]) / dt;
+      EXPECT_LE(std::abs(a), l.max_acceleration * (1 + 1e-6) + 1e-2) << names[j] << " frame " << k;
+      if (k < 2) continue;
+      const double a_prev = (static_cast<double>(vel[k - 1][j]) - vel[k - 2][j]) / dt;
+      EXPECT_LE(std::abs(a - a_prev) / dt, l.max_jerk * (1 + 1e-6) + 1.0)
+          << names[j] << " frame " << k;
+    }
+}
+
+// A fault code from a motor was decoded, stored in the feedback and ignored: the robot kept
+// running on a motor reporting over-current. Now one such reply stops the run: `running` ->
+// `stopping` (braking within the limits) -> `faulted`, and the status names the joint and the
+// code. The arm is moving when the fault arrives, so the stop has something to brake.
+void expect_motor_fault_stops_the_run(Rig& rig, uint8_t code, const std::string& meaning) {
+  ASSERT_TRUE(rig.run_until_running()) << rig.path->summary();
+  for (int k = 0; k < 25; ++k) rig.frame(true);  // settled at the standing pose
+  ASSERT_EQ(status_string(*rig.path, "safety_state"), "running");
+  // Raise the left forearm to the front: the left shoulder and elbow move.
+  rig.pose[7 * 3 + 0] = 0.20f, rig.pose[7 * 3 + 1] = 1.45f, rig.pose[7 * 3 + 2] = 0.26f;
+  rig.pose[8 * 3 + 0] = 0.21f, rig.pose[8 * 3 + 1] = 1.46f, rig.pose[8 * 3 + 2] = 0.45f;
+  std::vector<transports::OutputFrame> frames;
+  std::vector<std::vector<float>> pos, vel;
+  auto keep = [&](const transports::OutputFrame& o) {
+    frames.push_back(o);
+    pos.emplace_back(o.robot_position.begin(), o.robot_position.end());
+    vel.emplace_back(o.robot_velocity.begin(), o.robot_velocity.end());
+  };
+  for (int k = 0; k < 4; ++k) keep(rig.frame(true));
+  float speed = 0.f;
+  for (float v : vel.back()) speed = std::max(speed, std::abs(v));
+  ASSERT_GT(speed, 0.5f) << "the arm must be moving when the fault arrives";
+  ASSERT_EQ(status_string(*rig.path, "safety_state"), "running");
+  ASSERT_EQ(status_string(*rig.path, "can_fault"), "");
+
+  const std::string joint = "left_knee_joint";
+  rig.motor(joint).inject_error(code);
+  int faulted_at = -1;
+  bool stopped_in_between = false;
+  for (int k = 0; k < 100; ++k) {
+    keep(rig.frame(true));
+    const std::string st = status_string(*rig.path, "safety_state");
+    if (faulted_at < 0 && st != "running") faulted_at = k;
+    stopped_in_between = stopped_in_between || st == "stopping";
+    if (st == "faulted") break;
+  }
+  // The reply to the frame that was on the wire when the fault began is read by the next
+  // frame's poll; one more frame of slack for a reply late on the loopback socket.
+  ASSERT_GE(faulted_at, 0) << "never left running: " << rig.path->summary();
+  EXPECT_LE(faulted_at, 2) << "faulted late";
+  EXPECT_TRUE(stopped_in_between) << "a fault while moving must brake (stopping), not drop";
+  EXPECT_EQ(status_string(*rig.path, "safety_state"), "faulted");
+  EXPECT_EQ(status_string(*rig.path, "fault_reason"), "external");
+  const std::string why = status_string(*rig.path, "can_fault");
+  EXPECT_NE(why.find("motor of " + joint + " reports a fault"), std::string::npos) << why;
+  EXPECT_NE(why.find(meaning), std::string::npos) << why;
+  EXPECT_NE(status_string(*rig.path, "enable_blocked").find(meaning), std::string::npos);
+  EXPECT_NE(rig.path->summary().find("MOTORS BLOCKED: motor of " + joint), std::string::npos)
+      << rig.path->summary();
+  for (float v : vel.back()) EXPECT_EQ(v, 0.f) << "ended at rest";
+
+  // Motors off for the run, even once the motor reports healthy again.
+  rig.motor(joint).inject_error(std::nullopt);
+  for (int k = 0; k < 50; ++k) {
+    const auto o = rig.frame(true);
+    keep(o);
+    ASSERT_FALSE(rig.path->motors_enabled()) << "frame " << k;
+    ASSERT_TRUE(o.has_flag(transports::kFlagEstop));
+  }
+  expect_within_limits(frames, pos, vel);
+}
+
+TEST(RobotPathCanWatchdog, ACubeMarsMotorReportingOverCurrentStopsTheRun) {
+  Rig rig;
+  expect_motor_fault_stops_the_run(rig, 2, "CubeMars error code 2 (over-current)");
+}
+
+TEST(RobotPathCanWatchdog, ADamiaoMotorReportingOverCurrentStopsTheRun) {
+  const DamiaoCanConfig damiao;
+  Rig rig(damiao.path);
+  ASSERT_EQ(rig.cfg.protocol, can::MitVariant::kDamiao);
+  expect_motor_fault_stops_the_run(rig, 0xA, "Damiao status 0xA (over-current)");
+}
+
+// Damiao's status nibble is mostly the enable state: 1 (enabled) in every reply of a healthy
+// run, 0 before enabling; neither is a fault.
+TEST(RobotPathCanWatchdog, ADamiaoRunWithStatusEnabledKeepsRunning) {
+  const DamiaoCanConfig damiao;
+  Rig rig(damiao.path);
+  ASSERT_EQ(rig.cfg.protocol, can::MitVariant::kDamiao);
+  ASSERT_TRUE(rig.run_until_running()) << rig.path->summary();
+  for (int k = 0; k < 150; ++k) {  // 3 s of frame time
+    rig.frame(true);
+    ASSERT_TRUE(rig.path->motors_enabled()) << "frame " << k << ": " << rig.path->summary();
+  }
+  EXPECT_EQ(status_string(*rig.path, "safety_state"), "running");
+  EXPECT_EQ(status_string(*rig.path, "can_fault"), "");
+  can::CanSink* sink = rig.can_sink();
+  ASSERT_NE(sink, nullptr);
+  for (size_t j = 0; j < rig.cfg.joints.size(); ++j) {
+    EXPECT_EQ(sink->feedback(j).error.load(), 1) << rig.cfg.joints[j].name << ": status enabled";
+    EXPECT_EQ(sink->feedback(j).fault_replies.load(), 0u) << rig.cfg.joints[j].name;
+  }
+}
+
+// Only replies that arrive while the motors are on count: a fault a motor reported and cleared
+// while the layer was still waiting (here for a silent joint) does not trip the run later.
+TEST(RobotPathCanWatchdog, AFaultClearedBeforeEnablingDoesNotTripTheRun) {
+  Rig rig;
+  const std::string faulty = "left_knee_joint", silent = "right_knee_joint";
+  rig.silent.push_back(rig.motor(silent).can_id());
+  rig.motor(faulty).inject_error(1);  // over-temperature
+  for (int k = 0; k < 20; ++k) {
+    rig.frame(true);
+    ASSERT_FALSE(rig.path->motors_enabled()) << "frame " << k;
+  }
+  can::CanSink* sink = rig.can_sink();
+  ASSERT_NE(sink, nullptr);
+  const size_t ci = static_cast<size_t>(rig.cfg.joint_index(faulty));
+  ASSERT_GT(sink->feedback(ci).fault_replies.load(), 0u) << "the fault must have been seen";
+  rig.motor(faulty).inject_error(std::nullopt);
+  rig.silent.clear();
+  ASSERT_TRUE(rig.run_until_running()) << rig.path->summary();
+  for (int k = 0; k < 100; ++k) {
+    rig.frame(true);
+    ASSERT_TRUE(rig.path->motors_enabled()) << "frame " << k << ": " << rig.path->summary();
+  }
+  EXPECT_EQ(status_string(*rig.path, "can_fault"), "");
+}
+
+// A fault that persists is in the motor's next reply after enabling: the layer faults from
+// `enabling` (nothing has moved) and never runs.
+TEST(RobotPathCanWatchdog, AMotorStillFaultingAtEnableNeverRuns) {
+  Rig rig;
+  const std::string faulty = "left_ankle_roll_joint";
+  rig.motor(faulty).inject_error(4);  // under-voltage
+  for (int k = 0; k < 100; ++k) {
+    rig.frame(true);
+    ASSERT_NE(status_string(*rig.path, "safety_state"), "running") << "frame " << k;
+  }
+  EXPECT_EQ(status_string(*rig.path, "safety_state"), "faulted");
+  EXPECT_FALSE(rig.path->motors_enabled());
+  const std::string why = status_string(*rig.path, "can_fault");
+  EXPECT_NE(why.find("motor of " + faulty +
+                     " reports a fault: CubeMars error code 4 "
+                     "(under-voltage)"),
+            std::string::npos)
+      << why;
 }
 
 // A path built for --check-config has no e-stop, motor feedback or CAN watchdog attached: fed

@@ -85,7 +85,47 @@ TEST(Runtime, SayReplyHasTheDocumentedFields) {
     EXPECT_NE(s->find("generator")->find(k), nullptr) << k;
   for (const char* k : {"published", "underrun_events", "jitter_p99_us"})
     EXPECT_NE(s->find("publisher")->find(k), nullptr) << k;
+  // The fake has no jump guard: the counters are there, at zero.
+  const auto* jg = s->find("generator")->find("jump_guard");
+  ASSERT_NE(jg, nullptr);
+  for (const char* k : {"windows", "jump_windows", "left_windows", "jumps_spread", "jumps_left",
+                        "max_step_before_m", "flickers_smoothed", "flickers_left"}) {
+    ASSERT_NE(jg->find(k), nullptr) << k;
+    EXPECT_TRUE(jg->find(k)->is_number()) << k;
+    EXPECT_EQ(jg->find(k)->as_double(), 0.0) << k;
+  }
+  EXPECT_EQ((*rt)->jump_guard_warning(), "");
   (*rt)->deactivate();
+}
+
+// motiond logs this when the guard left jumps: the first at once, then at most one a minute,
+// each counting what happened since the one before.
+TEST(JumpGuardWarning, WarnsAtOnceThenAtMostOncePerInterval) {
+  engine::JumpGuardWarning w(60.0);
+  stream::StreamStats::JumpGuardTotals t;
+  t.windows = 10;
+  t.jump_windows = 4;
+  t.jumps_spread = 6;
+  t.max_step_m = 0.81;
+  const int64_t s = 1'000'000'000;
+  EXPECT_EQ(w.update(t, 5 * s), "") << "everything spread: nothing to warn about";
+  t.windows = 12;
+  t.left_windows = 1;
+  t.jumps_left = 2;
+  const std::string first = w.update(t, 6 * s);
+  EXPECT_NE(first.find("left 2 one-frame joint step(s)"), std::string::npos) << first;
+  EXPECT_NE(first.find("in 1 of 12 window(s) since the start"), std::string::npos) << first;
+  EXPECT_NE(first.find("0.81 m"), std::string::npos) << first;
+  t.windows = 20;
+  t.left_windows = 3;
+  t.jumps_left = 5;
+  EXPECT_EQ(w.update(t, 30 * s), "") << "within the interval";
+  EXPECT_EQ(w.update(t, 65 * s), "") << "within the interval";
+  const std::string second = w.update(t, 66 * s);
+  EXPECT_NE(second.find("left 3 one-frame joint step(s)"), std::string::npos) << second;
+  EXPECT_NE(second.find("in 2 of 8 window(s) since the last warning 60 s ago"), std::string::npos)
+      << second;
+  EXPECT_EQ(w.update(t, 200 * s), "") << "nothing new since the last warning";
 }
 
 TEST(Runtime, ErrorsAreRepliesAndTheStreamKeepsFlowing) {

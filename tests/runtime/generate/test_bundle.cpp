@@ -68,6 +68,7 @@ class BundleTest : public ::testing::Test {
     c.sampling.attention_window_min_t = 250;
     c.sampling.attention_full_zone = 9;
     c.sampling.jump_guard_speed = 11.5;
+    c.sampling.jump_guard_deviation = 0.25;
     c.training = {{"steps", "0"}, {"note", "test"}};
     return c;
   }
@@ -95,6 +96,8 @@ TEST_F(BundleTest, RoundTrip) {
   EXPECT_EQ(o.attention_full_zone, 9);
   EXPECT_EQ((*b)->sampling.jump_guard_speed, 11.5);
   EXPECT_EQ(Generator(*b).jump_guard_speed(), 11.5);
+  EXPECT_EQ((*b)->sampling.jump_guard_deviation, 0.25);
+  EXPECT_EQ(Generator(*b).jump_guard_deviation(), 0.25);
   EXPECT_EQ((*b)->training.at("note"), "test");
   torch::NoGradGuard ng;
   auto e1 = encoder_->encode({"wave right hand"});
@@ -181,6 +184,18 @@ TEST_F(BundleTest, MissingAndCorruptFilesAreClearErrors) {
     auto r6 = load_bundle(dir_);
     ASSERT_TRUE(r6.ok()) << r6.message();
     EXPECT_EQ((*r6)->sampling.jump_guard_speed, 0.0);
+    // The deviation limit likewise: negative refused, absent = off.
+    ASSERT_NE(s.find("jump_guard_deviation = 0.25"), std::string::npos) << s;
+    s.replace(s.find("jump_guard_deviation = 0.25"), 27, "jump_guard_deviation = -0.1");
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r7 = load_bundle(dir_);
+    ASSERT_FALSE(r7.ok());
+    EXPECT_NE(r7.message().find("jump_guard_deviation"), std::string::npos) << r7.message();
+    s.replace(s.find("jump_guard_deviation = -0.1"), 27, "");
+    std::ofstream(fs::path(dir_) / "bundle.toml") << s;
+    auto r8 = load_bundle(dir_);
+    ASSERT_TRUE(r8.ok()) << r8.message();
+    EXPECT_EQ((*r8)->sampling.jump_guard_deviation, 0.0);
   }
 }
 

@@ -9,10 +9,12 @@
 #include "retarget/skeleton/bvh.hpp"
 #include "runtime/data/bandai.hpp"
 #include "runtime/generate/jump_guard.hpp"
+#include "tests/support/max_step.hpp"
 
 namespace sk = anim::skeleton;
 using anim::generate::JumpGuardOptions;
 using anim::generate::smooth_jumps;
+using anim::test::max_step;
 
 namespace {
 
@@ -34,20 +36,33 @@ class JumpGuard : public ::testing::Test {
     ASSERT_GT(frames, 100);
   }
 
-  static double max_step(const std::vector<float>& joints, int64_t from, int64_t to, int J) {
-    double m = 0;
-    for (int64_t k = from; k + 1 < to; ++k)
-      for (int j = 0; j < J; ++j) {
-        const float* a = joints.data() + (k * J + j) * 3;
-        const float* b = a + J * 3;
-        m = std::max(m, std::hypot(double{b[0]} - a[0], double{b[1]} - a[1], double{b[2]} - a[2]));
-      }
-    return m;
-  }
-
   // Raises the hand's ric by `up` metres from frame `at` on: a step no body can make.
   void raise_hand_from(int64_t at, float up) {
     for (int64_t t = at; t < frames; ++t) features[t * L.dim + L.ric_index(kHandR) + 1] += up;
+  }
+
+  // The hand up by `up` metres in every other frame of [from, to): a flicker whose steps stay
+  // below the speed limit.
+  void alternate_hand(int64_t from, int64_t to, float up) {
+    for (int64_t t = from; t < to; t += 2) features[t * L.dim + L.ric_index(kHandR) + 1] += up;
+  }
+
+  // Largest distance of any joint from the mean of its two neighbouring frames, frames
+  // [from, frames - 1).
+  double max_deviation(const std::vector<float>& joints, int64_t from) const {
+    const int J = L.num_joints;
+    double m = 0;
+    for (int64_t t = std::max<int64_t>(from, 1); t + 1 < frames; ++t)
+      for (int j = 0; j < J; ++j) {
+        double d2 = 0;
+        for (int x = 0; x < 3; ++x) {
+          const size_t i = static_cast<size_t>((t * J + j) * 3 + x);
+          const double d = joints[i] - 0.5 * (joints[i - J * 3] + joints[i + J * 3]);
+          d2 += d * d;
+        }
+        m = std::max(m, std::sqrt(d2));
+      }
+    return m;
   }
 
   const sk::FeatureLayout& L = sk::bandai_layout();
@@ -207,4 +222,109 @@ TEST_F(JumpGuard, BadInputIsAnErrorNotACrash) {
   std::vector<float> one(features.begin(), features.begin() + L.dim);
   one[7] = 0.f;
   EXPECT_TRUE(smooth_jumps(L, one, 1, 0, opts, joints).ok());
+}
+
+TEST_F(JumpGuard, RealMotionIsLeftBitIdenticalWithFlickerSmoothing) {
+  opts.max_joint_deviation = 0.2;
+  const std::vector<float> before = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->flickers_found, 0);
+  EXPECT_FALSE(r->changed());
+  EXPECT_EQ(features, before);
+}
+
+TEST_F(JumpGuard, AlternationIsSmoothedLocally) {
+  // Frames 61, 63, 65, 67 with the hand 0.35 m up: steps of 0.35 m, under the 0.4 m limit, so
+  // only the deviation rules see it.
+  opts.max_joint_deviation = 0.2;
+  alternate_hand(61, 69, 0.35f);
+  const std::vector<float> flickering = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_left, 0);
+  EXPECT_GE(r->flickers_found, 7);  // 61..67: each is out of line with both neighbours
+  EXPECT_EQ(r->flickers_left, 0);
+  EXPECT_TRUE(r->changed());
+  EXPECT_LT(max_deviation(joints, 0), 0.2);
+  auto ref = sk::recover_positions(L, flickering.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  EXPECT_GT(max_deviation(*ref, 0), 0.3) << "the injected flicker";
+  // Rows away from the flicker keep their poses and root motion bit for bit.
+  for (int64_t t = 0; t < frames; ++t) {
+    if (t >= 60 - opts.max_passes - 1 && t <= 68 + opts.max_passes + 1) continue;
+    for (int c = 0; c < L.local_vel.offset; ++c)
+      ASSERT_EQ(features[t * L.dim + c], flickering[t * L.dim + c]) << "row " << t << " col " << c;
+  }
+}
+
+TEST_F(JumpGuard, StepBetweenTwoPosesIsNotAFlicker) {
+  opts.max_joint_deviation = 0.2;
+  raise_hand_from(60, 0.7f);
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->flickers_found, 0);
+  EXPECT_EQ(r->jumps_found, 1);
+  EXPECT_EQ(r->jumps_left, 0);
+}
+
+TEST_F(JumpGuard, FlickerAtTheCommittedBoundaryLeavesHistory) {
+  opts.max_joint_deviation = 0.2;
+  const int64_t committed = 40;
+  alternate_hand(committed - 5, committed + 7, 0.35f);
+  const std::vector<float> flickering = features;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, committed, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_GT(r->flickers_found, 0);
+  EXPECT_EQ(r->flickers_left, 0);
+  for (int64_t i = 0; i < committed * L.dim; ++i) ASSERT_EQ(features[i], flickering[i]) << i;
+  EXPECT_LT(max_deviation(joints, committed), 0.2);
+}
+
+TEST_F(JumpGuard, FlickerSmoothingNeedsTheGuardAndAValidLimit) {
+  alternate_hand(61, 69, 0.35f);
+  const std::vector<float> flickering = features;
+  std::vector<float> joints;
+  JumpGuardOptions off = opts;
+  off.max_joint_speed = 0.0;
+  off.max_joint_deviation = 0.2;
+  auto r = smooth_jumps(L, features, frames, 0, off, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(features, flickering);
+  JumpGuardOptions bad = opts;
+  bad.max_joint_deviation = -1.0;
+  EXPECT_FALSE(smooth_jumps(L, features, frames, 0, bad, joints).ok());
+  bad.max_joint_deviation = std::nan("");
+  EXPECT_FALSE(smooth_jumps(L, features, frames, 0, bad, joints).ok());
+}
+
+TEST_F(JumpGuard, KickUnderTheSpeedLimitIsSpreadWithTheDeviationRule) {
+  // 0.27 m more hand travel in one frame (the hand stays up): slower than 12 m/s, but a step
+  // that starts and stops within a frame, which no real clip has (their largest is 0.148 m off
+  // the neighbouring steps).
+  raise_hand_from(60, 0.27f);
+  const std::vector<float> kicked = features;
+  std::vector<float> joints;
+  JumpGuardOptions speed_only = opts;
+  auto r0 = smooth_jumps(L, features, frames, 0, speed_only, joints);
+  ASSERT_TRUE(r0.ok()) << r0.message();
+  EXPECT_EQ(r0->jumps_found, 0);
+  EXPECT_EQ(features, kicked);
+  opts.max_joint_deviation = 0.2;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->flickers_found, 0);
+  EXPECT_GE(r->jumps_found, 1);
+  EXPECT_EQ(r->jumps_left, 0);
+  EXPECT_LT(max_step(joints, 0, frames, L.num_joints), 0.2);
+  // Spread, not undone: the hand still ends up raised.
+  auto ref = sk::recover_positions(L, kicked.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  const int64_t late = 60 + opts.ramp_frames + 5;
+  const size_t y = static_cast<size_t>((late * L.num_joints + kHandR) * 3 + 1);
+  EXPECT_NEAR(joints[y], (*ref)[y], 1e-5);
 }

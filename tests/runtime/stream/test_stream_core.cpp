@@ -628,6 +628,40 @@ TEST(StreamCore, InterruptContextFramesAppliesToInterruptCyclesOnly) {
   EXPECT_EQ(rig.pub.stats().underrun_events, 0u);
 }
 
+namespace {
+// The fake with a scripted jump-guard report per window, as the model generator hands one back.
+class GuardReportingGenerator final : public WrappedFake {
+ public:
+  std::vector<JumpGuardWindow> script;  // window i reports script[i % size]
+  size_t calls = 0;
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    auto st = inner->generate(req, out);
+    if (st.is_ok()) out.jump_guard = script[calls++ % script.size()];
+    return st;
+  }
+};
+}  // namespace
+
+// status generator.jump_guard: the stream adds up what the generator's guard did per window.
+TEST(StreamCore, AddsUpWhatTheJumpGuardDid) {
+  GuardReportingGenerator gen;
+  gen.script = {{.ran = true, .jumps_found = 3, .jumps_left = 1, .max_step_m = 0.7},
+                {.ran = true, .jumps_found = 0, .jumps_left = 0, .max_step_m = 0.2},
+                {}};  // no guard ran (off, or non-finite output)
+  CommittedBuffer buf(gen.skeleton().joint_count());
+  StreamCore core({}, gen, buf);
+  EXPECT_EQ(core.stats().jump_guard.windows, 0u);
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE(core.cycle(true));
+  ASSERT_EQ(core.stats().generator_errors, 0u) << core.stats().last_error;
+  const auto t = core.stats().jump_guard;
+  EXPECT_EQ(t.windows, 4u);
+  EXPECT_EQ(t.jump_windows, 2u);
+  EXPECT_EQ(t.left_windows, 2u);
+  EXPECT_EQ(t.jumps_spread, 4u);
+  EXPECT_EQ(t.jumps_left, 2u);
+  EXPECT_EQ(t.max_step_m, 0.7);
+}
+
 TEST(CommittedBuffer, ReadingCommitsAndThePlanAfterItCanBeReplaced) {
   CommittedBuffer buf(2);
   std::vector<ModelFrame> plan(10);

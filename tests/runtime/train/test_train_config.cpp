@@ -89,5 +89,24 @@ TEST(TrainConfig, SpeedAugmentationKeys) {
   EXPECT_FALSE(parse_train_config("[train]\nspeed_max = 9.0\n", "x.toml").ok());
 }
 
+// The config that trained the session-13 default, and the guard keys it hands to the bundle.
+TEST(TrainConfig, LowLrSpeedFineTuneAndGuardKeys) {
+  auto c =
+      load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/finetune-speed-lowlr.toml");
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_DOUBLE_EQ(c->optim.lr, 3e-5);
+  EXPECT_EQ(c->optim.speed_prob, 0.5);
+  EXPECT_EQ(c->sampling.jump_guard_speed, 12.0);
+  EXPECT_EQ(c->sampling.jump_guard_deviation, 0.2);
+  auto again = parse_train_config(to_toml_string(*c), "roundtrip");
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(again->sampling.jump_guard_deviation, 0.2);
+  EXPECT_FALSE(parse_train_config("[sampling]\njump_guard_deviation = -1.0\n", "x.toml").ok());
+  auto absent = parse_train_config("[sampling]\njump_guard_speed = 12.0\n", "x.toml");
+  ASSERT_TRUE(absent.ok()) << absent.message();
+  EXPECT_EQ(absent->sampling.jump_guard_deviation, 0.0);
+  EXPECT_EQ(to_toml_string(*absent).find("jump_guard_deviation"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace anim::train

@@ -255,6 +255,49 @@ TEST_F(CanSinkTest, AVanishedInterfaceMarksTheSinkUnhealthyWithAReason) {
   s.close();
 }
 
+// A reply's error field was stored and nothing looked at it. The sink now counts the replies
+// that report a motor fault per joint (the robot path faults the layer on a new one), also when
+// a later reply no longer says so.
+TEST_F(CanSinkTest, CountsRepliesThatReportAMotorFault) {
+  auto motors_bus = open_bus(spec);
+  ASSERT_TRUE(motors_bus);
+  auto* mb = static_cast<SimBus*>(motors_bus->get());
+  SimMotorGroup motors(cfg, 0);
+  auto sink = make_can_sink({cfg, {{"", spec}}, ""});
+  ASSERT_TRUE(sink);
+  CanSink& s = **sink;
+  ASSERT_TRUE(s.open());
+  serve(*mb, motors, 3);  // enable frames
+  const std::vector<std::string> names{"a", "b", "c"};
+  const std::vector<float> pos{0.f, 0.f, 0.f};
+  const OutputFrame f = abc_frame(names, pos);
+  auto exchange = [&](std::uint64_t want_replies) {
+    EXPECT_EQ(s.send(f), SendResult::kSent);
+    serve(*mb, motors, 3);
+    for (int i = 0; i < 200 && s.replies() < want_replies; ++i) {
+      s.poll();
+      std::this_thread::sleep_for(1ms);
+    }
+    EXPECT_EQ(s.replies(), want_replies);
+  };
+  exchange(6);  // replies to the enable frames and to the first commands
+  for (std::size_t j = 0; j < 3; ++j) EXPECT_EQ(s.feedback(j).fault_replies.load(), 0u) << j;
+
+  motors.motors()[1].inject_error(2);  // over-current
+  exchange(9);
+  EXPECT_EQ(s.feedback(1).error.load(), 2);
+  EXPECT_EQ(s.feedback(1).fault_replies.load(), 1u);
+  EXPECT_EQ(s.feedback(1).fault_code.load(), 2);
+  EXPECT_EQ(s.feedback(0).fault_replies.load(), 0u);
+  EXPECT_EQ(s.feedback(2).fault_replies.load(), 0u);
+
+  motors.motors()[1].inject_error(std::nullopt);
+  exchange(12);
+  EXPECT_EQ(s.feedback(1).error.load(), 0);
+  EXPECT_EQ(s.feedback(1).fault_replies.load(), 1u);  // the count keeps the fault that was
+  s.close();
+}
+
 // The [can] record log grew without limit; with a cap it rotates to PATH.prev.
 TEST_F(CanSinkTest, RecordLogIsCappedAndRotated) {
   auto motors_bus = open_bus(spec);

@@ -200,3 +200,62 @@ TEST(MitCodec, DamiaoReplyLayout) {
   EXPECT_NEAR(p->t, 0.5f, quantum(-10.f, 10.f, 12));
   EXPECT_EQ(p->rotor_temperature, 45);
 }
+
+// The reply error field as the robot path reads it (ecosystem-conventions.md §1.1, §1.2).
+TEST(MitCodec, CubeMarsErrorCodesAreFaultsExceptZero) {
+  EXPECT_FALSE(motor_error(MitVariant::kCubeMars, 0).fault);
+  const char* want[] = {"over-temperature", "over-current",  "over-voltage",
+                        "under-voltage",    "encoder fault", "phase-current unbalance"};
+  for (std::uint8_t c = 1; c <= 6; ++c) {
+    const MotorError e = motor_error(MitVariant::kCubeMars, c);
+    EXPECT_TRUE(e.fault) << int{c};
+    ASSERT_NE(e.meaning, nullptr) << int{c};
+    EXPECT_STREQ(e.meaning, want[c - 1]);
+  }
+  // Codes the manual does not define are still faults: the motor says something is wrong.
+  for (int c : {7, 0x10, 0xFF}) {
+    const MotorError e = motor_error(MitVariant::kCubeMars, static_cast<std::uint8_t>(c));
+    EXPECT_TRUE(e.fault) << c;
+    EXPECT_EQ(e.meaning, nullptr) << c;
+  }
+  EXPECT_EQ(motor_error_text(MitVariant::kCubeMars, 2), "CubeMars error code 2 (over-current)");
+  EXPECT_EQ(motor_error_text(MitVariant::kCubeMars, 9),
+            "CubeMars error code 9 (unknown error code 9)");
+}
+
+TEST(MitCodec, DamiaoDisabledAndEnabledAreNotFaults) {
+  EXPECT_FALSE(motor_error(MitVariant::kDamiao, 0).fault);
+  EXPECT_FALSE(motor_error(MitVariant::kDamiao, 1).fault);
+  EXPECT_STREQ(motor_error(MitVariant::kDamiao, 0).meaning, "disabled");
+  EXPECT_STREQ(motor_error(MitVariant::kDamiao, 1).meaning, "enabled");
+  const char* want[] = {
+      "over-voltage",          "under-voltage",      "over-current", "MOS over-temperature",
+      "coil over-temperature", "communication lost", "overload"};
+  for (std::uint8_t s = 0x8; s <= 0xE; ++s) {
+    const MotorError e = motor_error(MitVariant::kDamiao, s);
+    EXPECT_TRUE(e.fault) << int{s};
+    ASSERT_NE(e.meaning, nullptr) << int{s};
+    EXPECT_STREQ(e.meaning, want[s - 0x8]);
+  }
+  // Undefined status values (2-7, F) are treated as faults: safer than driving on.
+  for (int s : {2, 3, 4, 5, 6, 7, 0xF}) {
+    const MotorError e = motor_error(MitVariant::kDamiao, static_cast<std::uint8_t>(s));
+    EXPECT_TRUE(e.fault) << s;
+    EXPECT_EQ(e.meaning, nullptr) << s;
+  }
+  EXPECT_EQ(motor_error_text(MitVariant::kDamiao, 0xA), "Damiao status 0xA (over-current)");
+  EXPECT_EQ(motor_error_text(MitVariant::kDamiao, 0xF), "Damiao status 0xF (unknown status 15)");
+  // Through the parser: the status nibble of D0.
+  MitReply r;
+  r.motor_id = 3;
+  r.error = 0xA;
+  const auto p =
+      parse_reply(encode_reply(0x13, MitVariant::kDamiao, r, {}), MitVariant::kDamiao, {});
+  ASSERT_TRUE(p);
+  EXPECT_TRUE(motor_error(MitVariant::kDamiao, p->error).fault);
+}
+
+TEST(MitCodec, KatzRepliesHaveNoErrorField) {
+  for (int c = 0; c <= 0xFF; ++c)
+    EXPECT_FALSE(motor_error(MitVariant::kKatz, static_cast<std::uint8_t>(c)).fault) << c;
+}

@@ -39,16 +39,25 @@ std::vector<double> step_excess(const std::vector<float>& joints, int64_t frames
     const int64_t a = k > 0 ? k - 1 : k + 1, b = k + 1 < n ? k + 1 : k - 1;
     double m = 0.0;
     for (int j = 0; j < J; ++j) {
-      double e2 = 0;
+      auto d = [&](int64_t t, int x) {
+        return static_cast<double>(joints[static_cast<size_t>(((t + 1) * J + j) * 3 + x)]) -
+               joints[static_cast<size_t>((t * J + j) * 3 + x)];
+      };
+      // Half of an out-and-back (a neighbouring step at least half as long, pointing back) is
+      // the flicker rule's business: a lone spike's two steps both score 1.5x its height, and
+      // spreading either as a step would overshoot.
+      double e2 = 0, len2 = 0, dot_a = 0, dot_b = 0, len2_a = 0, len2_b = 0;
       for (int x = 0; x < 3; ++x) {
-        auto d = [&](int64_t t) {
-          return static_cast<double>(joints[static_cast<size_t>(((t + 1) * J + j) * 3 + x)]) -
-                 joints[static_cast<size_t>((t * J + j) * 3 + x)];
-        };
-        const double e = d(k) - 0.5 * (d(a) + d(b));
+        const double e = d(k, x) - 0.5 * (d(a, x) + d(b, x));
         e2 += e * e;
+        len2 += d(k, x) * d(k, x);
+        dot_a += d(k, x) * d(a, x);
+        dot_b += d(k, x) * d(b, x);
+        len2_a += d(a, x) * d(a, x);
+        len2_b += d(b, x) * d(b, x);
       }
-      m = std::max(m, e2);
+      const bool back = (dot_a < 0 && 4 * len2_a > len2) || (dot_b < 0 && 4 * len2_b > len2);
+      if (!back) m = std::max(m, e2);
     }
     out[static_cast<size_t>(k)] = std::sqrt(m);
   }
@@ -238,19 +247,43 @@ std::vector<char> flicker_frames(const std::vector<float>& joints, int64_t frame
 // from a copy, so the result does not depend on the order. It has no response at the
 // alternation frequency and keeps slow motion (a walk's poses move < 0.01 m from it).
 void filter_rows(const skeleton::FeatureLayout& L, std::vector<float>& f, int64_t frames,
-                 const std::vector<int64_t>& rows) {
+                 int64_t first_mutable, const std::vector<int64_t>& rows) {
   const int F = L.dim;
   const std::vector<float> o = f;
-  const skeleton::FeaturePart parts[] = {L.root_ang_vel, L.root_lin_vel, L.root_height, L.ric,
-                                         L.rot6d};
+  auto at = [&](const std::vector<float>& v, int64_t t, int c) {
+    return static_cast<double>(v[static_cast<size_t>(t * F + c)]);
+  };
+  const skeleton::FeaturePart poses[] = {L.root_height, L.ric, L.rot6d};
   for (int64_t t : rows) {
     if (t < 1 || t + 1 >= frames) continue;
-    for (const auto& part : parts)
+    for (const auto& part : poses)
       for (int c = part.offset; c < part.offset + part.size; ++c)
-        f[static_cast<size_t>(t * F + c)] = 0.25f * (o[static_cast<size_t>((t - 1) * F + c)] +
-                                                     o[static_cast<size_t>((t + 1) * F + c)]) +
-                                            0.5f * o[static_cast<size_t>(t * F + c)];
+        f[static_cast<size_t>(t * F + c)] =
+            static_cast<float>(0.25 * (at(o, t - 1, c) + at(o, t + 1, c)) + 0.5 * at(o, t, c));
   }
+  // The root channels are velocities (row k moves the root from frame k to k+1), so the filter
+  // runs on their running sums, the root's path: the path after the filtered rows, and so where
+  // the body ends up and which way it faces, stays the same. Frame t's sum is velocity row
+  // t - 1, which must not be committed.
+  const skeleton::FeaturePart vels[] = {L.root_ang_vel, L.root_lin_vel};
+  std::vector<double> path(static_cast<size_t>(frames));
+  for (const auto& part : vels)
+    for (int c = part.offset; c < part.offset + part.size; ++c) {
+      path[0] = 0.0;
+      for (int64_t t = 1; t < frames; ++t)
+        path[static_cast<size_t>(t)] = path[static_cast<size_t>(t - 1)] + at(o, t - 1, c);
+      std::vector<double> smooth = path;
+      for (int64_t t : rows)
+        if (t >= 1 && t + 1 < frames && t - 1 >= first_mutable)
+          smooth[static_cast<size_t>(t)] =
+              0.25 * (path[static_cast<size_t>(t - 1)] + path[static_cast<size_t>(t + 1)]) +
+              0.5 * path[static_cast<size_t>(t)];
+      for (int64_t k = std::max<int64_t>(first_mutable, 0); k + 1 < frames; ++k) {
+        const double was = path[static_cast<size_t>(k + 1)] - path[static_cast<size_t>(k)];
+        const double now = smooth[static_cast<size_t>(k + 1)] - smooth[static_cast<size_t>(k)];
+        if (now != was) f[static_cast<size_t>(k * F + c)] = static_cast<float>(now);
+      }
+    }
 }
 
 }  // namespace
@@ -316,7 +349,11 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
         n += fl[static_cast<size_t>(t)];
       return n;
     };
-    auto fl = flicker_frames(joints, frames, J, o.max_joint_deviation);
+    // Two thirds of the limit: a lone spike that far out of line has steps that score the full
+    // limit against their neighbours, so the kick rule (which leaves out-and-backs to this one)
+    // and this rule meet; real clips stay below it (0.108 m against 0.133 at the default 0.2).
+    const double flicker_limit = o.max_joint_deviation * (2.0 / 3.0);
+    auto fl = flicker_frames(joints, frames, J, flicker_limit);
     rep.flickers_found = count_flickers(fl);
     for (int pass = 0; pass < o.max_passes + 1 && count_flickers(fl) > 0; ++pass) {
       std::vector<int64_t> rows;
@@ -325,10 +362,10 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
         for (int64_t r = t - 1; r <= t + 1; ++r)
           if (r >= first_mutable && (rows.empty() || rows.back() < r)) rows.push_back(r);
       }
-      filter_rows(layout, features, frames, rows);
+      filter_rows(layout, features, frames, first_mutable, rows);
       for (int64_t r : rows) mark(r, r + 1);
       if (Status st = recover(); !st) return st;
-      fl = flicker_frames(joints, frames, J, o.max_joint_deviation);
+      fl = flicker_frames(joints, frames, J, flicker_limit);
     }
     rep.flickers_left = count_flickers(fl);
   }
@@ -341,7 +378,7 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
   for (int pass = 0; pass < o.max_passes && count() > 0; ++pass) {
     for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) {
       if (!is_jump(k)) continue;
-      if (k + 1 >= first_mutable && steps[static_cast<size_t>(k + 1)] > limit &&
+      if (k + 2 < frames && k + 1 >= first_mutable && steps[static_cast<size_t>(k + 1)] > limit &&
           is_outlier(joints, k, frames, J, limit)) {
         for (const auto& part : pose_parts)
           replace_by_neighbours(features, F, k + 1, part.offset, part.size);

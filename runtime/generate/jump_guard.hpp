@@ -38,7 +38,9 @@ struct JumpGuardOptions {
 };
 
 struct JumpGuardReport {
-  int jumps_found = 0;  // frame pairs above the limit before the guard
+  // Frame pairs above the limit before the guard: faster than max_joint_speed or, with
+  // max_joint_deviation, a one-sided step that far off its neighbouring steps.
+  int jumps_found = 0;
   // ... after it: a root step out of the committed frames (their velocity rows are history),
   // or what the passes did not reach.
   int jumps_left = 0;

@@ -328,3 +328,58 @@ TEST_F(JumpGuard, KickUnderTheSpeedLimitIsSpreadWithTheDeviationRule) {
   const size_t y = static_cast<size_t>((late * L.num_joints + kHandR) * 3 + 1);
   EXPECT_NEAR(joints[y], (*ref)[y], 1e-5);
 }
+
+TEST_F(JumpGuard, RootFlickerIsSmoothedAndTheBodyEndsWhereItDid) {
+  // The root 0.3 m off course in frames 61, 63, 65 (velocity rows out and back).
+  opts.max_joint_deviation = 0.2;
+  for (int64_t t = 60; t < 66; ++t)
+    features[t * L.dim + L.root_lin_vel.offset] += (t % 2 == 0 ? 0.3f : -0.3f);
+  auto ref = sk::recover_positions(L, features.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  EXPECT_GT(max_deviation(*ref, 0), 0.25) << "the injected flicker";
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_GT(r->flickers_found, 0);
+  EXPECT_EQ(r->flickers_left, 0);
+  EXPECT_LT(max_deviation(joints, 0), 0.2);
+  // The filter runs on the root's path, not on its velocities: nothing is lost or added.
+  const size_t last = static_cast<size_t>((frames - 1) * L.num_joints * 3);
+  EXPECT_NEAR(joints[last + 0], (*ref)[last + 0], 0.01);
+  EXPECT_NEAR(joints[last + 2], (*ref)[last + 2], 0.01);
+}
+
+TEST_F(JumpGuard, SmallLoneSpikeIsFilteredNotOvershot) {
+  // 0.17 m out and back, under the speed limit and the deviation limit: its two steps score
+  // 0.25 m against their neighbours, so the kick rule would spread one of them as a step and
+  // push the hand the other way. The flicker rule (two thirds of the limit) filters it instead.
+  opts.max_joint_deviation = 0.2;
+  const std::vector<float> clean = features;
+  features[60 * L.dim + L.ric_index(kHandR) + 1] += 0.17f;
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_left, 0);
+  EXPECT_GE(r->flickers_found, 1);
+  EXPECT_EQ(r->flickers_left, 0);
+  auto ref = sk::recover_positions(L, clean.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  double below = 0, above = 0;
+  for (int64_t t = 0; t < frames; ++t) {
+    const size_t y = static_cast<size_t>((t * L.num_joints + kHandR) * 3 + 1);
+    below = std::max(below, double{(*ref)[y] - joints[y]});
+    above = std::max(above, double{joints[y] - (*ref)[y]});
+  }
+  EXPECT_LT(below, 0.005) << "pushed the other way";
+  EXPECT_LT(above, 0.09) << "the spike is at least halved";
+}
+
+TEST_F(JumpGuard, KickOnTheLastStep) {
+  opts.max_joint_deviation = 0.2;
+  raise_hand_from(frames - 1, 0.27f);
+  std::vector<float> joints;
+  auto r = smooth_jumps(L, features, frames, 0, opts, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_GE(r->jumps_found, 1);
+  EXPECT_LT(max_step(joints, 0, frames, L.num_joints), 0.27);
+}

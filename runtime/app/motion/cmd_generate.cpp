@@ -120,10 +120,11 @@ void run(const GenArgs& a) {
               << c.jump_guard.jumps_left << " left; largest joint step "
               << c.jump_guard.max_step_before << " -> " << c.jump_guard.max_step_after << " m"
               << (gen.jump_guard_deviation() > 0
-                      ? "; " + std::to_string(c.jump_guard.flickers_found) +
-                            " frames out of line by more than " +
+                      ? "; deviation limit " +
                             std::to_string(gen.jump_guard_deviation()).substr(0, 4) +
-                            " m smoothed, " + std::to_string(c.jump_guard.flickers_left) + " left"
+                            " m: " + std::to_string(c.jump_guard.flickers_found) +
+                            " flickering frames smoothed, " +
+                            std::to_string(c.jump_guard.flickers_left) + " left"
                       : std::string())
               << "\n";
   std::cout << "segments start at frames:";

@@ -315,14 +315,14 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
   // A jump: a step faster than the limit, or (with max_joint_deviation) one that differs from
   // its neighbouring steps by more than that: the same excess over the local velocity that the
   // ramp takes away.
-  const bool use_excess = o.max_joint_deviation > 0.0;
+  const bool use_deviation = o.max_joint_deviation > 0.0;
   std::vector<double> excess;
-  if (use_excess) excess = step_excess(joints, frames, J);
+  if (use_deviation) excess = step_excess(joints, frames, J);
   // Only the step that scores highest around it: the steps next to a jump score half of it,
   // and spreading them as well would push the other way.
   auto is_jump = [&](int64_t k) {
     if (steps[static_cast<size_t>(k)] > limit) return true;
-    if (!use_excess) return false;
+    if (!use_deviation) return false;
     const auto e = [&](int64_t i) {
       return i < 0 || i >= frames - 1 ? 0.0 : excess[static_cast<size_t>(i)];
     };
@@ -340,7 +340,7 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
     for (int64_t t = std::max<int64_t>(lo, 0); t < std::min(hi, frames); ++t)
       touched[static_cast<size_t>(t)] = 1;
   };
-  if (o.max_joint_deviation > 0.0) {
+  if (use_deviation) {
     // A flicker at frame t needs rows t-1..t+1 of poses and velocity rows t-1, t (position t
     // integrates row t-1); committed rows stay as they are and only serve as neighbours.
     auto count_flickers = [&](const std::vector<char>& fl) {
@@ -371,7 +371,7 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
   }
   auto measure = [&]() {
     steps = frame_steps(joints, frames, J);
-    if (use_excess) excess = step_excess(joints, frames, J);
+    if (use_deviation) excess = step_excess(joints, frames, J);
   };
   if (rep.flickers_found > 0) measure();
   const skeleton::FeaturePart pose_parts[] = {layout.root_height, layout.ric, layout.rot6d};

@@ -114,19 +114,17 @@ void run(const GenArgs& a) {
                           std::to_string(opt.attention_full_zone) + " of boundaries"
                     : std::string("full"))
             << ", model " << dir << ")\n";
-  if (gen.jump_guard_speed() > 0)
+  if (gen.jump_guard_speed() > 0) {
     std::cout << std::setprecision(2) << "jump guard (" << gen.jump_guard_speed()
               << " m/s): " << c.jump_guard.jumps_found << " one-frame steps spread, "
               << c.jump_guard.jumps_left << " left; largest joint step "
-              << c.jump_guard.max_step_before << " -> " << c.jump_guard.max_step_after << " m"
-              << (gen.jump_guard_deviation() > 0
-                      ? "; deviation limit " +
-                            std::to_string(gen.jump_guard_deviation()).substr(0, 4) +
-                            " m: " + std::to_string(c.jump_guard.flickers_found) +
-                            " flickering frames smoothed, " +
-                            std::to_string(c.jump_guard.flickers_left) + " left"
-                      : std::string())
-              << "\n";
+              << c.jump_guard.max_step_before << " -> " << c.jump_guard.max_step_after << " m";
+    if (gen.jump_guard_deviation() > 0)
+      std::cout << "; deviation limit " << gen.jump_guard_deviation()
+                << " m: " << c.jump_guard.flickers_found << " flickering frames smoothed, "
+                << c.jump_guard.flickers_left << " left";
+    std::cout << "\n";
+  }
   std::cout << "segments start at frames:";
   for (auto s : c.segment_starts) std::cout << " " << s;
   std::cout << "\n";

@@ -6,7 +6,7 @@
 // models/MODEL_CARD.md.
 //
 // Usage: denoise_error [--model DIR] [--data DIR] [--frames 90] [--clips 8] [--reps 4]
-//                      [--content walk --content bow ...]
+//                      [--content walk --content bow ...] [--t 999 --t 100 ...]
 #include <torch/torch.h>
 
 #include <CLI/CLI.hpp>
@@ -35,6 +35,9 @@ int main(int argc, char** argv) {
   app.add_option("--clips", max_clips, "clips per content")->capture_default_str();
   app.add_option("--reps", reps, "noise draws per level")->capture_default_str();
   app.add_option("--content", contents, "content labels (repeatable)");
+  std::vector<int64_t> levels{999, 900, 600, 300, 100, 30, 10};
+  app.add_option("--t", levels, "noise levels, original timesteps 0-999 (repeatable)")
+      ->check(CLI::Range(0, 999));
   CLI11_PARSE(app, argc, argv);
 
   auto bundle = generate::load_bundle(model_dir);
@@ -52,7 +55,6 @@ int main(int argc, char** argv) {
   torch::manual_seed(1);
   const auto sched = diffusion::Schedule::cosine(1000);
   const int64_t F = ds->feature_dim();
-  const std::vector<int64_t> levels{900, 600, 300, 100};
   std::printf("model %s, %ld frames per crop, %d noise draws; MSE in normalised units\n",
               model_dir.c_str(), static_cast<long>(frames), reps);
   std::printf("%-18s %3s %4s %5s | %-7s %-7s %-7s\n", "content", "n", "pe", "t", "cond", "uncond",

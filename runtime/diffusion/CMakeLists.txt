@@ -1,9 +1,8 @@
 # anim_diffusion: cosine schedule, q_sample, DDPM / respaced DDIM samplers, BPE, CFG, inpainting.
-add_library(anim_diffusion STATIC schedule.cpp sampler.cpp)
+add_library(anim_diffusion STATIC sampler.cpp)
 add_library(anim::diffusion ALIAS anim_diffusion)
-target_link_libraries(anim_diffusion PUBLIC anim::model PRIVATE anim_warnings)
+target_link_libraries(anim_diffusion PUBLIC anim::model anim_schedule PRIVATE anim_warnings)
 target_precompile_headers(anim_diffusion REUSE_FROM anim_torch_pch)
-set_source_files_properties(schedule.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 
 # Fixture parity checks (manifest-driven), shared by `motion check-reference` and the tests.
 add_library(anim_reference_check STATIC reference_check.cpp)

@@ -32,6 +32,9 @@ Status FlowMDMConfig::validate(const std::string& where) const {
   if (cond_mask_prob < 0 || cond_mask_prob > 1) return bad("cond_mask_prob must be in [0,1]");
   if (bpe_denoising_step < -1 || bpe_denoising_step > 1000)
     return bad("bpe_denoising_step must be in [-1,1000]");
+  if (prediction != "x0" && prediction != "v" && prediction != "x0_skip")
+    return bad("prediction must be \"x0\", \"v\" or \"x0_skip\", got \"" + prediction + "\"");
+  if (!(skip_sigma > 0 && skip_sigma <= 100)) return bad("skip_sigma must be in (0, 100]");
   return Status::ok();
 }
 
@@ -67,6 +70,13 @@ Result<FlowMDMConfig> config_from_toml(const toml::table& t, const std::string& 
   num_key("dropout", &c.dropout);
   num_key("layer_dropout", &c.layer_dropout);
   num_key("cond_mask_prob", &c.cond_mask_prob);
+  num_key("skip_sigma", &c.skip_sigma);
+  setters["prediction"] = [&c](const toml::node& n, const std::string& w) {
+    if (!n.is_string())
+      return error(Errc::kParseError, w + ": expected \"x0\", \"v\" or \"x0_skip\"");
+    c.prediction = *n.value<std::string>();
+    return Status::ok();
+  };
 
   for (const auto& [k, node] : t) {
     const std::string key(k.str());
@@ -81,20 +91,24 @@ Result<FlowMDMConfig> config_from_toml(const toml::table& t, const std::string& 
 }
 
 toml::table to_toml(const FlowMDMConfig& c) {
-  return toml::table{{"input_feats", c.input_feats},
-                     {"latent_dim", c.latent_dim},
-                     {"num_layers", c.num_layers},
-                     {"heads", c.heads},
-                     {"dim_head", c.dim_head},
-                     {"ff_size", c.ff_size},
-                     {"clip_dim", c.clip_dim},
-                     {"rotary_dim", c.rotary_dim},
-                     {"rpe_horizon", c.rpe_horizon},
-                     {"ape_scale_init", c.ape_scale_init},
-                     {"dropout", c.dropout},
-                     {"layer_dropout", c.layer_dropout},
-                     {"cond_mask_prob", c.cond_mask_prob},
-                     {"bpe_denoising_step", static_cast<int64_t>(c.bpe_denoising_step)}};
+  toml::table t{{"input_feats", c.input_feats},
+                {"latent_dim", c.latent_dim},
+                {"num_layers", c.num_layers},
+                {"heads", c.heads},
+                {"dim_head", c.dim_head},
+                {"ff_size", c.ff_size},
+                {"clip_dim", c.clip_dim},
+                {"rotary_dim", c.rotary_dim},
+                {"rpe_horizon", c.rpe_horizon},
+                {"ape_scale_init", c.ape_scale_init},
+                {"dropout", c.dropout},
+                {"layer_dropout", c.layer_dropout},
+                {"cond_mask_prob", c.cond_mask_prob},
+                {"bpe_denoising_step", static_cast<int64_t>(c.bpe_denoising_step)}};
+  // Written only when not the reference's, so x0 weight files keep their exact header.
+  if (c.prediction != "x0") t.insert("prediction", c.prediction);
+  if (c.prediction == "x0_skip") t.insert("skip_sigma", c.skip_sigma);
+  return t;
 }
 
 }  // namespace anim::model

@@ -25,6 +25,20 @@ struct FlowMDMConfig {
   double layer_dropout = 0.1;    // stochastic depth per block (training only)
   double cond_mask_prob = 0.1;   // used by the trainer to draw Conditions::cond_drop
   int bpe_denoising_step = 125;  // inference: APE iff t > 1000 - s (s=-1 APE always, 0 RPE always)
+  // What the output head F predicts; forward() always returns x0. "x0": x0 = F (the reference).
+  // "v": v-prediction (Salimans & Ho 2022) on the cosine schedule, written with the head
+  // predicting -v: x0 = sqrt(abar_t) x_t + sqrt(1 - abar_t) F. The skip term makes low-noise
+  // denoising the identity by construction, and at t = 999 -v ~ x0, so an x0-trained head is a
+  // warm start (docs/training.md, "Parameterisation").
+  // "x0_skip": EDM-style preconditioning (Karras et al. 2022) written for an x0 head,
+  // x0 = c_skip(t) x_t / sqrt(abar_t) + (1 - c_skip(t)) F with c_skip = s^2 / (sigma_t^2 + s^2),
+  // sigma_t^2 = (1 - abar_t) / abar_t the noise variance of the trivial estimate x_t/sqrt(abar)
+  // and s = skip_sigma. EDM takes s = the data's std (1 here), which is the v form above up to
+  // the scale of F; s is instead the error an x0 head is expected to have, so the blend weighs
+  // the trivial estimate where it is better than the head (low noise) and the head elsewhere,
+  // and an x0-trained head is a warm start at every t.
+  std::string prediction = "x0";
+  double skip_sigma = 1.0;  // s of "x0_skip"
 
   int64_t ff_inner() const;
   int64_t attn_inner() const { return heads * dim_head; }

@@ -4,6 +4,8 @@
 #include <cfloat>
 #include <cmath>
 
+#include "runtime/diffusion/schedule.hpp"
+
 namespace anim::model {
 
 namespace nn = torch::nn;
@@ -91,6 +93,28 @@ FlowMDMImpl::FlowMDMImpl(FlowMDMConfig cfg) : cfg_(cfg) {
 
   auto output_process = register_module("output_process", container());
   pose_final = output_process->register_module("poseFinal", linear(d, cfg_.input_feats));
+
+  if (cfg_.prediction != "x0") {
+    // x0 = skip[t] x_t + out[t] F (config.hpp). Plain tensors, not buffers: the weight files
+    // hold learned parameters only.
+    const auto s = diffusion::Schedule::cosine(1000);
+    std::vector<double> skip(s.alphas_cumprod.size()), out(skip.size());
+    const double s2 = cfg_.skip_sigma * cfg_.skip_sigma;
+    for (size_t i = 0; i < skip.size(); ++i) {
+      const double ab = s.alphas_cumprod[i];
+      if (cfg_.prediction == "v") {
+        skip[i] = std::sqrt(ab);
+        out[i] = std::sqrt(1.0 - ab);
+      } else {  // x0_skip
+        // c / sqrt(ab) = s^2 sqrt(ab) / (1 - ab + s^2 ab): finite down to ab = 0.
+        const double c = s2 * ab / (1.0 - ab + s2 * ab);
+        skip[i] = s2 * std::sqrt(ab) / (1.0 - ab + s2 * ab);
+        out[i] = 1.0 - c;
+      }
+    }
+    skip_coef_ = torch::tensor(skip, torch::kDouble).to(torch::kFloat);
+    out_coef_ = torch::tensor(out, torch::kDouble).to(torch::kFloat);
+  }
 }
 
 int64_t FlowMDMImpl::num_parameters() const {
@@ -329,7 +353,12 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
     trace->block_outputs = torch::stack(blocks);
     trace->final_norm_out = fn;
   }
-  return pose_final(project_out(fn));
+  auto head = pose_final(project_out(fn));
+  if (!skip_coef_.defined()) return head;
+  // v / x0_skip: x0 = skip[t] x_t + out[t] F (config.hpp).
+  const auto tt = t.clamp(0, skip_coef_.size(0) - 1);
+  return skip_coef_.index_select(0, tt).view({B, 1, 1}) * x_t +
+         out_coef_.index_select(0, tt).view({B, 1, 1}) * head;
 }
 
 Conditions make_composition_conditions(const std::vector<int64_t>& lengths,

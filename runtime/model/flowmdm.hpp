@@ -50,8 +50,9 @@ class FlowMDMImpl : public torch::nn::Module {
   // x_t [B,T,F] frame-major; t [B] int64 (0..999); rpe_weight [B] float, 1 = RPE element,
   // 0 = APE element. APE elements use pe_bias (own segment) + the APE term; RPE elements get no
   // pe_bias and rotary on. The |i-j| <= H window always applies. uncond=true: null condition
-  // for every element. Returns the x0 prediction [B,T,F]. In training mode stochastic depth (one
-  // draw per block per forward, torch global RNG) and the embedding dropout apply.
+  // for every element. Returns the x0 prediction [B,T,F] whatever config().prediction is. In
+  // training mode stochastic depth (one draw per block per forward, torch global RNG) and the
+  // embedding dropout apply.
   torch::Tensor forward(const torch::Tensor& x_t, const torch::Tensor& t, const Conditions& c,
                         const torch::Tensor& rpe_weight, bool uncond = false,
                         Trace* trace = nullptr);
@@ -97,6 +98,7 @@ class FlowMDMImpl : public torch::nn::Module {
       project_out{nullptr}, pose_final{nullptr};
   torch::nn::LayerNorm final_norm{nullptr};
   torch::Tensor ape_scale, rotary_inv_freq;
+  torch::Tensor skip_coef_, out_coef_;  // [1000] float; undefined for prediction = "x0"
   std::vector<AttnBlock> attn_;
   std::vector<FFBlock> ff_;
 };

@@ -93,6 +93,13 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
   std::vector<Pick> picks;
   int64_t longest = 1;
   auto below = [&rng](uint64_t n) { return uniform_below(rng, n); };
+  // One target length for the whole batch (set_batch_length): drawn first, from the range a
+  // full-length clip's crop is drawn from.
+  const int64_t target =
+      batch_length_
+          ? min_crop_ +
+                static_cast<int64_t>(below(static_cast<uint64_t>(max_crop_ - min_crop_ + 1)))
+          : 0;
   for (int64_t b = 0; b < batch_size; ++b) {
     Pick p{};
     p.clip = pick_clip(rng);
@@ -109,7 +116,8 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
     }
     const int64_t hi = std::min(max_crop_, avail);
     const int64_t lo = std::min(min_crop_, hi);
-    p.length = lo + static_cast<int64_t>(below(static_cast<uint64_t>(hi - lo + 1)));
+    p.length = batch_length_ ? std::min(target, hi)
+                             : lo + static_cast<int64_t>(below(static_cast<uint64_t>(hi - lo + 1)));
     // A retimed crop of L frames reads source frames 0..L*speed (decoded positions), so it
     // spans ceil(L*speed)+1 of them; L <= retimed_length keeps that inside the clip.
     p.span = p.speed > 1.0

@@ -78,6 +78,10 @@ class CropSampler {
   CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop, double content_balance = 0.0);
   // Refused when the set has no layout/normalisation or the numbers are out of range.
   Status set_speed_augment(const SpeedAugment& a);
+  // On: one target length L per batch, each crop min(L, clip): batches pad only where a clip is
+  // shorter than L, where per-crop lengths padded every batch to its longest crop (~40% of
+  // the frames of 30-200 frame crops). Off (the default) keeps earlier runs' draws exactly.
+  void set_batch_length(bool on) { batch_length_ = on; }
   // Clips shorter than min_crop are used whole.
   Batch next(int64_t batch_size, std::mt19937_64& rng) const;
 
@@ -89,6 +93,7 @@ class CropSampler {
   int64_t min_crop_, max_crop_;
   std::vector<double> cumulative_;  // empty: uniform over clips
   SpeedAugment speed_;
+  bool batch_length_ = false;
 };
 
 }  // namespace anim::train

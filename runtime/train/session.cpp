@@ -48,9 +48,12 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
   auto tcfg = cfg.text;
   tcfg.out_dim = cfg.model.clip_dim;
   encoder_ = std::make_unique<text::LearnedTextEncoder>(std::move(vocab), tcfg);
+  params_ = all_parameters(model_, *encoder_);
   opt_ = std::make_unique<torch::optim::AdamW>(
-      all_parameters(model_, *encoder_),
-      torch::optim::AdamWOptions(cfg.optim.lr).weight_decay(cfg.optim.weight_decay));
+      params_, torch::optim::AdamWOptions(cfg.optim.lr).weight_decay(cfg.optim.weight_decay));
+
+  sampler_.set_batch_length(cfg.optim.crop_length == "batch");
+  if (cfg.optim.ema_decay > 0) ema_reset();
 
   if (val != nullptr && !val->clips.empty() && cfg.optim.val_batches > 0) {
     // Fixed validation batches: same crops, timesteps and noise at every evaluation.
@@ -76,12 +79,56 @@ int64_t TrainingSession::num_parameters() const {
   return n;
 }
 
-torch::Tensor TrainingSession::masked_l2(const torch::Tensor& x, const torch::Tensor& y,
-                                         const torch::Tensor& mask) {
+torch::Tensor TrainingSession::masked_l2_per_sample(const torch::Tensor& x, const torch::Tensor& y,
+                                                    const torch::Tensor& mask) {
   auto m = mask.to(torch::kFloat).unsqueeze(-1);  // [B,T,1]
   auto se = ((x - y).pow(2) * m).sum({1, 2});
   auto n = m.sum({1, 2}) * static_cast<double>(x.size(2));
-  return (se / n.clamp_min(1.0)).mean();
+  return se / n.clamp_min(1.0);
+}
+
+torch::Tensor TrainingSession::masked_l2(const torch::Tensor& x, const torch::Tensor& y,
+                                         const torch::Tensor& mask) {
+  return masked_l2_per_sample(x, y, mask).mean();
+}
+
+torch::Tensor TrainingSession::loss_weights(const diffusion::Schedule& s, const torch::Tensor& t,
+                                            const std::string& weighting, double gamma) {
+  const int64_t B = t.size(0);
+  auto w = torch::ones({B}, torch::kFloat);
+  if (weighting != "min_snr" && weighting != "v") return w;
+  auto acc = t.accessor<int64_t, 1>();
+  for (int64_t i = 0; i < B; ++i) {
+    const double ab = s.alphas_cumprod[static_cast<size_t>(acc[i])];
+    const double snr = ab / (1.0 - ab);
+    w[i] = static_cast<float>(weighting == "v" ? 1.0 + snr : std::min(snr, gamma));
+  }
+  return w;
+}
+
+void TrainingSession::ema_reset() {
+  torch::NoGradGuard ng;
+  ema_.clear();
+  for (const auto& p : params_) ema_.push_back(p.detach().clone());
+  ema_updates_ = 0;
+}
+
+void TrainingSession::ema_update() {
+  if (ema_.empty()) return;
+  torch::NoGradGuard ng;
+  const double n = static_cast<double>(ema_updates_++);
+  const double d = std::min(cfg_.optim.ema_decay, (1.0 + n) / (10.0 + n));
+  for (size_t i = 0; i < ema_.size(); ++i) ema_[i].mul_(d).add_(params_[i].detach(), 1.0 - d);
+}
+
+void TrainingSession::swap_ema() {
+  if (ema_.empty()) return;
+  torch::NoGradGuard ng;
+  for (size_t i = 0; i < ema_.size(); ++i) {
+    auto live = params_[i].detach().clone();
+    params_[i].detach().copy_(ema_[i]);
+    ema_[i].copy_(live);
+  }
 }
 
 torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t,
@@ -93,7 +140,11 @@ torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t,
   c.mask = b.mask;
   c.cond_drop = cond_drop;
   auto x0_hat = model_->forward(x_t, t, c, rpe);
-  return masked_l2(x0_hat, b.x0, b.mask);
+  auto per = masked_l2_per_sample(x0_hat, b.x0, b.mask);
+  if (cfg_.optim.loss_weighting == "none" || !model_->is_training()) return per.mean();
+  // Weighted in training only: validation stays the plain x0 error, comparable across recipes.
+  return (per * loss_weights(schedule_, t, cfg_.optim.loss_weighting, cfg_.optim.min_snr_gamma))
+      .mean();
 }
 
 StepStats TrainingSession::step() {
@@ -112,15 +163,39 @@ StepStats TrainingSession::step() {
   // Noise, dropout and stochastic depth use torch's global generator (restored on resume).
   auto noise = torch::randn(b.x0.sizes());
   auto loss = loss_on(b, t, noise, rpe, drop);
+  if (cfg_.optim.warmup_steps > 0) {
+    const double ramp = std::min(
+        1.0, static_cast<double>(step_ + 1) / static_cast<double>(cfg_.optim.warmup_steps));
+    for (auto& g : opt_->param_groups())
+      static_cast<torch::optim::AdamWOptions&>(g.options()).lr(cfg_.optim.lr * ramp);
+  }
   opt_->zero_grad();
   loss.backward();
   opt_->step();
   if (cfg_.optim.double_step) opt_->step();  // the reference's second update, same gradients
+  ema_update();
   ++step_;
+  frames_seen_ += b.valid_frames;
   return {loss.item<double>(), b.valid_frames};
 }
 
 double TrainingSession::validate() {
+  if (ema_.empty()) return validate_current();
+  swap_ema();
+  double v = std::nan("");
+  try {
+    v = validate_current();
+  } catch (...) {
+    swap_ema();
+    throw;
+  }
+  swap_ema();
+  return v;
+}
+
+double TrainingSession::validate_live() { return validate_current(); }
+
+double TrainingSession::validate_current() {
   if (val_.empty()) return std::nan("");
   torch::NoGradGuard ng;
   model_->eval();
@@ -133,11 +208,21 @@ double TrainingSession::validate() {
   return sum / static_cast<double>(val_.size());
 }
 
-Status TrainingSession::save_state(const std::string& dir) const {
+Status TrainingSession::save_state(const std::string& dir) {
   try {
     fs::create_directories(dir);
-    if (auto st = model::save_weights(model_, dir + "/denoiser.animw"); !st) return st;
-    if (auto st = encoder_->save_weights(dir + "/text_encoder.pt"); !st) return st;
+    // With EMA the bundle files (denoiser.animw, text_encoder.pt) hold the averaged weights,
+    // which is what ships; the live weights the optimiser continues from sit beside them.
+    const std::string live = ema_.empty() ? "" : "live_";
+    if (auto st = model::save_weights(model_, dir + "/" + live + "denoiser.animw"); !st) return st;
+    if (auto st = encoder_->save_weights(dir + "/" + live + "text_encoder.pt"); !st) return st;
+    if (!ema_.empty()) {
+      swap_ema();  // and back before returning
+      Status st = model::save_weights(model_, dir + "/denoiser.animw");
+      if (st) st = encoder_->save_weights(dir + "/text_encoder.pt");
+      swap_ema();
+      if (!st) return st;
+    }
     torch::save(*opt_, dir + "/optimizer.pt");
     auto gen = at::detail::getDefaultCPUGenerator();
     torch::Tensor torch_state;
@@ -150,7 +235,11 @@ Status TrainingSession::save_state(const std::string& dir) const {
     r << rng_;
     if (auto w = write_text_file(dir + "/rng.txt", r.str()); !w) return w;
     std::ostringstream s;
-    s << toml::table{{"step", step_}, {"seed", static_cast<int64_t>(cfg_.optim.seed)}} << "\n";
+    s << toml::table{{"step", step_},
+                     {"seed", static_cast<int64_t>(cfg_.optim.seed)},
+                     {"frames_seen", frames_seen_},
+                     {"ema_updates", ema_updates_}}
+      << "\n";
     if (auto w = write_text_file(dir + "/state.toml", s.str()); !w) return w;
     if (auto w = write_text_file(dir + "/train_config.toml", to_toml_string(cfg_)); !w) return w;
   } catch (const std::exception& e) {
@@ -168,13 +257,23 @@ Status TrainingSession::load_weights(const std::string& dir) {
     if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
     return error(Errc::kParseError, "cannot load weights from " + dir + ": " + msg);
   }
+  if (!ema_.empty()) ema_reset();  // the average starts at the weights it starts from
   return Status::ok();
 }
 
 Status TrainingSession::load_state(const std::string& dir) {
   try {
+    // denoiser.animw holds the EMA when the run had one (save_state): it seeds this run's EMA,
+    // then the live weights replace it in the model. A checkpoint without live_* files had no
+    // EMA, and its weights are both.
     if (auto st = model::load_weights(model_, dir + "/denoiser.animw"); !st) return st;
     if (auto st = encoder_->load_weights(dir + "/text_encoder.pt"); !st) return st;
+    const bool has_live = fs::exists(dir + "/live_denoiser.animw");
+    if (!ema_.empty()) ema_reset();
+    if (has_live) {
+      if (auto st = model::load_weights(model_, dir + "/live_denoiser.animw"); !st) return st;
+      if (auto st = encoder_->load_weights(dir + "/live_text_encoder.pt"); !st) return st;
+    }
     torch::load(*opt_, dir + "/optimizer.pt");
     torch::Tensor torch_state;
     torch::load(torch_state, dir + "/torch_rng.pt");
@@ -189,6 +288,8 @@ Status TrainingSession::load_state(const std::string& dir) {
     auto s = st["step"].value<int64_t>();
     if (!s || *s < 0) return error(Errc::kParseError, dir + "/state.toml: missing 'step'");
     step_ = *s;
+    frames_seen_ = st["frames_seen"].value_or(int64_t{0});
+    ema_updates_ = st["ema_updates"].value_or(*s);
   } catch (const toml::parse_error& e) {
     return error(Errc::kParseError, dir + "/state.toml: " + std::string(e.description()));
   } catch (const std::exception& e) {

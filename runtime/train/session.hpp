@@ -36,7 +36,7 @@ class TrainingSession {
   int64_t steps_done() const { return step_; }
 
   // Checkpoint = model + encoder weights, optimiser state, step, RNG states (files in `dir`).
-  Status save_state(const std::string& dir) const;
+  Status save_state(const std::string& dir);
   Status load_state(const std::string& dir);
   // Only the denoiser and text-encoder weights of `dir` (a checkpoint or a bundle): fine-tuning
   // starts there with a fresh optimiser, step 0 and the config's seed.
@@ -51,6 +51,23 @@ class TrainingSession {
   // then batch mean). x, y [B,T,F]; mask [B,T].
   static torch::Tensor masked_l2(const torch::Tensor& x, const torch::Tensor& y,
                                  const torch::Tensor& mask);
+  // The same error per sample [B] (mean over its valid frames and features).
+  static torch::Tensor masked_l2_per_sample(const torch::Tensor& x, const torch::Tensor& y,
+                                            const torch::Tensor& mask);
+  // Loss weight of each timestep [B] float on the x0 error for [train] loss_weighting ("none":
+  // ones; "min_snr": min(SNR_t, gamma); "v": 1 + SNR_t, the plain MSE on v), with
+  // SNR_t = abar_t / (1 - abar_t).
+  static torch::Tensor loss_weights(const diffusion::Schedule& s, const torch::Tensor& t,
+                                    const std::string& weighting, double gamma);
+
+  // EMA of the weights ([train] ema_decay > 0). ema_update: ema <- d ema + (1 - d) live, with
+  // d = min(decay, (1 + n) / (10 + n)) for the n-th update, so early averages are not dominated
+  // by the initial weights. swap_ema exchanges live and averaged weights (twice = unchanged).
+  bool has_ema() const { return !ema_.empty(); }
+  void ema_update();
+  void swap_ema();
+  int64_t frames_seen() const { return frames_seen_; }
+  double validate_live();  // validate() of the live weights (validate() uses the EMA if on)
 
  private:
   struct ValBatch {
@@ -70,6 +87,12 @@ class TrainingSession {
   std::unique_ptr<torch::optim::AdamW> opt_;
   std::mt19937_64 rng_;
   int64_t step_ = 0;
+  int64_t frames_seen_ = 0;
+  std::vector<torch::Tensor> params_;  // denoiser then encoder, the optimiser's order
+  std::vector<torch::Tensor> ema_;     // same order; empty = EMA off
+  int64_t ema_updates_ = 0;
+  double validate_current();
+  void ema_reset();  // ema <- live
   std::vector<ValBatch> val_;
 };
 

@@ -2,6 +2,7 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -42,6 +43,19 @@ Setter num_setter(double* f, double lo, double hi) {
       return error(Errc::kOutOfRange, w + ": " + std::to_string(v) + " out of range [" +
                                           std::to_string(lo) + ", " + std::to_string(hi) + "]");
     }
+    *f = v;
+    return Status::ok();
+  };
+}
+
+Setter choice_setter(std::string* f, std::vector<std::string> allowed) {
+  return [f, allowed](const toml::node& n, const std::string& w) -> Status {
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "\"" : ", \"") + a + "\"";
+    if (!n.is_string()) return error(Errc::kParseError, w + ": expected one of " + list);
+    const std::string v = *n.value<std::string>();
+    if (std::find(allowed.begin(), allowed.end(), v) == allowed.end())
+      return error(Errc::kInvalidArgument, w + ": \"" + v + "\" is not one of " + list);
     *f = v;
     return Status::ok();
   };
@@ -139,6 +153,11 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
            return Status::ok();
          }},
         {"threads", int_setter(&o.threads, 1, 256)},
+        {"loss_weighting", choice_setter(&o.loss_weighting, {"none", "min_snr", "v"})},
+        {"min_snr_gamma", num_setter(&o.min_snr_gamma, 0.01, 1e6)},
+        {"ema_decay", num_setter(&o.ema_decay, 0.0, 0.999999)},
+        {"warmup_steps", int_setter(&o.warmup_steps, 0, int64_t{1} << 40)},
+        {"crop_length", choice_setter(&o.crop_length, {"clip", "batch"})},
         {"log_every", int_setter(&o.log_every, 1, int64_t{1} << 40)},
         {"val_every", int_setter(&o.val_every, 0, int64_t{1} << 40)},
         {"val_batches", int_setter(&o.val_batches, 0, 100000)},
@@ -216,6 +235,15 @@ std::string to_toml_string(const TrainConfig& c) {
     for (const auto& l : o.speed_contents) labels.push_back(l);
     t->insert("speed_contents", labels);
   }
+  // The recipe keys below are written only when not the reference's, as speed_prob.
+  auto* tt = root["train"].as_table();
+  if (o.loss_weighting != "none") {
+    tt->insert("loss_weighting", o.loss_weighting);
+    tt->insert("min_snr_gamma", o.min_snr_gamma);
+  }
+  if (o.ema_decay > 0) tt->insert("ema_decay", o.ema_decay);
+  if (o.warmup_steps > 0) tt->insert("warmup_steps", o.warmup_steps);
+  if (o.crop_length != "clip") tt->insert("crop_length", o.crop_length);
   root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
                                       {"guidance", c.sampling.guidance},
                                       {"eta", c.sampling.eta},

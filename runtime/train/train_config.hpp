@@ -31,6 +31,22 @@ struct OptimConfig {
   double speed_max = 1.0;
   std::vector<std::string> speed_contents;
   int threads = 2;  // LibTorch intra-op threads
+  // Per-timestep loss weight, applied to the x0 error whatever the model predicts: "none" = 1
+  // (the reference's plain x0 loss); "min_snr" = min(SNR_t, gamma) (Hang et al. 2023, the same
+  // weight as min(SNR, gamma) / (SNR + 1) on a v loss); "v" = 1 + SNR_t, the plain MSE on v
+  // (for prediction = "v": on an x0 head it weights t = 0 by ~25,000).
+  std::string loss_weighting = "none";
+  double min_snr_gamma = 5.0;
+  // Exponential moving average of the weights, updated every step (0 = off). With it on, a
+  // checkpoint's bundle holds the averaged weights and the live ones sit beside them.
+  double ema_decay = 0.0;
+  // Linear learning-rate ramp over the first steps of this run (0 = none): a run initialised
+  // from a bundle (--init) starts with a fresh optimiser, whose first Adam steps are large.
+  int64_t warmup_steps = 0;
+  // "clip": each crop draws its own length (the reference). "batch": one target length per
+  // batch, each crop min(target, clip): the same length distribution per target without the
+  // padding of mixing 30- and 200-frame crops in one batch.
+  std::string crop_length = "clip";
   int64_t log_every = 50;
   int64_t val_every = 1000;
   int64_t val_batches = 4;

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -103,7 +104,38 @@ struct RunInfo {
   std::string dataset_dir;
   std::string command_line;
   DataFingerprint data;
+  // Lineage of an --init run: the bundle it started from and the steps and frames behind it
+  // (its [training] total_steps / total_frames_seen, else steps / frames_seen), so each
+  // bundle states everything its weights have seen.
+  std::string init_from;
+  int64_t init_total_steps = 0, init_total_frames = 0;
+  bool init_lineage_known = false;
 };
+
+// Steps and frames behind the bundle or checkpoint `dir`; false (and 0) when it does not say.
+bool read_lineage(const fs::path& dir, int64_t* steps, int64_t* frames) {
+  *steps = *frames = 0;
+  try {
+    const auto t = toml::parse_file((dir / "bundle.toml").string());
+    auto num = [&](const char* key) -> std::optional<int64_t> {
+      const auto v = t["training"][key].value<std::string>();
+      if (!v) return std::nullopt;
+      try {
+        return std::stoll(*v);
+      } catch (const std::exception&) {
+        return std::nullopt;
+      }
+    };
+    const auto st = num("total_steps") ? num("total_steps") : num("steps");
+    const auto fr = num("total_frames_seen") ? num("total_frames_seen") : num("frames_seen");
+    if (!st || !fr) return false;
+    *steps = *st;
+    *frames = *fr;
+    return true;
+  } catch (const toml::parse_error&) {
+    return false;
+  }
+}
 
 std::string fingerprint_toml(const DataFingerprint& f) {
   toml::table t{{"layout", f.layout},
@@ -224,6 +256,17 @@ Status check_architecture(const fs::path& ckpt, const toml::table& was, const Tr
       diff += std::string(diff.empty() ? "" : "; ") + table + "." + key + " " + std::to_string(*a) +
               " in the checkpoint vs " + std::to_string(*b) + " now";
   }
+  // The output parameterisation changes what the same weights mean (absent = x0).
+  const auto pa = was["model"]["prediction"].value_or(std::string("x0"));
+  const auto pb = now["model"]["prediction"].value_or(std::string("x0"));
+  if (pa != pb)
+    diff += std::string(diff.empty() ? "" : "; ") + "model.prediction " + pa +
+            " in the checkpoint vs " + pb + " now";
+  const auto sa = was["model"]["skip_sigma"].value_or(1.0);
+  const auto sb = now["model"]["skip_sigma"].value_or(1.0);
+  if (pa == "x0_skip" && pa == pb && sa != sb)
+    diff += std::string(diff.empty() ? "" : "; ") + "model.skip_sigma " + std::to_string(sa) +
+            " in the checkpoint vs " + std::to_string(sb) + " now";
   if (diff.empty()) return Status::ok();
   return error(Errc::kInvalidArgument, "--resume: the model architecture of " + cfg.source +
                                            " differs from checkpoint " +
@@ -341,8 +384,22 @@ Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path&
                  {"command", info.command_line},
                  {"saved_at", utc_now()},
                  {"parameters", std::to_string(s.num_parameters())},
+                 {"frames_seen", std::to_string(s.frames_seen())},
+                 {"init_from", info.init_from.empty() ? "none" : info.init_from},
+                 {"weights", s.has_ema() ? "ema" : "live"},
                  {"data_license", "CC BY-NC 4.0 (Bandai Namco Research Motion Dataset)"}};
-  if (auto st = generate::write_bundle(tmp.string(), bc); !st) return failed(st);
+  // Totals only when the whole lineage is known: an --init bundle that states none (written
+  // before these keys) leaves them to the model card.
+  if (info.init_from.empty() || info.init_lineage_known) {
+    bc.training.emplace("total_steps", std::to_string(info.init_total_steps + s.steps_done()));
+    bc.training.emplace("total_frames_seen",
+                        std::to_string(info.init_total_frames + s.frames_seen()));
+  }
+  // The bundle ships the EMA weights when the run keeps one (swapped back right after).
+  s.swap_ema();
+  auto written = generate::write_bundle(tmp.string(), bc);
+  s.swap_ema();
+  if (!written) return failed(written);
   // Read the bundle back before it can become LATEST (and older checkpoints get pruned): a write
   // error the writers missed shows here as a truncated or unparsable file.
   if (auto b = generate::load_bundle(tmp.string()); !b)
@@ -489,6 +546,18 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     auto ck = resume_run(s, cfg, info.data, ckpt_root, log);
     if (!ck) return ck.status();
     log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
+    // The lineage behind step 0 of this run, as the checkpoint's bundle states it.
+    int64_t total = 0, frames = 0;
+    const bool known = read_lineage(*ck, &total, &frames);
+    info.init_total_steps = std::max<int64_t>(0, total - s.steps_done());
+    info.init_total_frames = std::max<int64_t>(0, frames - s.frames_seen());
+    try {
+      const auto t = toml::parse_file((fs::path(*ck) / "bundle.toml").string());
+      const auto from = t["training"]["init_from"].value<std::string>();
+      if (from && *from != "none") info.init_from = *from;
+    } catch (const toml::parse_error&) {
+    }
+    info.init_lineage_known = known;
   } else if (fs::exists(ckpt_root / "LATEST")) {
     return error(Errc::kInvalidArgument, ckpt_root.string() +
                                              " already holds checkpoints; pass --resume to "
@@ -496,6 +565,11 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   } else if (!opts.init_from.empty()) {
     if (auto st = s.load_weights(opts.init_from); !st) return st;
     log << "initialised from the weights of " << opts.init_from << "\n";
+  }
+  if (!opts.resume && !opts.init_from.empty()) {
+    info.init_from = opts.init_from;
+    info.init_lineage_known =
+        read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames);
   }
   if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st) return st;
   log << "training: " << train.clips.size() << " train clips (" << train.total_frames()
@@ -569,8 +643,9 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     }
     if (cfg.optim.val_every > 0 && step % cfg.optim.val_every == 0) {
       val_loss = s.validate();
-      log << "validation step " << step << "  val_loss " << std::setprecision(4) << val_loss << "\n"
-          << std::flush;
+      log << "validation step " << step << "  val_loss " << std::setprecision(4) << val_loss;
+      if (s.has_ema()) log << " (EMA)  live " << s.validate_live();
+      log << "\n" << std::flush;
     }
     const double since = std::chrono::duration<double>(clock::now() - last_ckpt).count();
     if (cfg.optim.checkpoint_minutes > 0 && since >= 60.0 * cfg.optim.checkpoint_minutes)

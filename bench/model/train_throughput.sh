@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Trainer throughput, side by side in one run on this machine: training frames/s (valid frames,
+# padding not counted) of the same recipe under each trainer setting, each for STEPS steps of
+# `motion train --max-steps`, the trainer's own "mean training frames/s" line.
+#   A  today's trainer: config/train/default.toml as is (per-crop lengths, threads = 2)
+#   B  one crop length per batch ([train] crop_length = "batch"), threads = 2
+#   C  B on one thread (what the long run uses while the other core works)
+# Usage: bench/model/train_throughput.sh [BUILD_DIR] [STEPS] [CONFIG]
+#   defaults: build, 40, config/train/default.toml. Needs the dataset cache (scripts/test.sh).
+#   Run it on an otherwise idle machine: both cores are the trainer's in A and B.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+BUILD_DIR="$(realpath -m "${1:-$ROOT/build}")"
+STEPS="${2:-40}"
+CONFIG="$(realpath -m "${3:-$ROOT/config/train/default.toml}")"
+MOTION="$BUILD_DIR/runtime/app/motion/motion"
+[[ -x "$MOTION" ]] || { echo "train_throughput: $MOTION not built" >&2; exit 1; }
+[[ -f "$BUILD_DIR/dataset/READY" ]] || { echo "train_throughput: no dataset cache" >&2; exit 1; }
+WORK="$(mktemp -d /tmp/train-throughput.XXXXXX)"
+trap 'rm -rf "$WORK"' EXIT
+export OMP_WAIT_POLICY=PASSIVE
+
+# variant NAME THREADS CROP_LENGTH
+variant() {
+  local name="$1" threads="$2" crop="$3" cfg="$WORK/$1.toml"
+  sed -e "s/^threads *=.*/threads = $threads/" -e '/^crop_length *=/d' \
+      -e "s/^\[train\]/[train]\ncrop_length = \"$crop\"/" \
+      -e 's/^checkpoint_minutes *=.*/checkpoint_minutes = 0/' \
+      -e 's/^val_every *=.*/val_every = 0/' "$CONFIG" > "$cfg"
+  local log="$WORK/$name.log" t0 t1
+  t0=$(date +%s.%N)
+  OPENBLAS_NUM_THREADS="$threads" "$MOTION" train --config "$cfg" --data "$BUILD_DIR/dataset" \
+      --out "$WORK/$name" --max-steps "$STEPS" > "$log" 2>&1 ||
+    { echo "train_throughput: variant $name failed:" >&2; tail -n 5 "$log" >&2; exit 1; }
+  t1=$(date +%s.%N)
+  local fps
+  fps=$(sed -n 's/.*mean training frames\/s \([0-9.e+]*\).*/\1/p' "$log" | tail -n 1)
+  printf '%-44s %10s %8.0f s\n' "$name (threads $threads, crop_length $crop)" "$fps" \
+         "$(echo "$t1 - $t0" | bc)"
+  echo "$fps" > "$WORK/$name.fps"
+}
+echo "train_throughput: $STEPS steps each of $(basename "$CONFIG") on $(nproc) cores, $(date -u +%FT%TZ)"
+printf '%-44s %10s %10s\n' "variant" "frames/s" "wall"
+variant A-today 2 clip
+variant B-batch-length 2 batch
+variant C-batch-length-1-thread 1 batch
+a=$(cat "$WORK/A-today.fps")
+for v in B-batch-length C-batch-length-1-thread; do
+  printf '%s vs A: %.2fx\n' "$v" "$(echo "$(cat "$WORK/$v.fps") / $a" | bc -l)"
+done

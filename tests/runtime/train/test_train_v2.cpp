@@ -1,0 +1,235 @@
+// Issue #19's recipe keys: v-prediction, loss weights, EMA, warm-up and one crop length per
+// batch. Each default keeps the reference behaviour; these check what each does when on.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "runtime/diffusion/sampler.hpp"
+#include "runtime/diffusion/schedule.hpp"
+#include "runtime/model/flowmdm.hpp"
+#include "runtime/train/session.hpp"
+#include "tests/runtime/train/test_train_helpers.hpp"
+
+namespace anim::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+model::FlowMDMConfig tiny_model(const std::string& prediction) {
+  auto c = testing::tiny_config().model;
+  c.prediction = prediction;
+  return c;
+}
+
+// The v model's x0 is sqrt(abar) x_t + sqrt(1 - abar) F with F the x0 model's output for the
+// same weights; and for the exact v target it gives back x0 to float tolerance.
+TEST(VPrediction, X0FromTheHeadWithTheSkipTerm) {
+  torch::manual_seed(1);
+  model::FlowMDM mx(tiny_model("x0"));
+  model::FlowMDM mv(tiny_model("v"));
+  {
+    torch::NoGradGuard ng;
+    auto src = mx->named_parameters();
+    for (auto& p : mv->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  mx->eval();
+  mv->eval();
+  const auto s = diffusion::Schedule::cosine(1000);
+  auto x_t = torch::randn({3, 20, 12});
+  auto t = torch::tensor({0, 500, 999}, torch::kLong);
+  model::Conditions c;
+  c.text_embeddings = torch::randn({3, 32});
+  auto w = torch::zeros({3});
+  torch::NoGradGuard ng;
+  auto head = mx->forward(x_t, t, c, w);
+  auto x0 = mv->forward(x_t, t, c, w);
+  for (int64_t i = 0; i < 3; ++i) {
+    const auto ti = static_cast<size_t>(t[i].item<int64_t>());
+    auto want = static_cast<float>(s.sqrt_alphas_cumprod[ti]) * x_t[i] +
+                static_cast<float>(s.sqrt_one_minus_alphas_cumprod[ti]) * head[i];
+    EXPECT_TRUE(torch::allclose(x0[i], want, 1e-5, 1e-5)) << "t " << ti;
+  }
+  // Round trip: with F = -v exactly, the skip term recovers x0.
+  auto x0_true = torch::randn({20, 12}), eps = torch::randn({20, 12});
+  for (size_t ti : {0u, 100u, 500u, 999u}) {
+    const auto a = static_cast<float>(s.sqrt_alphas_cumprod[ti]);
+    const auto b = static_cast<float>(s.sqrt_one_minus_alphas_cumprod[ti]);
+    auto xt = a * x0_true + b * eps;
+    auto v = a * eps - b * x0_true;
+    EXPECT_TRUE(torch::allclose(a * xt + b * (-v), x0_true, 1e-5, 1e-5)) << "t " << ti;
+  }
+}
+
+// x0_skip: x0 = c x_t / sqrt(abar) + (1 - c) F, c = s^2 / (sigma^2 + s^2): the head alone at
+// t = 999, the trivial estimate x_t / sqrt(abar) as t -> 0.
+TEST(VPrediction, X0SkipBlendsTheHeadWithTheTrivialEstimate) {
+  torch::manual_seed(2);
+  model::FlowMDM mx(tiny_model("x0"));
+  auto cfg = tiny_model("x0_skip");
+  cfg.skip_sigma = 0.3;
+  model::FlowMDM ms(cfg);
+  {
+    torch::NoGradGuard ng;
+    auto src = mx->named_parameters();
+    for (auto& p : ms->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  mx->eval();
+  ms->eval();
+  const auto s = diffusion::Schedule::cosine(1000);
+  auto x_t = torch::randn({4, 16, 12});
+  auto t = torch::tensor({0, 100, 600, 999}, torch::kLong);
+  model::Conditions c;
+  c.text_embeddings = torch::randn({4, 32});
+  auto w = torch::ones({4});
+  torch::NoGradGuard ng;
+  auto head = mx->forward(x_t, t, c, w);
+  auto x0 = ms->forward(x_t, t, c, w);
+  for (int64_t i = 0; i < 4; ++i) {
+    const auto ti = static_cast<size_t>(t[i].item<int64_t>());
+    const double ab = s.alphas_cumprod[ti];
+    const double k = 0.09 / ((1 - ab) / ab + 0.09);
+    auto want =
+        static_cast<float>(k / std::sqrt(ab)) * x_t[i] + static_cast<float>(1 - k) * head[i];
+    EXPECT_TRUE(torch::allclose(x0[i], want, 1e-4, 1e-5)) << "t " << ti;
+    EXPECT_TRUE(torch::isfinite(x0[i]).all().item<bool>());
+  }
+  EXPECT_TRUE(torch::allclose(x0[3], head[3], 1e-4, 1e-4));  // t = 999: the head
+  auto trivial = x_t[0] / static_cast<float>(std::sqrt(s.alphas_cumprod[0]));
+  EXPECT_LT((x0[0] - trivial).abs().max().item<float>(), 0.01f);  // t = 0: x_t / sqrt(abar)
+  auto bad = cfg;
+  bad.skip_sigma = 0;
+  EXPECT_FALSE(bad.validate("test").is_ok());
+}
+
+TEST(VPrediction, ConfigKeyIsCheckedAndWrittenOnlyWhenNotX0) {
+  auto bad = tiny_model("eps");
+  EXPECT_FALSE(bad.validate("test").is_ok());
+  EXPECT_FALSE(model::to_toml(tiny_model("x0")).contains("prediction"));
+  auto t = model::to_toml(tiny_model("v"));
+  ASSERT_TRUE(t.contains("prediction"));
+  auto back = model::config_from_toml(t, "test");
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back->prediction, "v");
+}
+
+TEST(LossWeights, MinSnrAndV) {
+  const auto s = diffusion::Schedule::cosine(1000);
+  auto t = torch::tensor({0, 100, 400, 999}, torch::kLong);
+  auto none = TrainingSession::loss_weights(s, t, "none", 5.0);
+  EXPECT_TRUE(torch::equal(none, torch::ones({4})));
+  auto ms = TrainingSession::loss_weights(s, t, "min_snr", 5.0);
+  auto v = TrainingSession::loss_weights(s, t, "v", 5.0);
+  for (int64_t i = 0; i < 4; ++i) {
+    const double ab = s.alphas_cumprod[static_cast<size_t>(t[i].item<int64_t>())];
+    const double snr = ab / (1 - ab);
+    EXPECT_NEAR(ms[i].item<double>(), std::min(snr, 5.0), 1e-5 * std::max(1.0, snr));
+    EXPECT_NEAR(v[i].item<double>(), 1 + snr, 1e-3 * (1 + snr));
+  }
+  EXPECT_FLOAT_EQ(ms[0].item<float>(), 5.0f);  // capped at low noise
+  EXPECT_LT(ms[3].item<float>(), 1e-3f);       // ~SNR at high noise
+}
+
+struct ThreeClips {
+  std::vector<std::vector<float>> store;
+  ClipSet set;
+  explicit ThreeClips(int64_t F) {
+    set.feature_dim = F;
+    for (int c = 0; c < 3; ++c) store.push_back(testing::synthetic_features(c, 25 + 40 * c, F));
+    for (int c = 0; c < 3; ++c)
+      set.clips.push_back({"c" + std::to_string(c),
+                           store[static_cast<size_t>(c)].data(),
+                           25 + 40 * c,
+                           {"walk"},
+                           "walk"});
+  }
+};
+
+// One length per batch: every crop is min(L, clip), its frames are the clip's frames at its
+// offset in order, the mask covers exactly them and valid_frames counts them all.
+TEST(CropSampler, BatchLengthKeepsEveryFrame) {
+  const ThreeClips c(4);
+  CropSampler s(c.set, 30, 60);
+  s.set_batch_length(true);
+  std::mt19937_64 rng(7);
+  int64_t padded = 0, valid = 0;
+  for (int it = 0; it < 50; ++it) {
+    auto b = s.next(8, rng);
+    int64_t longest = 0, sum = 0;
+    for (size_t i = 0; i < 8; ++i) {
+      const auto& clip = c.set.clips[b.clips[i]];
+      const int64_t L = b.lengths[i];
+      longest = std::max(longest, L);
+      sum += L;
+      EXPECT_TRUE(L == std::min<int64_t>(clip.length, b.x0.size(1)) || L == b.x0.size(1))
+          << "crop " << L << " of a " << clip.length << "-frame clip in a " << b.x0.size(1)
+          << "-frame batch";
+      const auto row = static_cast<int64_t>(i);
+      EXPECT_EQ(b.mask[row].sum().item<int64_t>(), L);
+      auto want = torch::from_blob(const_cast<float*>(clip.features) + b.offsets[i] * 4, {L, 4});
+      EXPECT_TRUE(torch::equal(b.x0[row].narrow(0, 0, L), want));
+    }
+    EXPECT_EQ(longest, b.x0.size(1));
+    EXPECT_EQ(b.valid_frames, sum);
+    padded += 8 * b.x0.size(1);
+    valid += sum;
+  }
+  // Only the 25-frame clip is ever padded, so most of the batch tensor is real frames.
+  EXPECT_GT(static_cast<double>(valid) / static_cast<double>(padded), 0.7);
+}
+
+TEST(Ema, UpdateSwapAndResume) {
+  auto cfg = testing::tiny_config();
+  cfg.optim.ema_decay = 0.9;
+  const ThreeClips c(cfg.model.input_feats);
+  TrainingSession s(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+  ASSERT_TRUE(s.has_ema());
+  auto first = s.model()->parameters()[0].detach().clone();
+  s.step();  // update 0: d = min(0.9, 1/10) = 0.1
+  auto live1 = s.model()->parameters()[0].detach().clone();
+  s.swap_ema();
+  auto ema1 = s.model()->parameters()[0].detach().clone();
+  s.swap_ema();
+  EXPECT_TRUE(torch::equal(s.model()->parameters()[0], live1));  // swap twice = unchanged
+  EXPECT_TRUE(torch::allclose(ema1, 0.1 * first + 0.9 * live1, 1e-6, 1e-6));
+  s.step();  // update 1: d = min(0.9, 2/11)
+  auto live2 = s.model()->parameters()[0].detach().clone();
+  s.swap_ema();
+  auto ema2 = s.model()->parameters()[0].detach().clone();
+  s.swap_ema();
+  const double d = 2.0 / 11.0;
+  EXPECT_TRUE(torch::allclose(ema2, d * ema1 + (1 - d) * live2, 1e-6, 1e-6));
+
+  // The checkpoint's bundle files hold the EMA, live_* the live weights; resume continues both.
+  const auto dir = (fs::temp_directory_path() / "anim_train_ema_test").string();
+  fs::remove_all(dir);
+  ASSERT_TRUE(s.save_state(dir).is_ok());
+  EXPECT_TRUE(fs::exists(dir + "/live_denoiser.animw"));
+  const double next = s.step().loss;
+  // (Loaded only now: building a model draws from torch's global RNG, which the step uses.)
+  auto shipped = model::load_model(dir + "/denoiser.animw");
+  ASSERT_TRUE(shipped.ok()) << shipped.message();
+  EXPECT_TRUE(torch::equal((*shipped)->parameters()[0], ema2));
+  s.swap_ema();
+  auto ema3 = s.model()->parameters()[0].detach().clone();
+  TrainingSession r(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+  ASSERT_TRUE(r.load_state(dir).is_ok());
+  EXPECT_TRUE(torch::equal(r.model()->parameters()[0], live2));
+  EXPECT_DOUBLE_EQ(r.step().loss, next);
+  r.swap_ema();
+  EXPECT_TRUE(torch::allclose(r.model()->parameters()[0], ema3, 1e-7, 1e-7));
+  fs::remove_all(dir);
+}
+
+// Validation is the plain x0 error whatever the training weights, so recipes compare.
+TEST(LossWeights, ValidationStaysUnweighted) {
+  auto cfg = testing::tiny_config();
+  const ThreeClips c(cfg.model.input_feats);
+  TrainingSession plain(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+  cfg.optim.loss_weighting = "min_snr";
+  TrainingSession weighted(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+  EXPECT_DOUBLE_EQ(plain.validate(), weighted.validate());
+}
+
+}  // namespace
+}  // namespace anim::train

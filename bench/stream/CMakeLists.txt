@@ -7,3 +7,6 @@ target_link_libraries(make_random_bundle PRIVATE anim_generate anim_text anim_mo
                       ${TORCH_LIBRARIES} anim_warnings)
 add_executable(bench_window bench_window.cpp)
 target_link_libraries(bench_window PRIVATE anim::engine CLI11::CLI11 anim_warnings)
+# Torch-free: the publisher tick with the CAN path on (bench/results/stream.md, "Tick").
+add_executable(bench_tick bench_tick.cpp)
+target_link_libraries(bench_tick PRIVATE anim::stream anim::can CLI11::CLI11 anim_warnings)

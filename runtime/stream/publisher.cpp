@@ -13,8 +13,6 @@
 
 namespace anim::stream {
 namespace {
-constexpr double kBinUs = 10.0;
-
 int64_t now_ns(clockid_t c) {
   timespec ts{};
   clock_gettime(c, &ts);
@@ -75,10 +73,7 @@ void Publisher::tick(int64_t mono, int64_t wall) noexcept {
   // The publisher may use the provisional plan up to the writer's freeze point; reading a frame
   // commits it.
   const FrameIndex b = buf_.begin(), e = buf_.readable_end();
-  {
-    std::lock_guard<std::mutex> lk(stats_mu_);
-    ++stats_.ticks;
-  }
+  bump(ticks_n_);
   for (auto& c : ticks_) c(mono);
   if (!started_) {
     if (e - b < 3) return;
@@ -146,30 +141,25 @@ void Publisher::tick(int64_t mono, int64_t wall) noexcept {
     for (auto& c : frames_) c(scratch_, scratch_text_);
   }
 
-  std::lock_guard<std::mutex> lk(stats_mu_);
-  ++stats_.published;
-  stats_.model_frames += emitted_now;
-  if (!ok) ++stats_.lock_misses;
+  bump(published_);
+  bump(model_frames_, emitted_now);
+  if (!ok) bump(lock_misses_);
   if (limited) {
-    ++stats_.underrun_ticks;
-    if (!was_limited_) ++stats_.underrun_events;
+    bump(underrun_ticks_);
+    if (!was_limited_) bump(underrun_events_);
   }
   was_limited_ = limited;
-  stats_.holding = limited || settled;
-  stats_.settling = settling;
-  stats_.settled = settled;
-  stats_.playhead = playhead_;
+  holding_.store(limited || settled, std::memory_order_relaxed);
+  settling_.store(settling, std::memory_order_relaxed);
+  settled_.store(settled, std::memory_order_relaxed);
+  playhead_out_.store(playhead_, std::memory_order_relaxed);
 }
 
 void Publisher::run() {
   if (p_.realtime) {
     sched_param sp{};
     sp.sched_priority = p_.rt_priority;
-    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-    std::lock_guard<std::mutex> lk(stats_mu_);
-    stats_.realtime = rc == 0;
-    if (rc != 0)
-      stats_.realtime_error = std::string("SCHED_FIFO not permitted: ") + std::strerror(rc);
+    realtime_rc_.store(pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp));
   }
   const int64_t period = static_cast<int64_t>(1e9 / p_.rate_hz);
   int64_t next = now_ns(CLOCK_MONOTONIC);
@@ -189,45 +179,41 @@ void Publisher::run() {
     if (late) next = mono;
     tick(mono, now_ns(CLOCK_REALTIME));
     const double work_us = static_cast<double>(now_ns(CLOCK_MONOTONIC) - mono) / 1000.0;
-    std::lock_guard<std::mutex> lk(stats_mu_);
     wake_.add(wake_us);
     work_.add(work_us);
     if (!first) {
       jitter_.add(jit_us);
-      if (late) ++stats_.late_ticks;
+      if (late) bump(late_ticks_);
     }
   }
 }
 
-void Publisher::TimingHistogram::add(double us) {
-  const double last = static_cast<double>(bins.size() - 1);
-  ++bins[static_cast<size_t>(std::clamp(us / kBinUs, 0.0, last))];
-  max_us = std::max(max_us, us);
-}
-
-double Publisher::TimingHistogram::quantile(double q) const {
-  uint64_t total = 0;
-  for (auto c : bins) total += c;
-  if (total == 0) return 0;
-  const uint64_t target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
-  uint64_t acc = 0;
-  for (size_t k = 0; k < bins.size(); ++k) {
-    acc += bins[k];
-    if (acc >= target) return (static_cast<double>(k) + 1) * kBinUs;
-  }
-  return static_cast<double>(bins.size()) * kBinUs;
-}
-
 PublisherStats Publisher::stats() const {
-  std::lock_guard<std::mutex> lk(stats_mu_);
-  PublisherStats s = stats_;
-  s.jitter_p50_us = jitter_.quantile(0.5);
-  s.jitter_p99_us = jitter_.quantile(0.99);
-  s.jitter_max_us = jitter_.max_us;
-  s.wake_p99_us = wake_.quantile(0.99);
-  s.wake_max_us = wake_.max_us;
-  s.work_p99_us = work_.quantile(0.99);
-  s.work_max_us = work_.max_us;
+  constexpr auto r = std::memory_order_relaxed;
+  PublisherStats s;
+  s.ticks = ticks_n_.load(r);
+  s.published = published_.load(r);
+  s.model_frames = model_frames_.load(r);
+  s.underrun_ticks = underrun_ticks_.load(r);
+  s.underrun_events = underrun_events_.load(r);
+  s.lock_misses = lock_misses_.load(r);
+  s.late_ticks = late_ticks_.load(r);
+  s.holding = holding_.load(r);
+  s.settling = settling_.load(r);
+  s.settled = settled_.load(r);
+  s.playhead = playhead_out_.load(r);
+  const int rc = realtime_rc_.load(r);
+  s.realtime = rc == 0;
+  if (rc > 0) s.realtime_error = std::string("SCHED_FIFO not permitted: ") + std::strerror(rc);
+  // Quantiles on the reader's copies: the scan of 3 x 5000 bins costs this thread only.
+  const auto jitter = jitter_.snapshot(), wake = wake_.snapshot(), work = work_.snapshot();
+  s.jitter_p50_us = jitter.quantile(0.5);
+  s.jitter_p99_us = jitter.quantile(0.99);
+  s.jitter_max_us = jitter.max_us;
+  s.wake_p99_us = wake.quantile(0.99);
+  s.wake_max_us = wake.max_us;
+  s.work_p99_us = work.quantile(0.99);
+  s.work_max_us = work.max_us;
   return s;
 }
 

@@ -4,17 +4,22 @@
 // frame the playhead passes is handed once, in order, to the frame consumers (exact committed
 // data at model rate, for recording). It never waits on the model: when the committed lead
 // runs out it slows the playhead smoothly into a hold and counts an underrun.
+//
+// Real-time contract of the publisher thread (tick() and run()): no lock a non-RT thread can
+// hold for long (the committed buffer is only try-locked), no allocation after the first frames
+// and no file I/O in the publisher itself; consumers promise the same. Statistics are atomics
+// written by this thread alone, so stats() from any thread never makes the tick wait.
 #include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "runtime/stream/committed_buffer.hpp"
+#include "runtime/stream/timing_histogram.hpp"
 
 namespace anim::stream {
 
@@ -74,6 +79,7 @@ class Publisher {
   void resume();
   // One tick with explicit clocks (the thread calls this; tests drive it directly). RT-safe.
   void tick(int64_t mono_ns, int64_t wall_ns) noexcept;
+  // Any thread, never blocks the tick (a copy of lock-free counters; allocates).
   PublisherStats stats() const;
   const PublisherParams& params() const { return p_; }
 
@@ -103,17 +109,16 @@ class Publisher {
   std::atomic<int64_t> settle_len_ns_{0};
   int64_t last_mono_ = 0;
 
-  // Timing samples in 10 us bins up to 50 ms (longer ones land in the last bin), plus the
-  // exact maximum.
-  struct TimingHistogram {
-    std::vector<uint32_t> bins = std::vector<uint32_t>(5000, 0);
-    double max_us = 0;
-    void add(double us);
-    double quantile(double q) const;  // upper edge of the bin holding quantile q; 0 if empty
-  };
-
-  mutable std::mutex stats_mu_;
-  PublisherStats stats_;
+  // Single writer (the thread running tick()/run()); read lock-free by stats().
+  static void bump(std::atomic<uint64_t>& a, uint64_t n = 1) noexcept {
+    a.store(a.load(std::memory_order_relaxed) + n, std::memory_order_relaxed);
+  }
+  std::atomic<uint64_t> ticks_n_{0}, published_{0}, model_frames_{0}, underrun_ticks_{0},
+      underrun_events_{0}, lock_misses_{0}, late_ticks_{0};
+  std::atomic<bool> holding_{false}, settling_{false}, settled_{false};
+  std::atomic<double> playhead_out_{0};
+  // Result of the SCHED_FIFO request: -1 not asked (yet), 0 granted, else its errno.
+  std::atomic<int> realtime_rc_{-1};
   TimingHistogram jitter_, wake_, work_;  // |interval - period|, wake-up lateness, tick work
 };
 

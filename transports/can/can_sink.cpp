@@ -5,7 +5,8 @@
 
 namespace anim::transports::can {
 
-CanSink::CanSink(CanSinkOptions opts) : opts_(std::move(opts)) {
+CanSink::CanSink(CanSinkOptions opts)
+    : opts_(std::move(opts)), recorder_(opts_.record_ring_frames) {
   const auto& cfg = opts_.config;
   for (std::size_t i = 0; i < cfg.buses.size(); ++i) {
     std::string spec = cfg.buses[i].second;
@@ -39,9 +40,14 @@ Status CanSink::open() {
   batch_.assign(buses_.size(), std::vector<CanFrame>(cfg.joints.size()));
   batch_len_.assign(buses_.size(), 0);
   frame_to_cfg_.reserve(256);
-  if (!opts_.record_path.empty())
-    if (auto st = recorder_.open(opts_.record_path, /*append=*/true, opts_.record_max_bytes); !st)
+  if (!opts_.record_path.empty()) {
+    std::vector<std::string> ifaces;
+    for (const auto& b : buses_) ifaces.emplace_back(b->iface());
+    if (auto st = recorder_.open(opts_.record_path, /*append=*/true, opts_.record_max_bytes,
+                                 std::move(ifaces));
+        !st)
       return st;
+  }
   open_ = true;
   if (cfg.enable_on_open) send_all_special(MitSpecial::kEnter);
   return Status::ok();
@@ -49,10 +55,8 @@ Status CanSink::open() {
 
 std::size_t CanSink::flush_buses() noexcept {
   std::size_t dropped = 0;
-  const std::int64_t t = opts_.record_path.empty() ? 0 : now_wall_ns();
-  if (!opts_.record_path.empty() && reopen_req_.load(std::memory_order_relaxed) &&
-      reopen_req_.exchange(false))
-    recorder_.reopen();
+  const bool record = recorder_.is_open();
+  const std::int64_t t = record ? now_wall_ns() : 0;
   for (std::size_t b = 0; b < buses_.size(); ++b) {
     const std::size_t n = batch_len_[b];
     if (n == 0) continue;
@@ -61,29 +65,12 @@ std::size_t CanSink::flush_buses() noexcept {
     dropped += n - sent;
     counters_.messages_sent.fetch_add(sent, std::memory_order_relaxed);
     counters_.bytes_sent.fetch_add(sent * 8, std::memory_order_relaxed);
-    if (!opts_.record_path.empty())
-      for (const auto& f : frames) recorder_.write(t, buses_[b]->iface(), f);
+    if (record)
+      for (const auto& f : frames) recorder_.push(t, b, f);
     batch_len_[b] = 0;
-  }
-  // The frames just before a crash or a watchdog kill are the ones worth having: flush about
-  // once a second instead of only at close (a write syscall per second on this thread).
-  if (!opts_.record_path.empty()) {
-    const std::int64_t now = now_mono_ns();
-    if (now - last_record_flush_ns_ >= 1'000'000'000) {
-      last_record_flush_ns_ = now;
-      recorder_.flush();
-    }
-    publish_record_state();
   }
   update_link();
   return dropped;
-}
-
-void CanSink::publish_record_state() noexcept {
-  record_op_.store(recorder_.error_op(), std::memory_order_relaxed);
-  record_rotations_.store(recorder_.rotations(), std::memory_order_relaxed);
-  record_lost_.store(recorder_.lines_lost(), std::memory_order_relaxed);
-  record_errno_.store(recorder_.error_errno(), std::memory_order_release);
 }
 
 void CanSink::update_link() noexcept {
@@ -229,19 +216,21 @@ std::string CanSink::link_detail() const {
 
 std::string CanSink::record_detail() const {
   if (opts_.record_path.empty()) return "off";
-  if (const int err = record_errno_.load(std::memory_order_acquire); err != 0)
-    return describe_candump_error(opts_.record_path, record_op_.load(std::memory_order_relaxed),
-                                  err) +
-           " (" + std::to_string(record_lost_.load(std::memory_order_relaxed)) + " lines lost)";
-  const std::uint64_t r = record_rotations_.load(std::memory_order_relaxed);
-  return r == 0 ? std::string("ok") : "ok, " + std::to_string(r) + " rotation(s)";
+  const CandumpRecorder::State r = recorder_.state();
+  const std::string drops =
+      r.ring_drops == 0 ? ""
+                        : ", " + std::to_string(r.ring_drops) + " frame(s) dropped (queue full)";
+  if (r.err != 0)
+    return describe_candump_error(opts_.record_path, r.op, r.err) + " (" +
+           std::to_string(r.lines_lost) + " lines lost" + drops + ")";
+  std::string s = r.rotations == 0 ? "ok" : "ok, " + std::to_string(r.rotations) + " rotation(s)";
+  return s + drops;
 }
 
 SinkStats CanSink::stats() const {
   SinkStats s = counters_.snapshot();
   s.detail = link_detail();
-  if (record_errno_.load(std::memory_order_acquire) != 0)
-    s.detail += ", recording failed: " + record_detail();
+  if (recorder_.state().err != 0) s.detail += ", recording failed: " + record_detail();
   return s;
 }
 
@@ -250,7 +239,6 @@ void CanSink::close() noexcept {
   if (opts_.config.disable_on_close) send_all_special(MitSpecial::kExit);
   if (auto st = recorder_.close(); !st)
     std::fprintf(stderr, "CAN sink %s: %s\n", name_.c_str(), st.message().c_str());
-  publish_record_state();
   buses_.clear();
   open_ = false;
 }

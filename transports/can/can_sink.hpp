@@ -12,7 +12,8 @@
 // link_error() non-zero until a write succeeds again; the robot path faults the safety layer on
 // it. Motor faults that replies report (over-current, over-voltage, ...; mit_codec.hpp
 // motor_error()) are counted per joint in JointFeedback; the robot path faults the layer on
-// them too. The record log is capped (record_max_bytes, rotated to PATH.prev) and can be reopened.
+// them too. The record log is capped (record_max_bytes, rotated to PATH.prev) and can be reopened;
+// it is written by its own thread (CandumpRecorder): send() only queues the frames.
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -22,6 +23,7 @@
 #include "transports/can/bus.hpp"
 #include "transports/can/can_config.hpp"
 #include "transports/can/candump.hpp"
+#include "transports/can/candump_recorder.hpp"
 #include "transports/sink.hpp"
 
 namespace anim::transports::can {
@@ -38,6 +40,8 @@ struct CanSinkOptions {
   // Rotate the log to record_path + ".prev" before it grows past this (0 = unlimited, the
   // default for offline tools; the daemon sets [can] record_max_mb, kDefaultRecordMaxMb).
   std::uint64_t record_max_bytes = 0;
+  // Frames queued for the record writer thread; more are dropped and counted (never waited on).
+  std::size_t record_ring_frames = kDefaultRecordRingFrames;
 };
 
 struct JointFeedback {
@@ -77,11 +81,15 @@ class CanSink final : public Sink {
   int link_error() const noexcept { return link_errno_.load(std::memory_order_acquire); }
   // "ok", "bus-off", "closed", or which bus lost its link and why. Any thread; allocates.
   std::string link_detail() const;
-  // "off", "ok" (with the rotation count), or the recording's first error. Any thread; allocates.
+  // "off", "ok" (with the rotation count and frames the full queue dropped), or the recording's
+  // first error. Any thread; allocates.
   std::string record_detail() const;
-  // Any thread (SIGHUP after logrotate moved the file): the publisher thread closes the record
-  // log and opens its path again at its next send, which also retries after a failure.
-  void request_record_reopen() noexcept { reopen_req_.store(true, std::memory_order_relaxed); }
+  // Any thread (SIGHUP after logrotate moved the file): the record writer thread closes the log
+  // and opens its path again, which also retries after a failure.
+  void request_record_reopen() noexcept { recorder_.request_reopen(); }
+  // Waits until the record writer has written every frame sent so far and handled earlier
+  // reopen requests (tests, offline tools; never the publisher thread). False on timeout.
+  bool sync_record(int timeout_ms = 2000) const { return recorder_.sync(timeout_ms); }
 
  private:
   void rebuild_map(const OutputFrame& f) noexcept;
@@ -89,7 +97,6 @@ class CanSink final : public Sink {
   std::size_t flush_buses() noexcept;
   SendResult sent_or_dropped(std::size_t dropped) noexcept;
   void update_link() noexcept;
-  void publish_record_state() noexcept;
 
   CanSinkOptions opts_;
   std::string name_;
@@ -105,13 +112,7 @@ class CanSink final : public Sink {
   std::atomic<std::uint64_t> nonfinite_{0}, replies_{0};
   bool estop_disabled_ = false;  // estop="disable": FD already sent for this e-stop
   bool open_ = false;
-  CandumpWriter recorder_;
-  std::int64_t last_record_flush_ns_ = 0;
-  // Mirror of the recorder's state for other threads (the recorder is publisher-thread only).
-  std::atomic<int> record_errno_{0};
-  std::atomic<CandumpWriter::Op> record_op_{CandumpWriter::Op::kNone};
-  std::atomic<std::uint64_t> record_rotations_{0}, record_lost_{0};
-  std::atomic<bool> reopen_req_{false};
+  CandumpRecorder recorder_;
   SinkCounters counters_;
   std::atomic<bool> bus_off_{false};
   std::atomic<int> link_errno_{0}, link_bus_{-1};

@@ -335,6 +335,7 @@ TEST_F(CanSinkTest, AFailedRotationIsReportedAndNeverStopsTheRobot) {
   const std::vector<std::string> names{"a", "b", "c"};
   const std::vector<float> pos{0.f, 0.f, 0.f};
   for (int i = 0; i < 10; ++i) EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
+  ASSERT_TRUE(s.sync_record());  // the log is written by its own thread
   SinkStats st = s.stats();
   EXPECT_TRUE(st.healthy) << "the recording is not the link";
   EXPECT_NE(st.detail.find("recording failed"), std::string::npos) << st.detail;
@@ -344,6 +345,7 @@ TEST_F(CanSinkTest, AFailedRotationIsReportedAndNeverStopsTheRobot) {
   std::filesystem::remove_all(rec + ".prev");
   s.request_record_reopen();
   EXPECT_EQ(s.send(abc_frame(names, pos)), SendResult::kSent);
+  ASSERT_TRUE(s.sync_record());
   EXPECT_NE(s.record_detail().find("ok, 1 rotation(s)"), std::string::npos) << s.record_detail();
   EXPECT_TRUE(std::filesystem::exists(rec + ".prev"));
   s.close();

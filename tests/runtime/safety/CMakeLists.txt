@@ -5,6 +5,9 @@ foreach(t braking limiter jerk_monitor state_machine safety_layer safety_config 
                   PkgConfig::URDFDOM Eigen3::Eigen LABELS unit)
   endif()
 endforeach()
+# Own executable: it replaces malloc to count allocations (tests/support/malloc_counter.hpp).
+anim_add_test(test_safety_alloc SOURCES test_safety_alloc.cpp LIBS anim::safety anim::core
+              PkgConfig::URDFDOM Eigen3::Eigen LABELS unit)
 
 # The `motion safety` subcommands built into a small stand-alone copy of the CLI, so they can be
 # tested without linking every module `motion` carries (torch etc.).

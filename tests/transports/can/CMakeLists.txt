@@ -17,3 +17,6 @@ endif()
 anim_add_test(test_pose_replay SOURCES test_pose_replay.cpp
               LIBS anim::can_pose_replay anim::skeleton LABELS integration)
 add_subdirectory(qemu)
+anim_add_test(test_candump_recorder SOURCES test_candump_recorder.cpp LIBS anim::can)
+# Own executable: it replaces malloc to count allocations (tests/support/malloc_counter.hpp).
+anim_add_test(test_can_sink_alloc SOURCES test_can_sink_alloc.cpp LIBS anim::can)

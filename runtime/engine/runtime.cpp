@@ -130,6 +130,13 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
   r->status_period_ns_ = static_cast<int64_t>(p.status_period_s * 1e9);
 
   Runtime* self = r.get();
+  r->status_builder_ = std::make_unique<stream::PeriodicBuilder>(
+      [self](std::string& out) {
+        mpk::Map m = mpk::reply_ok("status", mpk::Value());
+        m.emplace_back("status", self->status_value());
+        out = mpk::encode(mpk::Value(std::move(m)));
+      },
+      r->status_period_ns_);
   r->pub_->add_pose_consumer([self](const stream::PoseFrame& f) { self->on_pose(f); });
   r->pub_->add_frame_consumer(
       [self](const stream::ModelFrame& f, const std::shared_ptr<const std::string>& t) {
@@ -143,6 +150,7 @@ Runtime::~Runtime() {
   if (active_) {
     worker_->stop();
     pub_->stop();
+    status_builder_->stop();
   }
   for (auto& s : sinks_) s->close();
 }
@@ -157,9 +165,10 @@ Status Runtime::add_sink(std::unique_ptr<transports::Sink> s) {
 Status Runtime::activate() {
   if (active_) return Status::ok();
   started_ns_ = mono_now();
+  active_ = true;  // before the first status build, which reports uptime while active
   worker_->start();
+  status_builder_->start();
   pub_->start();
-  active_ = true;
   return Status::ok();
 }
 
@@ -182,6 +191,7 @@ void Runtime::deactivate() {
   }
   worker_->stop();
   pub_->stop();
+  status_builder_->stop();
   active_ = false;
 }
 
@@ -227,16 +237,8 @@ void Runtime::on_tick(int64_t now) noexcept {
     last_meta_ns_ = now;
     pose_sink_->send_raw(p_.topics.meta, meta_bytes_);
   }
-  if (now - last_status_ns_ >= status_period_ns_.load(std::memory_order_relaxed)) {
-    last_status_ns_ = now;
-    try {
-      mpk::Map m = mpk::reply_ok("status", mpk::Value());
-      m.emplace_back("status", status_value());
-      pose_sink_->send_raw(p_.topics.status, mpk::encode(mpk::Value(std::move(m))));
-    } catch (...) {
-      // Allocation failure: skip this status message; poses keep flowing.
-    }
-  }
+  // Built and encoded on the status thread; here only taken (try-lock, swap) and sent.
+  if (status_builder_->try_take(status_out_)) pose_sink_->send_raw(p_.topics.status, status_out_);
 }
 
 mpk::Value Runtime::meta_value() const {

@@ -7,6 +7,11 @@
 // the threads; deactivate() settles the motion smoothly to a hold and stops them.
 // handle_request() is the command protocol (docs/protocol.md): call it from one command thread;
 // it never blocks on the model and never throws.
+//
+// Threads: the publisher thread (SCHED_FIFO) runs on_pose/on_frame/on_tick: retarget, safety and
+// the sinks' send/poll, and the sends of meta (bytes built at create()) and status (bytes built
+// by the status thread, a stream::PeriodicBuilder, and taken without blocking). It takes no lock a
+// non-RT thread holds for long, and builds no msgpack map.
 #include <atomic>
 #include <memory>
 #include <string>
@@ -19,6 +24,7 @@
 #include "runtime/engine/robot_path.hpp"
 #include "runtime/stream/committed_buffer.hpp"
 #include "runtime/stream/generator_worker.hpp"
+#include "runtime/stream/periodic_builder.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "runtime/stream/stream_core.hpp"
 #include "transports/msgpack/value.hpp"
@@ -84,8 +90,8 @@ class Runtime {
   // True when the publisher thread ticked within max_age_ns (steady clock). That thread reads
   // the e-stop and drives the robot path, so the systemd watchdog is fed only while it runs.
   bool publisher_ticking(int64_t max_age_ns) const;
-  // Reads the process's resident memory for the status. Called from the main loop: status
-  // messages are also built on the publisher thread, which must not do file I/O.
+  // Reads the process's resident memory for the status. Called from the main loop, so that the
+  // status thread's builds do no file I/O either.
   void sample_host();
   const RuntimeParams& params() const { return p_; }
   zmq::context_t& zmq_context() { return ctx_; }
@@ -115,14 +121,16 @@ class Runtime {
   std::vector<std::unique_ptr<transports::Sink>> sinks_;
   std::vector<std::string> joint_names_;
   std::string meta_bytes_;
-  int64_t last_meta_ns_ = 0, last_status_ns_ = 0;  // publisher thread only
+  int64_t last_meta_ns_ = 0;                                 // publisher thread only
+  std::unique_ptr<stream::PeriodicBuilder> status_builder_;  // the status topic's messages
+  std::string status_out_;  // publisher thread: the message being sent (swapped with the box)
   // Written by reload() on the main thread, read on every tick.
   std::atomic<int64_t> meta_period_ns_{0}, status_period_ns_{0};
   std::atomic<int64_t> last_tick_ns_{0};
   std::atomic<uint64_t> rss_bytes_{0};
   uint64_t last_segment_ = 0;
   std::atomic<bool> shutdown_{false};
-  std::atomic<bool> active_{false};  // read by status_value() on the publisher thread
+  std::atomic<bool> active_{false};  // read by status_value() on the status thread
   int64_t started_ns_ = 0;
   JumpGuardWarning jump_warning_;  // main loop only
 };

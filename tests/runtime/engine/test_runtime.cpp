@@ -128,6 +128,47 @@ TEST(JumpGuardWarning, WarnsAtOnceThenAtMostOncePerInterval) {
   EXPECT_EQ(w.update(t, 200 * s), "") << "nothing new since the last warning";
 }
 
+// The status topic: built off the publisher thread (PeriodicBuilder) and sent by the tick, with
+// the reply format of the `status` op, at status_period_s, and current (not one stale copy).
+TEST(Runtime, StatusTopicCarriesFreshStatusAtItsPeriod) {
+  auto p = test_params();
+  p.status_period_s = 0.1;
+  auto rt = engine::Runtime::create(p);
+  ASSERT_TRUE(rt) << rt.message();
+  zmq::socket_t sub((*rt)->zmq_context(), zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, p.topics.status);
+  sub.set(zmq::sockopt::rcvtimeo, 2000);
+  sub.connect((*rt)->stream_endpoint());
+  ASSERT_TRUE((*rt)->activate());
+  std::vector<double> published;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (published.size() < 8) {
+    std::vector<zmq::message_t> parts;
+    ASSERT_TRUE(zmq::recv_multipart(sub, std::back_inserter(parts))) << "no status message";
+    ASSERT_EQ(parts.size(), 2u);
+    EXPECT_EQ(parts[0].to_string(), p.topics.status);
+    auto v = mpk::decode(
+        std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()),
+        {.max_bytes = 1 << 20, .max_depth = 16, .max_items = 1 << 16, .max_string = 1 << 16});
+    ASSERT_TRUE(v) << v.message();
+    ASSERT_TRUE(ok(*v)) << mpk::to_json(*v);
+    EXPECT_EQ(*v->find("op")->as_string(), "status");
+    const auto* s = v->find("status");
+    ASSERT_NE(s, nullptr);
+    for (const char* k : {"state", "generator", "publisher", "stream", "sinks", "uptime_s"})
+      EXPECT_NE(s->find(k), nullptr) << k;
+    published.push_back(s->find("publisher")->find("published")->as_double());
+  }
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  (*rt)->deactivate();
+  // 8 messages 0.1 s apart (the first may have waited in the socket before the subscription).
+  EXPECT_GT(elapsed, 0.45);
+  EXPECT_LT(elapsed, 2.0);
+  EXPECT_GT(published.back(), published.front()) << "each message is built anew";
+  for (size_t k = 1; k < published.size(); ++k) EXPECT_GE(published[k], published[k - 1]);
+}
+
 TEST(Runtime, ErrorsAreRepliesAndTheStreamKeepsFlowing) {
   auto rt = engine::Runtime::create(test_params());
   ASSERT_TRUE(rt) << rt.message();

@@ -207,6 +207,8 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     m.vel.assign(n, 0.f);
     m.can_index.assign(n, -1);
     m.start.assign(n, 0.0);
+    // The `joints` message needs ~200 bytes plus 10 per joint: sized so packing never grows it.
+    if (const size_t need = 512 + 16 * n; need > 4096) m.joints_buf = msgpack::sbuffer(need);
   }
   if (p.can) {
     auto cfg = transports::can::load_robot_can_config(p.can_robot);
@@ -401,22 +403,19 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   // A frame of another skeleton (joint count) would be read past its end.
   if (m.avatar && all_finite(o.human_joints) &&
       static_cast<int>(o.human_joint_count()) == m.avatar->num_joints()) {
-    try {
-      if (m.avatar->from_positions(o.human_joints.data(), m.avatar_pose).is_ok()) {
-        for (size_t b = 0; b < m.avatar_pose.local_rotations.size(); ++b) {
-          // The VMC sink mirrors to Unity itself; AvatarPose is already Unity,
-          // so undo it.
-          const Eigen::Quaterniond q = avatar::to_unity(m.avatar_pose.local_rotations[b]);
-          m.avatar_rot[b * 4 + 0] = static_cast<float>(q.x());
-          m.avatar_rot[b * 4 + 1] = static_cast<float>(q.y());
-          m.avatar_rot[b * 4 + 2] = static_cast<float>(q.z());
-          m.avatar_rot[b * 4 + 3] = static_cast<float>(q.w());
-        }
-        o.avatar_bone_names = m.avatar->bone_names();
-        o.avatar_bone_rotations_xyzw = m.avatar_rot;
+    // No allocation (avatar_pose prepared at create; tests/retarget/avatar/test_avatar_alloc).
+    if (m.avatar->from_positions(o.human_joints.data(), m.avatar_pose).is_ok()) {
+      for (size_t b = 0; b < m.avatar_pose.local_rotations.size(); ++b) {
+        // The VMC sink mirrors to Unity itself; AvatarPose is already Unity,
+        // so undo it.
+        const Eigen::Quaterniond q = avatar::to_unity(m.avatar_pose.local_rotations[b]);
+        m.avatar_rot[b * 4 + 0] = static_cast<float>(q.x());
+        m.avatar_rot[b * 4 + 1] = static_cast<float>(q.y());
+        m.avatar_rot[b * 4 + 2] = static_cast<float>(q.z());
+        m.avatar_rot[b * 4 + 3] = static_cast<float>(q.w());
       }
-    } catch (...) {
-      // Allocation failure: this frame goes out without bones.
+      o.avatar_bone_names = m.avatar->bone_names();
+      o.avatar_bone_rotations_xyzw = m.avatar_rot;
     }
   }
   if (!m.rt) return;
@@ -424,23 +423,21 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   const double* targets = nullptr;
   if (all_finite(o.human_joints) &&
       static_cast<int>(o.human_joint_count()) == m.rt->num_human_joints()) {
-    try {
-      const retarget::RobotState* s =
-          m.rt->step(o.human_joints.data(), m.rt_state).is_ok() ? &m.rt_state : nullptr;
-      bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
-      for (size_t j = 0; ok && j < n; ++j) {
-        m.q[j] = s->q[static_cast<Eigen::Index>(j)];
-        ok = std::isfinite(m.q[j]);
-      }
-      if (ok) {
-        targets = m.q.data();
-        for (int k = 0; k < 3; ++k) m.root_pos[k] = static_cast<float>(s->root_position[k]);
-        const auto& rq = s->root_orientation;
-        m.root_quat = {static_cast<float>(rq.x()), static_cast<float>(rq.y()),
-                       static_cast<float>(rq.z()), static_cast<float>(rq.w())};
-      }
-    } catch (...) {
-      targets = nullptr;
+    // No allocation, first frame included (rt_state sized at create;
+    // tests/retarget/robot/test_retarget_alloc).
+    const retarget::RobotState* s =
+        m.rt->step(o.human_joints.data(), m.rt_state).is_ok() ? &m.rt_state : nullptr;
+    bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
+    for (size_t j = 0; ok && j < n; ++j) {
+      m.q[j] = s->q[static_cast<Eigen::Index>(j)];
+      ok = std::isfinite(m.q[j]);
+    }
+    if (ok) {
+      targets = m.q.data();
+      for (int k = 0; k < 3; ++k) m.root_pos[k] = static_cast<float>(s->root_position[k]);
+      const auto& rq = s->root_orientation;
+      m.root_quat = {static_cast<float>(rq.x()), static_cast<float>(rq.y()),
+                     static_cast<float>(rq.z()), static_cast<float>(rq.w())};
     }
   }
   if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
@@ -496,8 +493,9 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
 
   // `joints` topic (docs/protocol.md): targets exactly as the robot transports
   // got them.
-  try {
-    m.joints_buf.clear();
+  // The buffer is sized at create for this many joints, so packing neither allocates nor throws.
+  m.joints_buf.clear();
+  {
     msgpack::packer<msgpack::sbuffer> pk(m.joints_buf);
     pk.pack_map(10);
     pk.pack("v"), pk.pack(1);
@@ -517,8 +515,6 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
     pk.pack_array(7);
     for (float v : m.root_pos) pk.pack_float(v);
     for (float v : m.root_quat) pk.pack_float(v);
-  } catch (...) {
-    m.joints_buf.clear();
   }
 }
 

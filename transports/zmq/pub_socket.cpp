@@ -27,7 +27,8 @@ bool PubSocket::send(std::string_view topic, std::string_view payload) noexcept 
     sock_.send(zmq::buffer(payload.data(), payload.size()), zmq::send_flags::dontwait);
     sent_.fetch_add(1);
     return true;
-  } catch (...) {
+  } catch (const zmq::error_t&) {
+    // Not EAGAIN (that returns empty): e.g. ETERM at shutdown. zmq::buffer() does not allocate.
     dropped_.fetch_add(1);
     return false;
   }

@@ -25,7 +25,8 @@ add_compile_options(-pipe)
 option(ANIM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ANIM_BUILD_BENCH "Build benchmarks in bench/" ON)
 option(ANIM_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
-option(ANIM_SANITIZE "Build with ASan + UBSan" OFF)
+# ON (or "address"): ASan + UBSan. "thread": ThreadSanitizer (cannot be combined with ASan).
+option(ANIM_SANITIZE "Build with ASan + UBSan (ON) or ThreadSanitizer (thread)" OFF)
 option(ANIM_WERROR "Treat warnings as errors" OFF)
 
 # Paths of the shared, never-committed data; tests read from here.
@@ -40,7 +41,10 @@ target_compile_options(anim_warnings INTERFACE -Wall -Wextra -Wpedantic -Wnon-vi
 if(ANIM_WERROR)
   target_compile_options(anim_warnings INTERFACE -Werror)
 endif()
-if(ANIM_SANITIZE)
+if(ANIM_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(ANIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -1,0 +1,57 @@
+#pragma once
+// Features -> joint positions from different channels of the same frames.
+//
+// The model writes every pose three times over: ric (joint positions in the facing frame),
+// rot6d (local rotations) and local_vel (per-frame displacements). recover_positions reads ric
+// alone, frame by frame, so each frame's independent error shows as jitter. The decoders here
+// also use the other channels:
+//
+//   kRic    recover_positions (HumanML3D's recover_from_ric); the reference path.
+//   kFk     forward kinematics of the rot6d rotations on the layout skeleton's fixed bone
+//           offsets, root position from the root channels. The root's own rotation is not in
+//           the features (rot6d covers joints 1..J-1), so it is fitted per frame to the ric
+//           positions of the root's children (a Kabsch fit of their rest offsets).
+//   kFused  per joint and axis, the positions p that minimise
+//             sum_k |p_k - ric_k|^2 + w * sum_k |p_{k+1} - p_k - vel_k|^2
+//           (ric_k: the kRic position, vel_k: local_vel rotated into the world). One banded
+//           (tridiagonal) system shared by every joint and axis. Low frequencies come from ric
+//           (no drift), high ones from the velocities: frame-to-frame ric errors are damped by
+//           1 / (1 + 4 w sin^2(omega / 2)), i.e. above omega ~ 1 / sqrt(w) rad/frame.
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "retarget/skeleton/features.hpp"
+#include "runtime/core/status.hpp"
+
+namespace anim::skeleton {
+
+enum class Decode { kRic, kFk, kFused };
+
+// "ric" | "fk" | "fused"; anything else is kInvalidArgument naming the known values.
+Result<Decode> parse_decode(std::string_view name);
+const char* decode_name(Decode d);
+
+// Default velocity weight of kFused; see bench/results/decode.md for how it was chosen.
+inline constexpr double kDefaultFusedVelocityWeight = 4.0;
+
+struct DecodeOptions {
+  Decode method = Decode::kRic;
+  double velocity_weight = kDefaultFusedVelocityWeight;  // kFused only, >= 0 (0 = kRic)
+};
+
+// features [T, F] (denormalised) -> world positions [T, J, 3] (float, metres), the same frame
+// and root start as recover_positions. The policy applies as there.
+Result<std::vector<float>> decode_positions(const FeatureLayout& layout, const float* features,
+                                            int64_t frames, const DecodeOptions& options,
+                                            NonFinitePolicy policy = NonFinitePolicy::kError);
+
+Result<std::vector<float>> recover_positions_fk(const FeatureLayout& layout, const float* features,
+                                                int64_t frames,
+                                                NonFinitePolicy policy = NonFinitePolicy::kError);
+Result<std::vector<float>> recover_positions_fused(
+    const FeatureLayout& layout, const float* features, int64_t frames, double velocity_weight,
+    NonFinitePolicy policy = NonFinitePolicy::kError);
+
+}  // namespace anim::skeleton

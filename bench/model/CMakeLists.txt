@@ -7,3 +7,8 @@ target_link_libraries(denoise_error PRIVATE anim::generate anim::data CLI11::CLI
 target_compile_definitions(denoise_error PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                                  ANIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
 target_precompile_headers(denoise_error REUSE_FROM anim_torch_pch)
+
+# Torch-free: features -> joints decodes compared on model output and real clips.
+add_executable(decode_bench decode_bench.cpp)
+target_link_libraries(decode_bench PRIVATE anim::skeleton anim::data anim::eval_metrics
+                      anim_warnings)

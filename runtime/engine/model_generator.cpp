@@ -143,6 +143,7 @@ class ModelGenerator final : public stream::WindowGenerator {
         jg.max_joint_speed = guard_speed;
         jg.max_joint_deviation = b_->sampling.jump_guard_deviation;
         jg.fps = b_->fps;
+        jg.decode = b_->sampling.decode;
         auto g = generate::smooth_jumps(b_->layout, denorm, T, C, jg, out.joints);
         if (!g) return g.status();
         out.jump_guard = {.ran = true,
@@ -159,8 +160,8 @@ class ModelGenerator final : public stream::WindowGenerator {
         return Status::ok();
       }
       // Non-finite output (the stream core rejects such windows) still gets finite joints.
-      auto pos = skeleton::recover_positions(b_->layout, denorm.data(), T,
-                                             skeleton::NonFinitePolicy::kSanitize);
+      auto pos = skeleton::decode_positions(b_->layout, denorm.data(), T, b_->sampling.decode,
+                                            skeleton::NonFinitePolicy::kSanitize);
       if (!pos) return pos.status();
       out.joints = std::move(*pos);
       return Status::ok();

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "runtime/core/npy.hpp"
+#include "runtime/generate/decode_key.hpp"
 
 namespace anim::generate {
 
@@ -258,6 +259,9 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   if (!(b->sampling.jump_guard_deviation >= 0.0 && b->sampling.jump_guard_deviation <= 10.0))
     return error(Errc::kParseError,
                  toml_file + ": [sampling] jump_guard_deviation must be in [0, 10] m (0 = off)");
+  auto decode = decode_options_from_toml(root, toml_file);
+  if (!decode) return decode.status();
+  b->sampling.decode = *decode;
   if (auto* t = root.at_path("training").as_table()) {
     for (const auto& [k, v] : *t) {
       std::ostringstream s;
@@ -335,6 +339,7 @@ Status write_bundle(const std::string& dir_in, const BundleContents& c) {
       {"training", training}};
   if (c.sampling.jump_guard_deviation > 0)
     root["sampling"].as_table()->insert("jump_guard_deviation", c.sampling.jump_guard_deviation);
+  decode_options_to_toml(c.sampling.decode, *root["sampling"].as_table());
   std::ostringstream o;
   o << "# FlowMDM model bundle (see models/MODEL_CARD.md and docs/training.md)\n" << root << "\n";
   // bundle.toml last: its presence marks a complete bundle.

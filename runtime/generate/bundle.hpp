@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "retarget/skeleton/decode.hpp"
 #include "retarget/skeleton/features.hpp"
 #include "retarget/skeleton/skeleton.hpp"
 #include "runtime/core/status.hpp"
@@ -42,6 +43,9 @@ struct SamplingDefaults {
   // JumpGuardOptions::max_joint_deviation (m), used while the guard is on; 0 = no flicker
   // smoothing, also for bundles written before the key existed.
   double jump_guard_deviation = 0.0;
+  // How features become joints ([sampling] decode, decode_velocity_weight; see
+  // runtime/generate/decode_key.hpp); ric, the reference path, for bundles without the keys.
+  skeleton::DecodeOptions decode{};
 };
 
 struct Bundle {

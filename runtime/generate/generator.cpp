@@ -43,7 +43,7 @@ Result<std::vector<float>> joints_from_normalised(const Bundle& b, const float* 
   const int64_t F = b.feature_dim();
   std::vector<float> raw(feats, feats + frames * F);
   skeleton::denormalize(raw, b.mean, b.std);
-  return skeleton::recover_positions(b.layout, raw.data(), frames);
+  return skeleton::decode_positions(b.layout, raw.data(), frames, b.sampling.decode);
 }
 
 Result<Composition> Generator::compose(const std::vector<SegmentRequest>& segments,
@@ -94,6 +94,7 @@ Result<Composition> Generator::compose(const std::vector<SegmentRequest>& segmen
   jg.max_joint_speed = jump_guard_speed_;
   jg.max_joint_deviation = jump_guard_deviation_;
   jg.fps = bundle_->fps;
+  jg.decode = bundle_->sampling.decode;
   auto guard = smooth_jumps(bundle_->layout, out.features, total, 0, jg, out.joints);
   if (!guard) return error(guard.status().code(), "joint recovery: " + guard.message());
   out.jump_guard = *guard;

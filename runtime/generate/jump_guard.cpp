@@ -299,7 +299,7 @@ Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
       !(o.max_joint_deviation >= 0.0))
     return error(Errc::kInvalidArgument, "jump guard: bad options");
   auto recover = [&]() -> Status {
-    auto p = skeleton::recover_positions(layout, features.data(), frames);
+    auto p = skeleton::decode_positions(layout, features.data(), frames, o.decode);
     if (!p) return p.status();
     joints = std::move(*p);
     return Status::ok();

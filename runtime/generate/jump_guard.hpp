@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "retarget/skeleton/decode.hpp"
 #include "retarget/skeleton/features.hpp"
 #include "runtime/core/status.hpp"
 
@@ -35,6 +36,9 @@ struct JumpGuardOptions {
   // A joint farther than this from the mean of its two neighbouring frames, and going there and
   // back, is a flicker (m; 0 = no flicker smoothing). Only with max_joint_speed > 0.
   double max_joint_deviation = 0.0;
+  // How the guard (and the caller, through `joints`) turns features into joints: the bundle's
+  // [sampling] decode. The guard measures the motion that is shown.
+  skeleton::DecodeOptions decode{};
 };
 
 struct JumpGuardReport {
@@ -53,9 +57,9 @@ struct JumpGuardReport {
 };
 
 // `features` is denormalised [frames, layout.dim], changed in place (frames >= first_mutable
-// only). `joints` receives the positions of the result ([frames, J, 3], as recover_positions),
-// so callers need not recover them again. Non-finite features are an error (the callers reject
-// or sanitise them before).
+// only). `joints` receives the positions of the result ([frames, J, 3], as decode_positions
+// with options.decode), so callers need not recover them again. Non-finite features are an
+// error (the callers reject or sanitise them before).
 Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
                                      std::vector<float>& features, int64_t frames,
                                      int64_t first_mutable, const JumpGuardOptions& options,

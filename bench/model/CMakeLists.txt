@@ -11,4 +11,4 @@ target_precompile_headers(denoise_error REUSE_FROM anim_torch_pch)
 # Torch-free: features -> joints decodes compared on model output and real clips.
 add_executable(decode_bench decode_bench.cpp)
 target_link_libraries(decode_bench PRIVATE anim::skeleton anim::data anim::eval_metrics
-                      anim_warnings)
+                      anim::jump_guard anim_warnings)

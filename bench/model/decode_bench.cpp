@@ -17,6 +17,7 @@
 #include "runtime/core/npy.hpp"
 #include "runtime/data/dataset.hpp"
 #include "runtime/eval/jerk.hpp"
+#include "runtime/generate/jump_guard.hpp"
 
 namespace sk = anim::skeleton;
 
@@ -29,6 +30,7 @@ struct Figures {
   double dev_sum = 0;   // sum over frames and joints of |p - p_ric| (m)
   int64_t dev_count = 0;
   double dev_max = 0;
+  std::vector<float> devs;  // every joint-frame distance from ric, for the percentile
   double max_seq_jerk = 0;  // largest per-sequence mean jerk (m/frame^3)
 
   void add(const std::vector<float>& p, const std::vector<float>& ric, int64_t T, int J) {
@@ -46,6 +48,7 @@ struct Figures {
         dev_sum += d;
         ++dev_count;
         dev_max = std::max(dev_max, d);
+        devs.push_back(static_cast<float>(d));
         if (k + 1 < T) {
           const float* b = a + J * 3;
           max_step = std::max(
@@ -55,6 +58,13 @@ struct Figures {
   }
   double jerk() const { return jerk_frames ? jerk_sum / static_cast<double>(jerk_frames) : 0; }
   double dev_mean() const { return dev_count ? dev_sum / static_cast<double>(dev_count) : 0; }
+  double dev_p99() {
+    if (devs.empty()) return 0;
+    auto k =
+        devs.begin() + static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(devs.size() - 1));
+    std::nth_element(devs.begin(), k, devs.end());
+    return *k;
+  }
 };
 
 struct Method {
@@ -69,10 +79,10 @@ std::vector<double> parse_list(const std::string& s) {
   return out;
 }
 
-void print_row(const std::string& source, const Method& m, const Figures& f, double ref_jerk) {
-  std::printf("| %s | %s | %.4f | %.2fx | %.4f | %.3f | %.5f | %.3f |\n", source.c_str(),
+void print_row(const std::string& source, const Method& m, Figures& f, double ref_jerk) {
+  std::printf("| %s | %s | %.4f | %.2fx | %.4f | %.3f | %.4f | %.3f | %.3f |\n", source.c_str(),
               m.label.c_str(), f.jerk(), ref_jerk > 0 ? f.jerk() / ref_jerk : 0.0, f.max_seq_jerk,
-              f.max_step, f.dev_mean(), f.dev_max);
+              f.max_step, f.dev_mean(), f.dev_p99(), f.dev_max);
 }
 
 }  // namespace
@@ -84,6 +94,7 @@ int main(int argc, char** argv) {
   int64_t max_clips = -1;
   std::string decode, out;
   double weight = sk::kDefaultFusedVelocityWeight;
+  double guard_speed = 0, guard_deviation = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -103,10 +114,17 @@ int main(int argc, char** argv) {
       decode = next();
     } else if (a == "--weight") {
       weight = std::stod(next());
+    } else if (a == "--jump-guard") {
+      // SPEED[,DEVIATION]: also measure each decode after the jump guard (as motion generate
+      // runs it with the bundle's keys), model files only.
+      const auto v = parse_list(next());
+      guard_speed = v.empty() ? 0 : v[0];
+      guard_deviation = v.size() > 1 ? v[1] : 0;
     } else if (a == "--out") {
       out = next();
     } else if (a == "--help" || a == "-h") {
       std::cout << "usage: decode_bench [--dataset DIR] [--weights W1,W2,..] [--max-clips N] "
+                   "[--jump-guard SPEED[,DEVIATION]] "
                    "FEATURES.npy...\n  FEATURES.npy: denormalised [T, F] (motion generate "
                    "--features), bandai layout\n";
       return 0;
@@ -166,8 +184,8 @@ int main(int argc, char** argv) {
 
   std::printf(
       "| source | decode | mean jerk (m/frame^3) | vs real ric | worst sequence jerk | max "
-      "one-frame step (m) | mean dist. from ric (m) | max dist. from ric (m) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+      "one-frame step (m) | dist. from ric: mean | p99 | max (m) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   double real_jerk = 0;
   if (!dataset.empty()) {
     auto ds = anim::data::MotionDataset::load(dataset);
@@ -211,6 +229,35 @@ int main(int argc, char** argv) {
     for (size_t m = 0; m < methods.size(); ++m)
       print_row("model (" + std::to_string(files.size()) + " files)", methods[m], figs[m],
                 real_jerk);
+    if (guard_speed > 0) {
+      // Distances stay measured from the unguarded ric joints: what the guard and the decode
+      // together move.
+      std::vector<Figures> gfigs(methods.size());
+      for (const auto& path : files) {
+        auto a = anim::npy::read(path);
+        if (!a) return 1;
+        const std::vector<float> f0 = a->to_float();
+        const int64_t T = a->shape[0];
+        auto ric = sk::recover_positions(L, f0.data(), T);
+        if (!ric) return 1;
+        for (size_t m = 0; m < methods.size(); ++m) {
+          std::vector<float> f = f0, joints;
+          anim::generate::JumpGuardOptions jg;
+          jg.max_joint_speed = guard_speed;
+          jg.max_joint_deviation = guard_deviation;
+          jg.fps = L.fps;
+          jg.decode = methods[m].options;
+          auto g = anim::generate::smooth_jumps(L, f, T, 0, jg, joints);
+          if (!g) {
+            std::cerr << path << ": " << g.message() << "\n";
+            return 1;
+          }
+          gfigs[m].add(joints, *ric, T, J);
+        }
+      }
+      for (size_t m = 0; m < methods.size(); ++m)
+        print_row("model + jump guard", methods[m], gfigs[m], real_jerk);
+    }
   }
   return 0;
 }

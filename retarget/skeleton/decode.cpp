@@ -104,7 +104,7 @@ Result<std::vector<float>> recover_positions_fk(const FeatureLayout& L, const fl
 
 Result<std::vector<float>> recover_positions_fused(const FeatureLayout& L, const float* features,
                                                    int64_t T, double velocity_weight,
-                                                   NonFinitePolicy policy) {
+                                                   NonFinitePolicy policy, int64_t pinned_frames) {
   if (!(velocity_weight >= 0.0) || !std::isfinite(velocity_weight))
     return error(Errc::kInvalidArgument, "fused decode: velocity weight must be finite and >= 0");
   std::vector<float> clean;
@@ -115,16 +115,21 @@ Result<std::vector<float>> recover_positions_fused(const FeatureLayout& L, const
   const int J = L.num_joints, F = L.dim;
   const std::vector<double> yaw = world_yaw(L, f, T);
   // Normal equations (I + w D'D) p = ric + w D'vel, D the forward difference over T frames
-  // (T-1 rows: local_vel of the last frame points past the window and is not used).
-  Eigen::SparseMatrix<double> a(T, T);
+  // (T-1 rows: local_vel of the last frame points past the window and is not used). Pinned
+  // frames [0, P) are known (their ric): only frames P.. are unknowns, and the link from P-1
+  // to P moves p_{P-1} to the right-hand side.
+  const int64_t P = std::clamp<int64_t>(pinned_frames, 0, T);
+  const int64_t n = T - P;
+  if (n == 0) return ric;
+  Eigen::SparseMatrix<double> a(n, n);
   std::vector<Eigen::Triplet<double>> trips;
-  trips.reserve(static_cast<size_t>(3 * T));
-  for (int64_t k = 0; k < T; ++k) {
+  trips.reserve(static_cast<size_t>(3 * n));
+  for (int64_t k = P; k < T; ++k) {
     const double links = (k > 0 ? 1.0 : 0.0) + (k + 1 < T ? 1.0 : 0.0);
-    trips.emplace_back(k, k, 1.0 + velocity_weight * links);
+    trips.emplace_back(k - P, k - P, 1.0 + velocity_weight * links);
     if (k + 1 < T) {
-      trips.emplace_back(k, k + 1, -velocity_weight);
-      trips.emplace_back(k + 1, k, -velocity_weight);
+      trips.emplace_back(k - P, k + 1 - P, -velocity_weight);
+      trips.emplace_back(k + 1 - P, k - P, -velocity_weight);
     }
   }
   a.setFromTriplets(trips.begin(), trips.end());
@@ -148,11 +153,16 @@ Result<std::vector<float>> recover_positions_fused(const FeatureLayout& L, const
       }
     }
   }
-  const Eigen::MatrixXd p = solver.solve(rhs);
-  std::vector<float> out(static_cast<size_t>(T * J * 3));
-  for (int64_t k = 0; k < T; ++k)
+  Eigen::MatrixXd b = rhs.bottomRows(n);
+  if (P > 0) {
     for (int i = 0; i < 3 * J; ++i)
-      out[static_cast<size_t>(k * J * 3 + i)] = static_cast<float>(p(k, i));
+      b(0, i) += velocity_weight * (*ric)[static_cast<size_t>((P - 1) * J * 3 + i)];
+  }
+  const Eigen::MatrixXd p = solver.solve(b);
+  std::vector<float> out = std::move(*ric);  // pinned frames keep their ric positions
+  for (int64_t k = P; k < T; ++k)
+    for (int i = 0; i < 3 * J; ++i)
+      out[static_cast<size_t>(k * J * 3 + i)] = static_cast<float>(p(k - P, i));
   return out;
 }
 
@@ -165,7 +175,7 @@ Result<std::vector<float>> decode_positions(const FeatureLayout& L, const float*
     case Decode::kFk:
       return recover_positions_fk(L, features, T, policy);
     case Decode::kFused:
-      return recover_positions_fused(L, features, T, o.velocity_weight, policy);
+      return recover_positions_fused(L, features, T, o.velocity_weight, policy, o.pinned_frames);
   }
   return error(Errc::kInvalidArgument, "decode: unknown method");
 }

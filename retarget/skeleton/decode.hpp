@@ -39,6 +39,10 @@ inline constexpr double kDefaultFusedVelocityWeight = 4.0;
 struct DecodeOptions {
   Decode method = Decode::kRic;
   double velocity_weight = kDefaultFusedVelocityWeight;  // kFused only, >= 0 (0 = kRic)
+  // kFused only: frames [0, pinned_frames) keep their ric positions and the rest is fitted
+  // to them. A stream window's context rows were shown already; without pinning, a two-sided
+  // fit would move them (and break the exact context alignment of runtime/stream/align.hpp).
+  int64_t pinned_frames = 0;
 };
 
 // features [T, F] (denormalised) -> world positions [T, J, 3] (float, metres), the same frame
@@ -50,8 +54,10 @@ Result<std::vector<float>> decode_positions(const FeatureLayout& layout, const f
 Result<std::vector<float>> recover_positions_fk(const FeatureLayout& layout, const float* features,
                                                 int64_t frames,
                                                 NonFinitePolicy policy = NonFinitePolicy::kError);
-Result<std::vector<float>> recover_positions_fused(
-    const FeatureLayout& layout, const float* features, int64_t frames, double velocity_weight,
-    NonFinitePolicy policy = NonFinitePolicy::kError);
+Result<std::vector<float>> recover_positions_fused(const FeatureLayout& layout,
+                                                   const float* features, int64_t frames,
+                                                   double velocity_weight,
+                                                   NonFinitePolicy policy = NonFinitePolicy::kError,
+                                                   int64_t pinned_frames = 0);
 
 }  // namespace anim::skeleton

@@ -143,7 +143,7 @@ class ModelGenerator final : public stream::WindowGenerator {
         jg.max_joint_speed = guard_speed;
         jg.max_joint_deviation = b_->sampling.jump_guard_deviation;
         jg.fps = b_->fps;
-        jg.decode = b_->sampling.decode;
+        jg.decode = decode_options(C);
         auto g = generate::smooth_jumps(b_->layout, denorm, T, C, jg, out.joints);
         if (!g) return g.status();
         out.jump_guard = {.ran = true,
@@ -160,7 +160,7 @@ class ModelGenerator final : public stream::WindowGenerator {
         return Status::ok();
       }
       // Non-finite output (the stream core rejects such windows) still gets finite joints.
-      auto pos = skeleton::decode_positions(b_->layout, denorm.data(), T, b_->sampling.decode,
+      auto pos = skeleton::decode_positions(b_->layout, denorm.data(), T, decode_options(C),
                                             skeleton::NonFinitePolicy::kSanitize);
       if (!pos) return pos.status();
       out.joints = std::move(*pos);
@@ -175,6 +175,14 @@ class ModelGenerator final : public stream::WindowGenerator {
   }
 
  private:
+  // The bundle's decode with the window's context rows pinned to their ric positions: they
+  // were shown already, and the stream aligns the window on them (runtime/stream/align.hpp).
+  skeleton::DecodeOptions decode_options(int64_t context) const {
+    skeleton::DecodeOptions d = b_->sampling.decode;
+    d.pinned_frames = context;
+    return d;
+  }
+
   // The encoder is deterministic in inference, and a stream re-encodes the same one or two
   // texts every cycle: caching saves a transformer pass per cycle, which an interrupt cycle
   // (what a new command waits for) feels most.

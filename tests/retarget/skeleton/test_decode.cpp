@@ -151,6 +151,37 @@ TEST_F(Decoders, FusedDampsFrameNoiseInRic) {
   EXPECT_LT(mean_jerk(*f), 0.25 * mean_jerk(*r));
 }
 
+TEST_F(Decoders, FusedPinnedFramesKeepTheirRicPositions) {
+  // A stream window: the context rows [0, 20) were shown already and must not move.
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  std::vector<float> noisy = m.features;
+  for (int64_t k = 0; k < T; ++k)
+    for (int i = 0; i < L.ric.size; ++i)
+      noisy[static_cast<size_t>(k * L.dim + L.ric.offset + i)] += noise(rng);
+  constexpr int64_t kPinned = 20;
+  sk::DecodeOptions o{sk::Decode::kFused, 4.0};
+  o.pinned_frames = kPinned;
+  auto r = sk::decode_positions(L, noisy.data(), T, {sk::Decode::kRic});
+  auto f = sk::decode_positions(L, noisy.data(), T, o);
+  ASSERT_TRUE(r.ok() && f.ok());
+  const size_t pinned = static_cast<size_t>(kPinned * L.num_joints * 3);
+  for (size_t i = 0; i < pinned; ++i) ASSERT_EQ((*f)[i], (*r)[i]) << i;
+  // The frames after them are still fitted (smoothed), and clean input still comes back.
+  double moved = 0;
+  for (size_t i = pinned; i < f->size(); ++i)
+    moved = std::max(moved, double{std::abs((*f)[i] - (*r)[i])});
+  EXPECT_GT(moved, 1e-3);
+  auto clean = sk::decode_positions(L, m.features.data(), T, o);
+  ASSERT_TRUE(clean.ok());
+  EXPECT_LT(max_error(*clean, m.positions), 1e-4);
+  // Everything pinned: the ric decode.
+  o.pinned_frames = T + 5;
+  auto all = sk::decode_positions(L, noisy.data(), T, o);
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(*all, *r);
+}
+
 TEST_F(Decoders, NonFinitePolicy) {
   std::vector<float> bad = m.features;
   bad[static_cast<size_t>(5 * L.dim + L.rot6d.offset + 2)] =

@@ -67,6 +67,52 @@ struct Figures {
   }
 };
 
+// Largest joint displacement from frame k - 1 to frame k (m).
+double joint_step(const std::vector<float>& p, int64_t k, int J) {
+  double m = 0;
+  for (int j = 0; j < J; ++j) {
+    const float* a = p.data() + ((k - 1) * J + j) * 3;
+    const float* b = a + J * 3;
+    m = std::max(m, std::hypot(double{b[0]} - a[0], double{b[1]} - a[1], double{b[2]} - a[2]));
+  }
+  return m;
+}
+
+// The joints a stream would publish from one sequence of features: windows of `context` +
+// `horizon` rows every `commit` frames, each decoded on its own with its context pinned (as
+// runtime/engine/model_generator.cpp does), placed in the world by the ric root and heading of
+// its first frame (what the stream's aligner finds, exactly, for the ric path), and `commit`
+// frames published after the context. The first window also publishes its context (ric).
+// `seams` receives the first frame of every window's published frames after the first.
+anim::Result<std::vector<float>> stream_publish(const sk::FeatureLayout& L,
+                                                const std::vector<float>& f, int64_t T,
+                                                const std::vector<float>& ric, sk::DecodeOptions o,
+                                                int64_t context, int64_t horizon, int64_t commit,
+                                                std::vector<int64_t>& seams) {
+  const int J = L.num_joints, F = L.dim;
+  std::vector<float> out(ric.begin(), ric.begin() + context * J * 3);
+  double th = 0;  // integrated root_ang_vel up to the window's first frame
+  int64_t at = 0;
+  for (int64_t s = 0; s + context + horizon <= T; s += commit) {
+    for (; at < s; ++at) th += f[static_cast<size_t>(at * F + L.root_ang_vel.offset)];
+    o.pinned_frames = context;
+    auto w = sk::decode_positions(L, f.data() + s * F, context + horizon, o);
+    if (!w) return w.status();
+    const double c = std::cos(-2 * th), sn = std::sin(-2 * th);
+    const float rx = ric[static_cast<size_t>(s * J * 3)],
+                rz = ric[static_cast<size_t>(s * J * 3 + 2)];
+    if (s > 0) seams.push_back(s + context);
+    for (int64_t k = context; k < context + commit; ++k)
+      for (int j = 0; j < J; ++j) {
+        const float* q = w->data() + (k * J + j) * 3;
+        out.push_back(static_cast<float>(c * q[0] + sn * q[2] + rx));
+        out.push_back(q[1]);
+        out.push_back(static_cast<float>(-sn * q[0] + c * q[2] + rz));
+      }
+  }
+  return out;
+}
+
 struct Method {
   std::string label;
   sk::DecodeOptions options;
@@ -80,9 +126,11 @@ std::vector<double> parse_list(const std::string& s) {
 }
 
 void print_row(const std::string& source, const Method& m, Figures& f, double ref_jerk) {
-  std::printf("| %s | %s | %.4f | %.2fx | %.4f | %.3f | %.4f | %.3f | %.3f |\n", source.c_str(),
-              m.label.c_str(), f.jerk(), ref_jerk > 0 ? f.jerk() / ref_jerk : 0.0, f.max_seq_jerk,
-              f.max_step, f.dev_mean(), f.dev_p99(), f.dev_max);
+  char ratio[32] = "-";  // no real clips read (no --dataset)
+  if (ref_jerk > 0) std::snprintf(ratio, sizeof ratio, "%.2fx", f.jerk() / ref_jerk);
+  std::printf("| %s | %s | %.4f | %s | %.4f | %.3f | %.4f | %.3f | %.3f |\n", source.c_str(),
+              m.label.c_str(), f.jerk(), ratio, f.max_seq_jerk, f.max_step, f.dev_mean(),
+              f.dev_p99(), f.dev_max);
 }
 
 }  // namespace
@@ -95,6 +143,7 @@ int main(int argc, char** argv) {
   std::string decode, out;
   double weight = sk::kDefaultFusedVelocityWeight;
   double guard_speed = 0, guard_deviation = 0;
+  std::vector<double> stream_sim;  // context, horizon, commit (frames)
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -120,6 +169,10 @@ int main(int argc, char** argv) {
       const auto v = parse_list(next());
       guard_speed = v.empty() ? 0 : v[0];
       guard_deviation = v.size() > 1 ? v[1] : 0;
+    } else if (a == "--stream-sim") {
+      // CONTEXT,HORIZON,COMMIT: also decode each file window by window as the stream would
+      // (context rows pinned), publishing COMMIT frames per window; see stream_publish().
+      stream_sim = parse_list(next());
     } else if (a == "--out") {
       out = next();
     } else if (a == "--help" || a == "-h") {
@@ -229,6 +282,46 @@ int main(int argc, char** argv) {
     for (size_t m = 0; m < methods.size(); ++m)
       print_row("model (" + std::to_string(files.size()) + " files)", methods[m], figs[m],
                 real_jerk);
+    if (stream_sim.size() == 3) {
+      std::vector<Figures> sfigs(methods.size());
+      double seam_max[2] = {0, 0};  // largest step at a window seam: fused windows, one decode
+      for (const auto& path : files) {
+        auto a = anim::npy::read(path);
+        if (!a) return 1;
+        const std::vector<float> f = a->to_float();
+        const int64_t T = a->shape[0];
+        auto ric = sk::recover_positions(L, f.data(), T);
+        if (!ric) return 1;
+        for (size_t m = 0; m < methods.size(); ++m) {
+          std::vector<int64_t> seams;
+          auto pub = stream_publish(
+              L, f, T, *ric, methods[m].options, static_cast<int64_t>(stream_sim[0]),
+              static_cast<int64_t>(stream_sim[1]), static_cast<int64_t>(stream_sim[2]), seams);
+          if (!pub) {
+            std::cerr << path << ": " << pub.message() << "\n";
+            return 1;
+          }
+          const int64_t n = static_cast<int64_t>(pub->size()) / (J * 3);
+          std::vector<float> ric_n(ric->begin(), ric->begin() + n * J * 3);
+          sfigs[m].add(*pub, ric_n, n, J);
+          if (methods[m].options.method == sk::Decode::kFused &&
+              methods[m].options.velocity_weight == weight) {
+            auto whole = sk::decode_positions(L, f.data(), T, methods[m].options);
+            if (!whole) return 1;
+            for (int64_t k : seams) {
+              seam_max[0] = std::max(seam_max[0], joint_step(*pub, k, J));
+              seam_max[1] = std::max(seam_max[1], joint_step(*whole, k, J));
+            }
+          }
+        }
+      }
+      for (size_t m = 0; m < methods.size(); ++m)
+        print_row("model, stream windows", methods[m], sfigs[m], real_jerk);
+      std::printf(
+          "\nfused w=%g at the window seams: largest step %.3f m window by window, %.3f m "
+          "decoding the whole file at once\n",
+          weight, seam_max[0], seam_max[1]);
+    }
     if (guard_speed > 0) {
       // Distances stay measured from the unguarded ric joints: what the guard and the decode
       // together move.

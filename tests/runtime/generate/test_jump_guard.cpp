@@ -84,6 +84,34 @@ TEST_F(JumpGuard, RealMotionIsLeftBitIdentical) {
   EXPECT_EQ(joints.size(), static_cast<size_t>(frames * L.num_joints * 3));
 }
 
+TEST_F(JumpGuard, JointsFollowTheDecodeOption) {
+  // The guard measures, and returns, the joints of the bundle's decode.
+  for (auto d : {sk::Decode::kRic, sk::Decode::kFk, sk::Decode::kFused}) {
+    std::vector<float> f = features, joints;
+    JumpGuardOptions o = opts;
+    o.decode = {d, 4.0};
+    auto r = smooth_jumps(L, f, frames, 0, o, joints);
+    ASSERT_TRUE(r.ok()) << r.message();
+    auto want = sk::decode_positions(L, f.data(), frames, o.decode);
+    ASSERT_TRUE(want.ok());
+    EXPECT_EQ(joints, *want) << sk::decode_name(d);
+  }
+  // A hand step in ric alone (local_vel says the hand did not jump): the fused joints spread it
+  // themselves, so the guard finds nothing, and the hand still ends up raised.
+  raise_hand_from(60, 0.7f);
+  std::vector<float> joints;
+  JumpGuardOptions o = opts;
+  o.decode = {sk::Decode::kFused, 4.0};
+  auto r = smooth_jumps(L, features, frames, 0, o, joints);
+  ASSERT_TRUE(r.ok()) << r.message();
+  EXPECT_EQ(r->jumps_found, 0);
+  EXPECT_LE(max_step(joints, 0, frames, L.num_joints), 12.0 / 30.0);
+  auto ref = sk::recover_positions(L, features.data(), frames);
+  ASSERT_TRUE(ref.ok());
+  const size_t y = static_cast<size_t>(((60 + 30) * L.num_joints + kHandR) * 3 + 1);
+  EXPECT_NEAR(joints[y], (*ref)[y], 0.01);
+}
+
 TEST_F(JumpGuard, HandStepIsSpreadOverTheRampOnly) {
   const int64_t at = 60;
   raise_hand_from(at, 0.7f);

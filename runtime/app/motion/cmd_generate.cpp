@@ -28,6 +28,8 @@ struct GenArgs {
   int attention_full_zone = -1;
   double jump_guard = -1;
   double jump_guard_deviation = -1;
+  std::string decode;  // empty: the bundle's [sampling] decode
+  double decode_velocity_weight = -1;
 };
 
 [[noreturn]] void fail(const std::string& msg, int code = 1) {
@@ -45,6 +47,14 @@ void run(const GenArgs& a) {
   if (!bundle)
     fail("cannot load model bundle: " + bundle.message() +
          (a.model.empty() ? " (the default model lives in models/default; pass --model DIR)" : ""));
+  // Decode overrides go into the loaded bundle before the generator reads it.
+  if (!a.decode.empty()) {
+    auto d = anim::skeleton::parse_decode(a.decode);
+    if (!d) fail("--decode: " + d.message(), 2);
+    (*bundle)->sampling.decode.method = *d;
+  }
+  if (a.decode_velocity_weight >= 0)
+    (*bundle)->sampling.decode.velocity_weight = a.decode_velocity_weight;
   anim::generate::Generator gen(*bundle);
   std::vector<anim::generate::SegmentRequest> segs;
   for (const auto& s : a.segments) {
@@ -172,6 +182,12 @@ void reg(CLI::App& app) {
                   "while the jump guard is on, smooth frames where a joint is farther than this "
                   "many m from its two neighbours' mean (0 = off; default: the bundle's)")
       ->check(CLI::Range(0.0, 10.0));
+  sub->add_option("--decode", a.decode,
+                  "features -> joints: ric (frame by frame), fk (rot6d on the bones) or fused "
+                  "(ric and local_vel least squares); default: the bundle's [sampling] decode");
+  sub->add_option("--decode-velocity-weight", a.decode_velocity_weight,
+                  "fused decode: weight of the local_vel term (default: the bundle's, else 4)")
+      ->check(CLI::Range(0.0, 1000.0));
   sub->callback([] { run(a); });
 }
 

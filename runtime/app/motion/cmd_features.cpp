@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "retarget/skeleton/bvh.hpp"
+#include "retarget/skeleton/decode.hpp"
 #include "retarget/skeleton/features.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
@@ -22,11 +23,20 @@ void reg(CLI::App& app) {
       "recover", "Features [T, F] (.npy, unnormalised) -> joint positions float32 [T, J, 3]");
   static std::string layout = "humanml3d", in, out;
   static bool sanitize = false;
+  static std::string decode = "ric";
+  static double velocity_weight = anim::skeleton::kDefaultFusedVelocityWeight;
   rec->add_option("--layout", layout, "humanml3d (263-D, 22 joints) or bandai (251-D, 21 joints)")
       ->capture_default_str();
   rec->add_option("IN", in, "features .npy (float32 or float64)")->required();
   rec->add_option("OUT", out, "positions .npy")->required();
   rec->add_flag("--sanitize", sanitize, "replace NaN/Inf by 0 instead of failing");
+  rec->add_option("--decode", decode,
+                  "ric (recover_from_ric), fk (rot6d on the layout bones) or fused (ric and "
+                  "local_vel least squares; retarget/skeleton/decode.hpp)")
+      ->capture_default_str();
+  rec->add_option("--velocity-weight", velocity_weight, "fused decode: weight of local_vel")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
   rec->callback([] {
     auto L = anim::skeleton::layout_by_name(layout);
     if (!L) fail("recover", L.message());
@@ -36,11 +46,13 @@ void reg(CLI::App& app) {
       fail("recover", in + ": expected shape [T, " + std::to_string(L->dim) + "] for layout " +
                           layout + ", found " + anim::npy::shape_to_string(a->shape));
     }
+    auto method = anim::skeleton::parse_decode(decode);
+    if (!method) fail("recover", "--decode: " + method.message());
     const auto f = a->to_float();
     auto pos =
-        anim::skeleton::recover_positions(*L, f.data(), a->shape[0],
-                                          sanitize ? anim::skeleton::NonFinitePolicy::kSanitize
-                                                   : anim::skeleton::NonFinitePolicy::kError);
+        anim::skeleton::decode_positions(*L, f.data(), a->shape[0], {*method, velocity_weight},
+                                         sanitize ? anim::skeleton::NonFinitePolicy::kSanitize
+                                                  : anim::skeleton::NonFinitePolicy::kError);
     if (!pos) fail("recover", in + ": " + pos.message());
     if (auto s = anim::npy::write(out, {a->shape[0], L->num_joints, 3}, *pos); !s) {
       fail("recover", s.message());

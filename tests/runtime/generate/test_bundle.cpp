@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include "runtime/generate/bundle.hpp"
 #include "runtime/generate/bundle_average.hpp"
@@ -225,6 +226,50 @@ TEST_F(BundleTest, GeneratorComposesSegments) {
   EXPECT_NE(bad.message().find("known actions"), std::string::npos) << bad.message();
   EXPECT_FALSE(g.compose({}, opt).ok());
   EXPECT_FALSE(g.compose({{"walk", 1}}, opt).ok());
+}
+
+// [sampling] decode: absent = ric (the fixture writes none), written and read back, bad values
+// refused, and the generator's joints are the chosen decode of its features.
+TEST_F(BundleTest, DecodeKey) {
+  auto b = load_bundle(dir_);
+  ASSERT_TRUE(b.ok()) << b.message();
+  EXPECT_EQ((*b)->sampling.decode.method, skeleton::Decode::kRic);
+  std::string text;
+  {
+    std::ifstream in(fs::path(dir_) / "bundle.toml");
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  EXPECT_EQ(text.find("decode"), std::string::npos) << text;
+  BundleContents c = contents();
+  c.sampling.decode = {skeleton::Decode::kFused, 3.0};
+  const std::string dir2 = dir_ + "_fused";
+  ASSERT_TRUE(write_bundle(dir2, c).ok());
+  auto f = load_bundle(dir2);
+  ASSERT_TRUE(f.ok()) << f.message();
+  EXPECT_EQ((*f)->sampling.decode.method, skeleton::Decode::kFused);
+  EXPECT_EQ((*f)->sampling.decode.velocity_weight, 3.0);
+  Generator g(*f);
+  auto opt = g.default_options();
+  opt.seed = 2;
+  auto comp = g.compose({{"walk", 20}}, opt);
+  ASSERT_TRUE(comp.ok()) << comp.message();
+  auto want = skeleton::decode_positions(layout_, comp->features.data(), comp->frames,
+                                         (*f)->sampling.decode);
+  ASSERT_TRUE(want.ok());
+  EXPECT_EQ(comp->joints, *want);
+  // A bad name is an error naming the key and the known values.
+  {
+    std::ifstream in(fs::path(dir2) / "bundle.toml");
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  ASSERT_NE(text.find("decode = 'fused'"), std::string::npos) << text;
+  text.replace(text.find("decode = 'fused'"), 16, "decode = 'smooth'");
+  std::ofstream(fs::path(dir2) / "bundle.toml") << text;
+  auto bad = load_bundle(dir2);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("[sampling] decode"), std::string::npos) << bad.message();
+  EXPECT_NE(bad.message().find("ric, fk, fused"), std::string::npos) << bad.message();
+  fs::remove_all(dir2);
 }
 
 // The fixture's bundle, written again with other random weights (same configuration).

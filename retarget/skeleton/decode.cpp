@@ -104,23 +104,30 @@ Result<std::vector<float>> recover_positions_fk(const FeatureLayout& L, const fl
 
 Result<std::vector<float>> recover_positions_fused(const FeatureLayout& L, const float* features,
                                                    int64_t T, double velocity_weight,
-                                                   NonFinitePolicy policy, int64_t pinned_frames) {
+                                                   NonFinitePolicy policy, int64_t pinned_frames,
+                                                   const float* pinned_positions) {
   if (!(velocity_weight >= 0.0) || !std::isfinite(velocity_weight))
     return error(Errc::kInvalidArgument, "fused decode: velocity weight must be finite and >= 0");
   std::vector<float> clean;
   const float* f = apply_policy(L, features, T, policy, clean);
   auto ric = recover_positions(L, f, T, policy);
   if (!ric) return ric.status();
-  if (T < 2 || velocity_weight == 0.0) return ric;
   const int J = L.num_joints, F = L.dim;
-  const std::vector<double> yaw = world_yaw(L, f, T);
   // Normal equations (I + w D'D) p = ric + w D'vel, D the forward difference over T frames
   // (T-1 rows: local_vel of the last frame points past the window and is not used). Pinned
-  // frames [0, P) are known (their ric): only frames P.. are unknowns, and the link from P-1
-  // to P moves p_{P-1} to the right-hand side.
+  // frames [0, P) are known (their ric or the given positions): only frames P.. are unknowns,
+  // and the link from P-1 to P moves p_{P-1} to the right-hand side.
   const int64_t P = std::clamp<int64_t>(pinned_frames, 0, T);
   const int64_t n = T - P;
-  if (n == 0) return ric;
+  if (pinned_positions != nullptr) {
+    for (int64_t i = 0; i < P * J * 3; ++i) {
+      if (!std::isfinite(pinned_positions[i]))
+        return error(Errc::kInvalidArgument, "fused decode: non-finite pinned position");
+      (*ric)[static_cast<size_t>(i)] = pinned_positions[i];
+    }
+  }
+  if (n == 0 || T < 2 || velocity_weight == 0.0) return ric;
+  const std::vector<double> yaw = world_yaw(L, f, T);
   Eigen::SparseMatrix<double> a(n, n);
   std::vector<Eigen::Triplet<double>> trips;
   trips.reserve(static_cast<size_t>(3 * n));
@@ -159,7 +166,7 @@ Result<std::vector<float>> recover_positions_fused(const FeatureLayout& L, const
       b(0, i) += velocity_weight * (*ric)[static_cast<size_t>((P - 1) * J * 3 + i)];
   }
   const Eigen::MatrixXd p = solver.solve(b);
-  std::vector<float> out = std::move(*ric);  // pinned frames keep their ric positions
+  std::vector<float> out = std::move(*ric);  // pinned frames keep their (given) positions
   for (int64_t k = P; k < T; ++k)
     for (int i = 0; i < 3 * J; ++i)
       out[static_cast<size_t>(k * J * 3 + i)] = static_cast<float>(p(k - P, i));
@@ -175,7 +182,8 @@ Result<std::vector<float>> decode_positions(const FeatureLayout& L, const float*
     case Decode::kFk:
       return recover_positions_fk(L, features, T, policy);
     case Decode::kFused:
-      return recover_positions_fused(L, features, T, o.velocity_weight, policy, o.pinned_frames);
+      return recover_positions_fused(L, features, T, o.velocity_weight, policy, o.pinned_frames,
+                                     o.pinned_positions);
   }
   return error(Errc::kInvalidArgument, "decode: unknown method");
 }

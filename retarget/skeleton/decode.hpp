@@ -43,6 +43,10 @@ struct DecodeOptions {
   // to them. A stream window's context rows were shown already; without pinning, a two-sided
   // fit would move them (and break the exact context alignment of runtime/stream/align.hpp).
   int64_t pinned_frames = 0;
+  // Positions the pinned frames keep instead of their ric ([pinned_frames, J, 3], the decoded
+  // frame, not owned; null = ric). For a stream: the joints already shown for the context rows,
+  // turned into the window's frame, so the new frames continue what was shown.
+  const float* pinned_positions = nullptr;
 };
 
 // features [T, F] (denormalised) -> world positions [T, J, 3] (float, metres), the same frame
@@ -58,6 +62,7 @@ Result<std::vector<float>> recover_positions_fused(const FeatureLayout& layout,
                                                    const float* features, int64_t frames,
                                                    double velocity_weight,
                                                    NonFinitePolicy policy = NonFinitePolicy::kError,
-                                                   int64_t pinned_frames = 0);
+                                                   int64_t pinned_frames = 0,
+                                                   const float* pinned_positions = nullptr);
 
 }  // namespace anim::skeleton

@@ -182,6 +182,32 @@ TEST_F(Decoders, FusedPinnedFramesKeepTheirRicPositions) {
   EXPECT_EQ(*all, *r);
 }
 
+TEST_F(Decoders, FusedPinnedFramesKeepGivenPositions) {
+  // The stream case: the context was shown 2 cm higher than its ric says. The pinned rows are
+  // the shown ones and the next frames start from them instead of stepping back to ric.
+  constexpr int64_t kPinned = 20;
+  const int J = L.num_joints;
+  auto r = sk::decode_positions(L, m.features.data(), T, {sk::Decode::kRic});
+  ASSERT_TRUE(r.ok());
+  std::vector<float> shown(r->begin(), r->begin() + kPinned * J * 3);
+  for (size_t i = 1; i < shown.size(); i += 3) shown[i] += 0.02f;
+  sk::DecodeOptions o{sk::Decode::kFused, 4.0};
+  o.pinned_frames = kPinned;
+  o.pinned_positions = shown.data();
+  auto f = sk::decode_positions(L, m.features.data(), T, o);
+  ASSERT_TRUE(f.ok()) << f.message();
+  for (size_t i = 0; i < shown.size(); ++i) ASSERT_EQ((*f)[i], shown[i]) << i;
+  const size_t y = static_cast<size_t>(kPinned * J * 3 + 1);  // root y of the first free frame
+  const double step_fused = (*f)[y] - (*f)[y - J * 3];
+  const double step_ric = (*r)[y] - shown[y - J * 3];
+  EXPECT_LT(std::abs(step_fused), 0.5 * std::abs(step_ric));
+  // Far from the seam ric takes over again (no drift).
+  EXPECT_NEAR((*f)[static_cast<size_t>((T - 1) * J * 3 + 1)],
+              (*r)[static_cast<size_t>((T - 1) * J * 3 + 1)], 1e-4);
+  shown[4] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(sk::decode_positions(L, m.features.data(), T, o).ok());
+}
+
 TEST_F(Decoders, NonFinitePolicy) {
   std::vector<float> bad = m.features;
   bad[static_cast<size_t>(5 * L.dim + L.rot6d.offset + 2)] =

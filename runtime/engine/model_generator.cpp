@@ -177,6 +177,9 @@ class ModelGenerator final : public stream::WindowGenerator {
  private:
   // The bundle's decode with the window's context rows pinned to their ric positions: they
   // were shown already, and the stream aligns the window on them (runtime/stream/align.hpp).
+  // With decode = "fused" what was shown is the previous window's fused joints, not ric; if
+  // WindowRequest carried those joints, turned into this window's frame they would go to
+  // DecodeOptions::pinned_positions and the new frames would continue them exactly.
   skeleton::DecodeOptions decode_options(int64_t context) const {
     skeleton::DecodeOptions d = b_->sampling.decode;
     d.pinned_frames = context;

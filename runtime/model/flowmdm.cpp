@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "runtime/diffusion/schedule.hpp"
+#include "runtime/model/parameterisation.hpp"
 
 namespace anim::model {
 
@@ -95,25 +96,10 @@ FlowMDMImpl::FlowMDMImpl(FlowMDMConfig cfg) : cfg_(cfg) {
   pose_final = output_process->register_module("poseFinal", linear(d, cfg_.input_feats));
 
   if (cfg_.prediction != "x0") {
-    // x0 = skip[t] x_t + out[t] F (config.hpp). Plain tensors, not buffers: the weight files
-    // hold learned parameters only.
-    const auto s = diffusion::Schedule::cosine(1000);
-    std::vector<double> skip(s.alphas_cumprod.size()), out(skip.size());
-    const double s2 = cfg_.skip_sigma * cfg_.skip_sigma;
-    for (size_t i = 0; i < skip.size(); ++i) {
-      const double ab = s.alphas_cumprod[i];
-      if (cfg_.prediction == "v") {
-        skip[i] = std::sqrt(ab);
-        out[i] = std::sqrt(1.0 - ab);
-      } else {  // x0_skip
-        // c / sqrt(ab) = s^2 sqrt(ab) / (1 - ab + s^2 ab): finite down to ab = 0.
-        const double c = s2 * ab / (1.0 - ab + s2 * ab);
-        skip[i] = s2 * std::sqrt(ab) / (1.0 - ab + s2 * ab);
-        out[i] = 1.0 - c;
-      }
-    }
-    skip_coef_ = torch::tensor(skip, torch::kDouble).to(torch::kFloat);
-    out_coef_ = torch::tensor(out, torch::kDouble).to(torch::kFloat);
+    // Plain tensors, not buffers: the weight files hold learned parameters only.
+    const auto k = output_coefficients(cfg_);
+    skip_coef_ = torch::tensor(k.skip, torch::kDouble).to(torch::kFloat);
+    out_coef_ = torch::tensor(k.out, torch::kDouble).to(torch::kFloat);
   }
 }
 
@@ -359,6 +345,27 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
   const auto tt = t.clamp(0, skip_coef_.size(0) - 1);
   return skip_coef_.index_select(0, tt).view({B, 1, 1}) * x_t +
          out_coef_.index_select(0, tt).view({B, 1, 1}) * head;
+}
+
+OutputCoefficients output_coefficients(const FlowMDMConfig& c) {
+  const auto s = diffusion::Schedule::cosine(1000);
+  const size_t n = s.alphas_cumprod.size();
+  OutputCoefficients k{std::vector<double>(n, 0.0), std::vector<double>(n, 1.0)};
+  if (c.prediction == "x0") return k;
+  const double s2 = c.skip_sigma * c.skip_sigma;
+  for (size_t i = 0; i < n; ++i) {
+    const double ab = s.alphas_cumprod[i];
+    if (c.prediction == "v") {
+      k.skip[i] = std::sqrt(ab);
+      k.out[i] = std::sqrt(1.0 - ab);
+    } else {  // x0_skip, config.hpp: c / sqrt(ab) = s^2 sqrt(ab) / (1 - ab + s^2 ab), finite to ab
+              // = 0
+      const double blend = s2 * ab / (1.0 - ab + s2 * ab);
+      k.skip[i] = s2 * std::sqrt(ab) / (1.0 - ab + s2 * ab);
+      k.out[i] = 1.0 - blend;
+    }
+  }
+  return k;
 }
 
 Conditions make_composition_conditions(const std::vector<int64_t>& lengths,

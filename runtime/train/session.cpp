@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "runtime/model/parameterisation.hpp"
 #include "runtime/train/file_io.hpp"
 
 namespace anim::train {
@@ -53,6 +54,10 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
       params_, torch::optim::AdamWOptions(cfg.optim.lr).weight_decay(cfg.optim.weight_decay));
 
   sampler_.set_batch_length(cfg.optim.crop_length == "batch");
+  {
+    const auto w = edm_weights(model::output_coefficients(cfg.model), cfg.optim.min_snr_gamma);
+    edm_weight_ = torch::tensor(w, torch::kDouble).to(torch::kFloat);
+  }
   if (cfg.optim.ema_decay > 0) ema_reset();
 
   if (val != nullptr && !val->clips.empty() && cfg.optim.val_batches > 0) {
@@ -106,6 +111,13 @@ torch::Tensor TrainingSession::loss_weights(const diffusion::Schedule& s, const 
   return w;
 }
 
+std::vector<double> TrainingSession::edm_weights(const model::OutputCoefficients& k, double cap) {
+  std::vector<double> w(k.out.size());
+  for (size_t i = 0; i < w.size(); ++i)
+    w[i] = k.out[i] > 0 ? std::min(1.0 / (k.out[i] * k.out[i]), cap) : cap;
+  return w;
+}
+
 void TrainingSession::ema_reset() {
   torch::NoGradGuard ng;
   ema_.clear();
@@ -141,8 +153,20 @@ torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t,
   c.cond_drop = cond_drop;
   auto x0_hat = model_->forward(x_t, t, c, rpe);
   auto per = masked_l2_per_sample(x0_hat, b.x0, b.mask);
-  if (cfg_.optim.loss_weighting == "none" || !model_->is_training()) return per.mean();
-  // Weighted in training only: validation stays the plain x0 error, comparable across recipes.
+  // Training only: validation stays the plain x0 error, comparable across recipes.
+  if (!model_->is_training()) return per.mean();
+  if (cfg_.optim.velocity_loss > 0 && b.x0.size(1) > 1) {
+    // MDM's velocity term, on the features: frame-to-frame differences of the estimate against
+    // the data's. An error that flickers from frame to frame (noise the skip term passes
+    // through) costs twice its x0 error here, a slowly varying one almost nothing.
+    const int64_t T = b.x0.size(1);
+    auto d_hat = x0_hat.narrow(1, 1, T - 1) - x0_hat.narrow(1, 0, T - 1);
+    auto d = b.x0.narrow(1, 1, T - 1) - b.x0.narrow(1, 0, T - 1);
+    auto m = b.mask.narrow(1, 1, T - 1).logical_and(b.mask.narrow(1, 0, T - 1));
+    per = per + cfg_.optim.velocity_loss * masked_l2_per_sample(d_hat, d, m);
+  }
+  if (cfg_.optim.loss_weighting == "none") return per.mean();
+  if (cfg_.optim.loss_weighting == "edm") return (per * edm_weight_.index_select(0, t)).mean();
   return (per * loss_weights(schedule_, t, cfg_.optim.loss_weighting, cfg_.optim.min_snr_gamma))
       .mean();
 }

@@ -11,6 +11,7 @@
 #include "runtime/core/status.hpp"
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/model/flowmdm.hpp"
+#include "runtime/model/parameterisation.hpp"
 #include "runtime/text/learned_encoder.hpp"
 #include "runtime/train/batch_sampler.hpp"
 #include "runtime/train/train_config.hpp"
@@ -59,6 +60,9 @@ class TrainingSession {
   // SNR_t = abar_t / (1 - abar_t).
   static torch::Tensor loss_weights(const diffusion::Schedule& s, const torch::Tensor& t,
                                     const std::string& weighting, double gamma);
+  // "edm": 1 / out[t]^2 capped at `cap`, so the head's own error counts the same at every t
+  // (Karras et al. 2022's lambda for their c_out) until the cap, where the skip term takes over.
+  static std::vector<double> edm_weights(const model::OutputCoefficients& k, double cap);
 
   // EMA of the weights ([train] ema_decay > 0). ema_update: ema <- d ema + (1 - d) live, with
   // d = min(decay, (1 + n) / (10 + n)) for the n-th update, so early averages are not dominated
@@ -91,6 +95,7 @@ class TrainingSession {
   std::vector<torch::Tensor> params_;  // denoiser then encoder, the optimiser's order
   std::vector<torch::Tensor> ema_;     // same order; empty = EMA off
   int64_t ema_updates_ = 0;
+  torch::Tensor edm_weight_;  // [1000], loss_weighting = "edm"
   double validate_current();
   void ema_reset();  // ema <- live
   std::vector<ValBatch> val_;

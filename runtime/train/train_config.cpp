@@ -153,8 +153,9 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
            return Status::ok();
          }},
         {"threads", int_setter(&o.threads, 1, 256)},
-        {"loss_weighting", choice_setter(&o.loss_weighting, {"none", "min_snr", "v"})},
+        {"loss_weighting", choice_setter(&o.loss_weighting, {"none", "min_snr", "v", "edm"})},
         {"min_snr_gamma", num_setter(&o.min_snr_gamma, 0.01, 1e6)},
+        {"velocity_loss", num_setter(&o.velocity_loss, 0.0, 1e3)},
         {"ema_decay", num_setter(&o.ema_decay, 0.0, 0.999999)},
         {"warmup_steps", int_setter(&o.warmup_steps, 0, int64_t{1} << 40)},
         {"crop_length", choice_setter(&o.crop_length, {"clip", "batch"})},
@@ -241,6 +242,7 @@ std::string to_toml_string(const TrainConfig& c) {
     tt->insert("loss_weighting", o.loss_weighting);
     tt->insert("min_snr_gamma", o.min_snr_gamma);
   }
+  if (o.velocity_loss > 0) tt->insert("velocity_loss", o.velocity_loss);
   if (o.ema_decay > 0) tt->insert("ema_decay", o.ema_decay);
   if (o.warmup_steps > 0) tt->insert("warmup_steps", o.warmup_steps);
   if (o.crop_length != "clip") tt->insert("crop_length", o.crop_length);

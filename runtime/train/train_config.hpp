@@ -34,9 +34,14 @@ struct OptimConfig {
   // Per-timestep loss weight, applied to the x0 error whatever the model predicts: "none" = 1
   // (the reference's plain x0 loss); "min_snr" = min(SNR_t, gamma) (Hang et al. 2023, the same
   // weight as min(SNR, gamma) / (SNR + 1) on a v loss); "v" = 1 + SNR_t, the plain MSE on v
-  // (for prediction = "v": on an x0 head it weights t = 0 by ~25,000).
+  // (for prediction = "v": on an x0 head it weights t = 0 by ~25,000); "edm" = 1 / out_t^2 of
+  // the model's parameterisation (model/parameterisation.hpp) capped at min_snr_gamma: the
+  // head's error weighs the same at every t up to the cap (x0: 1; v: "v" capped).
   std::string loss_weighting = "none";
   double min_snr_gamma = 5.0;
+  // Weight of the velocity loss (MDM's L_vel, on the features' frame-to-frame differences),
+  // added to each sample's x0 error before the timestep weight; 0 = off (the reference).
+  double velocity_loss = 0.0;
   // Exponential moving average of the weights, updated every step (0 = off). With it on, a
   // checkpoint's bundle holds the averaged weights and the live ones sit beside them.
   double ema_decay = 0.0;

@@ -8,6 +8,7 @@
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/diffusion/schedule.hpp"
 #include "runtime/model/flowmdm.hpp"
+#include "runtime/model/parameterisation.hpp"
 #include "runtime/train/session.hpp"
 #include "tests/runtime/train/test_train_helpers.hpp"
 
@@ -130,6 +131,22 @@ TEST(LossWeights, MinSnrAndV) {
   EXPECT_LT(ms[3].item<float>(), 1e-3f);       // ~SNR at high noise
 }
 
+// edm: 1 / out^2 capped; x0 -> 1 everywhere, x0_skip -> (1 + s^2 / sigma^2)^2 up to the cap.
+TEST(LossWeights, EdmWeighsTheHeadEquallyUpToTheCap) {
+  const auto s = diffusion::Schedule::cosine(1000);
+  auto x0 = TrainingSession::edm_weights(model::output_coefficients(tiny_model("x0")), 100.0);
+  for (double w : x0) EXPECT_DOUBLE_EQ(w, 1.0);
+  auto cfg = tiny_model("x0_skip");
+  cfg.skip_sigma = 0.3;
+  auto w = TrainingSession::edm_weights(model::output_coefficients(cfg), 100.0);
+  for (size_t t : {300u, 600u, 999u}) {
+    const double ab = s.alphas_cumprod[t], sig2 = (1 - ab) / ab;
+    EXPECT_NEAR(w[t], std::min(std::pow(1 + 0.09 / sig2, 2), 100.0), 1e-6 * w[t]) << t;
+  }
+  EXPECT_DOUBLE_EQ(w[0], 100.0);  // capped at low noise
+  EXPECT_NEAR(w[999], 1.0, 1e-6);
+}
+
 struct ThreeClips {
   std::vector<std::vector<float>> store;
   ClipSet set;
@@ -219,6 +236,21 @@ TEST(Ema, UpdateSwapAndResume) {
   r.swap_ema();
   EXPECT_TRUE(torch::allclose(r.model()->parameters()[0], ema3, 1e-7, 1e-7));
   fs::remove_all(dir);
+}
+
+// The velocity term adds the error of frame-to-frame differences: zero for an estimate off by
+// a constant, positive for one that flickers; validation leaves it out.
+TEST(LossWeights, VelocityLossPenalisesFlicker) {
+  auto cfg = testing::tiny_config();
+  cfg.optim.velocity_loss = 1.0;
+  cfg.optim.val_batches = 1;
+  const ThreeClips c(cfg.model.input_feats);
+  TrainingSession with(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+  cfg.optim.velocity_loss = 0.0;
+  TrainingSession without(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+  EXPECT_DOUBLE_EQ(with.validate(), without.validate());
+  const double a = with.step().loss, b = without.step().loss;  // same batch, noise and weights
+  EXPECT_GT(a, b);
 }
 
 // Validation is the plain x0 error whatever the training weights, so recipes compare.

@@ -18,6 +18,7 @@ PACKAGES=(
   libgif-dev
   liblo-dev
   nlohmann-json3-dev
+  libboost-dev
 )
 
 missing=()

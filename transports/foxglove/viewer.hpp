@@ -1,0 +1,106 @@
+#pragma once
+// motiond's Foxglove viewer: the publisher thread hands every pose to a bounded lock-free
+// queue (push never blocks; a full queue drops the new pose and counts it); the server's I/O
+// thread drains it every few milliseconds, encodes only the channels someone subscribed to and
+// sends them (server.hpp). Channels and rates: docs/protocol.md "Foxglove WebSocket".
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "runtime/core/status.hpp"
+#include "transports/foxglove/sample_queue.hpp"
+#include "transports/foxglove/scene.hpp"
+#include "transports/foxglove/server.hpp"
+
+namespace anim::foxglove {
+
+struct ViewerParams {
+  bool enabled = false;            // [viewer] enabled
+  std::string host = "127.0.0.1";  // [viewer] host: a numeric address
+  int port = 8765;                 // [viewer] port (0: any free port)
+  bool allow_remote = false;       // [viewer] allow_remote: permit a non-loopback host
+  int max_clients = 8;             // [viewer] max_clients
+  int client_queue = 64;           // [viewer] client_queue: messages queued per client
+  double status_period_s = 1.0;    // timeline / publisher statistics period
+};
+
+// The bind rule: loopback addresses (127.0.0.0/8, ::1) always; any other only with
+// allow_remote (the viewer has no authentication yet). Returns the refusal, or ok with
+// *warning set to the loud line to log for an allowed remote bind.
+Status check_viewer_bind(const ViewerParams& p, std::string* warning);
+bool is_loopback_address(const std::string& host);
+
+// Channel ids (stable within protocol version 1; docs/protocol.md).
+enum ChannelId : uint32_t {
+  kChSkeleton = 1,
+  kChTimeline = 2,
+  kChSafety = 3,
+  kChJerk = 4,
+  kChTiming = 5,
+  kChPublisher = 6,
+};
+
+struct ViewerStats {
+  uint64_t queued = 0;         // poses handed over by the publisher
+  uint64_t queue_dropped = 0;  // poses dropped because the hand-over queue was full
+  uint64_t encoded = 0;        // poses the I/O thread took
+  ServerStats server;
+};
+
+class Viewer {
+ public:
+  // JSON texts built on the I/O thread every status_period_s (timeline also when the pose
+  // stream's segment changes); either may be empty.
+  struct Providers {
+    std::function<std::string()> timeline;
+    std::function<std::string()> publisher;
+  };
+  static Result<std::unique_ptr<Viewer>> create(
+      const ViewerParams& p, SkeletonInfo sk, double rate_hz, Providers providers,
+      std::vector<std::pair<std::string, std::string>> metadata = {});
+  ~Viewer();
+  Viewer(const Viewer&) = delete;
+  Viewer& operator=(const Viewer&) = delete;
+
+  void start();
+  void stop();
+
+  // Publisher thread: fill the returned slot, then commit(). nullptr = queue full (dropped).
+  PoseSample* begin_push() noexcept {
+    PoseSample* s = queue_.begin_push();
+    if (s) queued_.fetch_add(1, std::memory_order_relaxed);
+    return s;
+  }
+  void commit() noexcept { queue_.commit_push(); }
+
+  ViewerStats stats() const;
+  std::string address() const { return server_->address(); }
+  uint16_t port() const { return server_->port(); }
+
+  static std::vector<Channel> channels();
+
+ private:
+  Viewer() = default;
+  void drain();  // I/O thread
+  void encode(const PoseSample& s, int64_t now_ns);
+  void send_status(bool timeline, bool publisher, uint64_t ts);
+
+  ViewerParams p_;
+  SkeletonInfo sk_;
+  double rate_hz_ = 50;
+  Providers providers_;
+  std::unique_ptr<Server> server_;
+  SampleQueue<PoseSample, 64> queue_;
+  std::atomic<uint64_t> queued_{0}, encoded_{0};
+  // I/O thread only: the last four poses (jerk), the last segment, the status clock.
+  std::array<PoseSample, 4> hist_{};
+  size_t hist_n_ = 0;
+  uint32_t last_segment_ = UINT32_MAX;
+  int64_t last_status_ns_ = 0;
+};
+
+}  // namespace anim::foxglove

@@ -28,6 +28,17 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 
+# node + npm run the Foxglove client test (tests/foxglove, `npm ci`). Debian's nodejs/npm only
+# when no node/npm is on the PATH: a NodeSource node ships its own npm, and Debian's npm
+# package would conflict with it.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  for p in nodejs npm; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$p")
+    fi
+  done
+fi
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#PACKAGES[@]} packages present"
   exit 0

@@ -51,6 +51,11 @@ if(ANIM_BUILD_FUZZ)
                           ${_mp}/frame_codec.cpp
                   LIBS msgpackc-cxx SEEDS command_seeds MAX_LEN 70000 RUNS 60000)
 
+  # The Foxglove viewer's JSON ops: text frames from any WebSocket client.
+  anim_add_fuzzer(fuzz_foxglove_op
+                  SOURCES fuzz_foxglove_op.cpp ${CMAKE_SOURCE_DIR}/transports/foxglove/protocol.cpp
+                  LIBS nlohmann_json::nlohmann_json SEEDS foxglove_op_seeds MAX_LEN 4096 RUNS 200000)
+
   # Parsers of files users and tools hand us. The TOML loaders link Debian's toml++ shared library
   # as the daemon does, not the header-only build: toml++ 3.3.0 itself reaches
   # __builtin_unreachable on some non-ASCII input (marzer/tomlplusplus#190, #295; fixed upstream

@@ -10,7 +10,7 @@ else()
 endif()
 add_library(anim_engine STATIC ${ENGINE_SOURCES})
 add_library(anim::engine ALIAS anim_engine)
-target_link_libraries(anim_engine PUBLIC anim::stream anim::zmq anim::msgpack anim::core
+target_link_libraries(anim_engine PUBLIC anim::stream anim::zmq anim::msgpack anim::core anim::foxglove
                       PRIVATE tomlplusplus::tomlplusplus anim_warnings anim::retarget_robot
                       anim::retarget_avatar anim::safety anim::can anim::vmc)
 if(ENGINE_HAS_MODEL)

@@ -97,7 +97,7 @@ class Reader {
         std::ostringstream m;
         m << path_ << ":" << tv.source().begin.line << ": top-level key \"" << tk.str()
           << "\" is not a [table]; expected [model], [stream], [publish], [host], [zmq], "
-             "[robot], [safety], [can], [vmc]";
+             "[robot], [safety], [can], [vmc], [viewer]";
         err_ = error(Errc::kInvalidArgument, m.str());
         return;
       }
@@ -221,6 +221,13 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("vmc", "enabled", rb.vmc);
   r.get("vmc", "host", rb.vmc_host);
   r.get_in("vmc", "port", rb.vmc_port, 1, 65535);
+  auto& vw = p.viewer;
+  r.get("viewer", "enabled", vw.enabled);
+  r.get("viewer", "host", vw.host);
+  r.get_in("viewer", "port", vw.port, 0, 65535);
+  r.get("viewer", "allow_remote", vw.allow_remote);
+  r.get_in("viewer", "max_clients", vw.max_clients, 1, 256);
+  r.get_in("viewer", "client_queue", vw.client_queue, 2, 100000);
   r.one_of("safety", "estop", rb.estop, {"none", "fake", "gpio"});
   r.required_if(rb.can, "can", "robot", rb.can_robot);
   r.required_if(rb.can, "robot", "retarget", rb.retarget);
@@ -234,6 +241,11 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   if (s.horizon_frames <= s.min_commit_frames + 2)
     return error(Errc::kInvalidArgument,
                  path + ": [stream] horizon_frames must exceed min_commit_frames + 2");
+  // The viewer has no authentication: off loopback only when the file says so.
+  if (vw.enabled) {
+    if (Status st = foxglove::check_viewer_bind(vw, nullptr); !st)
+      return error(st.code(), path + ": " + st.message());
+  }
   p.config_path = path;
   return p;
 }

@@ -6,6 +6,7 @@
 #include "runtime/engine/host_tuning.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "runtime/stream/stream_core.hpp"
+#include "transports/foxglove/viewer.hpp"
 #include "transports/zmq/command_server.hpp"
 #include "transports/zmq/pose_sink.hpp"
 
@@ -64,6 +65,7 @@ struct RuntimeParams {
   zmqt::CommandServerParams command;
   zmqt::PubParams pub;
   zmqt::PoseTopics topics;
+  foxglove::ViewerParams viewer;         // [viewer]: Foxglove WebSocket server (off by default)
   size_t max_request_bytes = 16 * 1024;  // larger requests get a "too_long" reply
   double meta_period_s = 1.0;
   double status_period_s = 1.0;  // "status" topic on the PUB socket

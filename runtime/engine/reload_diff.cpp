@@ -55,6 +55,13 @@ std::vector<std::string> keys_needing_restart(const RuntimeParams& a, const Runt
   check(a.robot.vmc != b.robot.vmc, "[vmc] enabled");
   check(a.robot.vmc_host != b.robot.vmc_host, "[vmc] host");
   check(a.robot.vmc_port != b.robot.vmc_port, "[vmc] port");
+  // [viewer]
+  check(a.viewer.enabled != b.viewer.enabled, "[viewer] enabled");
+  check(a.viewer.host != b.viewer.host || a.viewer.port != b.viewer.port ||
+            a.viewer.allow_remote != b.viewer.allow_remote ||
+            a.viewer.max_clients != b.viewer.max_clients ||
+            a.viewer.client_queue != b.viewer.client_queue,
+        "[viewer] host/port/allow_remote/max_clients/client_queue");
   return keys;
 }
 

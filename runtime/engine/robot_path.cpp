@@ -279,6 +279,10 @@ std::vector<std::unique_ptr<transports::Sink>> RobotPath::take_sinks() {
 
 bool RobotPath::has_robot() const noexcept { return impl_->rt != nullptr; }
 
+const char* RobotPath::safety_state_name() const noexcept {
+  return safety::to_string(static_cast<safety::SafetyState>(impl_->state.load()));
+}
+
 void RobotPath::reopen_logs() noexcept {
   if (impl_->can) impl_->can->request_record_reopen();
 }

@@ -60,6 +60,9 @@ class RobotPath {
   void reopen_logs() noexcept;
   bool motors_enabled() const noexcept { return motors_enabled_.load(); }
   bool has_robot() const noexcept;
+  // The safety layer's state after the last process() ("running", ...; a static string); any
+  // thread, lock-free (the viewer reads it on the publisher thread).
+  const char* safety_state_name() const noexcept;
 
   // meta: {"robot": ..., joint names}; status: safety state, counters, why enable is blocked.
   mpk::Value meta_value() const;

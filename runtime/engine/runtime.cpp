@@ -11,6 +11,7 @@
 #include "runtime/engine/model_generator.hpp"
 #include "runtime/engine/reload_diff.hpp"
 #include "runtime/stream/fake_generator.hpp"
+#include "transports/foxglove/json_writer.hpp"
 #include "transports/msgpack/command_codec.hpp"
 
 namespace anim::engine {
@@ -124,6 +125,22 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
     for (auto& s : r->robot_->take_sinks())
       if (Status st = r->add_sink(std::move(s)); !st) return st;
   }
+  if (p.viewer.enabled) {
+    foxglove::SkeletonInfo fsk{sk.joint_names, sk.parents};
+    Runtime* self = r.get();
+    foxglove::Viewer::Providers prov;
+    prov.timeline = [self] { return self->viewer_timeline_json(); };
+    prov.publisher = [self] { return self->viewer_publisher_json(); };
+    auto v = foxglove::Viewer::create(
+        p.viewer, std::move(fsk), p.publish.rate_hz, std::move(prov),
+        {{"fps", std::to_string(r->gen_->fps())},
+         {"rate_hz", std::to_string(p.publish.rate_hz)},
+         {"model", r->gen_->describe()},
+         {"frame",
+          "motion: z up, x forward (model frame: x = z_model, y = x_model, z = y_model)"}});
+    if (!v) return v.status();
+    r->viewer_ = std::move(*v);
+  }
   r->meta_bytes_ = mpk::encode(r->meta_value());
   r->sample_host();
   r->meta_period_ns_ = static_cast<int64_t>(p.meta_period_s * 1e9);
@@ -144,6 +161,7 @@ Runtime::~Runtime() {
     worker_->stop();
     pub_->stop();
   }
+  if (viewer_) viewer_->stop();
   for (auto& s : sinks_) s->close();
 }
 
@@ -157,6 +175,7 @@ Status Runtime::add_sink(std::unique_ptr<transports::Sink> s) {
 Status Runtime::activate() {
   if (active_) return Status::ok();
   started_ns_ = mono_now();
+  if (viewer_) viewer_->start();  // before the publisher: its first poses are shown
   worker_->start();
   pub_->start();
   active_ = true;
@@ -182,6 +201,7 @@ void Runtime::deactivate() {
   }
   worker_->stop();
   pub_->stop();
+  if (viewer_) viewer_->stop();
   active_ = false;
 }
 
@@ -204,6 +224,74 @@ void Runtime::on_pose(const stream::PoseFrame& f) noexcept {
   for (auto& s : sinks_) s->send(o);
   if (robot_ && robot_->has_robot())
     pose_sink_->send_raw(p_.robot.topic_joints, robot_->joints_payload());
+  if (viewer_) feed_viewer(f, o);
+}
+
+// Publisher thread: a copy into the viewer's preallocated ring slot, nothing else (no
+// allocation, no lock, no syscall). A full ring drops this pose (counted).
+void Runtime::feed_viewer(const stream::PoseFrame& f, const transports::OutputFrame& o) noexcept {
+  foxglove::PoseSample* s = viewer_->begin_push();
+  if (!s) return;
+  s->seq = o.seq;
+  s->t_mono_ns = o.t_mono_ns;
+  s->t_wall_ns = o.t_wall_ns;
+  s->frame = f.frame;
+  s->segment_id = o.segment_id;
+  s->flags = o.flags;
+  s->root_pos = o.root_position;
+  s->root_quat = o.root_orientation_xyzw;
+  const size_t n = std::min(o.human_joints.size(), s->joints.size());
+  std::copy_n(o.human_joints.begin(), n, s->joints.begin());
+  s->joint_count = static_cast<uint16_t>(n / 3);
+  // Cut at kMaxText on a UTF-8 character boundary.
+  size_t t = std::min(o.segment_text.size(), s->text.size());
+  while (t > 0 && t < o.segment_text.size() &&
+         (static_cast<unsigned char>(o.segment_text[t]) & 0xC0) == 0x80)
+    --t;
+  std::copy_n(o.segment_text.begin(), t, s->text.begin());
+  s->text_len = static_cast<uint16_t>(t);
+  s->safety_state = robot_ && robot_->has_robot() ? robot_->safety_state_name() : nullptr;
+  s->motors_enabled = robot_ ? robot_->motors_enabled() : false;
+  const size_t rn = std::min(o.robot_position.size(), s->robot_position.size());
+  std::copy_n(o.robot_position.begin(), rn, s->robot_position.begin());
+  s->robot_count = static_cast<uint16_t>(rn);
+  viewer_->commit();
+}
+
+// Viewer I/O thread, once a second and when the segment changes. The stream core's lock is
+// the one the command thread's `status` takes; the publisher's is not touched here (the viewer
+// adds the playhead from the last pose).
+std::string Runtime::viewer_timeline_json() const {
+  const auto cs = core_->stats();
+  foxglove::JsonWriter w(512);
+  w.begin_object();
+  w.field("current_segment_id", cs.current_segment_id).field("current_text", cs.current_text);
+  w.key("segments").begin_array();
+  for (const auto& s : cs.upcoming) {
+    w.begin_object().field("segment_id", s.id).field("text", s.text);
+    w.field("start_frame", static_cast<int64_t>(s.start));
+    w.key("end_frame");
+    if (s.end)
+      w.value(static_cast<int64_t>(*s.end));
+    else
+      w.null_value();
+    w.field("idle", s.idle).end_object();
+  }
+  w.end_array().end_object();
+  return w.take();
+}
+
+// Viewer I/O thread, once a second: the same snapshot a `status` request takes.
+std::string Runtime::viewer_publisher_json() const {
+  const auto ps = pub_->stats();
+  foxglove::JsonWriter w(512);
+  w.begin_object();
+  w.field("published", ps.published).field("underrun_events", ps.underrun_events);
+  w.field("late_ticks", ps.late_ticks).field("jitter_p50_us", ps.jitter_p50_us);
+  w.field("jitter_p99_us", ps.jitter_p99_us).field("jitter_max_us", ps.jitter_max_us);
+  w.field("wake_p99_us", ps.wake_p99_us).field("work_p99_us", ps.work_p99_us);
+  w.end_object();
+  return w.take();
 }
 
 void Runtime::on_frame(const stream::ModelFrame& f,
@@ -354,6 +442,20 @@ mpk::Value Runtime::status_value() const {
   z.emplace_back("dropped", mpk::Value(zs.frames_dropped));
   m.emplace_back("stream", mpk::Value(std::move(z)));
   if (robot_) m.emplace_back("robot", robot_->status_value());
+  if (viewer_) {
+    const auto vs = viewer_->stats();
+    mpk::Map v;
+    v.emplace_back("address", mpk::Value(viewer_->address()));
+    v.emplace_back("clients", mpk::Value(vs.server.clients));
+    v.emplace_back("connections", mpk::Value(vs.server.connections));
+    v.emplace_back("refused", mpk::Value(vs.server.refused));
+    v.emplace_back("poses", mpk::Value(vs.queued));
+    v.emplace_back("queue_dropped", mpk::Value(vs.queue_dropped));
+    v.emplace_back("client_dropped", mpk::Value(vs.server.dropped));
+    v.emplace_back("messages_sent", mpk::Value(vs.server.messages_sent));
+    v.emplace_back("bad_requests", mpk::Value(vs.server.bad_requests));
+    m.emplace_back("viewer", mpk::Value(std::move(v)));
+  }
   mpk::Array sinks;
   for (const auto& s : sinks_) {
     const auto st = s->stats();

@@ -90,6 +90,8 @@ class Runtime {
   const RuntimeParams& params() const { return p_; }
   zmq::context_t& zmq_context() { return ctx_; }
   std::string stream_endpoint() const { return pose_sink_ ? pose_sink_->endpoint() : ""; }
+  // "ws://host:port" of the Foxglove viewer, or "" when [viewer] is off.
+  std::string viewer_address() const { return viewer_ ? viewer_->address() : ""; }
 
   stream::StreamCore& core() { return *core_; }
   stream::Publisher& publisher() { return *pub_; }
@@ -102,6 +104,9 @@ class Runtime {
   void on_frame(const stream::ModelFrame& f, const std::shared_ptr<const std::string>& t) noexcept;
   void on_tick(int64_t mono_ns) noexcept;
   mpk::Value meta_value() const;
+  void feed_viewer(const stream::PoseFrame& f, const transports::OutputFrame& o) noexcept;
+  std::string viewer_timeline_json() const;
+  std::string viewer_publisher_json() const;
 
   RuntimeParams p_;
   zmq::context_t ctx_{1};
@@ -110,8 +115,9 @@ class Runtime {
   std::unique_ptr<stream::StreamCore> core_;
   std::unique_ptr<stream::GeneratorWorker> worker_;
   std::unique_ptr<stream::Publisher> pub_;
-  zmqt::ZmqPoseSink* pose_sink_ = nullptr;  // owned by sinks_
-  std::unique_ptr<RobotPath> robot_;        // null unless [robot]/[vmc] configured
+  zmqt::ZmqPoseSink* pose_sink_ = nullptr;    // owned by sinks_
+  std::unique_ptr<RobotPath> robot_;          // null unless [robot]/[vmc] configured
+  std::unique_ptr<foxglove::Viewer> viewer_;  // null unless [viewer] enabled
   std::vector<std::unique_ptr<transports::Sink>> sinks_;
   std::vector<std::string> joint_names_;
   std::string meta_bytes_;

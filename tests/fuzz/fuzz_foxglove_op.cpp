@@ -20,11 +20,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (r.op->subscriptions.size() > lim.max_items) std::abort();
     if (r.op->subscription_ids.size() > lim.max_items) std::abort();
     if (r.op->name.size() > 70) std::abort();
-    const std::string st = anim::foxglove::status_json(anim::foxglove::Level::kError,
-                                                       "op \"" + r.op->name + "\"");
+    const std::string st =
+        anim::foxglove::status_json(anim::foxglove::Level::kError, "op \"" + r.op->name + "\"");
     if (!nlohmann::json::accept(st)) std::abort();
   } else {
-    if (!nlohmann::json::accept(anim::foxglove::status_json(anim::foxglove::Level::kError, r.error)))
+    if (!nlohmann::json::accept(
+            anim::foxglove::status_json(anim::foxglove::Level::kError, r.error)))
       std::abort();
   }
   return 0;

@@ -53,6 +53,11 @@ class JsonWriter {
     return *this;
   }
   JsonWriter& value(const char* v) { return value(std::string_view(v)); }
+  JsonWriter& null_value() {
+    comma();
+    s_.append("null");
+    return *this;
+  }
   JsonWriter& value(bool v) {
     comma();
     s_.append(v ? "true" : "false");

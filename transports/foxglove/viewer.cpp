@@ -86,23 +86,30 @@ std::vector<Channel> Viewer::channels() {
   add(kChSkeleton, "/motion/skeleton", "foxglove.SceneUpdate",
       nlohmann::json::parse(scene_update_schema()).dump());
   add(kChTimeline, "/motion/timeline", "flowmotion.Timeline",
-      nlohmann::json{{"title", "flowmotion.Timeline"},
-                     {"description", "Segments from the commit boundary on, and the one playing"},
-                     {"type", "object"},
-                     {"properties",
-                      {{"playhead_frame", {{"type", "number"}}},
-                       {"current_segment_id", {{"type", "integer"}}},
-                       {"current_text", {{"type", "string"}}},
-                       {"segments",
-                        {{"type", "array"},
-                         {"items",
-                          {{"type", "object"},
-                           {"properties",
-                            {{"segment_id", {{"type", "integer"}}},
-                             {"text", {{"type", "string"}}},
-                             {"start_frame", {{"type", "integer"}}},
-                             {"end_frame", {{"type", {"integer", "null"}}}},
-                             {"idle", {{"type", "boolean"}}}}}}}}}}}}
+      nlohmann::json{
+          {"title", "flowmotion.Timeline"},
+          {"description", "Segments from the commit boundary on, and the one playing"},
+          {"type", "object"},
+          {"properties",
+           {{"timestamp",
+             {{"type", "object"},
+              {"title", "time"},
+              {"properties",
+               {{"sec", {{"type", "integer"}, {"minimum", 0}}},
+                {"nsec", {{"type", "integer"}, {"minimum", 0}, {"maximum", 999999999}}}}}}},
+            {"playhead_frame", {{"type", "number"}}},
+            {"current_segment_id", {{"type", "integer"}}},
+            {"current_text", {{"type", "string"}}},
+            {"segments",
+             {{"type", "array"},
+              {"items",
+               {{"type", "object"},
+                {"properties",
+                 {{"segment_id", {{"type", "integer"}}},
+                  {"text", {{"type", "string"}}},
+                  {"start_frame", {{"type", "integer"}}},
+                  {"end_frame", {{"type", {"integer", "null"}}}},
+                  {"idle", {{"type", "boolean"}}}}}}}}}}}}
           .dump());
   add(kChSafety, "/motion/safety", "flowmotion.Safety",
       flat_schema("flowmotion.Safety", "Safety state per published pose",
@@ -213,12 +220,14 @@ void Viewer::drain() {
 }
 
 void Viewer::send_status(bool timeline, bool publisher, uint64_t ts) {
-  auto one = [&](uint32_t ch, const std::function<std::string()>& f) {
-    if (!f || !server_->has_subscribers(ch)) return;
-    std::string j = f();
-    if (!j.empty()) server_->publish(ch, ts, std::make_shared<const std::string>(std::move(j)));
-  };
-  if (timeline) one(kChTimeline, providers_.timeline);
+  if (timeline && providers_.timeline && server_->has_subscribers(kChTimeline)) {
+    auto j = nlohmann::json::parse(providers_.timeline(), nullptr, false);
+    if (j.is_object()) {
+      j["timestamp"] = {{"sec", ts / 1000000000}, {"nsec", ts % 1000000000}};
+      j["playhead_frame"] = last_frame_;
+      server_->publish(kChTimeline, ts, std::make_shared<const std::string>(j.dump()));
+    }
+  }
   if (publisher) {
     if (!providers_.publisher || !server_->has_subscribers(kChPublisher)) return;
     // The provider's publisher map plus the viewer's own counters.
@@ -240,6 +249,7 @@ void Viewer::encode(const PoseSample& s, int64_t now_ns) {
   if (!consecutive) hist_n_ = 0;
   const double interval_ms = consecutive ? (s.t_mono_ns - prev->t_mono_ns) / 1e6 : 0.0;
   hist_[hist_n_ % 4] = s;
+  last_frame_ = s.frame;
   ++hist_n_;
   const auto ts = static_cast<uint64_t>(s.t_wall_ns);
   auto send = [&](uint32_t ch, std::string j) {

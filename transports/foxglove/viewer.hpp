@@ -100,6 +100,7 @@ class Viewer {
   std::array<PoseSample, 4> hist_{};
   size_t hist_n_ = 0;
   uint32_t last_segment_ = UINT32_MAX;
+  double last_frame_ = 0;  // model-time position of the last pose (the timeline's playhead)
   int64_t last_status_ns_ = 0;
 };
 

@@ -136,6 +136,14 @@ int main(int argc, char** argv) {
   signal(SIGPIPE, SIG_IGN);
   const int sfd = g_sig_pipe[0];
 
+  if (params->viewer.enabled) {
+    std::string warning;
+    if (auto st = anim::foxglove::check_viewer_bind(params->viewer, &warning); !st) {
+      log(kErr, "config: " + st.message());
+      return 2;
+    }
+    if (!warning.empty()) log(kWarn, warning);  // loud: an unauthenticated open port
+  }
   log(kInfo, std::string("loading ") +
                  (params->model.fake ? "fake generator" : "model " + params->model.bundle));
   auto rt = anim::engine::Runtime::create(*params);
@@ -163,6 +171,9 @@ int main(int argc, char** argv) {
     log(kInfo, "robot path: " + runtime.status_line());  // says MOTORS BLOCKED when it must
   log(kInfo,
       "commands on " + (*server)->endpoint() + ", pose stream on " + runtime.stream_endpoint());
+  if (!runtime.viewer_address().empty())
+    log(kInfo, "Foxglove viewer on " + runtime.viewer_address() +
+                   " (Foxglove/Lichtblick: Open connection > Foxglove WebSocket)");
   anim::motiond::notify("READY=1\nSTATUS=streaming: " + runtime.status_line());
 
   const uint64_t wd = anim::motiond::watchdog_usec();

@@ -49,6 +49,8 @@ TEST(ReloadDiff, EachStartBoundKeyIsNamed) {
       {"[can]\nfeedback_timeout_ms = 500\n", "[can] feedback_timeout_ms"},
       {"[vmc]\nport = 40000\n", "[vmc] port"},
       {"[vmc]\nhost = \"10.0.0.2\"\n", "[vmc] host"},
+      {"[viewer]\nenabled = true\n", "[viewer] enabled"},
+      {"[viewer]\nport = 9000\n", "[viewer] host/port/allow_remote/max_clients/client_queue"},
   };
   for (const auto& [toml, key] : cases) {
     const auto keys = restart_keys_for(toml);

@@ -207,6 +207,36 @@ TEST(Runtime, ReportsWhetherThePublisherThreadTicks) {
   EXPECT_FALSE((*rt)->publisher_ticking(max_age_ns)) << "stopped threads must not look alive";
 }
 
+TEST(Runtime, ViewerTakesEveryPoseAndReportsInStatus) {
+  auto p = test_params();
+  p.viewer.enabled = true;
+  p.viewer.port = 0;
+  auto rt = engine::Runtime::create(p);
+  ASSERT_TRUE(rt) << rt.message();
+  EXPECT_EQ((*rt)->viewer_address().rfind("ws://127.0.0.1:", 0), 0u) << (*rt)->viewer_address();
+  ASSERT_TRUE((*rt)->activate());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto st = call(**rt, op("status"));
+  const mpk::Value* v = st.find("status")->find("viewer");
+  ASSERT_NE(v, nullptr);
+  EXPECT_EQ(*v->find("address")->as_string(), (*rt)->viewer_address());
+  const double published = st.find("status")->find("publisher")->find("published")->as_double();
+  const double poses = v->find("poses")->as_double();
+  EXPECT_GT(poses, 5);
+  // The hand-over drains every 4 ms: nothing dropped, every published pose handed over (the
+  // status was built a moment after; a pose or two may be in between).
+  EXPECT_EQ(v->find("queue_dropped")->as_double(), 0);
+  EXPECT_NEAR(poses, published, 2);
+  // The port is taken while it runs: a second daemon on it fails with the address.
+  p.viewer.port = static_cast<int>(
+      std::stoi((*rt)->viewer_address().substr((*rt)->viewer_address().rfind(':') + 1)));
+  auto second = engine::Runtime::create(p);
+  ASSERT_FALSE(second);
+  EXPECT_NE(second.message().find("cannot listen on 127.0.0.1:"), std::string::npos)
+      << second.message();
+  (*rt)->deactivate();
+}
+
 TEST(Runtime, RejectsAnIdleActionTheModelDoesNotKnow) {
   auto p = test_params();
   p.stream.idle_text = "levitate";
@@ -256,6 +286,31 @@ TEST(Config, ShippedConfigParsesAndErrorsNameTheLine) {
   auto syntax = engine::parse_config("[stream\n", "w.toml");
   ASSERT_FALSE(syntax);
   EXPECT_NE(syntax.message().find("w.toml:1"), std::string::npos) << syntax.message();
+}
+
+TEST(Config, ViewerIsOffLoopbackAndRefusesRemoteUnlessAllowed) {
+  auto shipped = engine::load_config(std::string(ANIM_SOURCE_DIR) + "/config/motiond.toml");
+  ASSERT_TRUE(shipped) << shipped.message();
+  EXPECT_FALSE(shipped->viewer.enabled);
+  EXPECT_EQ(shipped->viewer.host, "127.0.0.1");
+  EXPECT_EQ(shipped->viewer.port, 8765);
+  EXPECT_FALSE(shipped->viewer.allow_remote);
+  auto on = engine::parse_config("[viewer]\nenabled = true\nport = 9001\n", "v.toml");
+  ASSERT_TRUE(on) << on.message();
+  EXPECT_TRUE(on->viewer.enabled);
+  EXPECT_EQ(on->viewer.port, 9001);
+  auto remote = engine::parse_config("[viewer]\nenabled = true\nhost = \"0.0.0.0\"\n", "r.toml");
+  ASSERT_FALSE(remote);
+  EXPECT_NE(remote.message().find("allow_remote = true"), std::string::npos) << remote.message();
+  auto allowed = engine::parse_config(
+      "[viewer]\nenabled = true\nhost = \"0.0.0.0\"\nallow_remote = true\n", "a.toml");
+  EXPECT_TRUE(allowed) << allowed.message();
+  auto name = engine::parse_config("[viewer]\nenabled = true\nhost = \"localhost\"\n", "n.toml");
+  ASSERT_FALSE(name);
+  EXPECT_NE(name.message().find("numeric"), std::string::npos) << name.message();
+  auto port = engine::parse_config("[viewer]\nport = 70000\n", "p.toml");
+  ASSERT_FALSE(port);
+  EXPECT_NE(port.message().find("out of range"), std::string::npos) << port.message();
 }
 
 TEST(Config, InterruptCycleKeys) {

@@ -200,8 +200,10 @@ TEST(FoxgloveServer, HugeFrameClosesWith1009) {
   beast::flat_buffer b;
   beast::error_code ec;
   c.ws().read(b, ec);
-  EXPECT_EQ(ec, websocket::error::closed) << ec.message();
-  EXPECT_EQ(c.ws().reason().code, websocket::close_code::too_big);
+  // The close frame arrives with code 1009; the read then ends with `closed`, or with EPIPE
+  // when the server's teardown beats our echo of the close frame.
+  EXPECT_TRUE(ec) << "read after a huge frame succeeded";
+  EXPECT_EQ(c.ws().reason().code, websocket::close_code::too_big) << ec.message();
   // The server goes on: a new client connects.
   Client c2(f.srv->port());
   EXPECT_EQ(c2.read_json()["op"], "serverInfo");

@@ -43,13 +43,11 @@ def run(build, viewer, seconds, fake, tag):
     try:
         url = None
         for _ in range(600):
-            log.seek(0)
-            for line in log.read().splitlines():
+            text = open(log.name).read()
+            for line in text.splitlines():
                 if "Foxglove viewer on " in line:
                     url = line.split("Foxglove viewer on ")[1].split()[0]
-                if "commands on" in line:
-                    break
-            if (url or not viewer) and "commands on" in open(log.name).read():
+            if (url or not viewer) and "commands on" in text:
                 break
             time.sleep(0.1)
         else:

@@ -6,7 +6,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 out="$ROOT/BENCHMARKS.md"
 {
   cat "$ROOT/bench/SUMMARY.md"
-  for area in data model train stream safety retarget can integration eval; do
+  for area in data model train stream safety retarget can integration eval viewer; do
     f="$ROOT/bench/results/$area.md"
     [ -f "$f" ] || continue
     echo

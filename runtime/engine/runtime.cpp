@@ -252,9 +252,6 @@ void Runtime::feed_viewer(const stream::PoseFrame& f, const transports::OutputFr
   s->text_len = static_cast<uint16_t>(t);
   s->safety_state = robot_ && robot_->has_robot() ? robot_->safety_state_name() : nullptr;
   s->motors_enabled = robot_ ? robot_->motors_enabled() : false;
-  const size_t rn = std::min(o.robot_position.size(), s->robot_position.size());
-  std::copy_n(o.robot_position.begin(), rn, s->robot_position.begin());
-  s->robot_count = static_cast<uint16_t>(rn);
   viewer_->commit();
 }
 

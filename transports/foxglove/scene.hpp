@@ -15,21 +15,18 @@ namespace anim::foxglove {
 struct PoseSample {
   static constexpr size_t kMaxJoints = 64;
   static constexpr size_t kMaxText = 256;
-  static constexpr size_t kMaxRobotJoints = 64;
   uint64_t seq = 0;
   int64_t t_mono_ns = 0, t_wall_ns = 0;
   double frame = 0;
   uint32_t segment_id = 0;
   uint32_t flags = 0;  // transports::OutputFlags
   uint16_t joint_count = 0;
-  uint16_t text_len = 0;  // bytes of text used (cut at kMaxText)
-  uint16_t robot_count = 0;
+  uint16_t text_len = 0;               // bytes of text used (cut at kMaxText)
   const char* safety_state = nullptr;  // static string ("running", ...); null: no robot
   bool motors_enabled = false;
   std::array<float, 3> root_pos{};
   std::array<float, 4> root_quat{0, 0, 0, 1};
   std::array<float, kMaxJoints * 3> joints{};
-  std::array<float, kMaxRobotJoints> robot_position{};
   std::array<char, kMaxText> text{};
   std::string_view text_view() const { return {text.data(), text_len}; }
 };

@@ -57,6 +57,8 @@ struct Server::Impl {
   std::set<std::shared_ptr<Session>> sessions;  // upgraded clients; I/O thread only
   size_t pending = 0;                           // connections still in the handshake
   std::string server_info, advertise;
+  std::string address;  // fixed after bind, so any thread may read them
+  uint16_t port = 0;
   Counters c;
   bool started = false;
 
@@ -344,6 +346,10 @@ Result<std::unique_ptr<Server>> Server::create(ServerParams p, std::vector<Chann
   if (!ec) m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
   if (ec)
     return error(Errc::kUnavailable, "viewer: cannot listen on " + where + ": " + ec.message());
+  const auto bound = m.acceptor.local_endpoint(ec);
+  m.port = ec ? m.p.port : bound.port();
+  m.address = "ws://" + (ep.address().is_v6() ? "[" + m.p.host + "]" : m.p.host) + ":" +
+              std::to_string(m.port);
   m.server_info = server_info_json(m.p.name, std::to_string(::time(nullptr)), m.p.metadata);
   m.advertise = advertise_json(m.channels);
   return s;
@@ -389,15 +395,9 @@ void Server::stop() {
   m.sessions.clear();
 }
 
-uint16_t Server::port() const {
-  beast::error_code ec;
-  const auto ep = impl_->acceptor.local_endpoint(ec);
-  return ec ? 0 : ep.port();
-}
+uint16_t Server::port() const { return impl_->port; }
 
-std::string Server::address() const {
-  return "ws://" + impl_->p.host + ":" + std::to_string(port());
-}
+std::string Server::address() const { return impl_->address; }
 
 bool Server::has_subscribers(uint32_t channel_id) const {
   const auto it = impl_->channel_index.find(channel_id);

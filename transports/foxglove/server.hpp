@@ -56,7 +56,7 @@ class Server {
   void start(std::function<void()> on_timer, std::chrono::milliseconds period);
   void stop();  // idempotent; closes every connection
   uint16_t port() const;
-  std::string address() const;  // "ws://host:port"
+  std::string address() const;  // "ws://host:port" (the bound port); any thread
 
   // I/O thread only (inside on_timer). A payload is shared by all its subscribers.
   bool has_subscribers(uint32_t channel_id) const;

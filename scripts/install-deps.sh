@@ -10,7 +10,7 @@ PACKAGES=(
   libzmq3-dev cppzmq-dev libmsgpack-cxx-dev
   libgpiod-dev libtomlplusplus-dev
   liburdfdom-dev liborocos-kdl-dev libeigen3-dev
-  libspdlog-dev libfmt-dev libcli11-dev
+  libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev libsystemd-dev
   liblo-tools can-utils

@@ -70,9 +70,17 @@ if(ANIM_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-# Helper: anim_add_test(NAME SOURCES... LIBS ... LABELS ...)
+# Helper: anim_add_test(NAME [SANITIZE] SOURCES... LIBS ... LABELS ...)
+# SANITIZE: the suite links no Torch and runs in CI's ASan+UBSan job: it becomes a dependency of
+# the target `anim_sanitize_suites`, which that job builds (and nothing else), and in a build
+# with ANIM_SANITIZE=ON it is also one CTest test `NAME.sanitize` (the whole executable, label
+# `sanitize`), which the job runs with `ctest -L sanitize`. (One test per suite, not a second
+# label on the discovered cases: gtest_discover_tests splits a list of LABELS.)
+if(ANIM_BUILD_TESTS)
+  add_custom_target(anim_sanitize_suites)
+endif()
 function(anim_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SANITIZE" "" "SOURCES;LIBS;LABELS" ${ARGN})
   if(NOT ANIM_BUILD_TESTS)
     return()
   endif()
@@ -85,6 +93,14 @@ function(anim_add_test name)
     set(T_LABELS unit)
   endif()
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+  if(T_SANITIZE)
+    add_dependencies(anim_sanitize_suites ${name})
+    if(ANIM_SANITIZE)
+      add_test(NAME ${name}.sanitize COMMAND ${name} --gtest_brief=1
+               WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+      set_tests_properties(${name}.sanitize PROPERTIES LABELS sanitize)
+    endif()
+  endif()
 endfunction()
 
 include_directories(${CMAKE_SOURCE_DIR})

@@ -1,1 +1,1 @@
-anim_add_test(test_npy SOURCES test_npy.cpp LIBS anim::core)
+anim_add_test(test_npy SANITIZE SOURCES test_npy.cpp LIBS anim::core)

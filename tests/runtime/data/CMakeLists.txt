@@ -1,7 +1,7 @@
-anim_add_test(test_bandai_features SOURCES test_bandai_features.cpp LIBS anim::data LABELS unit)
-anim_add_test(test_phrases SOURCES test_phrases.cpp LIBS anim::data LABELS unit)
-anim_add_test(test_splits SOURCES test_splits.cpp LIBS anim::data LABELS unit)
-anim_add_test(test_dataset_cache SOURCES test_dataset_cache.cpp LIBS anim::data LABELS unit)
+anim_add_test(test_bandai_features SANITIZE SOURCES test_bandai_features.cpp LIBS anim::data LABELS unit)
+anim_add_test(test_phrases SANITIZE SOURCES test_phrases.cpp LIBS anim::data LABELS unit)
+anim_add_test(test_splits SANITIZE SOURCES test_splits.cpp LIBS anim::data LABELS unit)
+anim_add_test(test_dataset_cache SANITIZE SOURCES test_dataset_cache.cpp LIBS anim::data LABELS unit)
 anim_add_test(test_retime SOURCES test_retime.cpp LIBS anim::data LABELS unit)
 
 # The data subcommands of `motion` built alone (same sources as the real CLI), so their fixed
@@ -13,7 +13,7 @@ if(ANIM_BUILD_TESTS)
   target_link_libraries(motion_data_cli PRIVATE anim::data CLI11::CLI11 anim_warnings)
   target_compile_definitions(motion_data_cli PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                                      ANIM_SHARED_DIR="${ANIM_SHARED_DIR}")
-  anim_add_test(test_cli_data SOURCES test_cli_data.cpp LIBS anim::data LABELS integration)
+  anim_add_test(test_cli_data SANITIZE SOURCES test_cli_data.cpp LIBS anim::data LABELS integration)
   if(TARGET test_cli_data)
     add_dependencies(test_cli_data motion_data_cli)
     target_compile_definitions(test_cli_data PRIVATE MOTION_CLI="$<TARGET_FILE:motion_data_cli>")

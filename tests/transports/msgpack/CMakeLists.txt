@@ -1,1 +1,1 @@
-anim_add_test(test_msgpack_command_codec SOURCES test_command_codec.cpp LIBS anim::msgpack)
+anim_add_test(test_msgpack_command_codec SANITIZE SOURCES test_command_codec.cpp LIBS anim::msgpack)

@@ -1,1 +1,1 @@
-anim_add_test(test_zmq_transport SOURCES test_zmq.cpp LIBS anim::zmq)
+anim_add_test(test_zmq_transport SANITIZE SOURCES test_zmq.cpp LIBS anim::zmq)

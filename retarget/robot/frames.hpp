@@ -4,6 +4,8 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "runtime/core/angles.hpp"
+
 namespace anim::retarget {
 
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
@@ -17,8 +19,8 @@ inline Eigen::Vector3d rotation_log(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   double angle = aa.angle();
   Eigen::Vector3d axis = aa.axis();
-  if (angle > M_PI) {
-    angle = 2 * M_PI - angle;
+  if (angle > kPi) {
+    angle = 2 * kPi - angle;
     axis = -axis;
   }
   return axis * angle;

@@ -2,7 +2,6 @@
 // iterative (an explicit stack) so deeply nested garbage cannot overflow the call stack, and the
 // frame count is checked against the bytes left before anything is allocated.
 #include <algorithm>
-#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -10,11 +9,11 @@
 #include <sstream>
 
 #include "retarget/skeleton/bvh.hpp"
+#include "runtime/core/angles.hpp"
+#include "runtime/core/strings.hpp"
 
 namespace anim::skeleton {
 namespace {
-
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 bool is_space(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
@@ -117,10 +116,9 @@ std::string printable(std::string_view s) {
 bool parse_channel(std::string_view s, Channel& c) {
   // Case-insensitive on the axis letter and the word, as exporters vary.
   if (s.size() != 9) return false;
-  std::string lower(s);
-  for (char& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  const char axis = lower[0];
-  const std::string_view kind = std::string_view(lower).substr(1);
+  const std::string lowered = lower(s);
+  const char axis = lowered[0];
+  const std::string_view kind = std::string_view(lowered).substr(1);
   int a = axis == 'x' ? 0 : axis == 'y' ? 1 : axis == 'z' ? 2 : -1;
   if (a < 0) return false;
   if (kind == "position") {

@@ -6,11 +6,10 @@
 #include <fstream>
 
 #include "retarget/skeleton/bvh.hpp"
+#include "runtime/core/angles.hpp"
 
 namespace anim::skeleton {
 namespace {
-
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 const char* channel_name(Channel c) {
   switch (c) {

@@ -4,11 +4,10 @@
 #include <cmath>
 
 #include "retarget/skeleton/bvh.hpp"
+#include "runtime/core/angles.hpp"
 
 namespace anim::skeleton {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Rotation about +y by `angle` applied to v (x, z only; y unchanged).
 inline Eigen::Vector3d rot_y(double c, double s, const Eigen::Vector3d& v) {
@@ -77,12 +76,6 @@ void facing(const FeatureLayout& L, const double* pos /* [T,J,3] */, int64_t T,
     heading[static_cast<size_t>(t)] = h;
     prev = h;
   }
-}
-
-double wrap_pi(double a) {
-  a = std::fmod(a + kPi, 2 * kPi);
-  if (a < 0) a += 2 * kPi;
-  return a - kPi;
 }
 
 }  // namespace

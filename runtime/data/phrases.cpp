@@ -3,14 +3,10 @@
 #include <algorithm>
 #include <cctype>
 
+#include "runtime/core/strings.hpp"
+
 namespace anim::data {
 namespace {
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
 
 std::string join(std::initializer_list<std::string_view> parts) {
   std::string out;

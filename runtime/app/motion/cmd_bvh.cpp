@@ -8,10 +8,7 @@
 
 namespace {
 
-void fail(const std::string& cmd, const std::string& msg) {
-  std::cerr << "motion bvh " << cmd << ": " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion bvh"};
 
 void reg(CLI::App& app) {
   auto* sub = app.add_subcommand("bvh", "BVH tools (read, forward kinematics, inspect)");

@@ -18,10 +18,7 @@ namespace can = anim::transports::can;
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop.store(true); }
 
-[[noreturn]] void fail(const std::string& cmd, const std::string& msg) {
-  std::cerr << "motion can " << cmd << ": " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion can"};
 
 void install_signals() {
   struct sigaction sa {};

@@ -6,10 +6,7 @@
 
 namespace {
 
-void fail(const std::string& cmd, const std::string& msg) {
-  std::cerr << "motion dataset " << cmd << ": " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion dataset"};
 
 void reg(CLI::App& app) {
   auto* sub = app.add_subcommand("dataset", "Training set: build the cache, print its summary");

@@ -24,10 +24,7 @@ namespace {
 
 using anim::eval::find;
 
-[[noreturn]] void fail(const std::string& cmd, const std::string& msg) {
-  std::cerr << "motion " << cmd << ": " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion"};
 
 std::string default_constants() {
   return std::string(ANIM_SOURCE_DIR) + "/config/eval/constants.toml";

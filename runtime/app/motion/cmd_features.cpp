@@ -10,10 +10,7 @@
 
 namespace {
 
-void fail(const std::string& cmd, const std::string& msg) {
-  std::cerr << "motion features " << cmd << ": " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion features"};
 
 void reg(CLI::App& app) {
   auto* sub = app.add_subcommand("features", "Motion features (HumanML3D-style representation)");

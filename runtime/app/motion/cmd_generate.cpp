@@ -32,10 +32,7 @@ struct GenArgs {
   double decode_velocity_weight = -1;
 };
 
-[[noreturn]] void fail(const std::string& msg, int code = 1) {
-  std::cerr << "motion generate: " << msg << "\n";
-  throw anim::cli::ExitCode{code};
-}
+constexpr anim::cli::Fail fail{"motion generate"};
 
 void run(const GenArgs& a) {
   if (a.out_bvh.empty() && a.joints.empty() && a.features.empty())

@@ -23,10 +23,7 @@ struct RenderArgs {
   int keyframes = 16;
 };
 
-[[noreturn]] void fail(const std::string& msg) {
-  std::cerr << "motion render: " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion render"};
 
 anim::render::Skeleton3 load_positions(const std::string& path) {
   auto a = anim::npy::read(path);

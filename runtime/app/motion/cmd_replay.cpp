@@ -30,10 +30,7 @@ struct Args {
   bool ignore_ts = false, raw = false, pass_other = false, realtime = false;
 };
 
-[[noreturn]] void fail(const std::string& msg) {
-  std::cerr << "motion replay: " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion replay"};
 
 // A motionctl recording (BASE.npy + BASE.json): retarget -> safety -> CAN Sink.
 void run_poses(const Args& a) {

@@ -22,10 +22,7 @@ struct Args {
   bool report = false;
 };
 
-[[noreturn]] void fail(const std::string& msg) {
-  std::cerr << "motion retarget: " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion retarget"};
 
 // Joint names by joint count when the .npy does not say: our Bandai-style skeleton with (22) or
 // without (21) its static joint_Root.

@@ -12,10 +12,7 @@
 
 namespace {
 
-[[noreturn]] void fail(const std::string& sub, const std::string& msg) {
-  std::cerr << "motion safety " << sub << ": " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion safety"};
 
 anim::safety::SafetyParams load(const std::string& sub, const std::string& config,
                                 const std::string& urdf) {

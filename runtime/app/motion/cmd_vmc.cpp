@@ -22,10 +22,7 @@ struct Args {
   int loops = 1;
 };
 
-[[noreturn]] void fail(const std::string& msg) {
-  std::cerr << "motion vmc: " << msg << "\n";
-  throw anim::cli::ExitCode{1};
-}
+constexpr anim::cli::Fail fail{"motion vmc"};
 
 void run(const Args& a) {
   anim::skeleton::Skeleton skel;

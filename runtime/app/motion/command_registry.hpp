@@ -3,7 +3,9 @@
 // commands live beside nothing else and main.cpp never needs editing.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <iostream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace anim::cli {
@@ -30,6 +32,21 @@ struct AutoRegister {
 // Thrown from a subcommand callback to end the program with a code after printing a message.
 struct ExitCode {
   int code;
+};
+
+// A command's error exit: prints "<prefix> <sub>: <msg>" (or "<prefix>: <msg>") to stderr and
+// ends the program with `code` (by throwing ExitCode). Each cmd_*.cpp holds one, e.g.
+// `constexpr anim::cli::Fail fail{"motion bvh"};` then `fail("info", st.message());`.
+struct Fail {
+  std::string_view prefix;
+  [[noreturn]] void operator()(std::string_view sub, std::string_view msg) const {
+    std::cerr << prefix << ' ' << sub << ": " << msg << "\n";
+    throw ExitCode{1};
+  }
+  [[noreturn]] void operator()(std::string_view msg, int code = 1) const {
+    std::cerr << prefix << ": " << msg << "\n";
+    throw ExitCode{code};
+  }
 };
 
 }  // namespace anim::cli

@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git xz-utils
-  clang libclang-rt-14-dev clang-format
+  clang libclang-rt-14-dev clang-format clang-tidy
   libtorch-dev libopenblas0-pthread
   libzmq3-dev cppzmq-dev libmsgpack-cxx-dev
   libgpiod-dev libtomlplusplus-dev

@@ -225,7 +225,7 @@ Result<BvhMotion> motion_from_positions(const Skeleton& skeleton, const float* p
         w = Eigen::Quaterniond::FromTwoVectors(a1, b1) * wp;
       } else if (used > 1) {
         Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-        const Eigen::Vector3d sv = svd.singularValues();
+        const Eigen::Vector3d& sv = svd.singularValues();
         if (sv[1] > 1e-6 * std::max(1.0, sv[0])) {
           Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
           d(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;

@@ -160,9 +160,9 @@ Result<BandaiPose> bandai_pose(const skeleton::BvhMotion& m, const std::string& 
     return error(Errc::kInvalidArgument, name + ": not the 22-joint Bandai skeleton");
   }
   for (int j = 0; j < L.num_joints; ++j) {
-    if (m.skeleton.names[static_cast<size_t>(j + 1)] != L.skeleton.names[static_cast<size_t>(j)]) {
+    if (m.skeleton.names[static_cast<size_t>(j) + 1] != L.skeleton.names[static_cast<size_t>(j)]) {
       return error(Errc::kInvalidArgument, name + ": joint " + std::to_string(j + 1) + " is '" +
-                                               m.skeleton.names[static_cast<size_t>(j + 1)] +
+                                               m.skeleton.names[static_cast<size_t>(j) + 1] +
                                                "', expected '" +
                                                L.skeleton.names[static_cast<size_t>(j)] + "'");
     }

@@ -58,7 +58,8 @@ std::size_t osc_encode_message(char* out, std::size_t cap, std::string_view addr
 
 std::size_t osc_encode_bundle_header(char* out, std::size_t cap) {
   if (cap < kOscBundleHeaderSize) return 0;
-  std::memcpy(out, "#bundle\0", 8);
+  static constexpr char kBundleTag[8] = {'#', 'b', 'u', 'n', 'd', 'l', 'e', '\0'};  // OSC-string
+  std::memcpy(out, kBundleTag, sizeof kBundleTag);
   put_u32(out + 8, 0);
   put_u32(out + 12, 1);  // time tag 1 = "immediately"
   return kOscBundleHeaderSize;

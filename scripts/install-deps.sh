@@ -5,12 +5,12 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git xz-utils
-  clang libclang-rt-14-dev clang-format
+  clang libclang-rt-14-dev clang-format clang-tidy
   libtorch-dev libopenblas0-pthread
   libzmq3-dev cppzmq-dev libmsgpack-cxx-dev
   libgpiod-dev libtomlplusplus-dev
   liburdfdom-dev liborocos-kdl-dev libeigen3-dev
-  libspdlog-dev libfmt-dev libcli11-dev
+  libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev libsystemd-dev
   liblo-tools can-utils

@@ -34,17 +34,19 @@ variant() {
     { echo "train_throughput: variant $name failed:" >&2; tail -n 5 "$log" >&2; exit 1; }
   t1=$(date +%s.%N)
   local fps
-  fps=$(sed -n 's/.*mean training frames\/s \([0-9.e+]*\).*/\1/p' "$log" | tail -n 1)
-  printf '%-44s %10s %8.0f s\n' "$name (threads $threads, crop_length $crop)" "$fps" \
-         "$(echo "$t1 - $t0" | bc)"
+  # The summary prints e.g. 4.37e+03: awk turns it into a plain number.
+  fps=$(sed -n 's/.*mean training frames\/s \([0-9.e+]*\).*/\1/p' "$log" | tail -n 1 |
+        awk '{printf "%.0f", $1}')
+  printf '%-56s %10s %8.0f s\n' "$name (threads $threads, crop_length $crop)" "$fps" \
+         "$(awk -v a="$t0" -v b="$t1" 'BEGIN {print b - a}')"
   echo "$fps" > "$WORK/$name.fps"
 }
 echo "train_throughput: $STEPS steps each of $(basename "$CONFIG") on $(nproc) cores, $(date -u +%FT%TZ)"
-printf '%-44s %10s %10s\n' "variant" "frames/s" "wall"
+printf '%-56s %10s %10s\n' "variant" "frames/s" "wall"
 variant A-today 2 clip
 variant B-batch-length 2 batch
 variant C-batch-length-1-thread 1 batch
 a=$(cat "$WORK/A-today.fps")
 for v in B-batch-length C-batch-length-1-thread; do
-  printf '%s vs A: %.2fx\n' "$v" "$(echo "$(cat "$WORK/$v.fps") / $a" | bc -l)"
+  awk -v v="$v" -v b="$(cat "$WORK/$v.fps")" -v a="$a" 'BEGIN {printf "%s vs A: %.2fx\n", v, b / a}'
 done

@@ -191,7 +191,7 @@ class Session : public std::enable_shared_from_this<Session> {
     do_read();
   }
 
-  void bad(std::string msg, Level level = Level::kError) {
+  void bad(const std::string& msg, Level level = Level::kError) {
     srv_.c.bad_requests.fetch_add(1, std::memory_order_relaxed);
     send_text(status_json(level, msg));
   }

@@ -112,9 +112,13 @@ struct RunInfo {
   bool init_lineage_known = false;
 };
 
-// Steps and frames behind the bundle or checkpoint `dir`; false (and 0) when it does not say.
-bool read_lineage(const fs::path& dir, int64_t* steps, int64_t* frames) {
+// What a bundle or checkpoint `dir` says of its lineage: the run it continues ([training]
+// init_from, empty when none) and the steps and frames behind its weights, from total_steps /
+// total_frames_seen, or from its own steps / frames_seen when it started from nothing. False
+// (and 0) when it does not say.
+bool read_lineage(const fs::path& dir, int64_t* steps, int64_t* frames, std::string* init_from) {
   *steps = *frames = 0;
+  init_from->clear();
   try {
     const auto t = toml::parse_file((dir / "bundle.toml").string());
     auto num = [&](const char* key) -> std::optional<int64_t> {
@@ -126,8 +130,13 @@ bool read_lineage(const fs::path& dir, int64_t* steps, int64_t* frames) {
         return std::nullopt;
       }
     };
-    const auto st = num("total_steps") ? num("total_steps") : num("steps");
-    const auto fr = num("total_frames_seen") ? num("total_frames_seen") : num("frames_seen");
+    const auto from = t["training"]["init_from"].value<std::string>();
+    if (from && *from != "none") *init_from = *from;
+    auto st = num("total_steps"), fr = num("total_frames_seen");
+    if (!st && init_from->empty()) {
+      st = num("steps");
+      fr = num("frames_seen");
+    }
     if (!st || !fr) return false;
     *steps = *st;
     *frames = *fr;
@@ -548,16 +557,9 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
     // The lineage behind step 0 of this run, as the checkpoint's bundle states it.
     int64_t total = 0, frames = 0;
-    const bool known = read_lineage(*ck, &total, &frames);
+    info.init_lineage_known = read_lineage(*ck, &total, &frames, &info.init_from);
     info.init_total_steps = std::max<int64_t>(0, total - s.steps_done());
     info.init_total_frames = std::max<int64_t>(0, frames - s.frames_seen());
-    try {
-      const auto t = toml::parse_file((fs::path(*ck) / "bundle.toml").string());
-      const auto from = t["training"]["init_from"].value<std::string>();
-      if (from && *from != "none") info.init_from = *from;
-    } catch (const toml::parse_error&) {
-    }
-    info.init_lineage_known = known;
   } else if (fs::exists(ckpt_root / "LATEST")) {
     return error(Errc::kInvalidArgument, ckpt_root.string() +
                                              " already holds checkpoints; pass --resume to "
@@ -568,8 +570,9 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   }
   if (!opts.resume && !opts.init_from.empty()) {
     info.init_from = opts.init_from;
+    std::string unused;
     info.init_lineage_known =
-        read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames);
+        read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames, &unused);
   }
   if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st) return st;
   log << "training: " << train.clips.size() << " train clips (" << train.total_frames()

@@ -23,17 +23,20 @@ model::FlowMDMConfig tiny_model(const std::string& prediction) {
   return c;
 }
 
+// Same architecture, another parameterisation: the weights of `from` into `to`.
+void copy_weights(model::FlowMDM& from, model::FlowMDM& to) {
+  torch::NoGradGuard ng;
+  auto src = from->named_parameters();
+  for (auto& p : to->named_parameters()) p.value().copy_(src[p.key()]);
+}
+
 // The v model's x0 is sqrt(abar) x_t + sqrt(1 - abar) F with F the x0 model's output for the
 // same weights; and for the exact v target it gives back x0 to float tolerance.
 TEST(VPrediction, X0FromTheHeadWithTheSkipTerm) {
   torch::manual_seed(1);
   model::FlowMDM mx(tiny_model("x0"));
   model::FlowMDM mv(tiny_model("v"));
-  {
-    torch::NoGradGuard ng;
-    auto src = mx->named_parameters();
-    for (auto& p : mv->named_parameters()) p.value().copy_(src[p.key()]);
-  }
+  copy_weights(mx, mv);
   mx->eval();
   mv->eval();
   const auto s = diffusion::Schedule::cosine(1000);
@@ -70,11 +73,7 @@ TEST(VPrediction, X0SkipBlendsTheHeadWithTheTrivialEstimate) {
   auto cfg = tiny_model("x0_skip");
   cfg.skip_sigma = 0.3;
   model::FlowMDM ms(cfg);
-  {
-    torch::NoGradGuard ng;
-    auto src = mx->named_parameters();
-    for (auto& p : ms->named_parameters()) p.value().copy_(src[p.key()]);
-  }
+  copy_weights(mx, ms);
   mx->eval();
   ms->eval();
   const auto s = diffusion::Schedule::cosine(1000);

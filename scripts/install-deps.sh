@@ -19,6 +19,7 @@ PACKAGES=(
   liblo-dev
   nlohmann-json3-dev
   libboost-dev
+  libgloo-dev
 )
 
 missing=()

@@ -172,8 +172,6 @@ torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t,
 }
 
 StepStats TrainingSession::step() {
-  model_->train();
-  encoder_->set_training(true);
   Batch b = sampler_.next(cfg_.optim.batch_size, rng_);
   const int64_t B = b.x0.size(0);
   auto t = torch::empty({B}, torch::kLong);
@@ -186,6 +184,14 @@ StepStats TrainingSession::step() {
   }
   // Noise, dropout and stochastic depth use torch's global generator (restored on resume).
   auto noise = torch::randn(b.x0.sizes());
+  return step_on(b, t, noise, rpe, drop);
+}
+
+StepStats TrainingSession::step_on(const Batch& b, const torch::Tensor& t,
+                                   const torch::Tensor& noise, const torch::Tensor& rpe,
+                                   const torch::Tensor& drop) {
+  model_->train();
+  encoder_->set_training(true);
   auto loss = loss_on(b, t, noise, rpe, drop);
   if (cfg_.optim.warmup_steps > 0) {
     const double ramp = std::min(
@@ -195,12 +201,116 @@ StepStats TrainingSession::step() {
   }
   opt_->zero_grad();
   loss.backward();
+  StepStats st{loss.item<double>(), b.valid_frames};
+  if (group_ != nullptr && group_->world_size() > 1) average_gradients(&st);
   opt_->step();
   if (cfg_.optim.double_step) opt_->step();  // the reference's second update, same gradients
   ema_update();
   ++step_;
-  frames_seen_ += b.valid_frames;
-  return {loss.item<double>(), b.valid_frames};
+  frames_seen_ += st.valid_frames;
+  return st;
+}
+
+void TrainingSession::average_gradients(StepStats* st) {
+  torch::NoGradGuard ng;
+  // One all-reduce per step: every gradient, then one "defined" count per parameter, the loss
+  // and the valid frames. Gloo's latency, not its bandwidth, dominates for 3.4M floats.
+  const size_t n = params_.size();
+  int64_t total = 0;
+  for (const auto& p : params_) total += p.numel();
+  auto flat = torch::zeros({total + static_cast<int64_t>(n) + 2}, torch::kFloat);
+  int64_t off = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const auto& p = params_[i];
+    const auto& g = p.grad();
+    if (g.defined()) {
+      flat.narrow(0, off, p.numel()).copy_(g.reshape({-1}));
+      flat[total + static_cast<int64_t>(i)] = 1.0f;
+    }
+    off += p.numel();
+  }
+  flat[total + static_cast<int64_t>(n)] = static_cast<float>(st->loss);
+  flat[total + static_cast<int64_t>(n) + 1] = static_cast<float>(st->valid_frames);
+  group_->all_reduce_sum(flat);
+  const double world = group_->world_size();
+  flat.narrow(0, 0, total).div_(world);
+  auto acc = flat.accessor<float, 1>();
+  off = 0;
+  for (size_t i = 0; i < n; ++i) {
+    auto& p = params_[i];
+    const auto numel = p.numel();
+    if (acc[total + static_cast<int64_t>(i)] > 0) {
+      auto avg = flat.narrow(0, off, numel).view(p.sizes());
+      if (p.grad().defined())
+        p.mutable_grad().copy_(avg);
+      else
+        p.mutable_grad() = avg.clone();
+    }
+    off += numel;
+  }
+  st->loss = acc[total + static_cast<int64_t>(n)] / world;
+  st->valid_frames = static_cast<int64_t>(std::llround(acc[total + static_cast<int64_t>(n) + 1]));
+}
+
+void TrainingSession::sync_from_root() {
+  if (group_ == nullptr || group_->world_size() <= 1) return;
+  torch::NoGradGuard ng;
+  const bool root = group_->rank() == 0;
+  // Which parameters have optimiser state, and its step: rank 0's (doubles keep steps exact).
+  const size_t n = params_.size();
+  auto meta = torch::zeros({static_cast<int64_t>(2 * n + 3)}, torch::kDouble);
+  auto key = [](const torch::Tensor& p) { return c10::guts::to_string(p.unsafeGetTensorImpl()); };
+  if (root) {
+    for (size_t i = 0; i < n; ++i) {
+      auto it = opt_->state().find(key(params_[i]));
+      if (it == opt_->state().end()) continue;
+      meta[static_cast<int64_t>(2 * i)] = 1.0;
+      meta[static_cast<int64_t>(2 * i + 1)] =
+          static_cast<double>(static_cast<torch::optim::AdamWParamState&>(*it->second).step());
+    }
+    meta[static_cast<int64_t>(2 * n)] = static_cast<double>(step_);
+    meta[static_cast<int64_t>(2 * n + 1)] = static_cast<double>(frames_seen_);
+    meta[static_cast<int64_t>(2 * n + 2)] = static_cast<double>(ema_updates_);
+  }
+  group_->broadcast_from_root(meta);
+  auto m = meta.accessor<double, 1>();
+  std::vector<torch::Tensor> tensors;  // weights, EMA, then each state's two moments
+  for (const auto& p : params_) tensors.push_back(p.detach());
+  for (const auto& e : ema_) tensors.push_back(e);
+  for (size_t i = 0; i < n; ++i) {
+    if (m[static_cast<int64_t>(2 * i)] == 0) continue;
+    const auto k = key(params_[i]);
+    auto it = opt_->state().find(k);
+    if (it == opt_->state().end()) {
+      auto s = std::make_unique<torch::optim::AdamWParamState>();
+      s->exp_avg(torch::zeros_like(params_[i]));
+      s->exp_avg_sq(torch::zeros_like(params_[i]));
+      it = opt_->state().emplace(k, std::move(s)).first;
+    }
+    auto& s = static_cast<torch::optim::AdamWParamState&>(*it->second);
+    s.step(static_cast<int64_t>(m[static_cast<int64_t>(2 * i + 1)]));
+    tensors.push_back(s.exp_avg());
+    tensors.push_back(s.exp_avg_sq());
+  }
+  std::vector<torch::Tensor> views;
+  views.reserve(tensors.size());
+  for (const auto& t : tensors) views.push_back(t.reshape({-1}));
+  auto flat = torch::cat(views);
+  group_->broadcast_from_root(flat);
+  int64_t off = 0;
+  for (auto& t : tensors) {
+    t.copy_(flat.narrow(0, off, t.numel()).view(t.sizes()));
+    off += t.numel();
+  }
+  step_ = static_cast<int64_t>(m[static_cast<int64_t>(2 * n)]);
+  frames_seen_ = static_cast<int64_t>(m[static_cast<int64_t>(2 * n + 1)]);
+  ema_updates_ = static_cast<int64_t>(m[static_cast<int64_t>(2 * n + 2)]);
+  // Different batches, noise and dropout on every rank: from (seed, step, rank), so the same
+  // world size resumes the same way.
+  const uint64_t s = cfg_.optim.seed ^ (0x9e3779b97f4a7c15ULL * static_cast<uint64_t>(step_ + 1)) ^
+                     (0xbf58476d1ce4e5b9ULL * static_cast<uint64_t>(group_->rank() + 1));
+  rng_.seed(s);
+  torch::manual_seed(s);
 }
 
 double TrainingSession::validate() {

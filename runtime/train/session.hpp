@@ -14,6 +14,7 @@
 #include "runtime/model/parameterisation.hpp"
 #include "runtime/text/learned_encoder.hpp"
 #include "runtime/train/batch_sampler.hpp"
+#include "runtime/train/collective.hpp"
 #include "runtime/train/train_config.hpp"
 
 namespace anim::train {
@@ -32,7 +33,21 @@ class TrainingSession {
   TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab, const ClipSet& train,
                   const ClipSet* val);
 
-  StepStats step();   // one optimisation iteration
+  StepStats step();  // one optimisation iteration
+  // The same on given inputs (t [B] long, noise like b.x0, rpe [B] float, drop [B] bool).
+  StepStats step_on(const Batch& b, const torch::Tensor& t, const torch::Tensor& noise,
+                    const torch::Tensor& rpe, const torch::Tensor& drop);
+
+  // Data-parallel training (`group` outlives the session; nullptr = one process). Each step's
+  // gradients are averaged over the ranks before the update, as PyTorch DDP does (a parameter
+  // unused on some ranks counts as zero there, one unused on every rank keeps no gradient), so
+  // every rank applies the same update; the returned loss is the ranks' mean and valid_frames
+  // their sum. Call sync_from_root() once after loading, before the first step.
+  void set_group(Collective* group) { group_ = group; }
+  // Every rank takes rank 0's weights, EMA, optimiser state, step and frame count; then each
+  // rank's batch and noise RNGs are re-seeded from (seed, step, rank) so ranks draw different
+  // batches (a multi-rank run resumes reproducibly for the same world size, not bit-exactly).
+  void sync_from_root();
   double validate();  // mean masked L2 over the fixed validation batches (NaN if none)
   int64_t steps_done() const { return step_; }
 
@@ -99,6 +114,8 @@ class TrainingSession {
   double validate_current();
   void ema_reset();  // ema <- live
   std::vector<ValBatch> val_;
+  Collective* group_ = nullptr;
+  void average_gradients(StepStats* st);
 };
 
 }  // namespace anim::train

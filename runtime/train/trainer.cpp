@@ -89,6 +89,33 @@ std::string normalisation_hash(const std::vector<float>& mean, const std::vector
   return o.str();
 }
 
+std::string first_line(std::string msg) {
+  if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
+  return msg;
+}
+
+// Ranks that would average gradients of different data or networks: refused on every rank that
+// differs from rank 0 (fnv hash of the normalisation, feature count, parameters, batch size).
+Status check_same_setup(Collective& g, const DataFingerprint& d, int64_t params, int64_t batch) {
+  uint64_t h = 0;
+  if (d.normalisation.size() > 8) h = std::stoull(d.normalisation.substr(8), nullptr, 16);
+  const std::vector<double> mine{static_cast<double>(h >> 32), static_cast<double>(h & 0xffffffffU),
+                                 static_cast<double>(d.feature_dim), static_cast<double>(params),
+                                 static_cast<double>(batch)};
+  auto t = torch::tensor(mine, torch::kDouble);
+  g.broadcast_from_root(t);
+  auto a = t.accessor<double, 1>();
+  static const char* kWhat[] = {"dataset normalisation", "dataset normalisation", "feature count",
+                                "parameter count", "batch size"};
+  for (int64_t i = 0; i < 5; ++i)
+    if (a[i] != mine[static_cast<size_t>(i)])
+      return error(Errc::kInvalidArgument,
+                   "rank " + std::to_string(g.rank()) + ": " + kWhat[i] +
+                       " differs from rank 0's; every rank needs the same dataset cache and "
+                       "training config");
+  return Status::ok();
+}
+
 std::string describe(const DataFingerprint& f) {
   return f.dir + " (layout " + f.layout + ", " + std::to_string(f.feature_dim) + " features, " +
          std::to_string(f.fps) + " fps, normalisation " +
@@ -546,41 +573,66 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   info.data.dir = cfg.data_dir;
 
   TrainingSession s(cfg, std::move(*vocab), train, &val);
+  Collective* group = opts.group != nullptr && opts.group->world_size() > 1 ? opts.group : nullptr;
+  const bool root = group == nullptr || group->rank() == 0;
   const fs::path out(opts.out_dir);
   const fs::path ckpt_root = out / "checkpoints";
-  std::error_code ec;
-  fs::create_directories(ckpt_root, ec);
-  if (ec) return error(Errc::kIoError, "cannot create " + ckpt_root.string() + ": " + ec.message());
-  if (opts.resume) {
-    auto ck = resume_run(s, cfg, info.data, ckpt_root, log);
-    if (!ck) return ck.status();
-    log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
-    // The lineage behind step 0 of this run, as the checkpoint's bundle states it.
-    int64_t total = 0, frames = 0;
-    info.init_lineage_known = read_lineage(*ck, &total, &frames, &info.init_from);
-    info.init_total_steps = std::max<int64_t>(0, total - s.steps_done());
-    info.init_total_frames = std::max<int64_t>(0, frames - s.frames_seen());
-  } else if (fs::exists(ckpt_root / "LATEST")) {
-    return error(Errc::kInvalidArgument, ckpt_root.string() +
-                                             " already holds checkpoints; pass --resume to "
-                                             "continue or choose another --out");
-  } else if (!opts.init_from.empty()) {
-    if (auto st = s.load_weights(opts.init_from); !st) return st;
-    log << "initialised from the weights of " << opts.init_from << "\n";
+  if (root) {
+    std::error_code ec;
+    fs::create_directories(ckpt_root, ec);
+    if (ec)
+      return error(Errc::kIoError, "cannot create " + ckpt_root.string() + ": " + ec.message());
+    if (opts.resume) {
+      auto ck = resume_run(s, cfg, info.data, ckpt_root, log);
+      if (!ck) return ck.status();
+      log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
+      // The lineage behind step 0 of this run, as the checkpoint's bundle states it.
+      int64_t total = 0, frames = 0;
+      info.init_lineage_known = read_lineage(*ck, &total, &frames, &info.init_from);
+      info.init_total_steps = std::max<int64_t>(0, total - s.steps_done());
+      info.init_total_frames = std::max<int64_t>(0, frames - s.frames_seen());
+    } else if (fs::exists(ckpt_root / "LATEST")) {
+      return error(Errc::kInvalidArgument, ckpt_root.string() +
+                                               " already holds checkpoints; pass --resume to "
+                                               "continue or choose another --out");
+    } else if (!opts.init_from.empty()) {
+      if (auto st = s.load_weights(opts.init_from); !st) return st;
+      log << "initialised from the weights of " << opts.init_from << "\n";
+    }
+    if (!opts.resume && !opts.init_from.empty()) {
+      info.init_from = opts.init_from;
+      std::string unused;
+      info.init_lineage_known =
+          read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames, &unused);
+    }
+    if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st)
+      return st;
+    log << "training: " << train.clips.size() << " train clips (" << train.total_frames()
+        << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
+        << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "
+        << (cfg.optim.double_step ? "double" : "single") << " optimiser step, threads "
+        << cfg.optim.threads << "\n"
+        << std::flush;
   }
-  if (!opts.resume && !opts.init_from.empty()) {
-    info.init_from = opts.init_from;
-    std::string unused;
-    info.init_lineage_known =
-        read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames, &unused);
+  if (group != nullptr) {
+    s.set_group(group);
+    try {
+      if (auto st = check_same_setup(*group, info.data, s.num_parameters(), cfg.optim.batch_size);
+          !st)
+        return st;
+      s.sync_from_root();
+    } catch (const std::exception& e) {
+      return error(Errc::kUnavailable, "rank " + std::to_string(group->rank()) +
+                                           ": cannot take rank 0's state: " + first_line(e.what()));
+    }
+    if (root)
+      log << "data-parallel: " << group->world_size() << " ranks, batch " << cfg.optim.batch_size
+          << " each (" << cfg.optim.batch_size * group->world_size() << " a step)\n";
+    else
+      log << "rank " << group->rank() << " of " << group->world_size()
+          << ": following rank 0 from step " << s.steps_done() << " (rank 0 logs and saves)\n";
+    log << std::flush;
   }
-  if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st) return st;
-  log << "training: " << train.clips.size() << " train clips (" << train.total_frames()
-      << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
-      << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "
-      << (cfg.optim.double_step ? "double" : "single") << " optimiser step, threads "
-      << cfg.optim.threads << "\n"
-      << std::flush;
 
   using clock = std::chrono::steady_clock;
   auto last_ckpt = clock::now();
@@ -600,13 +652,41 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     return Status::ok();
   };
   bool stopped = false;
+  // A collective that fails means a rank died or hung: rank 0 keeps the last completed step.
+  auto group_failed = [&](const std::string& what) -> Status {
+    const std::string msg = "data-parallel group failed at step " + std::to_string(s.steps_done()) +
+                            " (a rank stopped or stopped " + "answering): " + what;
+    if (root) {
+      log << msg << "; saving\n" << std::flush;
+      if (auto cs = checkpoint(); !cs) return cs;
+    }
+    return error(Errc::kUnavailable, msg);
+  };
   while (s.steps_done() < cfg.optim.steps) {
-    if (opts.stop && opts.stop->load()) {
-      log << "stop requested at step " << s.steps_done() << "; saving\n";
+    bool stop_here = opts.stop && opts.stop->load();
+    const bool max_reached = opts.max_steps >= 0 && s.steps_done() - start_step >= opts.max_steps;
+    if (group != nullptr) {
+      // Every rank stops at the same step when any of them is asked to.
+      auto flag = torch::tensor({stop_here || max_reached ? 1.0f : 0.0f});
+      try {
+        group->all_reduce_sum(flag);
+      } catch (const std::exception& e) {
+        return group_failed(first_line(e.what()));
+      }
+      if (flag.item<float>() > 0 && !max_reached && !stop_here) {
+        log << "another rank stops at step " << s.steps_done() << "; "
+            << (root ? "saving" : "rank 0 saves") << "\n";
+        stopped = true;
+        break;
+      }
+    }
+    if (stop_here) {
+      log << "stop requested at step " << s.steps_done() << "; "
+          << (root ? "saving" : "rank 0 saves") << "\n";
       stopped = true;
       break;
     }
-    if (opts.max_steps >= 0 && s.steps_done() - start_step >= opts.max_steps) {
+    if (max_reached) {
       stopped = true;
       break;
     }
@@ -615,10 +695,9 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     try {
       st = s.step();
     } catch (const std::exception& e) {
-      std::string msg = e.what();
-      if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
-      return error(Errc::kInternal,
-                   "training step " + std::to_string(s.steps_done()) + " failed: " + msg);
+      if (group != nullptr) return group_failed(first_line(e.what()));
+      return error(Errc::kInternal, "training step " + std::to_string(s.steps_done()) +
+                                        " failed: " + first_line(e.what()));
     }
     const double dt = std::chrono::duration<double>(clock::now() - t0).count();
     if (!std::isfinite(st.loss))
@@ -633,6 +712,7 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     total_frames += st.valid_frames;
     ++window_steps;
     const int64_t step = s.steps_done();
+    if (!root) continue;  // rank 0 logs, validates and saves; the others only compute
     if (step % cfg.optim.log_every == 0 || step == cfg.optim.steps) {
       const double sps = window_time / static_cast<double>(window_steps);
       log << "step " << step << "/" << cfg.optim.steps << "  loss " << std::setprecision(4)
@@ -654,9 +734,13 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     if (cfg.optim.checkpoint_minutes > 0 && since >= 60.0 * cfg.optim.checkpoint_minutes)
       if (auto cs = checkpoint(); !cs) return cs;
   }
+  sum.step = s.steps_done();
+  if (!root) {
+    log << "rank " << group->rank() << ": stopped at step " << sum.step << "\n";
+    return sum;
+  }
   if (cfg.optim.val_batches > 0) val_loss = s.validate();
   if (auto cs = checkpoint(); !cs) return cs;
-  sum.step = s.steps_done();
   sum.last_loss = last_loss;
   sum.val_loss = val_loss;
   sum.frames_per_second = total_time > 0 ? static_cast<double>(total_frames) / total_time : 0;

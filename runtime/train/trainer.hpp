@@ -7,6 +7,7 @@
 #include <string>
 
 #include "runtime/core/status.hpp"
+#include "runtime/train/collective.hpp"
 #include "runtime/train/train_config.hpp"
 
 namespace anim::train {
@@ -21,6 +22,12 @@ struct TrainOptions {
   std::string command_line;  // recorded in the bundle's provenance
   const std::atomic<bool>* stop = nullptr;  // set by a signal handler
   std::ostream* log = nullptr;              // default std::cout
+  // Data-parallel group (nullptr = this process alone). Rank 0 loads (--resume / --init),
+  // validates, logs progress and writes every checkpoint and the bundle; the other ranks take
+  // its state at the start and write nothing. A stop request on any rank stops all of them at
+  // the same step; a rank that fails or stops answering stops the others with an error (rank 0
+  // first saving a checkpoint of the last completed step).
+  Collective* group = nullptr;
 };
 
 struct TrainSummary {

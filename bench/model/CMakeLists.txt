@@ -12,3 +12,8 @@ target_precompile_headers(denoise_error REUSE_FROM anim_torch_pch)
 add_executable(decode_bench decode_bench.cpp)
 target_link_libraries(decode_bench PRIVATE anim::skeleton anim::data anim::eval_metrics
                       anim::jump_guard anim_warnings)
+
+# Operator self times of training steps (LibTorch's CPU profiler): what a step spends its time on.
+add_executable(train_profile train_profile.cpp)
+target_link_libraries(train_profile PRIVATE anim::train CLI11::CLI11 anim_warnings)
+target_precompile_headers(train_profile REUSE_FROM anim_torch_pch)

@@ -99,8 +99,7 @@ int main(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   int64_t frames = 0;
   for (int i = 0; i < steps; ++i) frames += s.step().valid_frames;
-  const double wall =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto lists = torch::autograd::profiler::disableProfilerLegacy();
 
   auto times = self_times(lists);
@@ -109,11 +108,11 @@ int main(int argc, char** argv) {
             [](const auto& a, const auto& b) { return a.second.self_us > b.second.self_us; });
   double total_us = 0;
   for (const auto& [name, t] : v) total_us += t.self_us;
-  std::printf("train_profile: %d steps of %s, threads %d, batch %lld: %.1f s wall (profiled), "
-              "%.0f valid frames/s; operators account for %.1f s\n",
-              steps, config.c_str(), cfg->optim.threads,
-              static_cast<long long>(cfg->optim.batch_size), wall,
-              static_cast<double>(frames) / wall, total_us / 1e6);
+  std::printf(
+      "train_profile: %d steps of %s, threads %d, batch %lld: %.1f s wall (profiled), "
+      "%.0f valid frames/s; operators account for %.1f s\n",
+      steps, config.c_str(), cfg->optim.threads, static_cast<long long>(cfg->optim.batch_size),
+      wall, static_cast<double>(frames) / wall, total_us / 1e6);
   std::printf("%-44s %10s %7s %9s\n", "operator", "self ms", "share", "calls");
   for (int i = 0; i < top && i < static_cast<int>(v.size()); ++i) {
     const auto& [name, t] = v[static_cast<size_t>(i)];

@@ -162,6 +162,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get_in("model", "attention_window_min_t", m.attention_window_min_t, -1, 999);
   r.get_in("model", "attention_full_zone", m.attention_full_zone, -1, 1000);
   r.get_in("model", "jump_guard_speed", m.jump_guard_speed, -1.0, 1000.0);
+  r.get("model", "decode", m.decode);  // checked against the known decodes when the model loads
   auto& s = p.stream;
   // At least two context frames: with none the window is placed at the origin (nothing to fit
   // it to) and nothing is held by inpainting, so the character teleports every cycle.

@@ -14,6 +14,7 @@
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/generate/bundle.hpp"
 #include "runtime/generate/jump_guard.hpp"
+#include "runtime/stream/align.hpp"
 
 namespace anim::engine {
 namespace {
@@ -25,8 +26,9 @@ struct Cancelled {};
 
 class ModelGenerator final : public stream::WindowGenerator {
  public:
-  ModelGenerator(std::shared_ptr<generate::Bundle> b, const ModelParams& p)
-      : b_(std::move(b)), p_(p) {
+  ModelGenerator(std::shared_ptr<generate::Bundle> b, const ModelParams& p,
+                 skeleton::DecodeOptions decode)
+      : b_(std::move(b)), p_(p), decode_(decode) {
     const auto& sk = b_->layout.skeleton;
     skel_.joint_names = sk.names;
     skel_.parents = sk.parents;
@@ -130,6 +132,7 @@ class ModelGenerator final : public stream::WindowGenerator {
       std::copy(req.known.begin(), req.known.end(), out.features.begin());
       std::vector<float> denorm = out.features;
       skeleton::denormalize(denorm, b_->mean, b_->std);
+      const std::vector<float> shown = shown_context(req, denorm);
       const double guard_speed =
           p_.jump_guard_speed >= 0 ? p_.jump_guard_speed : b_->sampling.jump_guard_speed;
       // Only output the sanitiser below would leave as it is (finite, within +-1e4).
@@ -143,7 +146,7 @@ class ModelGenerator final : public stream::WindowGenerator {
         jg.max_joint_speed = guard_speed;
         jg.max_joint_deviation = b_->sampling.jump_guard_deviation;
         jg.fps = b_->fps;
-        jg.decode = decode_options(C);
+        jg.decode = decode_options(C, shown);
         auto g = generate::smooth_jumps(b_->layout, denorm, T, C, jg, out.joints);
         if (!g) return g.status();
         out.jump_guard = {.ran = true,
@@ -160,7 +163,7 @@ class ModelGenerator final : public stream::WindowGenerator {
         return Status::ok();
       }
       // Non-finite output (the stream core rejects such windows) still gets finite joints.
-      auto pos = skeleton::decode_positions(b_->layout, denorm.data(), T, decode_options(C),
+      auto pos = skeleton::decode_positions(b_->layout, denorm.data(), T, decode_options(C, shown),
                                             skeleton::NonFinitePolicy::kSanitize);
       if (!pos) return pos.status();
       out.joints = std::move(*pos);
@@ -175,15 +178,43 @@ class ModelGenerator final : public stream::WindowGenerator {
   }
 
  private:
-  // The bundle's decode with the window's context rows pinned to their ric positions: they
-  // were shown already, and the stream aligns the window on them (runtime/stream/align.hpp).
-  // With decode = "fused" what was shown is the previous window's fused joints, not ric; if
-  // WindowRequest carried those joints, turned into this window's frame they would go to
-  // DecodeOptions::pinned_positions and the new frames would continue them exactly.
-  skeleton::DecodeOptions decode_options(int64_t context) const {
-    skeleton::DecodeOptions d = b_->sampling.decode;
+  // The decode with the window's context rows pinned: they were shown already, and the stream
+  // aligns the window on them (runtime/stream/align.hpp). Pinned to the joints that were shown
+  // (`shown`, in this window's frame) when the stream sent them, else to their ric positions.
+  // Pinning to ric made every fused window start from the context's own per-frame decode, so
+  // whatever ric's jitter put in the last context row became a step into the new frames.
+  skeleton::DecodeOptions decode_options(int64_t context, const std::vector<float>& shown) const {
+    skeleton::DecodeOptions d = decode_;
     d.pinned_frames = context;
+    d.pinned_positions = shown.empty() ? nullptr : shown.data();
     return d;
+  }
+
+  // The published joints of the context rows moved into this window's frame: the inverse of the
+  // ground transform that maps the context's ric decode onto them (the stream's own fit, done
+  // here first). Empty when the decode does not pin positions (ric, fk), the stream sent no
+  // joints, or the context is too short to fit.
+  std::vector<float> shown_context(const stream::WindowRequest& req,
+                                   const std::vector<float>& denorm) const {
+    const int64_t C = req.context_frames;
+    const int64_t J = static_cast<int64_t>(skel_.joint_names.size());
+    if (decode_.method != skeleton::Decode::kFused || C < 2 ||
+        req.known_joints.size() != static_cast<size_t>(C * J * 3))
+      return {};
+    auto local = skeleton::decode_positions(b_->layout, denorm.data(), C, skeleton::DecodeOptions{},
+                                            skeleton::NonFinitePolicy::kSanitize);
+    if (!local || local->size() != req.known_joints.size()) return {};
+    const stream::GroundTransform g = stream::fit_ground_transform(
+        local->data(), req.known_joints.data(), static_cast<int>(C * J));
+    const float c = std::cos(g.yaw), s = std::sin(g.yaw);
+    std::vector<float> out(req.known_joints.size());
+    for (size_t i = 0; i < out.size(); i += 3) {
+      const float dx = req.known_joints[i] - g.t[0], dz = req.known_joints[i + 2] - g.t[1];
+      out[i] = c * dx - s * dz;
+      out[i + 1] = req.known_joints[i + 1];
+      out[i + 2] = s * dx + c * dz;
+    }
+    return out;
   }
 
   // The encoder is deterministic in inference, and a stream re-encodes the same one or two
@@ -207,6 +238,7 @@ class ModelGenerator final : public stream::WindowGenerator {
   std::unordered_map<std::string, torch::Tensor> emb_cache_;
   std::shared_ptr<generate::Bundle> b_;
   ModelParams p_;
+  skeleton::DecodeOptions decode_;  // the bundle's [sampling] decode, or [model] decode
   stream::SkeletonInfo skel_;
   std::string describe_;
   std::once_flag threads_once_;
@@ -228,7 +260,13 @@ Result<std::unique_ptr<stream::WindowGenerator>> make_model_generator(const Mode
     return error(Errc::kInvalidArgument,
                  "[model] attention_window " + std::to_string(p.attention_window) +
                      " exceeds the model's rpe_horizon " + std::to_string(h));
-  return std::unique_ptr<stream::WindowGenerator>(new ModelGenerator(std::move(*b), p));
+  skeleton::DecodeOptions decode = (*b)->sampling.decode;
+  if (!p.decode.empty()) {
+    auto d = skeleton::parse_decode(p.decode);
+    if (!d) return error(Errc::kInvalidArgument, "[model] decode: " + d.message());
+    decode.method = *d;
+  }
+  return std::unique_ptr<stream::WindowGenerator>(new ModelGenerator(std::move(*b), p, decode));
 }
 
 }  // namespace anim::engine

@@ -27,6 +27,7 @@ struct ModelParams {
   int attention_window_min_t = -1;  // its lowest t; < 0: the bundle's
   int attention_full_zone = -1;     // full horizon near boundaries; < 0: the bundle's
   double jump_guard_speed = -1;     // m/s, one-frame steps above are spread (0 off); < 0: bundle's
+  std::string decode;               // features -> joints: "ric" | "fk" | "fused"; "": the bundle's
 };
 
 // The robot/avatar path (robot_path.hpp). Off unless [robot] retarget, [can] or [vmc] is set.

@@ -339,10 +339,13 @@ bool StreamCore::cycle(bool force) {
   }
   req.pe_mode = (p.use_bpe && segs.size() > 1) ? PeMode::kBpe : PeMode::kRpe;
   req.known.reserve(static_cast<size_t>(ctx) * F);
+  req.known_joints.reserve(static_cast<size_t>(ctx) * J * 3);
   for (int k = 0; k < ctx; ++k) {
-    const auto& row = rows_[r0 + static_cast<size_t>(k)].features;
-    req.known.insert(req.known.end(), row.begin(), row.end());
+    const auto& row = rows_[r0 + static_cast<size_t>(k)];
+    req.known.insert(req.known.end(), row.features.begin(), row.features.end());
+    req.known_joints.insert(req.known_joints.end(), row.joints.begin(), row.joints.end());
   }
+  if (req.known_joints.size() != static_cast<size_t>(ctx) * J * 3) req.known_joints.clear();
 
   WindowResult res;
   const auto t0 = std::chrono::steady_clock::now();

@@ -30,9 +30,13 @@ struct WindowSegment {
 };
 
 struct WindowRequest {
-  int context_frames = 0;               // frames [0, context) are known and must not change
-  int total_frames = 0;                 // context + upcoming
-  std::vector<float> known;             // [context * F] features of the context frames
+  int context_frames = 0;    // frames [0, context) are known and must not change
+  int total_frames = 0;      // context + upcoming
+  std::vector<float> known;  // [context * F] features of the context frames
+  // [context * J * 3] the joints published for the context frames (stream frame; empty =
+  // unknown). A decode that fits positions over time (fused) keeps them, so the new frames
+  // continue what was shown instead of the context's own per-frame decode.
+  std::vector<float> known_joints;
   std::vector<WindowSegment> segments;  // cover [0, total) in order
   std::vector<int> frame_segment;       // [total] index into segments per frame
   PeMode pe_mode = PeMode::kRpe;        // kBpe when a segment starts inside the upcoming part

@@ -8,6 +8,8 @@
 #include <map>
 #include <sstream>
 
+#include "runtime/generate/decode_key.hpp"
+
 namespace anim::train {
 
 namespace {
@@ -185,7 +187,14 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
         {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)},
         {"jump_guard_speed", num_setter(&p.jump_guard_speed, 0.0, 1000.0)},
         {"jump_guard_deviation", num_setter(&p.jump_guard_deviation, 0.0, 10.0)}};
+    // The decode keys are the bundle's own (runtime/generate/decode_key.hpp), read below.
+    const Setter later = [](const toml::node&, const std::string&) { return Status::ok(); };
+    s.emplace("decode", later);
+    s.emplace("decode_velocity_weight", later);
     if (auto st = apply(*t, source, "sampling", s); !st) return st;
+    auto decode = generate::decode_options_from_toml(root, source);
+    if (!decode) return decode.status();
+    p.decode = *decode;
     if (p.attention_window > c.model.rpe_horizon)
       return error(Errc::kInvalidArgument,
                    source + ": sampling.attention_window exceeds model.rpe_horizon");
@@ -257,6 +266,7 @@ std::string to_toml_string(const TrainConfig& c) {
     root["sampling"].as_table()->insert("jump_guard_speed", c.sampling.jump_guard_speed);
   if (c.sampling.jump_guard_deviation > 0)
     root["sampling"].as_table()->insert("jump_guard_deviation", c.sampling.jump_guard_deviation);
+  generate::decode_options_to_toml(c.sampling.decode, *root["sampling"].as_table());
   std::ostringstream out;
   out << root;
   return out.str();

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "retarget/skeleton/decode.hpp"
 #include "runtime/core/status.hpp"
 #include "runtime/model/config.hpp"
 #include "runtime/text/learned_encoder.hpp"
@@ -69,6 +70,7 @@ struct SamplingDefaults {  // stored in the bundle; used by `motion generate` an
   int64_t attention_full_zone = 0;     // queries this close to a boundary keep the horizon
   double jump_guard_speed = 0.0;       // m/s; one-frame steps faster than this are spread (0 = off)
   double jump_guard_deviation = 0.0;   // m; frames this far out of line are smoothed (0 = off)
+  skeleton::DecodeOptions decode;      // decode, decode_velocity_weight (absent: ric)
 };
 
 struct TrainConfig {

@@ -407,6 +407,7 @@ Status write_checkpoint(TrainingSession& s, const RunInfo& info, const fs::path&
   bc.sampling.attention_full_zone = static_cast<int>(s.config().sampling.attention_full_zone);
   bc.sampling.jump_guard_speed = s.config().sampling.jump_guard_speed;
   bc.sampling.jump_guard_deviation = s.config().sampling.jump_guard_deviation;
+  bc.sampling.decode = s.config().sampling.decode;
   bc.sampling.bpe_denoising_step = s.config().model.bpe_denoising_step;
   std::ostringstream tl, vl;
   tl << train_loss;

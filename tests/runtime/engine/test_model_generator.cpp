@@ -10,6 +10,7 @@
 #include "retarget/skeleton/features.hpp"
 #include "runtime/engine/model_generator.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/stream/align.hpp"
 #include "runtime/stream/stream_core.hpp"
 #include "tests/support/max_step.hpp"
 
@@ -40,10 +41,11 @@ class ModelGeneratorGuard : public ::testing::Test {
     if (!std::filesystem::exists(bundle_dir() + "/bundle.toml"))
       GTEST_SKIP() << "no default model in " << bundle_dir();
   }
-  std::unique_ptr<stream::WindowGenerator> make(double guard) {
+  std::unique_ptr<stream::WindowGenerator> make(double guard, const std::string& decode = "") {
     engine::ModelParams p;
     p.bundle = bundle_dir();
     p.jump_guard_speed = guard;
+    p.decode = decode;
     auto g = engine::make_model_generator(p);
     EXPECT_TRUE(g.ok()) << g.message();
     return g ? std::move(*g) : nullptr;
@@ -51,7 +53,8 @@ class ModelGeneratorGuard : public ::testing::Test {
 };
 
 TEST_F(ModelGeneratorGuard, ContextStaysAndStepsShrink) {
-  auto plain = make(0.0);
+  // ric: the published joints are then exactly what the features decode to (checked last).
+  auto plain = make(0.0, "ric");
   ASSERT_TRUE(plain);
   const int F = plain->feature_dim();
   const int J = static_cast<int>(plain->skeleton().joint_names.size());
@@ -64,7 +67,7 @@ TEST_F(ModelGeneratorGuard, ContextStaysAndStepsShrink) {
   ASSERT_TRUE(plain->generate(walk_window(kContext, known), off).is_ok());
   // 2 m/s is below a walking foot's swing, so the guard has work in every window.
   const double limit = 2.0;
-  auto guarded = make(limit);
+  auto guarded = make(limit, "ric");
   ASSERT_TRUE(guarded);
   ASSERT_TRUE(guarded->generate(walk_window(kContext, known), on).is_ok());
 
@@ -136,6 +139,62 @@ TEST_F(ModelGeneratorGuard, StreamCountsWhatTheGuardDid) {
   EXPECT_EQ(off.jumps_spread, 0u);
   EXPECT_EQ(off.jumps_left, 0u);
   EXPECT_EQ(off.max_step_m, 0.0);
+}
+
+}  // namespace
+}  // namespace anim
+
+namespace anim {
+namespace {
+
+// With the fused decode the context rows keep the joints the stream published (sent in
+// WindowRequest::known_joints, in the stream's frame): the window comes back so that the stream's
+// fit maps its context exactly onto them, and the new frames continue what was shown. Without
+// them the context is pinned to its own ric decode, which differs from the shown fused joints.
+TEST_F(ModelGeneratorGuard, FusedDecodeContinuesTheShownJoints) {
+  auto gen = make(0.0, "fused");
+  ASSERT_TRUE(gen);
+  const int F = gen->feature_dim();
+  const int J = gen->skeleton().joint_count();
+  stream::WindowResult first;
+  ASSERT_TRUE(gen->generate(walk_window(0, {}), first).is_ok());
+  // What was shown: the first window's last context-length rows, placed in a stream frame.
+  const int from = kTotal - kContext;
+  std::vector<float> known(first.features.begin() + from * F,
+                           first.features.begin() + (from + kContext) * F);
+  stream::GroundTransform placed;
+  placed.yaw = 0.7f;
+  placed.t = {1.5f, -2.0f};
+  std::vector<float> shown(static_cast<size_t>(kContext * J * 3));
+  placed.apply(first.joints.data() + static_cast<size_t>(from * J * 3), shown.data(), kContext * J);
+
+  auto req = walk_window(kContext, known);
+  req.known_joints = shown;
+  stream::WindowResult pinned, unpinned;
+  ASSERT_TRUE(gen->generate(req, pinned).is_ok());
+  ASSERT_TRUE(gen->generate(walk_window(kContext, known), unpinned).is_ok());
+  auto misfit = [&](const stream::WindowResult& r) {
+    float rms = 0;
+    const auto g = stream::fit_ground_transform(r.joints.data(), shown.data(), kContext * J, &rms);
+    std::vector<float> back(shown.size());
+    g.apply(r.joints.data(), back.data(), kContext * J);
+    double worst = 0;
+    for (size_t i = 0; i < back.size(); ++i)
+      worst = std::max(worst, double{std::abs(back[i] - shown[i])});
+    return worst;
+  };
+  EXPECT_LT(misfit(pinned), 1e-4) << "the context comes back as shown";
+  EXPECT_GT(misfit(unpinned), 1e-3) << "ric-pinned: the comparison can tell them apart";
+  for (size_t i = 0; i < known.size(); ++i) ASSERT_EQ(pinned.features[i], known[i]) << i;
+}
+
+TEST_F(ModelGeneratorGuard, UnknownDecodeIsRefused) {
+  engine::ModelParams p;
+  p.bundle = bundle_dir();
+  p.decode = "smooth";
+  auto g = engine::make_model_generator(p);
+  ASSERT_FALSE(g.ok());
+  EXPECT_NE(g.message().find("[model] decode"), std::string::npos) << g.message();
 }
 
 }  // namespace

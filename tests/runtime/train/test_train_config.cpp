@@ -108,5 +108,23 @@ TEST(TrainConfig, LowLrSpeedFineTuneAndGuardKeys) {
   EXPECT_EQ(to_toml_string(*absent).find("jump_guard_deviation"), std::string::npos);
 }
 
+// The bundle's decode keys in [sampling] reach the bundle the run exports; absent = ric.
+TEST(TrainConfig, DecodeKeys) {
+  auto c = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/v2.toml");
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->sampling.decode.method, skeleton::Decode::kFused);
+  EXPECT_EQ(c->sampling.decode.velocity_weight, 4.0);
+  auto again = parse_train_config(to_toml_string(*c), "roundtrip");
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(again->sampling.decode.method, skeleton::Decode::kFused);
+  auto absent = parse_train_config("[sampling]\nsteps = 20\n", "x.toml");
+  ASSERT_TRUE(absent.ok()) << absent.message();
+  EXPECT_EQ(absent->sampling.decode.method, skeleton::Decode::kRic);
+  EXPECT_EQ(to_toml_string(*absent).find("decode"), std::string::npos);
+  auto bad = parse_train_config("[sampling]\ndecode = \"smooth\"\n", "x.toml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("decode"), std::string::npos) << bad.message();
+}
+
 }  // namespace
 }  // namespace anim::train

@@ -92,6 +92,11 @@ int main(int argc, char** argv) {
   app.add_option("--cpu-latency-us", host.cpu_latency_us, "[host] cpu_latency_us (-1 = none)")
       ->capture_default_str();
   app.add_option("--lock-memory", host.lock_memory, "[host] lock_memory")->capture_default_str();
+  double guard = -1;
+  std::string decode;
+  app.add_option("--jump-guard", guard, "[model] jump_guard_speed m/s (0 = off, -1 = the bundle's)")
+      ->capture_default_str();
+  app.add_option("--decode", decode, "[model] decode: ric | fk | fused (default: the bundle's)");
   bool no_jerk = false;
   app.add_flag("--no-jerk", no_jerk,
                "do not keep the model frames for the boundary-jerk figure (they grow the RSS)");
@@ -115,6 +120,8 @@ int main(int argc, char** argv) {
   p.stream.interrupt_guidance = iguidance;
   p.model.guidance = guidance;
   p.model.fake_delay_ms_per_frame = fake_delay;
+  p.model.jump_guard_speed = guard;
+  p.model.decode = decode;
   p.pub.endpoint = "ipc:///tmp/anim-bench-stream-" + std::to_string(getpid());
   auto rt = engine::Runtime::create(p);
   if (!rt) {
@@ -152,6 +159,26 @@ int main(int argc, char** argv) {
   std::mutex fmu;
   std::map<int64_t, std::pair<uint64_t, std::vector<float>>> model_frames;  // index -> seg, joints
   std::vector<std::pair<int64_t, bool>> boundaries;                         // frame, interrupt
+  // Largest one-frame joint step of the model frames as published (after the jump guard),
+  // kept without storing the frames.
+  double largest_step = 0;
+  int64_t steps_over_04 = 0, last_index = -2;
+  std::vector<float> last_joints;
+  R.publisher().add_frame_consumer(
+      [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
+        std::lock_guard<std::mutex> lk(fmu);
+        if (f.index == last_index + 1 && last_joints.size() == f.joints.size()) {
+          double m = 0;
+          for (size_t j = 0; j + 2 < f.joints.size(); j += 3)
+            m = std::max(m, static_cast<double>(std::hypot(f.joints[j] - last_joints[j],
+                                                           f.joints[j + 1] - last_joints[j + 1],
+                                                           f.joints[j + 2] - last_joints[j + 2])));
+          largest_step = std::max(largest_step, m);
+          steps_over_04 += m > 0.4 ? 1 : 0;
+        }
+        last_index = f.index;
+        last_joints = f.joints;
+      });
   if (!no_jerk)
     R.publisher().add_frame_consumer(
         [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
@@ -249,6 +276,17 @@ int main(int argc, char** argv) {
   std::printf("underruns: %llu events, %llu ticks; holding at end: %s\n",
               static_cast<unsigned long long>(ps.underrun_events),
               static_cast<unsigned long long>(ps.underrun_ticks), ps.holding ? "yes" : "no");
+  {
+    const auto& g = cs.jump_guard;
+    std::lock_guard<std::mutex> lk(fmu);
+    std::printf(
+        "jump guard: ran on %llu windows, jumps in %llu, spread %llu, left %llu; largest "
+        "one-frame joint step before it %.3f m; as published %.3f m (%lld frames above 0.4 m)\n",
+        static_cast<unsigned long long>(g.windows), static_cast<unsigned long long>(g.jump_windows),
+        static_cast<unsigned long long>(g.jumps_spread),
+        static_cast<unsigned long long>(g.jumps_left), g.max_step_m, largest_step,
+        static_cast<long long>(steps_over_04));
+  }
   if (!rss.empty())
     std::printf("RSS: first %.1f MB, last %.1f MB, max %.1f MB\n", rss.front() / 1e6,
                 rss.back() / 1e6, *std::max_element(rss.begin(), rss.end()) / 1e6);

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "runtime/core/status.hpp"
-#include "runtime/diffusion/schedule.hpp"
+#include "runtime/model/schedule.hpp"
 #include "runtime/model/flowmdm.hpp"
 
 namespace anim::diffusion {

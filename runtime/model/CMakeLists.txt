@@ -9,7 +9,7 @@ target_precompile_headers(anim_torch_pch PRIVATE <torch/torch.h>)
 
 # anim_schedule: the cosine noise schedule, plain float64 math (no torch). The lowest layer of
 # the diffusion code: the denoiser needs it for its v-prediction skip term, the samplers above.
-add_library(anim_schedule STATIC ${PROJECT_SOURCE_DIR}/runtime/diffusion/schedule.cpp)
+add_library(anim_schedule STATIC schedule.cpp)
 add_library(anim::schedule ALIAS anim_schedule)
 target_include_directories(anim_schedule PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(anim_schedule PRIVATE anim_warnings)

@@ -4,7 +4,7 @@
 #include <cfloat>
 #include <cmath>
 
-#include "runtime/diffusion/schedule.hpp"
+#include "runtime/model/schedule.hpp"
 #include "runtime/model/parameterisation.hpp"
 
 namespace anim::model {

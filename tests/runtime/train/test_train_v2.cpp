@@ -6,7 +6,7 @@
 #include <filesystem>
 
 #include "runtime/diffusion/sampler.hpp"
-#include "runtime/diffusion/schedule.hpp"
+#include "runtime/model/schedule.hpp"
 #include "runtime/model/flowmdm.hpp"
 #include "runtime/model/parameterisation.hpp"
 #include "runtime/train/session.hpp"

@@ -1,4 +1,4 @@
-#include "runtime/diffusion/schedule.hpp"
+#include "runtime/model/schedule.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <map>
 
 #include "runtime/app/motion/command_registry.hpp"
-#include "runtime/diffusion/reference_check.hpp"
+#include "runtime/reference/reference_check.hpp"
 
 namespace {
 

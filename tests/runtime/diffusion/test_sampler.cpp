@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "runtime/diffusion/reference_check.hpp"
+#include "runtime/reference/reference_check.hpp"
 #include "runtime/diffusion/sampler.hpp"
 
 namespace {

@@ -6,7 +6,7 @@
 #include <set>
 
 #include "runtime/core/npy.hpp"
-#include "runtime/diffusion/reference_check.hpp"
+#include "runtime/reference/reference_check.hpp"
 #include "runtime/model/flowmdm.hpp"
 
 namespace {

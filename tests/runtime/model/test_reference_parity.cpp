@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <set>
 
-#include "runtime/diffusion/reference_check.hpp"
+#include "runtime/reference/reference_check.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "runtime/diffusion/reference_check.hpp"
+#include "runtime/reference/reference_check.hpp"
 
 #include <cmath>
 #include <filesystem>

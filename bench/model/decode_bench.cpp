@@ -16,7 +16,7 @@
 #include "retarget/skeleton/decode.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/data/dataset.hpp"
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/generate/jump_guard.hpp"
 
 namespace sk = anim::skeleton;

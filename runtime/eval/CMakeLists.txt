@@ -1,7 +1,8 @@
-# anim_eval_metrics: torch-free jerk metrics, shared with the daemon and the safety layer.
-add_library(anim_eval_metrics STATIC jerk.cpp cli_util.cpp stats.cpp json_io.cpp)
+# anim_eval_metrics: torch-free evaluation helpers (FID/diversity statistics, JSON files, list
+# parsing); re-exports the jerk metrics of runtime/metrics.
+add_library(anim_eval_metrics STATIC cli_util.cpp stats.cpp json_io.cpp)
 add_library(anim::eval_metrics ALIAS anim_eval_metrics)
-target_link_libraries(anim_eval_metrics PUBLIC anim::core nlohmann_json::nlohmann_json PRIVATE anim_warnings tomlplusplus::tomlplusplus Eigen3::Eigen)
+target_link_libraries(anim_eval_metrics PUBLIC anim::metrics anim::core nlohmann_json::nlohmann_json PRIVATE anim_warnings tomlplusplus::tomlplusplus Eigen3::Eigen)
 
 # anim_eval: the evaluator network (LibTorch), protocol and report. Needs the data module
 # (added before us: folders are added in sorted order).

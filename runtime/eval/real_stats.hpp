@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "runtime/core/status.hpp"
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 
 namespace anim::data {
 class MotionDataset;

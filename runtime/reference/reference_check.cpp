@@ -8,7 +8,7 @@
 
 #include "runtime/core/npy.hpp"
 #include "runtime/diffusion/sampler.hpp"
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/eval/json_io.hpp"
 #include "runtime/model/flowmdm.hpp"
 

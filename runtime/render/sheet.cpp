@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/render/gif.hpp"
 
 namespace anim::render {

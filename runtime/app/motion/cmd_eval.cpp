@@ -14,7 +14,7 @@
 #include "runtime/data/dataset.hpp"
 #include "runtime/eval/cli_util.hpp"
 #include "runtime/eval/evaluator.hpp"
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/eval/json_io.hpp"
 #include "runtime/eval/protocol.hpp"
 #include "runtime/eval/real_stats.hpp"

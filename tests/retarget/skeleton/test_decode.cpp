@@ -9,7 +9,7 @@
 
 #include "retarget/skeleton/decode.hpp"
 #include "retarget/skeleton/fk.hpp"
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -5,7 +5,7 @@
 #include <string>
 
 #include "runtime/core/npy.hpp"
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "runtime/eval/jerk.hpp"
+#include "runtime/metrics/jerk.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -11,7 +11,7 @@
 
 #include "retarget/skeleton/features.hpp"
 #include "retarget/skeleton/fk.hpp"
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 
 namespace fs = std::filesystem;
 

@@ -13,7 +13,7 @@
 #include "runtime/data/bandai.hpp"
 #include "runtime/data/cache_format.hpp"
 #include "runtime/data/dataset.hpp"
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 
 namespace fs = std::filesystem;
 

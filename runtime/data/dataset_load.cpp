@@ -10,7 +10,7 @@
 
 #include "runtime/data/cache_format.hpp"
 #include "runtime/data/dataset.hpp"
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 
 namespace anim::data {
 

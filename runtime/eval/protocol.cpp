@@ -6,7 +6,7 @@
 #include <set>
 
 #include "runtime/data/dataset.hpp"
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 #include "runtime/eval/json_io.hpp"
 
 namespace anim::eval {

@@ -2,7 +2,7 @@
 
 #include <set>
 
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 #include "runtime/text/stem.hpp"
 
 namespace anim::text {

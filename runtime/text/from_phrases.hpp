@@ -1,5 +1,5 @@
 #pragma once
-// The vocabulary of the phrase generator (runtime/data/phrases.hpp): every word of every caption
+// The vocabulary of the phrase generator (runtime/labels/phrases.hpp): every word of every caption
 // it can produce, its actions (verb + distinguishing words) and styles, and its synonyms as
 // triggers. Training builds the vocabulary here and stores it in the bundle.
 #include "runtime/text/vocabulary.hpp"

@@ -1,7 +1,7 @@
 #pragma once
 // The words the text encoder knows: canonical tokens (stems), synonyms folded onto them, and the
 // action / style concepts used to explain what a command was understood as. Built from the
-// phrase generator (runtime/data/phrases.hpp, see from_phrases.hpp) at training time and stored
+// phrase generator (runtime/labels/phrases.hpp, see from_phrases.hpp) at training time and stored
 // in the model bundle, so token ids stay stable for a trained model.
 #include <map>
 #include <string>

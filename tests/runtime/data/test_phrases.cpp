@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <set>
 
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 
 using namespace anim::data;
 

@@ -1,8 +1,8 @@
-// The real phrase vocabulary (runtime/data/phrases.hpp): every generated caption is understood
+// The real phrase vocabulary (runtime/labels/phrases.hpp): every generated caption is understood
 // as its own action and style, and paraphrases that appear in no template are too.
 #include <gtest/gtest.h>
 
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 #include "runtime/text/from_phrases.hpp"
 #include "runtime/text/understanding.hpp"
 

@@ -1,4 +1,4 @@
-#include "runtime/data/phrases.hpp"
+#include "runtime/labels/phrases.hpp"
 
 #include <algorithm>
 #include <cctype>

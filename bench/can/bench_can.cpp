@@ -13,13 +13,14 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/robot/can_replay.hpp"
 #include "transports/can/can_sink.hpp"
-#include "transports/can/replay.hpp"
 #include "transports/can/sim_bus.hpp"
 #include "transports/can/socketcan_bus.hpp"
 
 using namespace anim::transports;
 using namespace anim::transports::can;
+using namespace anim::robot;
 using namespace std::chrono_literals;
 
 namespace {

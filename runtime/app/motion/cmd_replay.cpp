@@ -5,11 +5,11 @@
 #include <iostream>
 
 #include "runtime/app/motion/command_registry.hpp"
+#include "runtime/robot/can_replay.hpp"
+#include "runtime/robot/pose_replay.hpp"
 #include "runtime/safety/joint_limits.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "runtime/safety/safety_params.hpp"
-#include "transports/can/pose_replay.hpp"
-#include "transports/can/replay.hpp"
 
 namespace {
 
@@ -39,7 +39,7 @@ void run_poses(const Args& a) {
     fail("pose replay needs --robot CAN.toml, --safety SAFETY.toml and --retarget ROBOT.toml");
   auto robot = can::load_robot_can_config(a.robot);
   if (!robot) fail(robot.message());
-  can::PoseReplayOptions o;
+  anim::robot::PoseReplayOptions o;
   o.base = a.file;
   o.retarget_config = a.retarget;
   o.safety_config = a.safety;
@@ -49,7 +49,7 @@ void run_poses(const Args& a) {
   o.loops = a.loops;
   o.stop = &g_stop;
   install_signals();
-  auto rep = can::replay_pose_recording(o, *robot);
+  auto rep = anim::robot::replay_pose_recording(o, *robot);
   if (!rep) fail(rep.message());
   std::cout << "replayed " << rep->frames << " pose frames at " << rep->fps << " fps x" << a.speed
             << ": " << rep->mapped_joints << "/" << rep->robot_joints
@@ -64,7 +64,7 @@ void run(const Args& a) {
   if (!a.retarget.empty()) return run_poses(a);
   auto log = can::read_candump_file(a.file);
   if (!log) fail(log.message());
-  can::ReplayOptions o;
+  anim::robot::ReplayOptions o;
   o.to = a.to;
   for (const auto& m : a.maps) {
     const auto eq = m.find('=');
@@ -106,7 +106,7 @@ void run(const Args& a) {
     // cycles: the log's cycle rate x --speed, or one cycle per -g ms with -t. (The log's own
     // rate at --speed 4 would let the motors move 4x, 16x, 64x the velocity, acceleration and
     // jerk limits; replay_log refuses a layer at any other rate.)
-    const double rate = can::replay_cycle_rate_hz(*log, *robot, o);
+    const double rate = anim::robot::replay_cycle_rate_hz(*log, *robot, o);
     if (rate > 0) params->rate_hz = rate;
     if (auto st = safety.configure(*params); !st)
       fail(st.message() + " (limiter rate " + std::to_string(params->rate_hz) + " Hz)");
@@ -116,7 +116,7 @@ void run(const Args& a) {
     std::cerr << "motion replay: --raw: frames are replayed unchanged, without safety limits\n";
   }
   install_signals();
-  auto rep = can::replay_log(*log, o);
+  auto rep = anim::robot::replay_log(*log, o);
   if (!rep) fail(rep.message());
   std::cout << "replayed " << rep->frames_sent << " frames (" << rep->frames_in << " in log, "
             << rep->frames_filtered << " filtered, " << rep->frames_not_sent

@@ -6,16 +6,7 @@ anim_add_test(test_sim_bus SANITIZE SOURCES test_sim_bus.cpp LIBS anim::can)
 anim_add_test(test_can_config SANITIZE SOURCES test_can_config.cpp LIBS anim::can)
 anim_add_test(test_sim_motor SANITIZE SOURCES test_sim_motor.cpp LIBS anim::can)
 anim_add_test(test_can_sink SANITIZE SOURCES test_can_sink.cpp LIBS anim::can)
-anim_add_test(test_replay SANITIZE SOURCES test_replay.cpp LIBS anim::can_replay LABELS integration)
-anim_add_test(test_replay_safety SANITIZE SOURCES test_replay_safety.cpp LIBS anim::can_replay
-              LABELS integration)
 anim_add_test(test_canutils_compat SANITIZE SOURCES test_canutils_compat.cpp LIBS anim::can LABELS integration)
-anim_add_test(test_can_e2e SANITIZE SOURCES test_can_e2e.cpp LIBS anim::can_replay LABELS integration)
-if(TARGET test_can_e2e)
-  add_dependencies(test_can_e2e simmotors)
-endif()
-anim_add_test(test_pose_replay SANITIZE SOURCES test_pose_replay.cpp
-              LIBS anim::can_pose_replay anim::skeleton LABELS integration)
 add_subdirectory(qemu)
 anim_add_test(test_candump_recorder SANITIZE SOURCES test_candump_recorder.cpp LIBS anim::can)
 # Own executable: it replaces malloc to count allocations (tests/support/malloc_counter.hpp).

@@ -11,12 +11,13 @@
 #include <filesystem>
 #include <functional>
 
+#include "runtime/robot/can_replay.hpp"
 #include "runtime/safety/fake_gpio.hpp"
 #include "runtime/safety/safety_layer.hpp"
-#include "tests/transports/can/replay_rig.hpp"
-#include "transports/can/replay.hpp"
+#include "tests/runtime/robot/replay_rig.hpp"
 
 using namespace anim::transports::can;
+using namespace anim::robot;
 using anim::test::MotorRig;
 
 namespace {

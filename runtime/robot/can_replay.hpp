@@ -31,7 +31,7 @@ class EStopInput;
 class EnableOutput;
 }  // namespace anim::safety
 
-namespace anim::transports::can {
+namespace anim::robot {
 
 struct ReplayOptions {
   std::string to;  // destination bus spec for every frame (unless map is given)
@@ -46,7 +46,7 @@ struct ReplayOptions {
   // canplayer -g: with -t the gap, and the pause between loops (raw only: through the safety
   // layer loops follow each other on the cycle grid, so the limiter's step stays the real one).
   double gap_ms = 1.0;
-  const RobotCanConfig* robot = nullptr;
+  const transports::can::RobotCanConfig* robot = nullptr;
   // Configured with rate_hz = replay_cycle_rate_hz(); joints matched by name. Its e-stop is
   // wired here, so do not attach IO to it yourself: with [safety.gpio] enabled replay_log opens
   // the GPIO (SafetyLayer::open_gpio) and refuses to run if that fails.
@@ -101,15 +101,18 @@ struct ReplayReport {
   double max_stall_us = 0.0;
 };
 
-Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& opts);
+Result<ReplayReport> replay_log(const std::vector<transports::can::LogEntry>& log,
+                                const ReplayOptions& opts);
 
 // Command-cycle rate of MIT command frames in the log (median interval), 0 if none.
-double command_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot);
+double command_rate_hz(const std::vector<transports::can::LogEntry>& log,
+                       const transports::can::RobotCanConfig& robot);
 
 // The rate replay_log sends command cycles at with these options, which the safety layer's
 // rate_hz must equal: command_rate_hz(log) x speed, or 1000 / gap_ms with ignore_timestamps.
 // 0 when the log has fewer than two cycles (any rate will do).
-double replay_cycle_rate_hz(const std::vector<LogEntry>& log, const RobotCanConfig& robot,
+double replay_cycle_rate_hz(const std::vector<transports::can::LogEntry>& log,
+                            const transports::can::RobotCanConfig& robot,
                             const ReplayOptions& opts);
 
-}  // namespace anim::transports::can
+}  // namespace anim::robot

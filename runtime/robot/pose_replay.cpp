@@ -1,4 +1,4 @@
-#include "transports/can/pose_replay.hpp"
+#include "runtime/robot/pose_replay.hpp"
 
 #include <time.h>
 
@@ -14,7 +14,10 @@
 #include "transports/can/bus.hpp"
 #include "transports/can/can_sink.hpp"
 
-namespace anim::transports::can {
+namespace anim::robot {
+// The moved replay code speaks the CAN transport's types unqualified, as it did inside it.
+using namespace transports;
+using namespace transports::can;
 namespace {
 
 // The sidecar is written by motionctl record (mpk::to_json); only "fps" and "joint_names" are
@@ -219,4 +222,4 @@ Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
   return rep;
 }
 
-}  // namespace anim::transports::can
+}  // namespace anim::robot

@@ -12,13 +12,14 @@
 #include <sstream>
 #include <thread>
 
+#include "runtime/robot/can_replay.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/can_sink.hpp"
-#include "transports/can/replay.hpp"
 #include "transports/can/sim_bus.hpp"
 
 using namespace anim::transports;
 using namespace anim::transports::can;
+using namespace anim::robot;
 using namespace std::chrono_literals;
 
 namespace {

@@ -11,14 +11,15 @@
 
 #include "retarget/robot/retargeter.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/robot/pose_replay.hpp"
 #include "runtime/safety/fake_gpio.hpp"
 #include "tests/retarget/robot/bandai_clip.hpp"
-#include "tests/transports/can/replay_rig.hpp"
-#include "transports/can/pose_replay.hpp"
+#include "tests/runtime/robot/replay_rig.hpp"
 #include "transports/can/sim_bus.hpp"
 #include "transports/can/sim_motor.hpp"
 
 using namespace anim::transports::can;
+using namespace anim::robot;
 using namespace std::chrono_literals;
 
 TEST(PoseReplay, BandaiClipThroughG1RetargetAndSafetyOntoSimMotors) {
@@ -32,7 +33,7 @@ TEST(PoseReplay, BandaiClipThroughG1RetargetAndSafetyOntoSimMotors) {
   const std::size_t J = clip.names.size();
   const int frames = std::min(clip.frames, static_cast<int>(clip.fps * 2.0));
   // The recording goes to the build tree (kept: handy for trying `motion replay --retarget`).
-  const std::string rec = std::string(ANIM_BINARY_DIR) + "/tests/transports/can/pose_rec";
+  const std::string rec = std::string(ANIM_BINARY_DIR) + "/tests/runtime/robot/pose_rec";
   ASSERT_TRUE(anim::npy::write(rec + ".npy", {frames, static_cast<std::int64_t>(J), 3},
                                clip.positions.data()));
   {
@@ -101,7 +102,7 @@ TEST(PoseReplay, BandaiClipThroughG1RetargetAndSafetyOntoSimMotors) {
 }
 
 TEST(PoseReplay, BadSidecarsAreRejectedNamingTheFile) {
-  const std::string base = std::string(ANIM_BINARY_DIR) + "/tests/transports/can/bad_sidecar";
+  const std::string base = std::string(ANIM_BINARY_DIR) + "/tests/runtime/robot/bad_sidecar";
   const RobotCanConfig robot;
   const std::pair<const char*, const char*> cases[] = {
       {"{\"fps\": 30, \"joint_names\": [\"a\",", "parse error"},

@@ -9,12 +9,13 @@
 #include <random>
 #include <thread>
 
+#include "runtime/robot/can_replay.hpp"
 #include "runtime/safety/safety_layer.hpp"
-#include "tests/transports/can/replay_rig.hpp"
-#include "transports/can/replay.hpp"
+#include "tests/runtime/robot/replay_rig.hpp"
 #include "transports/can/sim_bus.hpp"
 
 using namespace anim::transports::can;
+using namespace anim::robot;
 using namespace std::chrono_literals;
 
 namespace {

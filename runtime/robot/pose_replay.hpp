@@ -14,7 +14,7 @@ class EStopInput;
 class EnableOutput;
 }  // namespace anim::safety
 
-namespace anim::transports::can {
+namespace anim::robot {
 
 struct PoseReplayOptions {
   std::string base;             // recording path, with or without .npy/.json
@@ -43,6 +43,6 @@ struct PoseReplayReport {
 };
 
 Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
-                                               const RobotCanConfig& robot);
+                                               const transports::can::RobotCanConfig& robot);
 
-}  // namespace anim::transports::can
+}  // namespace anim::robot

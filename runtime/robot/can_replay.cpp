@@ -1,4 +1,4 @@
-#include "transports/can/replay.hpp"
+#include "runtime/robot/can_replay.hpp"
 
 #include <pthread.h>
 #include <sched.h>
@@ -14,7 +14,10 @@
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/bus.hpp"
 
-namespace anim::transports::can {
+namespace anim::robot {
+// The moved replay code speaks the CAN transport's types unqualified, as it did inside it.
+using namespace transports;
+using namespace transports::can;
 namespace {
 
 void sleep_until_mono(std::int64_t t_ns) {
@@ -609,4 +612,4 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
   return rep;
 }
 
-}  // namespace anim::transports::can
+}  // namespace anim::robot

@@ -16,8 +16,8 @@
 #include "retarget/skeleton/decode.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/data/dataset.hpp"
-#include "runtime/metrics/jerk.hpp"
 #include "runtime/generate/jump_guard.hpp"
+#include "runtime/metrics/jerk.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "runtime/core/status.hpp"
-#include "runtime/model/schedule.hpp"
 #include "runtime/model/flowmdm.hpp"
+#include "runtime/model/schedule.hpp"
 
 namespace anim::diffusion {
 

@@ -6,8 +6,8 @@
 #include <set>
 
 #include "runtime/data/dataset.hpp"
-#include "runtime/labels/phrases.hpp"
 #include "runtime/eval/json_io.hpp"
+#include "runtime/labels/phrases.hpp"
 
 namespace anim::eval {
 

@@ -16,11 +16,11 @@
 #include "runtime/data/dataset.hpp"
 #include "runtime/eval/cli_util.hpp"
 #include "runtime/eval/evaluator.hpp"
-#include "runtime/metrics/jerk.hpp"
 #include "runtime/eval/protocol.hpp"
 #include "runtime/eval/real_stats.hpp"
 #include "runtime/eval/stats.hpp"
 #include "runtime/generate/generator.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/render/plot.hpp"
 #include "runtime/render/png.hpp"
 

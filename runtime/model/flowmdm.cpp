@@ -4,8 +4,8 @@
 #include <cfloat>
 #include <cmath>
 
-#include "runtime/model/schedule.hpp"
 #include "runtime/model/parameterisation.hpp"
+#include "runtime/model/schedule.hpp"
 
 namespace anim::model {
 

@@ -8,8 +8,8 @@
 
 #include "runtime/core/npy.hpp"
 #include "runtime/diffusion/sampler.hpp"
-#include "runtime/metrics/jerk.hpp"
 #include "runtime/eval/json_io.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/model/flowmdm.hpp"
 
 namespace anim::diffusion {

@@ -14,11 +14,11 @@
 #include "runtime/data/dataset.hpp"
 #include "runtime/eval/cli_util.hpp"
 #include "runtime/eval/evaluator.hpp"
-#include "runtime/metrics/jerk.hpp"
 #include "runtime/eval/json_io.hpp"
 #include "runtime/eval/protocol.hpp"
 #include "runtime/eval/real_stats.hpp"
 #include "runtime/eval/runner.hpp"
+#include "runtime/metrics/jerk.hpp"
 
 namespace {
 

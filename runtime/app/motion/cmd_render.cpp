@@ -6,8 +6,8 @@
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/eval/cli_util.hpp"
-#include "runtime/metrics/jerk.hpp"
 #include "runtime/eval/json_io.hpp"
+#include "runtime/metrics/jerk.hpp"
 #include "runtime/render/png.hpp"
 #include "runtime/render/sheet.hpp"
 

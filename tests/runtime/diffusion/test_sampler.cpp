@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "runtime/reference/reference_check.hpp"
 #include "runtime/diffusion/sampler.hpp"
+#include "runtime/reference/reference_check.hpp"
 
 namespace {
 

@@ -6,8 +6,8 @@
 #include <set>
 
 #include "runtime/core/npy.hpp"
-#include "runtime/reference/reference_check.hpp"
 #include "runtime/model/flowmdm.hpp"
+#include "runtime/reference/reference_check.hpp"
 
 namespace {
 

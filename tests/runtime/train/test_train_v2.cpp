@@ -6,9 +6,9 @@
 #include <filesystem>
 
 #include "runtime/diffusion/sampler.hpp"
-#include "runtime/model/schedule.hpp"
 #include "runtime/model/flowmdm.hpp"
 #include "runtime/model/parameterisation.hpp"
+#include "runtime/model/schedule.hpp"
 #include "runtime/train/session.hpp"
 #include "tests/runtime/train/test_train_helpers.hpp"
 

@@ -12,7 +12,7 @@ add_library(anim_engine STATIC ${ENGINE_SOURCES})
 add_library(anim::engine ALIAS anim_engine)
 target_link_libraries(anim_engine PUBLIC anim::stream anim::zmq anim::msgpack anim::core anim::foxglove
                       PRIVATE tomlplusplus::tomlplusplus anim_warnings anim::retarget_robot
-                      anim::retarget_avatar anim::safety anim::can anim::vmc)
+                      anim::retarget_avatar anim::safety anim::can anim::vmc anim::robot_bringup)
 if(ENGINE_HAS_MODEL)
   target_link_libraries(anim_engine PRIVATE anim_generate anim_diffusion anim_model anim_text
                         anim_skeleton ${TORCH_LIBRARIES})

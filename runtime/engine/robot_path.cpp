@@ -7,6 +7,7 @@
 
 #include "retarget/avatar/avatar.hpp"
 #include "retarget/robot/retargeter.hpp"
+#include "runtime/robot/bringup.hpp"
 #include "runtime/safety/fake_gpio.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/can_sink.hpp"
@@ -47,12 +48,11 @@ struct RobotPath::Impl {
   std::vector<float> pos, vel;
   transports::can::CanSink* can = nullptr;  // owned by the Runtime's sink list
   std::vector<std::unique_ptr<transports::Sink>> sinks;
-  bool check_only = false;     // created by Mode::kCheckOnly: process() does nothing
-  std::string enable_blocked;  // why motors must never be enabled (e-stop
-                               // backend failed)
-  bool started = false;
-  std::vector<double> start;            // start positions, preallocated: filled on the RT path
-  int64_t feedback_wait_start_ns = -1;  // first frame that could have started (-1 = not yet)
+  bool check_only = false;          // created by Mode::kCheckOnly: process() does nothing
+  std::string enable_blocked;       // why motors must never be enabled (e-stop
+                                    // backend failed)
+  robot::BringUp bringup;           // wait for feedback, start there, enable (runtime/robot)
+  robot::CanSinkFeedback motor_fb;  // the CAN sink's replies, in URDF order
   std::atomic<int> feedback{kFeedbackNotNeeded};
   std::atomic<int> missing_feedback{0};  // mapped joints that have not replied yet
   std::atomic<int> first_missing{-1};    // URDF index of the first of them
@@ -206,7 +206,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     m.pos.assign(n, 0.f);
     m.vel.assign(n, 0.f);
     m.can_index.assign(n, -1);
-    m.start.assign(n, 0.0);
+    m.bringup.configure(n, kFeedbackWaitNs);
     // The `joints` message needs ~200 bytes plus 10 per joint: sized so packing never grows it.
     if (const size_t need = 512 + 16 * n; need > 4096) m.joints_buf = msgpack::sbuffer(need);
   }
@@ -272,6 +272,7 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
       m.sinks.push_back(std::move(*s));
     }
   }
+  m.motor_fb = robot::CanSinkFeedback(m.can, m.can_index);
   return r;
 }
 
@@ -445,36 +446,21 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
     }
   }
   if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
-  if (targets && !m.started && !m.disable_req && m.feedback != kFeedbackTimedOut) {
-    // Start where the motors are. A motor that has not replied has no known
-    // position, and starting it anywhere else (e.g. the first pose) would make
-    // enabling command a jump, so the start waits for every mapped joint;
-    // joints off the bus are never commanded and start at the first pose.
-    std::copy(m.q.begin(), m.q.end(), m.start.begin());
-    int missing = 0, first = -1;
-    if (m.can)
-      for (size_t j = 0; j < n; ++j) {
-        if (m.can_index[j] < 0) continue;
-        const auto& fb = m.can->feedback(static_cast<size_t>(m.can_index[j]));
-        if (fb.t_mono_ns.load() != 0) {
-          m.start[j] = fb.position.load();
-        } else if (missing++ == 0) {
-          first = static_cast<int>(j);
-        }
-      }
-    m.missing_feedback = missing;
-    m.first_missing = first;
-    if (missing > 0) {
-      if (m.feedback_wait_start_ns < 0) m.feedback_wait_start_ns = o.t_mono_ns;
-      if (o.t_mono_ns - m.feedback_wait_start_ns >= kFeedbackWaitNs) m.feedback = kFeedbackTimedOut;
-    } else if (m.safety.set_positions(m.start).is_ok()) {
-      m.started = true;
-      if (m.can) m.feedback = kFeedbackComplete;
-      if (m.enable_blocked.empty()) m.safety.request_enable();
+  if (targets && !m.bringup.started() && !m.disable_req && m.feedback != kFeedbackTimedOut) {
+    const auto phase =
+        m.bringup.try_start(m.safety, m.motor_fb, targets, o.t_mono_ns, m.enable_blocked.empty());
+    const robot::Missing miss = m.bringup.missing();
+    m.missing_feedback = miss.count;
+    m.first_missing = miss.first;
+    if (phase == robot::BringUp::Phase::kTimedOut) {
+      m.feedback = kFeedbackTimedOut;
+    } else if (phase == robot::BringUp::Phase::kStarted && m.can) {
+      m.feedback = kFeedbackComplete;
     }
   }
   // Before update(), so a fault found here already shapes this frame.
-  if (m.can && m.started) m.check_can(o.t_mono_ns, motors_enabled_.load(std::memory_order_relaxed));
+  if (m.can && m.bringup.started())
+    m.check_can(o.t_mono_ns, motors_enabled_.load(std::memory_order_relaxed));
   const auto out = m.safety.update(targets, n, static_cast<double>(o.t_mono_ns) * 1e-9);
   for (size_t j = 0; j < n; ++j) {
     m.pos[j] = static_cast<float>(out.positions[j]);

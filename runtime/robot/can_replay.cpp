@@ -11,6 +11,7 @@
 #include <limits>
 #include <memory>
 
+#include "runtime/robot/bringup.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/bus.hpp"
 
@@ -120,81 +121,107 @@ std::string hz(double v) {
   return b;
 }
 
-// Asks every motor the log drives for its state and waits (bounded) until each has answered,
-// so the limiter can start where the robot is instead of at the file's first pose. The probe is
-// what the CAN Sink sends when it opens: enter-motor-mode with enable_on_open (the firmware then
-// holds zero gains: nothing moves), else a damping command; MIT firmware answers both. It is
-// repeated because a single frame or reply may be lost. `on[j][d]`: joint j is commanded on
-// destination bus d. Fills q (joint frame) for every driven joint, or names the silent ones.
-Status read_start_positions(const std::vector<std::unique_ptr<CanBus>>& buses,
-                            const std::vector<std::string>& specs, const RobotCanConfig& r,
-                            const std::vector<std::vector<char>>& on, int timeout_ms,
-                            const std::atomic<bool>* stop, std::vector<float>* q,
-                            std::size_t* measured) {
-  const std::size_t nj = r.joints.size();
-  std::vector<char> have(nj, 0);
-  std::vector<std::vector<std::size_t>> cbs(buses.size());  // config buses driven on each bus
-  std::size_t want = 0;
-  for (std::size_t j = 0; j < nj; ++j) {
-    bool driven = false;
-    for (std::size_t d = 0; d < buses.size(); ++d) {
-      if (!on[j][d]) continue;
-      driven = true;
-      auto& v = cbs[d];
-      if (std::find(v.begin(), v.end(), r.joints[j].bus) == v.end()) v.push_back(r.joints[j].bus);
-    }
-    if (!driven) have[j] = 1;  // never commanded by the log, so never moved by the replay
-    want += driven ? 1 : 0;
-  }
-  *measured = 0;
-  constexpr std::int64_t kReprobeNs = 50'000'000;
-  const std::int64_t t_end = now_mono_ns() + static_cast<std::int64_t>(timeout_ms) * 1'000'000;
-  std::int64_t next_probe = 0;
-  std::vector<CanFrame> batch;
-  while (*measured < want) {
-    const std::int64_t now = now_mono_ns();
-    if (now >= t_end || (stop != nullptr && stop->load())) break;
-    if (now >= next_probe) {
+// The candump replay's own motor feedback: it sends frames itself (no CAN Sink), so it asks
+// every motor the log drives for its state on the raw buses and reads the replies, so the
+// limiter can start where the robot is instead of at the file's first pose. The probe is what
+// the CAN Sink sends when it opens: enter-motor-mode with enable_on_open (the firmware then
+// holds zero gains: nothing moves), else a damping command; MIT firmware answers both. poll()
+// repeats it every 50 ms because a single frame or reply may be lost. `on[j][d]`: joint j (robot
+// config order) is commanded on destination bus d. Indexed in the safety layer's order for the
+// bring-up (safety_to_joint: robot config joint of each safety joint, -1 = none).
+class ProbeFeedback final : public MotorFeedback {
+ public:
+  ProbeFeedback(const std::vector<std::unique_ptr<CanBus>>& buses, const RobotCanConfig& r,
+                const std::vector<std::vector<char>>& on, const std::vector<int>& safety_to_joint)
+      : buses_(buses), r_(r), on_(on), safety_to_joint_(safety_to_joint) {
+    const std::size_t nj = r.joints.size();
+    have_.assign(nj, 0);
+    driven_.assign(nj, 0);
+    q_.assign(nj, 0.f);
+    cbs_.resize(buses.size());
+    for (std::size_t j = 0; j < nj; ++j) {
       for (std::size_t d = 0; d < buses.size(); ++d) {
-        batch.clear();
-        for (std::size_t j = 0; j < nj; ++j) {
-          if (!on[j][d] || have[j]) continue;
-          const CanJointConfig& jc = r.joints[j];
-          batch.push_back(
-              r.enable_on_open
-                  ? special_frame(jc.can_id, MitSpecial::kEnter)
-                  : encode_command(jc.can_id, {0.f, 0.f, 0.f, r.damping_kd, 0.f}, jc.ranges).frame);
-        }
-        if (!batch.empty()) buses[d]->send(batch);
+        if (!on[j][d]) continue;
+        driven_[j] = 1;
+        auto& v = cbs_[d];
+        if (std::find(v.begin(), v.end(), r.joints[j].bus) == v.end()) v.push_back(r.joints[j].bus);
       }
-      next_probe = now + kReprobeNs;
     }
-    for (std::size_t d = 0; d < buses.size(); ++d) {
-      buses[d]->wait(std::chrono::microseconds(1000 / static_cast<int>(buses.size()) + 1));
+  }
+  std::size_t size() const noexcept override { return safety_to_joint_.size(); }
+  bool has_motor(std::size_t k) const noexcept override {
+    const int j = safety_to_joint_[k];
+    return j >= 0 && driven_[static_cast<std::size_t>(j)] != 0;
+  }
+  bool position(std::size_t k, double* q) const noexcept override {
+    if (!has_motor(k)) return false;
+    const auto j = static_cast<std::size_t>(safety_to_joint_[k]);
+    if (!have_[j]) return false;
+    *q = q_[j];
+    return true;
+  }
+  // Robot config joint j is driven by the log and has not answered.
+  bool silent(std::size_t j) const { return driven_[j] && !have_[j]; }
+
+  void poll() {
+    constexpr std::int64_t kReprobeNs = 50'000'000;
+    const std::size_t nj = r_.joints.size();
+    if (const std::int64_t now = now_mono_ns(); now >= next_probe_) {
+      for (std::size_t d = 0; d < buses_.size(); ++d) {
+        batch_.clear();
+        for (std::size_t j = 0; j < nj; ++j) {
+          if (!on_[j][d] || have_[j]) continue;
+          const CanJointConfig& jc = r_.joints[j];
+          batch_.push_back(
+              r_.enable_on_open
+                  ? special_frame(jc.can_id, MitSpecial::kEnter)
+                  : encode_command(jc.can_id, {0.f, 0.f, 0.f, r_.damping_kd, 0.f}, jc.ranges)
+                        .frame);
+        }
+        if (!batch_.empty()) buses_[d]->send(batch_);
+      }
+      next_probe_ = now + kReprobeNs;
+    }
+    for (std::size_t d = 0; d < buses_.size(); ++d) {
+      buses_[d]->wait(std::chrono::microseconds(1000 / static_cast<int>(buses_.size()) + 1));
       CanFrame f;
-      while (buses[d]->receive(f, nullptr)) {
+      while (buses_[d]->receive(f, nullptr)) {
         if (f.error()) continue;
-        for (const std::size_t cb : cbs[d]) {
-          const int ji = r.joint_for_reply(cb, f);
-          if (ji < 0 || !on[static_cast<std::size_t>(ji)][d]) continue;
+        for (const std::size_t cb : cbs_[d]) {
+          const int ji = r_.joint_for_reply(cb, f);
+          if (ji < 0 || !on_[static_cast<std::size_t>(ji)][d]) continue;
           const auto ju = static_cast<std::size_t>(ji);
-          const auto rep = parse_reply(f, r.protocol, r.joints[ju].ranges);
+          const auto rep = parse_reply(f, r_.protocol, r_.joints[ju].ranges);
           if (!rep) continue;
-          motor_to_joint(r.joints[ju], rep->p, 0.f, 0.f, &(*q)[ju], nullptr, nullptr);
-          if (!have[ju]) ++*measured;
-          have[ju] = 1;
+          motor_to_joint(r_.joints[ju], rep->p, 0.f, 0.f, &q_[ju], nullptr, nullptr);
+          have_[ju] = 1;
           break;
         }
       }
     }
   }
-  if (*measured == want) return Status::ok();
-  if (stop != nullptr && stop->load()) return error(Errc::kUnavailable, "replay: stopped");
+
+ private:
+  const std::vector<std::unique_ptr<CanBus>>& buses_;
+  const RobotCanConfig& r_;
+  const std::vector<std::vector<char>>& on_;
+  const std::vector<int>& safety_to_joint_;
+  std::vector<char> have_, driven_;
+  std::vector<float> q_;
+  std::vector<std::vector<std::size_t>> cbs_;  // config buses driven on each bus
+  std::vector<CanFrame> batch_;
+  std::int64_t next_probe_ = 0;
+};
+
+// Names the driven joints that never answered, for the error.
+Status silent_error(const ProbeFeedback& fb, const std::vector<std::string>& specs,
+                    const RobotCanConfig& r, const std::vector<std::vector<char>>& on,
+                    int timeout_ms) {
   std::string silent;
-  for (std::size_t j = 0; j < nj; ++j) {
-    if (have[j]) continue;
+  for (std::size_t j = 0; j < r.joints.size(); ++j) {
+    if (!fb.silent(j)) continue;
     std::string where;
-    for (std::size_t d = 0; d < buses.size(); ++d)
+    for (std::size_t d = 0; d < specs.size(); ++d)
       if (on[j][d]) where = specs[d];
     silent += (silent.empty() ? "'" : ", '") + r.joints[j].name + "' (" + where + ")";
   }
@@ -471,20 +498,25 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
     for (const Plan& p : plan)
       if (p.joint >= 0 && p.bus >= 0)
         on[static_cast<std::size_t>(p.joint)][static_cast<std::size_t>(p.bus)] = 1;
-    std::vector<float> q(cycle_targets.front());
-    if (auto st = read_start_positions(buses, specs, r, on, o.feedback_timeout_ms, o.stop, &q,
-                                       &rep.joints_from_feedback);
-        !st) {
+    ProbeFeedback fb(buses, r, on, safety_to_joint);
+    const bool heard = wait_for_feedback(
+        fb, [&] { fb.poll(); }, o.feedback_timeout_ms, 0, o.stop);
+    if (!heard) {
       if (o.stop != nullptr && o.stop->load()) return rep;
-      return st;
+      return silent_error(fb, specs, r, on, o.feedback_timeout_ms);
     }
+    // Joints the log never commands start at their first (or zero) target.
     for (std::size_t k = 0; k < safety_targets.size(); ++k) {
       const int j = safety_to_joint[k];
-      safety_targets[k] = j >= 0 ? q[static_cast<std::size_t>(j)] : 0.0;
+      safety_targets[k] = j >= 0 ? cycle_targets.front()[static_cast<std::size_t>(j)] : 0.0;
     }
-    if (auto st = o.safety->set_positions(safety_targets); !st)
+    BringUp bringup;
+    bringup.configure(safety_targets.size(), -1);
+    Status st;
+    if (bringup.try_start(*o.safety, fb, safety_targets.data(), now_mono_ns(), true, &st) !=
+        BringUp::Phase::kStarted)
       return error(st.code(), "replay: safety layer: " + st.message());
-    o.safety->request_enable();
+    rep.joints_from_feedback = bringup.from_feedback();
   }
   std::vector<float> out_pos(nj, 0.f), out_vel(nj, 0.f);
   bool motors_enabled = false;

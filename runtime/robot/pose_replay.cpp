@@ -9,6 +9,7 @@
 
 #include "retarget/robot/retargeter.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/robot/bringup.hpp"
 #include "runtime/safety/gpio_io.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/bus.hpp"
@@ -139,29 +140,23 @@ Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
   // wait briefly for those replies so the limiter starts from the measured pose.
   std::vector<int> cfg_index(names.size(), -1);
   for (std::size_t j = 0; j < names.size(); ++j) cfg_index[j] = robot.joint_index(names[j]);
-  for (int i = 0; i < 100; ++i) {
-    sink.poll();
-    bool all = true;
-    for (std::size_t j = 0; j < names.size(); ++j)
-      if (cfg_index[j] >= 0 &&
-          sink.feedback(static_cast<std::size_t>(cfg_index[j])).t_mono_ns.load() == 0)
-        all = false;
-    if (all) break;
-    sleep_until_mono(now_mono_ns() + 2'000'000);
-  }
+  const CanSinkFeedback motor_fb(&sink, cfg_index);
+  (void)wait_for_feedback(
+      motor_fb, [&] { sink.poll(); }, 200, 2000, nullptr);
   // A motor that never answered is at an unknown position: starting it from the first
   // retargeted pose would command a step. Joints without a motor are not on the bus.
   std::string silent;
+  double unused = 0.0;
   for (std::size_t j = 0; j < names.size(); ++j)
-    if (cfg_index[j] >= 0 &&
-        sink.feedback(static_cast<std::size_t>(cfg_index[j])).t_mono_ns.load() == 0)
+    if (motor_fb.has_motor(j) && !motor_fb.position(j, &unused))
       silent += (silent.empty() ? "" : ", ") + names[j];
   if (!silent.empty())
     return error(Errc::kUnavailable,
                  "pose replay: no feedback within 200 ms from the motors of " + silent +
                      "; their positions are unknown, so no motion was commanded (check the bus, "
                      "the motor ids and reply ids in the robot's CAN config)");
-  bool started = false;
+  BringUp bringup;
+  bringup.configure(names.size(), -1);
   const double dt = 1.0 / (rep.fps * o.speed);
   double t = 0.0;
   for (int loop = 0; o.loops <= 0 || loop < o.loops; ++loop) {
@@ -174,21 +169,14 @@ Result<PoseReplayReport> replay_pose_recording(const PoseReplayOptions& o,
       if (s) {
         for (std::size_t j = 0; j < names.size(); ++j) q[j] = s->q[static_cast<Eigen::Index>(j)];
         targets = q.data();
-        if (!started) {
+        if (!bringup.started()) {
           // Start the limiter at the measured motor positions (joints without a motor: at the
           // first retargeted pose); the layer settles, then limits the move to the targets.
-          std::vector<double> start_q = q;
-          for (std::size_t j = 0; j < names.size(); ++j) {
-            if (cfg_index[j] < 0) continue;
-            const JointFeedback& fb = sink.feedback(static_cast<std::size_t>(cfg_index[j]));
-            if (fb.t_mono_ns.load() != 0) {
-              start_q[j] = fb.position.load();
-              ++rep.joints_from_feedback;
-            }
-          }
-          if (auto st = safety.set_positions(start_q); !st) return st;
-          safety.request_enable();
-          started = true;
+          Status st;
+          if (bringup.try_start(safety, motor_fb, q.data(), now_mono_ns(), true, &st) !=
+              BringUp::Phase::kStarted)
+            return st.is_ok() ? error(Errc::kUnavailable, "pose replay: motor feedback lost") : st;
+          rep.joints_from_feedback = bringup.from_feedback();
         }
       } else {
         ++rep.retarget_failures;  // the layer's watchdog sees a missing frame

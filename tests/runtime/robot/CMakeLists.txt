@@ -7,3 +7,4 @@ if(TARGET test_can_e2e)
 endif()
 anim_add_test(test_pose_replay SANITIZE SOURCES test_pose_replay.cpp
               LIBS anim::can_pose_replay anim::skeleton LABELS integration)
+anim_add_test(test_bringup SANITIZE SOURCES test_bringup.cpp LIBS anim::robot_bringup anim::safety)

@@ -12,8 +12,8 @@
 #include <thread>
 #include <vector>
 
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace fs = std::filesystem;
 

@@ -1,4 +1,4 @@
-// Jerk and one-frame steps of each features -> joints decode (retarget/skeleton/decode.hpp), on
+// Jerk and one-frame steps of each features -> joints decode (runtime/skeleton/decode.hpp), on
 // feature files written by `motion generate --features` and on the real clips of a dataset
 // cache. Torch-free: re-run it on any bundle's output. See bench/results/decode.md.
 //
@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/decode.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/data/dataset.hpp"
 #include "runtime/generate/jump_guard.hpp"
 #include "runtime/metrics/jerk.hpp"
+#include "runtime/skeleton/decode.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "retarget/robot/retargeter.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 int main(int argc, char** argv) {
   std::string clip = argc > 1 ? argv[1] : "";

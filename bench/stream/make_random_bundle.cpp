@@ -5,8 +5,8 @@
 
 #include <iostream>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/skeleton/features.hpp"
 #include "runtime/text/from_phrases.hpp"
 
 using namespace anim;

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace anim::avatar {
 

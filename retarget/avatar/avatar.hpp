@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/skeleton.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace anim::avatar {
 

@@ -9,9 +9,9 @@
 #include <ostream>
 #include <sstream>
 
-#include "retarget/skeleton/features.hpp"
-#include "retarget/skeleton/fk.hpp"
 #include "runtime/labels/phrases.hpp"
+#include "runtime/skeleton/features.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace fs = std::filesystem;
 

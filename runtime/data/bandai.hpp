@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/bvh.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/bvh.hpp"
 
 namespace anim::data {
 

@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/skeleton.hpp"
 #include "runtime/core/status.hpp"
 #include "runtime/data/dataset.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace anim::data::cache {
 

@@ -9,9 +9,9 @@
 #include <utility>
 #include <vector>
 
-#include "retarget/skeleton/features.hpp"
-#include "retarget/skeleton/skeleton.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/features.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace anim::data {
 

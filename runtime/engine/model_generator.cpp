@@ -10,10 +10,10 @@
 #include <sstream>
 #include <unordered_map>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/generate/bundle.hpp"
 #include "runtime/generate/jump_guard.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace anim::engine {
 namespace {

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <random>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/data/dataset.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace anim::eval {
 

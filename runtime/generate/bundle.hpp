@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/decode.hpp"
-#include "retarget/skeleton/features.hpp"
-#include "retarget/skeleton/skeleton.hpp"
 #include "runtime/core/status.hpp"
 #include "runtime/model/flowmdm.hpp"
+#include "runtime/skeleton/decode.hpp"
+#include "runtime/skeleton/features.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 #include "runtime/text/learned_encoder.hpp"
 
 namespace anim::generate {

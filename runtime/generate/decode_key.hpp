@@ -1,5 +1,5 @@
 #pragma once
-// The bundle keys that choose how features become joints (retarget/skeleton/decode.hpp):
+// The bundle keys that choose how features become joints (runtime/skeleton/decode.hpp):
 //
 //   [sampling]
 //   decode = "ric"                 # "ric" | "fk" | "fused"; absent = "ric", the reference path
@@ -10,8 +10,8 @@
 
 #include <string>
 
-#include "retarget/skeleton/decode.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/decode.hpp"
 
 namespace anim::generate {
 

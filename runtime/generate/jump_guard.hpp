@@ -19,9 +19,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "retarget/skeleton/decode.hpp"
-#include "retarget/skeleton/features.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/decode.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace anim::generate {
 

@@ -5,8 +5,8 @@
 #include <cstring>
 #include <map>
 
-#include "retarget/skeleton/retime.hpp"
 #include "runtime/data/dataset.hpp"
+#include "runtime/skeleton/retime.hpp"
 
 namespace anim::train {
 

@@ -39,7 +39,7 @@ if(ANIM_BUILD_FUZZ)
                                             FIXTURES_REQUIRED "${name}_rm;${name}_dir")
   endfunction()
 
-  set(_sk ${CMAKE_SOURCE_DIR}/retarget/skeleton)
+  set(_sk ${CMAKE_SOURCE_DIR}/runtime/skeleton)
   anim_add_fuzzer(fuzz_bvh
                   SOURCES fuzz_bvh.cpp ${_sk}/bvh_read.cpp ${_sk}/bvh_write.cpp ${_sk}/skeleton.cpp
                           ${_sk}/fk.cpp

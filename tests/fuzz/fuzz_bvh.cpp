@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   anim::skeleton::BvhReadOptions opt;

@@ -4,7 +4,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "retarget/skeleton/skeleton.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace anim::test {
 

@@ -1,10 +1,10 @@
 // `motion bvh ...`: BVH inspection and conversion.
 #include <iostream>
 
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace {
 

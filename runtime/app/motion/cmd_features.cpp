@@ -1,12 +1,12 @@
 // `motion features ...`: feature <-> joint position conversion.
 #include <iostream>
 
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/decode.hpp"
-#include "retarget/skeleton/features.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/data/bandai.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/decode.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace {
 
@@ -29,7 +29,7 @@ void reg(CLI::App& app) {
   rec->add_flag("--sanitize", sanitize, "replace NaN/Inf by 0 instead of failing");
   rec->add_option("--decode", decode,
                   "ric (recover_from_ric), fk (rot6d on the layout bones) or fused (ric and "
-                  "local_vel least squares; retarget/skeleton/decode.hpp)")
+                  "local_vel least squares; runtime/skeleton/decode.hpp)")
       ->capture_default_str();
   rec->add_option("--velocity-weight", velocity_weight, "fused decode: weight of local_vel")
       ->capture_default_str()

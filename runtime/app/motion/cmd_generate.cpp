@@ -6,10 +6,10 @@
 #include <iomanip>
 #include <iostream>
 
-#include "retarget/skeleton/bvh.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/generate/generator.hpp"
+#include "runtime/skeleton/bvh.hpp"
 
 namespace {
 

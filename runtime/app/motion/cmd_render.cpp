@@ -2,7 +2,6 @@
 #include <iostream>
 #include <string>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/eval/cli_util.hpp"
@@ -10,6 +9,7 @@
 #include "runtime/metrics/jerk.hpp"
 #include "runtime/render/png.hpp"
 #include "runtime/render/sheet.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace {
 

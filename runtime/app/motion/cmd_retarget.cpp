@@ -9,11 +9,11 @@
 #include "retarget/robot/quality.hpp"
 #include "retarget/robot/retargeter.hpp"
 #include "retarget/robot/stick_figure.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/features.hpp"
-#include "retarget/skeleton/fk.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/features.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace {
 

@@ -5,11 +5,11 @@
 #include <thread>
 
 #include "retarget/avatar/avatar.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/features.hpp"
-#include "retarget/skeleton/fk.hpp"
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/features.hpp"
+#include "runtime/skeleton/fk.hpp"
 #include "transports/vmc/vmc_sink.hpp"
 
 namespace {

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "retarget/avatar/avatar.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/fk.hpp"
 #include "tests/support/malloc_counter.hpp"
 #include "tests/support/tpose_skeleton.hpp"
 #include "transports/vmc/vmc_sink.hpp"

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace anim::test {
 

@@ -5,10 +5,10 @@
 #include <cmath>
 
 #include "bandai_fixture.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/features.hpp"
-#include "retarget/skeleton/fk.hpp"
 #include "runtime/data/bandai.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/features.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -6,10 +6,10 @@
 #include <cstdlib>
 #include <fstream>
 
-#include "../../retarget/skeleton/bvh_test_data.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "../../runtime/skeleton/bvh_test_data.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace {
 

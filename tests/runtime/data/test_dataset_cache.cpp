@@ -10,11 +10,11 @@
 #include <set>
 
 #include "bandai_fixture.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/features.hpp"
 #include "runtime/data/bandai.hpp"
 #include "runtime/data/cache_format.hpp"
 #include "runtime/data/dataset.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/features.hpp"
 
 using namespace anim::data;
 namespace fs = std::filesystem;

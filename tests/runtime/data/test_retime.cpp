@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "bandai_fixture.hpp"
-#include "retarget/skeleton/retime.hpp"
 #include "runtime/data/bandai.hpp"
+#include "runtime/skeleton/retime.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <filesystem>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/engine/model_generator.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/skeleton/features.hpp"
 #include "runtime/stream/stream_core.hpp"
 #include "tests/support/max_step.hpp"
 

@@ -6,9 +6,9 @@
 #include <cmath>
 
 #include "../data/bandai_fixture.hpp"
-#include "retarget/skeleton/bvh.hpp"
 #include "runtime/data/bandai.hpp"
 #include "runtime/generate/jump_guard.hpp"
+#include "runtime/skeleton/bvh.hpp"
 #include "tests/support/max_step.hpp"
 
 namespace sk = anim::skeleton;

@@ -3,8 +3,8 @@
 // contents within the configured speeds.
 #include <gtest/gtest.h>
 
-#include "retarget/skeleton/retime.hpp"
 #include "runtime/data/dataset.hpp"
+#include "runtime/skeleton/retime.hpp"
 #include "test_train_helpers.hpp"
 #include "tests/support/dataset_cache.hpp"
 

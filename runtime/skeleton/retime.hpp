@@ -5,8 +5,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace anim::skeleton {
 

@@ -1,4 +1,4 @@
-// Features -> joints decoders (retarget/skeleton/decode.hpp) on real-shaped synthetic motion:
+// Features -> joints decoders (runtime/skeleton/decode.hpp) on real-shaped synthetic motion:
 // known positions are made by forward kinematics on the Bandai layout skeleton, encoded with
 // skeleton::encode, and each decode must give them back.
 #include <gtest/gtest.h>
@@ -7,9 +7,9 @@
 #include <limits>
 #include <random>
 
-#include "retarget/skeleton/decode.hpp"
-#include "retarget/skeleton/fk.hpp"
 #include "runtime/metrics/jerk.hpp"
+#include "runtime/skeleton/decode.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace sk = anim::skeleton;
 

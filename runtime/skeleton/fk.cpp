@@ -1,4 +1,4 @@
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace anim::skeleton {
 

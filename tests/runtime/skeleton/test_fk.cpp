@@ -2,8 +2,8 @@
 #include <gtest/gtest.h>
 
 #include "bvh_test_data.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -5,8 +5,8 @@
 #include <filesystem>
 #include <limits>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/core/npy.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace sk = anim::skeleton;
 

@@ -1,10 +1,10 @@
-#include "retarget/skeleton/features.hpp"
+#include "runtime/skeleton/features.hpp"
 
 #include <algorithm>
 #include <cmath>
 
-#include "retarget/skeleton/bvh.hpp"
 #include "runtime/core/angles.hpp"
+#include "runtime/skeleton/bvh.hpp"
 
 namespace anim::skeleton {
 namespace {

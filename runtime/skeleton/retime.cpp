@@ -1,4 +1,4 @@
-#include "retarget/skeleton/retime.hpp"
+#include "runtime/skeleton/retime.hpp"
 
 #include <cmath>
 #include <string>

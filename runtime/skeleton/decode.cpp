@@ -1,4 +1,4 @@
-#include "retarget/skeleton/decode.hpp"
+#include "runtime/skeleton/decode.hpp"
 
 #include <Eigen/SVD>
 #include <Eigen/SparseCholesky>
@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace anim::skeleton {
 namespace {

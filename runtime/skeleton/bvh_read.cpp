@@ -8,9 +8,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "retarget/skeleton/bvh.hpp"
 #include "runtime/core/angles.hpp"
 #include "runtime/core/strings.hpp"
+#include "runtime/skeleton/bvh.hpp"
 
 namespace anim::skeleton {
 namespace {

@@ -5,8 +5,8 @@
 #include <string>
 
 #include "bvh_test_data.hpp"
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/fk.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/fk.hpp"
 
 namespace sk = anim::skeleton;
 

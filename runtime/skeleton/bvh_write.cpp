@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <fstream>
 
-#include "retarget/skeleton/bvh.hpp"
 #include "runtime/core/angles.hpp"
+#include "runtime/skeleton/bvh.hpp"
 
 namespace anim::skeleton {
 namespace {

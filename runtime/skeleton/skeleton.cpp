@@ -1,4 +1,4 @@
-#include "retarget/skeleton/skeleton.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 #include <algorithm>
 #include <set>

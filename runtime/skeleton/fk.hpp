@@ -5,8 +5,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "retarget/skeleton/bvh.hpp"
-#include "retarget/skeleton/skeleton.hpp"
+#include "runtime/skeleton/bvh.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace anim::skeleton {
 

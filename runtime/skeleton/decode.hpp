@@ -22,8 +22,8 @@
 #include <string_view>
 #include <vector>
 
-#include "retarget/skeleton/features.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/features.hpp"
 
 namespace anim::skeleton {
 

@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "retarget/skeleton/skeleton.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace sk = anim::skeleton;
 

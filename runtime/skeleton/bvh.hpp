@@ -11,8 +11,8 @@
 #include <string_view>
 #include <vector>
 
-#include "retarget/skeleton/skeleton.hpp"
 #include "runtime/core/status.hpp"
+#include "runtime/skeleton/skeleton.hpp"
 
 namespace anim::skeleton {
 

@@ -11,6 +11,7 @@
 #include "runtime/safety/fake_gpio.hpp"
 #include "runtime/safety/safety_layer.hpp"
 #include "transports/can/can_sink.hpp"
+#include "transports/msgpack/joints_codec.hpp"
 #include "transports/vmc/vmc_sink.hpp"
 
 namespace anim::engine {
@@ -208,7 +209,8 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
     m.can_index.assign(n, -1);
     m.bringup.configure(n, kFeedbackWaitNs);
     // The `joints` message needs ~200 bytes plus 10 per joint: sized so packing never grows it.
-    if (const size_t need = 512 + 16 * n; need > 4096) m.joints_buf = msgpack::sbuffer(need);
+    if (const size_t need = mpk::joints_message_capacity(n); need > 4096)
+      m.joints_buf = msgpack::sbuffer(need);
   }
   if (p.can) {
     auto cfg = transports::can::load_robot_can_config(p.can_robot);
@@ -481,31 +483,20 @@ void RobotPath::process(transports::OutputFrame& o) noexcept {
   m.state = static_cast<int>(out.state);
   m.reason = static_cast<int>(out.reason);
 
-  // `joints` topic (docs/protocol.md): targets exactly as the robot transports
-  // got them.
-  // The buffer is sized at create for this many joints, so packing neither allocates nor throws.
-  m.joints_buf.clear();
-  {
-    msgpack::packer<msgpack::sbuffer> pk(m.joints_buf);
-    pk.pack_map(10);
-    pk.pack("v"), pk.pack(1);
-    pk.pack("seq"), pk.pack(o.seq);
-    pk.pack("t_mono_ns"), pk.pack(o.t_mono_ns);
-    pk.pack("t_wall_ns"), pk.pack(o.t_wall_ns);
-    pk.pack("state"), pk.pack(safety::to_string(out.state));
-    pk.pack("motors_enabled"), pk.pack(on);
-    pk.pack("flags"), pk.pack(o.flags);
-    pk.pack("position");
-    pk.pack_array(static_cast<uint32_t>(n));
-    for (float v : m.pos) pk.pack_float(v);
-    pk.pack("velocity");
-    pk.pack_array(static_cast<uint32_t>(n));
-    for (float v : m.vel) pk.pack_float(v);
-    pk.pack("root");
-    pk.pack_array(7);
-    for (float v : m.root_pos) pk.pack_float(v);
-    for (float v : m.root_quat) pk.pack_float(v);
-  }
+  // `joints` topic (docs/protocol.md): targets exactly as the robot transports got them. The
+  // buffer is sized at create for this many joints, so packing neither allocates nor throws.
+  mpk::JointsView jv;
+  jv.seq = o.seq;
+  jv.t_mono_ns = o.t_mono_ns;
+  jv.t_wall_ns = o.t_wall_ns;
+  jv.state = safety::to_string(out.state);
+  jv.motors_enabled = on;
+  jv.flags = o.flags;
+  jv.position = m.pos;
+  jv.velocity = m.vel;
+  jv.root_pos = m.root_pos;
+  jv.root_quat = m.root_quat;
+  mpk::encode_joints(jv, m.joints_buf);
 }
 
 std::string_view RobotPath::joints_payload() const noexcept {

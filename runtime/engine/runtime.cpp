@@ -29,14 +29,9 @@ mpk::Value strings(const std::vector<std::string>& v) {
   return a;
 }
 
-mpk::Value segment_value(const stream::Segment& s) {
-  mpk::Map m;
-  m.emplace_back("segment_id", mpk::Value(s.id));
-  m.emplace_back("text", mpk::Value(s.text));
-  m.emplace_back("start_frame", mpk::Value(static_cast<int64_t>(s.start)));
-  m.emplace_back("end_frame", s.end ? mpk::Value(static_cast<int64_t>(*s.end)) : mpk::Value());
-  m.emplace_back("idle", mpk::Value(s.idle));
-  return m;
+mpk::StatusSegment segment_status(const stream::Segment& s) {
+  return {s.id, s.text, static_cast<int64_t>(s.start),
+          s.end ? std::optional<int64_t>(static_cast<int64_t>(*s.end)) : std::nullopt, s.idle};
 }
 
 }  // namespace
@@ -356,121 +351,111 @@ mpk::Value Runtime::meta_value() const {
   return m;
 }
 
-mpk::Value Runtime::status_value() const {
+namespace {
+
+// The stream's state word: what a client sees first.
+std::string stream_state(const stream::PublisherStats& ps) {
+  if (ps.settled) return "settled";
+  if (ps.settling) return "settling";
+  if (ps.published > 0 && ps.holding) return "holding";
+  if (ps.published > 0) return "streaming";
+  return "starting";
+}
+
+mpk::GeneratorStatus generator_status(const stream::StreamStats& cs, double fps) {
+  mpk::GeneratorStatus g;
+  g.cycles = cs.cycles;
+  g.last_cycle_ms = cs.last_cycle_ms;
+  g.ema_cycle_ms = cs.ema_cycle_ms;
+  g.max_cycle_ms = cs.max_cycle_ms;
+  g.last_mode = cs.last_mode;
+  g.last_window_frames = cs.last_window_frames;
+  g.last_steps = cs.last_steps;
+  g.interrupt_cycles = cs.interrupt_cycles;
+  g.ema_interrupt_ms = cs.ema_interrupt_ms;
+  g.max_interrupt_ms = cs.max_interrupt_ms;
+  g.steps = cs.steps;
+  g.lead_target_frames = cs.lead_target_frames;
+  g.realtime_factor = cs.generation_s > 0 ? cs.generated_frames / fps / cs.generation_s : 0.0;
+  g.degraded = cs.degraded;
+  g.degradation = cs.degradation;
+  g.errors = cs.generator_errors;
+  g.last_error = cs.last_error;
+  g.align_rms_m = static_cast<double>(cs.last_align_rms_m);
+  const auto& j = cs.jump_guard;
+  g.jump_guard = {j.windows,    j.jump_windows, j.left_windows,      j.jumps_spread,
+                  j.jumps_left, j.max_step_m,   j.flickers_smoothed, j.flickers_left};
+  return g;
+}
+
+mpk::PublisherStatus publisher_status(const stream::PublisherStats& ps) {
+  mpk::PublisherStatus p;
+  p.published = ps.published;
+  p.model_frames = ps.model_frames;
+  p.underrun_events = ps.underrun_events;
+  p.underrun_ticks = ps.underrun_ticks;
+  p.holding = ps.holding;
+  p.late_ticks = ps.late_ticks;
+  p.lock_misses = ps.lock_misses;
+  p.jitter_p50_us = ps.jitter_p50_us;
+  p.jitter_p99_us = ps.jitter_p99_us;
+  p.jitter_max_us = ps.jitter_max_us;
+  p.wake_p99_us = ps.wake_p99_us;
+  p.work_p99_us = ps.work_p99_us;
+  p.realtime = ps.realtime;
+  p.realtime_error = ps.realtime_error;
+  return p;
+}
+
+mpk::ViewerStatus viewer_status(const foxglove::Viewer& viewer) {
+  const auto vs = viewer.stats();
+  return {viewer.address(),
+          vs.server.clients,
+          vs.server.connections,
+          vs.server.refused,
+          vs.queued,
+          vs.queue_dropped,
+          vs.server.dropped,
+          vs.server.messages_sent,
+          vs.server.bad_requests};
+}
+
+}  // namespace
+
+mpk::StatusMessage Runtime::status_message() const {
   const auto cs = core_->stats();
   const auto ps = pub_->stats();
   const auto zs = pose_sink_->stats();
-  mpk::Map m;
-  std::string state = "starting";
-  if (ps.settled)
-    state = "settled";
-  else if (ps.settling)
-    state = "settling";
-  else if (ps.published > 0 && ps.holding)
-    state = "holding";
-  else if (ps.published > 0)
-    state = "streaming";
-  m.emplace_back("state", mpk::Value(state));
-  m.emplace_back("model", mpk::Value(gen_->describe()));
-  m.emplace_back("fake", mpk::Value(gen_->is_fake()));
-  m.emplace_back("fps", mpk::Value(gen_->fps()));
-  m.emplace_back("rate_hz", mpk::Value(p_.publish.rate_hz));
-  m.emplace_back("playhead_frame", mpk::Value(ps.playhead));
-  m.emplace_back("committed_end", mpk::Value(static_cast<int64_t>(cs.committed_end)));
-  m.emplace_back("lead_frames", mpk::Value(static_cast<double>(cs.committed_end) - ps.playhead));
-  m.emplace_back("plan_end", mpk::Value(static_cast<int64_t>(cs.plan_end)));
-  m.emplace_back("plan_lead_frames", mpk::Value(static_cast<double>(cs.plan_end) - ps.playhead));
-  mpk::Map cur;
-  cur.emplace_back("segment_id", mpk::Value(cs.current_segment_id));
-  cur.emplace_back("text", mpk::Value(cs.current_text));
-  m.emplace_back("current", mpk::Value(std::move(cur)));
-  mpk::Array up;
-  for (const auto& s : cs.upcoming) up.push_back(segment_value(s));
-  m.emplace_back("timeline", mpk::Value(std::move(up)));
-  mpk::Map g;
-  g.emplace_back("cycles", mpk::Value(cs.cycles));
-  g.emplace_back("last_cycle_ms", mpk::Value(cs.last_cycle_ms));
-  g.emplace_back("ema_cycle_ms", mpk::Value(cs.ema_cycle_ms));
-  g.emplace_back("max_cycle_ms", mpk::Value(cs.max_cycle_ms));
-  g.emplace_back("last_mode", mpk::Value(cs.last_mode));
-  g.emplace_back("last_window_frames", mpk::Value(cs.last_window_frames));
-  g.emplace_back("last_steps", mpk::Value(cs.last_steps));
-  g.emplace_back("interrupt_cycles", mpk::Value(cs.interrupt_cycles));
-  g.emplace_back("ema_interrupt_ms", mpk::Value(cs.ema_interrupt_ms));
-  g.emplace_back("max_interrupt_ms", mpk::Value(cs.max_interrupt_ms));
-  g.emplace_back("steps", mpk::Value(cs.steps));
-  g.emplace_back("lead_target_frames", mpk::Value(cs.lead_target_frames));
-  g.emplace_back(
-      "realtime_factor",
-      mpk::Value(cs.generation_s > 0 ? cs.generated_frames / gen_->fps() / cs.generation_s : 0.0));
-  g.emplace_back("degraded", mpk::Value(cs.degraded));
-  g.emplace_back("degradation", mpk::Value(cs.degradation));
-  g.emplace_back("errors", mpk::Value(cs.generator_errors));
-  g.emplace_back("last_error", mpk::Value(cs.last_error));
-  g.emplace_back("align_rms_m", mpk::Value(static_cast<double>(cs.last_align_rms_m)));
-  mpk::Map jg;
-  jg.emplace_back("windows", mpk::Value(cs.jump_guard.windows));
-  jg.emplace_back("jump_windows", mpk::Value(cs.jump_guard.jump_windows));
-  jg.emplace_back("left_windows", mpk::Value(cs.jump_guard.left_windows));
-  jg.emplace_back("jumps_spread", mpk::Value(cs.jump_guard.jumps_spread));
-  jg.emplace_back("jumps_left", mpk::Value(cs.jump_guard.jumps_left));
-  jg.emplace_back("max_step_before_m", mpk::Value(cs.jump_guard.max_step_m));
-  jg.emplace_back("flickers_smoothed", mpk::Value(cs.jump_guard.flickers_smoothed));
-  jg.emplace_back("flickers_left", mpk::Value(cs.jump_guard.flickers_left));
-  g.emplace_back("jump_guard", mpk::Value(std::move(jg)));
-  m.emplace_back("generator", mpk::Value(std::move(g)));
-  mpk::Map pb;
-  pb.emplace_back("published", mpk::Value(ps.published));
-  pb.emplace_back("model_frames", mpk::Value(ps.model_frames));
-  pb.emplace_back("underrun_events", mpk::Value(ps.underrun_events));
-  pb.emplace_back("underrun_ticks", mpk::Value(ps.underrun_ticks));
-  pb.emplace_back("holding", mpk::Value(ps.holding));
-  pb.emplace_back("late_ticks", mpk::Value(ps.late_ticks));
-  pb.emplace_back("lock_misses", mpk::Value(ps.lock_misses));
-  pb.emplace_back("jitter_p50_us", mpk::Value(ps.jitter_p50_us));
-  pb.emplace_back("jitter_p99_us", mpk::Value(ps.jitter_p99_us));
-  pb.emplace_back("jitter_max_us", mpk::Value(ps.jitter_max_us));
-  pb.emplace_back("wake_p99_us", mpk::Value(ps.wake_p99_us));
-  pb.emplace_back("work_p99_us", mpk::Value(ps.work_p99_us));
-  pb.emplace_back("realtime", mpk::Value(ps.realtime));
-  if (!ps.realtime_error.empty()) pb.emplace_back("realtime_error", mpk::Value(ps.realtime_error));
-  m.emplace_back("publisher", mpk::Value(std::move(pb)));
-  mpk::Map z;
-  z.emplace_back("endpoint", mpk::Value(pose_sink_->endpoint()));
-  z.emplace_back("messages_sent", mpk::Value(zs.messages_sent));
-  z.emplace_back("dropped", mpk::Value(zs.frames_dropped));
-  m.emplace_back("stream", mpk::Value(std::move(z)));
-  if (robot_) m.emplace_back("robot", robot_->status_value());
-  if (viewer_) {
-    const auto vs = viewer_->stats();
-    mpk::Map v;
-    v.emplace_back("address", mpk::Value(viewer_->address()));
-    v.emplace_back("clients", mpk::Value(vs.server.clients));
-    v.emplace_back("connections", mpk::Value(vs.server.connections));
-    v.emplace_back("refused", mpk::Value(vs.server.refused));
-    v.emplace_back("poses", mpk::Value(vs.queued));
-    v.emplace_back("queue_dropped", mpk::Value(vs.queue_dropped));
-    v.emplace_back("client_dropped", mpk::Value(vs.server.dropped));
-    v.emplace_back("messages_sent", mpk::Value(vs.server.messages_sent));
-    v.emplace_back("bad_requests", mpk::Value(vs.server.bad_requests));
-    m.emplace_back("viewer", mpk::Value(std::move(v)));
-  }
-  mpk::Array sinks;
+  mpk::StatusMessage m;
+  m.state = stream_state(ps);
+  m.model = gen_->describe();
+  m.fake = gen_->is_fake();
+  m.fps = gen_->fps();
+  m.rate_hz = p_.publish.rate_hz;
+  m.playhead_frame = ps.playhead;
+  m.committed_end = static_cast<int64_t>(cs.committed_end);
+  m.lead_frames = static_cast<double>(cs.committed_end) - ps.playhead;
+  m.plan_end = static_cast<int64_t>(cs.plan_end);
+  m.plan_lead_frames = static_cast<double>(cs.plan_end) - ps.playhead;
+  m.current_segment_id = cs.current_segment_id;
+  m.current_text = cs.current_text;
+  for (const auto& s : cs.upcoming) m.timeline.push_back(segment_status(s));
+  m.generator = generator_status(cs, gen_->fps());
+  m.publisher = publisher_status(ps);
+  m.stream = {pose_sink_->endpoint(), zs.messages_sent, zs.frames_dropped};
+  if (robot_) m.robot = robot_->status_value();
+  if (viewer_) m.viewer = viewer_status(*viewer_);
   for (const auto& s : sinks_) {
     const auto st = s->stats();
-    mpk::Map k;
-    k.emplace_back("name", mpk::Value(std::string(s->name())));
-    k.emplace_back("sent", mpk::Value(st.frames_sent));
-    k.emplace_back("dropped", mpk::Value(st.frames_dropped));
-    k.emplace_back("errors", mpk::Value(st.errors));
-    k.emplace_back("healthy", mpk::Value(st.healthy));
-    sinks.emplace_back(std::move(k));
+    m.sinks.push_back(
+        {std::string(s->name()), st.frames_sent, st.frames_dropped, st.errors, st.healthy});
   }
-  m.emplace_back("sinks", mpk::Value(std::move(sinks)));
-  m.emplace_back("uptime_s", mpk::Value(active_ ? (mono_now() - started_ns_) / 1e9 : 0.0));
-  m.emplace_back("rss_bytes", mpk::Value(rss_bytes_.load(std::memory_order_relaxed)));
+  m.uptime_s = active_ ? (mono_now() - started_ns_) / 1e9 : 0.0;
+  m.rss_bytes = rss_bytes_.load(std::memory_order_relaxed);
   return m;
 }
+
+mpk::Value Runtime::status_value() const { return mpk::encode_status(status_message()); }
 
 void Runtime::sample_host() { rss_bytes_.store(resident_bytes(), std::memory_order_relaxed); }
 

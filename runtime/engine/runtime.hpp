@@ -27,6 +27,7 @@
 #include "runtime/stream/periodic_builder.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "runtime/stream/stream_core.hpp"
+#include "transports/msgpack/status_codec.hpp"
 #include "transports/msgpack/value.hpp"
 #include "transports/sink.hpp"
 #include "transports/zmq/pose_sink.hpp"
@@ -83,6 +84,9 @@ class Runtime {
   // returns a note naming keys that need a restart (endpoints, rate, bundle).
   Result<std::string> reload(const RuntimeParams& p);
 
+  // The status body (docs/protocol.md "status"): gathered from the components' statistics here,
+  // encoded by transports/msgpack/status_codec.
+  mpk::StatusMessage status_message() const;
   mpk::Value status_value() const;
   std::string status_line() const;  // one line for sd_notify STATUS= and logs
   // Main loop: a warning to log when the jump guard left jumps (JumpGuardWarning), or "".

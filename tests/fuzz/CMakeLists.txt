@@ -50,6 +50,11 @@ if(ANIM_BUILD_FUZZ)
                   SOURCES fuzz_command.cpp ${_mp}/value.cpp ${_mp}/command_codec.cpp
                           ${_mp}/frame_codec.cpp
                   LIBS msgpackc-cxx SEEDS command_seeds MAX_LEN 70000 RUNS 60000)
+  # The daemon's status and joints encoders (what every subscriber parses): round trips.
+  anim_add_fuzzer(fuzz_status_joints
+                  SOURCES fuzz_status_joints.cpp ${_mp}/value.cpp ${_mp}/joints_codec.cpp
+                          ${_mp}/status_codec.cpp
+                  LIBS msgpackc-cxx SEEDS status_joints_seeds MAX_LEN 16384 RUNS 100000)
 
   # The Foxglove viewer's JSON ops: text frames from any WebSocket client.
   anim_add_fuzzer(fuzz_foxglove_op

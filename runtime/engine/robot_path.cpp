@@ -79,6 +79,13 @@ struct RobotPath::Impl {
   transports::can::MitVariant can_protocol = transports::can::MitVariant::kCubeMars;
   void check_can(int64_t now, bool enabled) noexcept;
   std::string can_fault_text() const;
+  // The stages of process(), in order (publisher thread; none allocates).
+  void avatar_step(transports::OutputFrame& o) noexcept;
+  const double* retarget_step(const transports::OutputFrame& o) noexcept;  // nullptr: no target
+  void bring_up(const double* targets, int64_t now_ns) noexcept;
+  bool fill_output(const safety::SafetyOutput& out, transports::OutputFrame& o) noexcept;
+  void count_frame(const safety::SafetyOutput& out, bool fresh_frame, uint32_t flags) noexcept;
+  void pack_joints(const transports::OutputFrame& o, safety::SafetyState st, bool on) noexcept;
   std::array<float, 3> root_pos{0.f, 0.f, 0.f};
   std::array<float, 4> root_quat{0.f, 0.f, 0.f, 1.f};
   msgpack::sbuffer joints_buf{4096};  // reused (clear() keeps capacity): no steady-state allocation
@@ -404,99 +411,125 @@ void RobotPath::request_disable() noexcept {
   impl_->safety.request_disable();
 }
 
-void RobotPath::process(transports::OutputFrame& o) noexcept {
-  Impl& m = *impl_;
-  if (m.check_only) return;
+void RobotPath::Impl::avatar_step(transports::OutputFrame& o) noexcept {
   // A frame of another skeleton (joint count) would be read past its end.
-  if (m.avatar && all_finite(o.human_joints) &&
-      static_cast<int>(o.human_joint_count()) == m.avatar->num_joints()) {
-    // No allocation (avatar_pose prepared at create; tests/retarget/avatar/test_avatar_alloc).
-    if (m.avatar->from_positions(o.human_joints.data(), m.avatar_pose).is_ok()) {
-      for (size_t b = 0; b < m.avatar_pose.local_rotations.size(); ++b) {
-        // The VMC sink mirrors to Unity itself; AvatarPose is already Unity,
-        // so undo it.
-        const Eigen::Quaterniond q = avatar::to_unity(m.avatar_pose.local_rotations[b]);
-        m.avatar_rot[b * 4 + 0] = static_cast<float>(q.x());
-        m.avatar_rot[b * 4 + 1] = static_cast<float>(q.y());
-        m.avatar_rot[b * 4 + 2] = static_cast<float>(q.z());
-        m.avatar_rot[b * 4 + 3] = static_cast<float>(q.w());
-      }
-      o.avatar_bone_names = m.avatar->bone_names();
-      o.avatar_bone_rotations_xyzw = m.avatar_rot;
-    }
+  if (!avatar || !all_finite(o.human_joints) ||
+      static_cast<int>(o.human_joint_count()) != avatar->num_joints())
+    return;
+  // No allocation (avatar_pose prepared at create; tests/retarget/avatar/test_avatar_alloc).
+  if (!avatar->from_positions(o.human_joints.data(), avatar_pose).is_ok()) return;
+  for (size_t b = 0; b < avatar_pose.local_rotations.size(); ++b) {
+    // The VMC sink mirrors to Unity itself; AvatarPose is already Unity, so undo it.
+    const Eigen::Quaterniond q = avatar::to_unity(avatar_pose.local_rotations[b]);
+    avatar_rot[b * 4 + 0] = static_cast<float>(q.x());
+    avatar_rot[b * 4 + 1] = static_cast<float>(q.y());
+    avatar_rot[b * 4 + 2] = static_cast<float>(q.z());
+    avatar_rot[b * 4 + 3] = static_cast<float>(q.w());
   }
-  if (!m.rt) return;
-  const size_t n = m.names.size();
-  const double* targets = nullptr;
-  if (all_finite(o.human_joints) &&
-      static_cast<int>(o.human_joint_count()) == m.rt->num_human_joints()) {
-    // No allocation, first frame included (rt_state sized at create;
-    // tests/retarget/robot/test_retarget_alloc).
-    const retarget::RobotState* s =
-        m.rt->step(o.human_joints.data(), m.rt_state).is_ok() ? &m.rt_state : nullptr;
-    bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
-    for (size_t j = 0; ok && j < n; ++j) {
-      m.q[j] = s->q[static_cast<Eigen::Index>(j)];
-      ok = std::isfinite(m.q[j]);
-    }
-    if (ok) {
-      targets = m.q.data();
-      for (int k = 0; k < 3; ++k) m.root_pos[k] = static_cast<float>(s->root_position[k]);
-      const auto& rq = s->root_orientation;
-      m.root_quat = {static_cast<float>(rq.x()), static_cast<float>(rq.y()),
-                     static_cast<float>(rq.z()), static_cast<float>(rq.w())};
-    }
+  o.avatar_bone_names = avatar->bone_names();
+  o.avatar_bone_rotations_xyzw = avatar_rot;
+}
+
+const double* RobotPath::Impl::retarget_step(const transports::OutputFrame& o) noexcept {
+  if (!all_finite(o.human_joints) ||
+      static_cast<int>(o.human_joint_count()) != rt->num_human_joints())
+    return nullptr;
+  const size_t n = names.size();
+  // No allocation, first frame included (rt_state sized at create;
+  // tests/retarget/robot/test_retarget_alloc).
+  const retarget::RobotState* s =
+      rt->step(o.human_joints.data(), rt_state).is_ok() ? &rt_state : nullptr;
+  bool ok = static_cast<bool>(s) && static_cast<size_t>(s->q.size()) == n;
+  for (size_t j = 0; ok && j < n; ++j) {
+    q[j] = s->q[static_cast<Eigen::Index>(j)];
+    ok = std::isfinite(q[j]);
   }
-  if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
-  if (targets && !m.bringup.started() && !m.disable_req && m.feedback != kFeedbackTimedOut) {
-    const auto phase =
-        m.bringup.try_start(m.safety, m.motor_fb, targets, o.t_mono_ns, m.enable_blocked.empty());
-    const robot::Missing miss = m.bringup.missing();
-    m.missing_feedback = miss.count;
-    m.first_missing = miss.first;
-    if (phase == robot::BringUp::Phase::kTimedOut) {
-      m.feedback = kFeedbackTimedOut;
-    } else if (phase == robot::BringUp::Phase::kStarted && m.can) {
-      m.feedback = kFeedbackComplete;
-    }
+  if (!ok) return nullptr;
+  for (int k = 0; k < 3; ++k) root_pos[k] = static_cast<float>(s->root_position[k]);
+  const auto& rq = s->root_orientation;
+  root_quat = {static_cast<float>(rq.x()), static_cast<float>(rq.y()), static_cast<float>(rq.z()),
+               static_cast<float>(rq.w())};
+  return q.data();
+}
+
+void RobotPath::Impl::bring_up(const double* targets, int64_t now_ns) noexcept {
+  const auto phase = bringup.try_start(safety, motor_fb, targets, now_ns, enable_blocked.empty());
+  const robot::Missing miss = bringup.missing();
+  missing_feedback = miss.count;
+  first_missing = miss.first;
+  // Stored last, after the count and index it describes (blocked_reason() reads them).
+  if (phase == robot::BringUp::Phase::kTimedOut) {
+    feedback = kFeedbackTimedOut;
+  } else if (phase == robot::BringUp::Phase::kStarted && can) {
+    feedback = kFeedbackComplete;
   }
-  // Before update(), so a fault found here already shapes this frame.
-  if (m.can && m.bringup.started())
-    m.check_can(o.t_mono_ns, motors_enabled_.load(std::memory_order_relaxed));
-  const auto out = m.safety.update(targets, n, static_cast<double>(o.t_mono_ns) * 1e-9);
-  for (size_t j = 0; j < n; ++j) {
-    m.pos[j] = static_cast<float>(out.positions[j]);
-    m.vel[j] = static_cast<float>(out.velocities[j]);
+}
+
+bool RobotPath::Impl::fill_output(const safety::SafetyOutput& out,
+                                  transports::OutputFrame& o) noexcept {
+  for (size_t j = 0; j < names.size(); ++j) {
+    pos[j] = static_cast<float>(out.positions[j]);
+    vel[j] = static_cast<float>(out.velocities[j]);
   }
-  o.robot_joint_names = m.names;
-  o.robot_position = m.pos;
-  o.robot_velocity = m.vel;
+  o.robot_joint_names = names;
+  o.robot_position = pos;
+  o.robot_velocity = vel;
   const bool on = out.motors_enabled();
   if (!on) o.flags |= transports::kFlagEstop;
   if (out.flags &
       (safety::flags::kLimiting | safety::flags::kTargetClamped | safety::flags::kNonFiniteTarget))
     o.flags |= transports::kFlagLimited;
-  motors_enabled_ = on;
-  m.frames.fetch_add(1, std::memory_order_relaxed);
-  if (targets) m.fresh.fetch_add(1, std::memory_order_relaxed);
-  if (o.flags & transports::kFlagLimited) m.limited.fetch_add(1, std::memory_order_relaxed);
-  m.state = static_cast<int>(out.state);
-  m.reason = static_cast<int>(out.reason);
+  return on;
+}
 
+void RobotPath::Impl::count_frame(const safety::SafetyOutput& out, bool fresh_frame,
+                                  uint32_t flags) noexcept {
+  frames.fetch_add(1, std::memory_order_relaxed);
+  if (fresh_frame) fresh.fetch_add(1, std::memory_order_relaxed);
+  if (flags & transports::kFlagLimited) limited.fetch_add(1, std::memory_order_relaxed);
+  state = static_cast<int>(out.state);
+  reason = static_cast<int>(out.reason);
+}
+
+void RobotPath::Impl::pack_joints(const transports::OutputFrame& o, safety::SafetyState st,
+                                  bool on) noexcept {
   // `joints` topic (docs/protocol.md): targets exactly as the robot transports got them. The
   // buffer is sized at create for this many joints, so packing neither allocates nor throws.
   mpk::JointsView jv;
   jv.seq = o.seq;
   jv.t_mono_ns = o.t_mono_ns;
   jv.t_wall_ns = o.t_wall_ns;
-  jv.state = safety::to_string(out.state);
+  jv.state = safety::to_string(st);
   jv.motors_enabled = on;
   jv.flags = o.flags;
-  jv.position = m.pos;
-  jv.velocity = m.vel;
-  jv.root_pos = m.root_pos;
-  jv.root_quat = m.root_quat;
-  mpk::encode_joints(jv, m.joints_buf);
+  jv.position = pos;
+  jv.velocity = vel;
+  jv.root_pos = root_pos;
+  jv.root_quat = root_quat;
+  mpk::encode_joints(jv, joints_buf);
+}
+
+// One output frame, by stage: avatar bones; robot targets; the bring-up until the motors may
+// start; the CAN watchdog; the safety layer (always the last stage before the robot's
+// transports); the frame's robot fields and counters; the `joints` message.
+void RobotPath::process(transports::OutputFrame& o) noexcept {
+  Impl& m = *impl_;
+  if (m.check_only) return;
+  m.avatar_step(o);
+  if (!m.rt) return;
+  const double* targets = m.retarget_step(o);
+  if (!targets) m.retarget_failures.fetch_add(1, std::memory_order_relaxed);
+  if (targets && !m.bringup.started() && !m.disable_req && m.feedback != kFeedbackTimedOut)
+    m.bring_up(targets, o.t_mono_ns);
+  // Before update(), so a fault found here already shapes this frame.
+  if (m.can && m.bringup.started())
+    m.check_can(o.t_mono_ns, motors_enabled_.load(std::memory_order_relaxed));
+  const auto out =
+      m.safety.update(targets, m.names.size(), static_cast<double>(o.t_mono_ns) * 1e-9);
+  const bool on = m.fill_output(out, o);
+  motors_enabled_ = on;
+  m.count_frame(out, targets != nullptr, o.flags);
+  m.pack_joints(o, out.state, on);
 }
 
 std::string_view RobotPath::joints_payload() const noexcept {

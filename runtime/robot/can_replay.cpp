@@ -282,8 +282,10 @@ struct RealtimeScope {
 };
 }  // namespace
 
-Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& o) {
-  ReplayReport rep;
+namespace {
+
+// Refuses what the replay cannot honour, before anything is opened.
+Status check_options(const std::vector<LogEntry>& log, const ReplayOptions& o) {
   if (!(o.speed > 0.0)) return error(Errc::kInvalidArgument, "replay: speed must be > 0");
   if (o.spin_us < -1) return error(Errc::kInvalidArgument, "replay: spin_us must be >= -1");
   if (o.to.empty() && o.map.empty())
@@ -314,9 +316,12 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
                        "between two cycles");
     }
   }
+  return Status::ok();
+}
 
-  // Destination buses.
-  std::vector<std::string> specs;
+// Which destination bus each log entry goes to (-1: not replayed); `specs` gets the buses.
+std::vector<Plan> route(const std::vector<LogEntry>& log, const ReplayOptions& o,
+                        std::vector<std::string>& specs) {
   auto spec_index = [&](const std::string& s) {
     auto it = std::find(specs.begin(), specs.end(), s);
     if (it != specs.end()) return static_cast<int>(it - specs.begin());
@@ -335,92 +340,98 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
     }
     plan[i].bus = b;
   }
+  return plan;
+}
 
-  // Robot interpretation and command cycles.
-  std::vector<std::vector<float>> cycle_targets;  // joint-space positions per cycle
-  std::vector<std::int64_t> cycle_t;
-  std::size_t nj = 0;
+// What the robot makes of the log: every MIT command decoded into a joint target and grouped
+// into command cycles (a cycle ends when a joint id repeats), one safety update each, and the
+// robot config's joints matched to the safety layer's by name.
+struct Cycles {
+  std::vector<std::vector<float>> targets;  // joint-space positions per cycle
+  std::vector<std::int64_t> t;              // log time of each cycle's first command
+  std::size_t nj = 0;                       // joints of the robot CAN config
   std::vector<int> safety_to_joint, joint_to_safety;
-  if (!o.raw) {
-    const RobotCanConfig& r = *o.robot;
-    nj = r.joints.size();
-    const auto& sj = o.safety->params().joints;
-    safety_to_joint.assign(sj.size(), -1);
-    joint_to_safety.assign(nj, -1);
-    for (std::size_t k = 0; k < sj.size(); ++k) {
-      const int j = r.joint_index(sj[k].name);
-      safety_to_joint[k] = j;
-      if (j >= 0) joint_to_safety[static_cast<std::size_t>(j)] = static_cast<int>(k);
-    }
-    for (std::size_t j = 0; j < nj; ++j)
-      if (joint_to_safety[j] < 0)
-        return error(Errc::kInvalidArgument, "replay: joint '" + r.joints[j].name + "' of " +
-                                                 r.source + " has no safety limits");
-    std::vector<float> current(nj, NAN);
-    std::vector<bool> seen(nj, false);
-    for (std::size_t i = 0; i < log.size(); ++i) {
-      Plan& p = plan[i];
-      if (p.bus < 0) continue;
-      const CanFrame& f = log[i].frame;
-      const int cb = config_bus_for_iface(r, log[i].iface);
-      const int j = (cb < 0 || f.fd || f.error() || f.rtr())
-                        ? -1
-                        : r.joint_for_command(static_cast<std::size_t>(cb), f.arbitration_id());
-      if (j < 0) {
-        if (!o.pass_other) p.bus = -1;
-        continue;
-      }
-      if (auto s = as_special(f)) {
-        p.special = true;
-        if (*s == MitSpecial::kSetZero) p.bus = -1;  // never re-zero a robot from a file
-        continue;
-      }
-      auto c = decode_command(f, r.joints[static_cast<std::size_t>(j)].ranges);
-      if (!c) {
-        p.bus = -1;
-        continue;
-      }
-      p.joint = j;
-      p.cmd = *c;
-      if (cycle_targets.empty() || seen[static_cast<std::size_t>(j)]) {
-        std::fill(seen.begin(), seen.end(), false);
-        cycle_targets.push_back(current);
-        cycle_t.push_back(log[i].t_ns);
-      }
-      seen[static_cast<std::size_t>(j)] = true;
-      float q = 0;
-      motor_to_joint(r.joints[static_cast<std::size_t>(j)], c->p, 0, 0, &q, nullptr, nullptr);
-      current[static_cast<std::size_t>(j)] = q;
-      cycle_targets.back()[static_cast<std::size_t>(j)] = q;
-      p.cycle = static_cast<int>(cycle_targets.size() - 1);
-    }
-    // Joints not yet commanded in early cycles take their first commanded value.
-    for (std::size_t j = 0; j < nj; ++j) {
-      float first = NAN;
-      for (const auto& ct : cycle_targets)
-        if (std::isfinite(ct[j])) {
-          first = ct[j];
-          break;
-        }
-      for (auto& ct : cycle_targets) {
-        if (std::isfinite(ct[j])) break;
-        ct[j] = std::isfinite(first) ? first : 0.f;
-      }
-    }
-    rep.rate_hz = command_rate_hz(log, r);
-  }
-  const bool grid = !o.raw && !cycle_targets.empty();
-  const double rate = grid ? o.safety->params().rate_hz : 0.0;
-  const double grid_ns = grid ? 1e9 / rate : 0.0;
-  rep.cycle_rate_hz = rate;
+};
 
-  // Send times relative to the loop start. Raw: canplayer's (log time / speed, backward jumps
-  // re-sync; or one frame per gap with -t). Through safety, cycle c goes out at exactly
-  // c / rate after the first one, whatever the log's spacing (uneven gaps would otherwise move
-  // the motors faster than the limiter allows); the other frames keep their offset from the
-  // cycle before them, but never later than the next cycle's slot (order is kept).
+Status plan_cycles(const std::vector<LogEntry>& log, const ReplayOptions& o,
+                   std::vector<Plan>& plan, Cycles& cy) {
+  const RobotCanConfig& r = *o.robot;
+  const std::size_t nj = cy.nj = r.joints.size();
+  const auto& sj = o.safety->params().joints;
+  cy.safety_to_joint.assign(sj.size(), -1);
+  cy.joint_to_safety.assign(nj, -1);
+  for (std::size_t k = 0; k < sj.size(); ++k) {
+    const int j = r.joint_index(sj[k].name);
+    cy.safety_to_joint[k] = j;
+    if (j >= 0) cy.joint_to_safety[static_cast<std::size_t>(j)] = static_cast<int>(k);
+  }
+  for (std::size_t j = 0; j < nj; ++j)
+    if (cy.joint_to_safety[j] < 0)
+      return error(Errc::kInvalidArgument, "replay: joint '" + r.joints[j].name + "' of " +
+                                               r.source + " has no safety limits");
+  std::vector<float> current(nj, NAN);
+  std::vector<bool> seen(nj, false);
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    Plan& p = plan[i];
+    if (p.bus < 0) continue;
+    const CanFrame& f = log[i].frame;
+    const int cb = config_bus_for_iface(r, log[i].iface);
+    const int j = (cb < 0 || f.fd || f.error() || f.rtr())
+                      ? -1
+                      : r.joint_for_command(static_cast<std::size_t>(cb), f.arbitration_id());
+    if (j < 0) {
+      if (!o.pass_other) p.bus = -1;
+      continue;
+    }
+    if (auto s = as_special(f)) {
+      p.special = true;
+      if (*s == MitSpecial::kSetZero) p.bus = -1;  // never re-zero a robot from a file
+      continue;
+    }
+    auto c = decode_command(f, r.joints[static_cast<std::size_t>(j)].ranges);
+    if (!c) {
+      p.bus = -1;
+      continue;
+    }
+    p.joint = j;
+    p.cmd = *c;
+    if (cy.targets.empty() || seen[static_cast<std::size_t>(j)]) {
+      std::fill(seen.begin(), seen.end(), false);
+      cy.targets.push_back(current);
+      cy.t.push_back(log[i].t_ns);
+    }
+    seen[static_cast<std::size_t>(j)] = true;
+    float q = 0;
+    motor_to_joint(r.joints[static_cast<std::size_t>(j)], c->p, 0, 0, &q, nullptr, nullptr);
+    current[static_cast<std::size_t>(j)] = q;
+    cy.targets.back()[static_cast<std::size_t>(j)] = q;
+    p.cycle = static_cast<int>(cy.targets.size() - 1);
+  }
+  // Joints not yet commanded in early cycles take their first commanded value.
+  for (std::size_t j = 0; j < nj; ++j) {
+    float first = NAN;
+    for (const auto& ct : cy.targets)
+      if (std::isfinite(ct[j])) {
+        first = ct[j];
+        break;
+      }
+    for (auto& ct : cy.targets) {
+      if (std::isfinite(ct[j])) break;
+      ct[j] = std::isfinite(first) ? first : 0.f;
+    }
+  }
+  return Status::ok();
+}
+
+// Send times relative to the loop start. Raw: canplayer's (log time / speed, backward jumps
+// re-sync; or one frame per gap with -t). Through safety, cycle c goes out at exactly
+// c / rate after the first one, whatever the log's spacing (uneven gaps would otherwise move
+// the motors faster than the limiter allows); the other frames keep their offset from the
+// cycle before them, but never later than the next cycle's slot (order is kept).
+std::vector<std::int64_t> send_offsets(const std::vector<LogEntry>& log, const ReplayOptions& o,
+                                       const std::vector<Plan>& plan, const Cycles& cy, bool grid,
+                                       double grid_ns, std::size_t* first_cycle_entry) {
   std::vector<std::int64_t> off(log.size(), 0);
-  std::size_t first_cycle_entry = 0;
   {
     std::int64_t acc = 0;
     const auto gap_ns = static_cast<std::int64_t>(o.gap_ms * 1e6);
@@ -446,7 +457,7 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
       if (c >= 0 && c != seg) {
         if (seg < 0) {
           base = off[i];
-          first_cycle_entry = i;
+          *first_cycle_entry = i;
         }
         seg = c;
         v = seg_off = slot(c);
@@ -455,7 +466,7 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
             o.ignore_timestamps
                 ? 0
                 : static_cast<std::int64_t>(
-                      static_cast<double>(std::max<std::int64_t>(0, log[i].t_ns - cycle_t[seg])) /
+                      static_cast<double>(std::max<std::int64_t>(0, log[i].t_ns - cy.t[seg])) /
                       o.speed);
         v = std::min(seg_off + in_seg, slot(seg + 1));
       }
@@ -463,63 +474,165 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
       off[i] = prev = v;
     }
   }
+  return off;
+}
 
+Result<std::vector<std::unique_ptr<CanBus>>> open_buses(const std::vector<std::string>& specs) {
   std::vector<std::unique_ptr<CanBus>> buses;
   for (const auto& s : specs) {
     auto b = open_bus(s);
     if (!b) return error(b.status().code(), "replay: " + b.status().message());
     buses.push_back(std::move(*b));
   }
+  return buses;
+}
 
-  if (!o.raw) {
-    // The e-stop before anything is sent (the feedback probe included), as the daemon does.
-    if (o.estop != nullptr || o.enable != nullptr) {
-      if (o.estop != nullptr)
-        if (auto st = o.estop->open(); !st) return error(st.code(), "replay: " + st.message());
-      if (o.enable != nullptr)
-        if (auto st = o.enable->open(); !st) return error(st.code(), "replay: " + st.message());
-      o.safety->attach_io(o.estop, o.enable);
-    } else if (o.safety->params().gpio.enabled) {
-      if (auto st = o.safety->open_gpio(); !st)
-        return error(st.code(),
-                     "replay: [safety.gpio] is enabled but the e-stop GPIO cannot be opened, so "
-                     "nothing was replayed: " +
-                         st.message());
-    }
+// The e-stop before anything is sent (the feedback probe included), as the daemon does.
+Status attach_estop(const ReplayOptions& o) {
+  if (o.estop != nullptr || o.enable != nullptr) {
+    if (o.estop != nullptr)
+      if (auto st = o.estop->open(); !st) return error(st.code(), "replay: " + st.message());
+    if (o.enable != nullptr)
+      if (auto st = o.enable->open(); !st) return error(st.code(), "replay: " + st.message());
+    o.safety->attach_io(o.estop, o.enable);
+  } else if (o.safety->params().gpio.enabled) {
+    if (auto st = o.safety->open_gpio(); !st)
+      return error(st.code(),
+                   "replay: [safety.gpio] is enabled but the e-stop GPIO cannot be opened, so "
+                   "nothing was replayed: " +
+                       st.message());
   }
+  return Status::ok();
+}
 
+// Start the limiter where the motors are: starting at the recorded first pose would command
+// a step from wherever the robot stands to it. Joints the log never commands are never
+// sent a frame; they start at their first (or zero) target. `stopped`: the stop flag ended the
+// wait (nothing was started).
+Status start_at_feedback(const std::vector<std::unique_ptr<CanBus>>& buses,
+                         const std::vector<std::string>& specs, const ReplayOptions& o,
+                         const std::vector<Plan>& plan, const Cycles& cy,
+                         std::vector<double>& safety_targets, ReplayReport& rep, bool* stopped) {
+  *stopped = false;
+  const RobotCanConfig& r = *o.robot;
+  std::vector<std::vector<char>> on(cy.nj, std::vector<char>(buses.size(), 0));
+  for (const Plan& p : plan)
+    if (p.joint >= 0 && p.bus >= 0)
+      on[static_cast<std::size_t>(p.joint)][static_cast<std::size_t>(p.bus)] = 1;
+  ProbeFeedback fb(buses, r, on, cy.safety_to_joint);
+  const bool heard = wait_for_feedback(
+      fb, [&] { fb.poll(); }, o.feedback_timeout_ms, 0, o.stop);
+  if (!heard) {
+    *stopped = o.stop != nullptr && o.stop->load();
+    if (*stopped) return Status::ok();
+    return silent_error(fb, specs, r, on, o.feedback_timeout_ms);
+  }
+  // Joints the log never commands start at their first (or zero) target.
+  for (std::size_t k = 0; k < safety_targets.size(); ++k) {
+    const int j = cy.safety_to_joint[k];
+    safety_targets[k] = j >= 0 ? cy.targets.front()[static_cast<std::size_t>(j)] : 0.0;
+  }
+  BringUp bringup;
+  bringup.configure(safety_targets.size(), -1);
+  Status st;
+  if (bringup.try_start(*o.safety, fb, safety_targets.data(), now_mono_ns(), true, &st) !=
+      BringUp::Phase::kStarted)
+    return error(st.code(), "replay: safety layer: " + st.message());
+  rep.joints_from_feedback = bringup.from_feedback();
+  return Status::ok();
+}
+
+// The limited output of the current command cycle, in robot config joint order.
+struct CycleOutput {
+  std::vector<float> pos, vel;
+  bool motors_enabled = false;
+};
+
+// New robot frame: one safety update per command cycle (t: the replay's own clock).
+void update_cycle(const ReplayOptions& o, const Cycles& cy, int cycle, double t,
+                  std::vector<double>& safety_targets, CycleOutput& cur, ReplayReport& rep) {
+  const auto& tg = cy.targets[static_cast<std::size_t>(cycle)];
+  for (std::size_t k = 0; k < safety_targets.size(); ++k) {
+    const int j = cy.safety_to_joint[k];
+    safety_targets[k] = j >= 0 ? tg[static_cast<std::size_t>(j)] : NAN;
+  }
+  const auto out = o.safety->update(safety_targets.data(), safety_targets.size(), t);
+  cur.motors_enabled = out.motors_enabled();
+  bool changed = false;
+  for (std::size_t j = 0; j < cy.nj; ++j) {
+    const auto k = static_cast<std::size_t>(cy.joint_to_safety[j]);
+    cur.pos[j] = static_cast<float>(out.positions[k]);
+    cur.vel[j] = static_cast<float>(out.velocities[k]);
+    if (std::abs(out.positions[k] - safety_targets[k]) > 1e-6) changed = true;
+  }
+  ++rep.cycles;
+  if (changed) ++rep.cycles_limited;
+}
+
+// What goes out for one MIT command of the cycle: the limited target while the layer enables
+// the motors, a damping command otherwise.
+CanFrame command_frame(const ReplayOptions& o, const Cycles& cy, const Plan& p,
+                       const CycleOutput& cur, ReplayReport& rep) {
+  const auto ju = static_cast<std::size_t>(p.joint);
+  const CanJointConfig& jc = o.robot->joints[ju];
+  MitCommand c;
+  if (cur.motors_enabled) {
+    c = joint_to_motor(jc, cur.pos[ju], cur.vel[ju], 0.f, p.cmd.kp, p.cmd.kd);
+    // Feed-forward torque from the file is bounded by the joint's effort limit. Without
+    // one it is dropped rather than passed on: nothing then bounds it below the motor's
+    // full range, and it was recorded for the unlimited trajectory at the recording's
+    // timing, not for the one going out. Position tracking works without it.
+    float tff = 0.f;
+    const auto& lim = o.safety->params().joints[static_cast<std::size_t>(cy.joint_to_safety[ju])];
+    if (lim.has_effort_limits) {
+      const auto e = static_cast<float>(lim.max_effort);
+      tff = std::clamp(p.cmd.t_ff, -e, e);
+    }
+    c.t_ff = tff;
+  } else {
+    c = MitCommand{0.f, 0.f, 0.f, o.robot->damping_kd, 0.f};
+    ++rep.damping_frames;
+  }
+  return encode_command(jc.can_id, c, jc.ranges).frame;
+}
+
+}  // namespace
+
+Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& o) {
+  ReplayReport rep;
+  if (Status st = check_options(log, o); !st) return st;
+  std::vector<std::string> specs;
+  std::vector<Plan> plan = route(log, o, specs);
+  Cycles cy;
+  if (!o.raw) {
+    if (Status st = plan_cycles(log, o, plan, cy); !st) return st;
+    rep.rate_hz = command_rate_hz(log, *o.robot);
+  }
+  const bool grid = !o.raw && !cy.targets.empty();
+  const double rate = grid ? o.safety->params().rate_hz : 0.0;
+  const double grid_ns = grid ? 1e9 / rate : 0.0;
+  rep.cycle_rate_hz = rate;
+  std::size_t first_cycle_entry = 0;
+  const std::vector<std::int64_t> off =
+      send_offsets(log, o, plan, cy, grid, grid_ns, &first_cycle_entry);
+
+  auto opened = open_buses(specs);
+  if (!opened) return opened.status();
+  const std::vector<std::unique_ptr<CanBus>> buses = std::move(*opened);
+  if (!o.raw)
+    if (Status st = attach_estop(o); !st) return st;
   std::vector<double> safety_targets(o.safety ? o.safety->size() : 0, 0.0);
   if (grid && o.safety->state() == anim::safety::SafetyState::kDisabled) {
-    // Start the limiter where the motors are: starting at the recorded first pose would command
-    // a step from wherever the robot stands to it. Joints the log never commands are never
-    // sent a frame; they start at their first (or zero) target.
-    const RobotCanConfig& r = *o.robot;
-    std::vector<std::vector<char>> on(nj, std::vector<char>(buses.size(), 0));
-    for (const Plan& p : plan)
-      if (p.joint >= 0 && p.bus >= 0)
-        on[static_cast<std::size_t>(p.joint)][static_cast<std::size_t>(p.bus)] = 1;
-    ProbeFeedback fb(buses, r, on, safety_to_joint);
-    const bool heard = wait_for_feedback(
-        fb, [&] { fb.poll(); }, o.feedback_timeout_ms, 0, o.stop);
-    if (!heard) {
-      if (o.stop != nullptr && o.stop->load()) return rep;
-      return silent_error(fb, specs, r, on, o.feedback_timeout_ms);
-    }
-    // Joints the log never commands start at their first (or zero) target.
-    for (std::size_t k = 0; k < safety_targets.size(); ++k) {
-      const int j = safety_to_joint[k];
-      safety_targets[k] = j >= 0 ? cycle_targets.front()[static_cast<std::size_t>(j)] : 0.0;
-    }
-    BringUp bringup;
-    bringup.configure(safety_targets.size(), -1);
-    Status st;
-    if (bringup.try_start(*o.safety, fb, safety_targets.data(), now_mono_ns(), true, &st) !=
-        BringUp::Phase::kStarted)
-      return error(st.code(), "replay: safety layer: " + st.message());
-    rep.joints_from_feedback = bringup.from_feedback();
+    bool stopped = false;
+    if (Status st = start_at_feedback(buses, specs, o, plan, cy, safety_targets, rep, &stopped);
+        !st)
+      return st;
+    if (stopped) return rep;
   }
-  std::vector<float> out_pos(nj, 0.f), out_vel(nj, 0.f);
-  bool motors_enabled = false;
+
+  CycleOutput cur;
+  cur.pos.assign(cy.nj, 0.f);
+  cur.vel.assign(cy.nj, 0.f);
   double late_sum = 0;
   std::uint64_t late_n = 0;
   double t_safety = 0.0;  // seconds on the replay's own clock, strictly increasing across loops
@@ -565,46 +678,10 @@ Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOp
             sched = next_cycle_min;
           }
           last_cycle = p.cycle;
-          const auto& tg = cycle_targets[static_cast<std::size_t>(p.cycle)];
-          for (std::size_t k = 0; k < safety_targets.size(); ++k) {
-            const int j = safety_to_joint[k];
-            safety_targets[k] = j >= 0 ? tg[static_cast<std::size_t>(j)] : NAN;
-          }
           t_safety += dt_cycle;
-          const auto out = o.safety->update(safety_targets.data(), safety_targets.size(), t_safety);
-          motors_enabled = out.motors_enabled();
-          bool changed = false;
-          for (std::size_t j = 0; j < nj; ++j) {
-            const auto k = static_cast<std::size_t>(joint_to_safety[j]);
-            out_pos[j] = static_cast<float>(out.positions[k]);
-            out_vel[j] = static_cast<float>(out.velocities[k]);
-            if (std::abs(out.positions[k] - safety_targets[k]) > 1e-6) changed = true;
-          }
-          ++rep.cycles;
-          if (changed) ++rep.cycles_limited;
+          update_cycle(o, cy, p.cycle, t_safety, safety_targets, cur, rep);
         }
-        const auto ju = static_cast<std::size_t>(p.joint);
-        const CanJointConfig& jc = o.robot->joints[ju];
-        MitCommand c;
-        if (motors_enabled) {
-          c = joint_to_motor(jc, out_pos[ju], out_vel[ju], 0.f, p.cmd.kp, p.cmd.kd);
-          // Feed-forward torque from the file is bounded by the joint's effort limit. Without
-          // one it is dropped rather than passed on: nothing then bounds it below the motor's
-          // full range, and it was recorded for the unlimited trajectory at the recording's
-          // timing, not for the one going out. Position tracking works without it.
-          float tff = 0.f;
-          const auto& lim =
-              o.safety->params().joints[static_cast<std::size_t>(joint_to_safety[ju])];
-          if (lim.has_effort_limits) {
-            const auto e = static_cast<float>(lim.max_effort);
-            tff = std::clamp(p.cmd.t_ff, -e, e);
-          }
-          c.t_ff = tff;
-        } else {
-          c = MitCommand{0.f, 0.f, 0.f, o.robot->damping_kd, 0.f};
-          ++rep.damping_frames;
-        }
-        f = encode_command(jc.can_id, c, jc.ranges).frame;
+        f = command_frame(o, cy, p, cur, rep);
       }
       prev_sched = sched;
       const WaitResult w = wait_until_mono(sched, spin_ns, o.stop);

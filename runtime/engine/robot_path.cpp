@@ -504,8 +504,8 @@ void RobotPath::Impl::pack_joints(const transports::OutputFrame& o, safety::Safe
   jv.flags = o.flags;
   jv.position = pos;
   jv.velocity = vel;
-  jv.root_pos = root_pos;
-  jv.root_quat = root_quat;
+  jv.root_pos = root_pos.data();
+  jv.root_quat = root_quat.data();
   mpk::encode_joints(jv, joints_buf);
 }
 

@@ -23,8 +23,8 @@ std::string encode_joints_bytes(const anim::mpk::DecodedJoints& d) {
   v.flags = d.flags;
   v.position = d.position;
   v.velocity = d.velocity;
-  v.root_pos = std::span<const float, 3>(d.root.data(), 3);
-  v.root_quat = std::span<const float, 4>(d.root.data() + 3, 4);
+  v.root_pos = d.root.data();
+  v.root_quat = d.root.data() + 3;
   msgpack::sbuffer b;
   anim::mpk::encode_joints(v, b);
   return {b.data(), b.size()};

@@ -25,8 +25,8 @@ void encode_joints(const JointsView& j, msgpack::sbuffer& out) {
   for (float v : j.velocity) pk.pack_float(v);
   pk.pack("root");
   pk.pack_array(7);
-  for (float v : j.root_pos) pk.pack_float(v);
-  for (float v : j.root_quat) pk.pack_float(v);
+  for (int k = 0; k < 3; ++k) pk.pack_float(j.root_pos[k]);
+  for (int k = 0; k < 4; ++k) pk.pack_float(j.root_quat[k]);
 }
 
 namespace {

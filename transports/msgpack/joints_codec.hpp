@@ -21,8 +21,8 @@ struct JointsView {
   bool motors_enabled = false;
   uint32_t flags = 0;
   std::span<const float> position, velocity;  // N each, URDF joint order
-  std::span<const float, 3> root_pos;         // m
-  std::span<const float, 4> root_quat;        // x y z w
+  const float* root_pos = nullptr;            // [3] m
+  const float* root_quat = nullptr;           // [4] x y z w
 };
 
 // Bytes a message of `joints` joints needs (with room to spare): size the buffer with it.

@@ -1,6 +1,7 @@
 #include "transports/msgpack/status_codec.hpp"
 
 #include <limits>
+#include <tuple>
 #include <utility>
 
 namespace anim::mpk {
@@ -121,22 +122,33 @@ auto visit_status = [](auto& w, auto& s) {
 
 struct Writer {
   Map* m;
+  // Each value is built in place in the map: moving a Value temporary in here makes GCC 12 warn
+  // (a -Wmaybe-uninitialized false positive inside std::variant's move, once inlined).
+  template <class... A>
+  void put(const char* k, A&&... a) {
+    m->emplace_back(std::piecewise_construct, std::forward_as_tuple(k),
+                    std::forward_as_tuple(std::forward<A>(a)...));
+  }
   template <class T>
   void operator()(const char* k, const T& v) {
-    m->emplace_back(k, Value(v));
+    put(k, v);
   }
   void operator()(const char* k, const std::optional<int64_t>& v) {
-    m->emplace_back(k, v ? Value(*v) : Value());
+    if (v) {
+      put(k, *v);
+    } else {
+      put(k);  // nil: open
+    }
   }
   void unless_empty(const char* k, const std::string& v) {
-    if (!v.empty()) m->emplace_back(k, Value(v));
+    if (!v.empty()) put(k, v);
   }
   template <class S, class F>
   void section(const char* k, const S& s, F visit) {
     Map sub;
     Writer w{&sub};
     visit(w, s);
-    m->emplace_back(k, Value(std::move(sub)));
+    put(k, std::move(sub));
   }
   template <class S, class F>
   void section_if_present(const char* k, const std::optional<S>& s, F visit) {
@@ -151,10 +163,10 @@ struct Writer {
       visit(w, x);
       a.emplace_back(std::move(sub));
     }
-    m->emplace_back(k, Value(std::move(a)));
+    put(k, std::move(a));
   }
   void value_if_present(const char* k, const std::optional<Value>& v) {
-    if (v) m->emplace_back(k, *v);
+    if (v) put(k, *v);
   }
 };
 

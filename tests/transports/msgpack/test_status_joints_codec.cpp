@@ -42,8 +42,8 @@ JointsView seed_joints() {
   j.flags = 4;
   j.position = kPos;
   j.velocity = kVel;
-  j.root_pos = std::span<const float, 3>(kRootPos);
-  j.root_quat = std::span<const float, 4>(kRootQuat);
+  j.root_pos = kRootPos;
+  j.root_quat = kRootQuat;
   return j;
 }
 

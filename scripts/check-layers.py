@@ -2,8 +2,8 @@
 """Fails when a module includes a module of its own or a higher layer (scripts/layers.txt).
 
 The one rule of the layout (docs/architecture.md): a file includes only its own module and
-modules of lower layers. A module is a folder with a CMakeLists.txt under runtime/, retarget/
-or transports/ (transports/ itself holds the Sink interface); runtime/app/<program> are the
+modules of lower layers. A module is a folder with a CMakeLists.txt and C++ sources under
+runtime/, retarget/ or transports/ (transports/ itself holds the Sink interface); runtime/app/<program> are the
 programs. Every module must be in the table and every table entry must exist, so a new folder
 cannot slip past the rule. Only quoted includes that name a path from the repository root are
 looked at (system headers and includes relative to the file's own folder stay in the module).
@@ -50,6 +50,10 @@ def find_modules(root):
             # runtime/ and retarget/ only add their sub-folders; transports/ also holds the
             # interface headers every transport implements.
             if rel in ("runtime", "retarget", "runtime/app"):
+                continue
+            # A folder that only builds something else (e.g. a web page with npm) holds no C++
+            # of its own: its files, if any, stay with the module around it.
+            if not any(fn.endswith(SOURCES) for fn in filenames):
                 continue
             mods.append(rel)
     return mods

@@ -102,6 +102,13 @@ class CheckLayers(unittest.TestCase):
         self.assertEqual(rc, 1, out)
         self.assertIn("runtime/newthing: module not in", out)
 
+    def test_a_folder_without_cxx_is_no_module(self):
+        t, table = self.small_tree()
+        write(t, "runtime/stream/web/CMakeLists.txt")  # e.g. a page built with npm
+        write(t, "runtime/stream/web/index.js", "export {};\n")
+        rc, out = run(t, table)
+        self.assertEqual(rc, 0, out)
+
     def test_stale_table_entry_fails(self):
         t, table = self.small_tree()
         write(t, "layers.txt", "3 runtime/gone\n")

@@ -98,6 +98,7 @@ class CheckLayers(unittest.TestCase):
     def test_module_missing_from_the_table_fails(self):
         t, table = self.small_tree()
         write(t, "runtime/newthing/CMakeLists.txt")
+        write(t, "runtime/newthing/thing.cpp", '#include "runtime/core/status.hpp"\n')
         rc, out = run(t, table)
         self.assertEqual(rc, 1, out)
         self.assertIn("runtime/newthing: module not in", out)

@@ -2,7 +2,9 @@
 // Wire format of the `joints` topic (docs/protocol.md, "joints"): the robot joint targets after
 // the safety layer, one message per pose. The encoder packs into a caller-owned buffer that is
 // cleared, not freed: sized once for the robot, the publisher thread then never allocates.
-// decode_joints is for clients, tests and the fuzzer, and never throws.
+// decode_joints is for clients, tests and the fuzzer, and never throws. The arrays go through
+// msgpack-c's pack_float, which writes an integral value (0.0, 1.0) as an int, as the joints
+// message always has (unlike frame_codec's raw float32): kept so the bytes stay the same.
 #include <cstdint>
 #include <msgpack.hpp>
 #include <span>

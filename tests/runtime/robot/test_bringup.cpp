@@ -45,7 +45,7 @@ struct Layer {
   }
   // Where the limiter stands (a frame without targets holds it).
   std::vector<double> positions() {
-    const auto out = layer.update(nullptr, 0, t += 0.02);
+    const auto out = layer.update(static_cast<const double*>(nullptr), 0, t += 0.02);
     return {out.positions.begin(), out.positions.end()};
   }
   double t = 10.0;

@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "retarget/skeleton/decode.hpp"
 #include "runtime/core/status.hpp"
 #include "runtime/model/config.hpp"
+#include "runtime/skeleton/decode.hpp"
 #include "runtime/text/learned_encoder.hpp"
 
 namespace anim::train {

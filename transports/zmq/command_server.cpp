@@ -7,8 +7,13 @@ namespace anim::zmqt {
 
 Result<std::unique_ptr<CommandServer>> CommandServer::bind(zmq::context_t& ctx,
                                                            const CommandServerParams& p) {
+  if (Status st = check_bind(p.endpoint, p.security.curve(), p.security.allow_insecure_remote,
+                             "[zmq] command", nullptr);
+      !st)
+    return st;
   try {
     zmq::socket_t s(ctx, zmq::socket_type::router);
+    apply_server_security(s, p.security);
     s.set(zmq::sockopt::linger, 0);
     s.set(zmq::sockopt::maxmsgsize, p.max_message_bytes);
     s.set(zmq::sockopt::sndhwm, 100);
@@ -75,9 +80,10 @@ int CommandServer::poll_once(int timeout_ms, const Handler& handler,
 }
 
 Result<std::string> request(zmq::context_t& ctx, const std::string& endpoint,
-                            std::string_view payload, int timeout_ms) {
+                            std::string_view payload, int timeout_ms, const ClientCurve& curve) {
   try {
     zmq::socket_t s(ctx, zmq::socket_type::req);
+    apply_client_curve(s, curve);
     s.set(zmq::sockopt::linger, 0);
     s.set(zmq::sockopt::rcvtimeo, timeout_ms);
     s.set(zmq::sockopt::sndtimeo, timeout_ms);
@@ -86,9 +92,13 @@ Result<std::string> request(zmq::context_t& ctx, const std::string& endpoint,
       return error(Errc::kUnavailable, "send to " + endpoint + " timed out");
     zmq::message_t m;
     if (!s.recv(m, zmq::recv_flags::none))
-      return error(Errc::kUnavailable, "no reply from " + endpoint + " within " +
-                                           std::to_string(timeout_ms) +
-                                           " ms (is motiond running?)");
+      return error(Errc::kUnavailable,
+                   "no reply from " + endpoint + " within " + std::to_string(timeout_ms) +
+                       " ms (is motiond running?" +
+                       (curve.enabled() ? " With CURVE: is --server-key the server's "
+                                          "public key, and is this client's public key "
+                                          "on its allowlist?)"
+                                        : ")"));
     return std::string(static_cast<const char*>(m.data()), m.size());
   } catch (const zmq::error_t& e) {
     return error(Errc::kUnavailable, std::string("zmq: ") + e.what());

@@ -9,6 +9,7 @@
 #include <zmq.hpp>
 
 #include "runtime/core/status.hpp"
+#include "transports/zmq/security.hpp"
 
 namespace anim::zmqt {
 
@@ -17,6 +18,9 @@ struct CommandServerParams {
   // Hard cap enforced by libzmq (ZMQ_MAXMSGSIZE): a peer sending more is disconnected without
   // a reply. Below it, over-long requests get a "too_long" reply from the codec.
   int64_t max_message_bytes = 1 << 20;
+  // CURVE server key (the ZapHandler decides who may connect) or none; a non-local endpoint
+  // without CURVE is refused unless allow_insecure_remote (security.hpp).
+  BindSecurity security;
 };
 
 class CommandServer {
@@ -43,8 +47,10 @@ class CommandServer {
 };
 
 // Client side (motionctl, tests): one request, one reply, with a timeout. Uses a fresh REQ
-// socket per call so a lost reply never wedges the client.
+// socket per call so a lost reply never wedges the client. With `curve` the handshake is
+// CURVE; a refused handshake looks like no reply (the server says nothing to such clients).
 Result<std::string> request(zmq::context_t& ctx, const std::string& endpoint,
-                            std::string_view payload, int timeout_ms);
+                            std::string_view payload, int timeout_ms,
+                            const ClientCurve& curve = {});
 
 }  // namespace anim::zmqt

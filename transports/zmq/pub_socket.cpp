@@ -3,8 +3,13 @@
 namespace anim::zmqt {
 
 Result<std::unique_ptr<PubSocket>> PubSocket::bind(zmq::context_t& ctx, const PubParams& p) {
+  if (Status st = check_bind(p.endpoint, p.security.curve(), p.security.allow_insecure_remote,
+                             "[zmq] stream", nullptr);
+      !st)
+    return st;
   try {
     zmq::socket_t s(ctx, zmq::socket_type::pub);
+    apply_server_security(s, p.security);
     s.set(zmq::sockopt::linger, 0);
     s.set(zmq::sockopt::sndhwm, p.sndhwm);
     s.bind(p.endpoint);

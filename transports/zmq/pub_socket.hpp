@@ -9,12 +9,14 @@
 #include <zmq.hpp>
 
 #include "runtime/core/status.hpp"
+#include "transports/zmq/security.hpp"
 
 namespace anim::zmqt {
 
 struct PubParams {
   std::string endpoint = "tcp://127.0.0.1:5561";
-  int sndhwm = 10;  // messages per subscriber
+  int sndhwm = 10;        // messages per subscriber
+  BindSecurity security;  // as CommandServerParams::security
 };
 
 class PubSocket {

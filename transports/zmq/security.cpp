@@ -1,0 +1,237 @@
+#include "transports/zmq/security.hpp"
+
+#include <arpa/inet.h>
+#include <zmq.h>
+
+#include <chrono>
+#include <cstring>
+#include <zmq_addon.hpp>
+
+#include "transports/zmq/curve_keys.hpp"
+
+namespace anim::zmqt {
+namespace {
+
+bool loopback_host(std::string host) {
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  if (host == "localhost") return true;
+  in_addr a4{};
+  if (inet_pton(AF_INET, host.c_str(), &a4) == 1) return (ntohl(a4.s_addr) >> 24) == 127;
+  in6_addr a6{};
+  if (inet_pton(AF_INET6, host.c_str(), &a6) == 1) return IN6_IS_ADDR_LOOPBACK(&a6);
+  return false;
+}
+
+std::array<uint8_t, 32> decode_key(const std::string& z85) {
+  std::array<uint8_t, 32> k{};
+  zmq_z85_decode(k.data(), z85.c_str());
+  return k;
+}
+
+std::string z85_of(const uint8_t* key32) {
+  char out[kZ85KeyChars + 1];
+  if (!zmq_z85_encode(out, key32, 32)) return "?";
+  return out;
+}
+
+}  // namespace
+
+bool is_local_endpoint(const std::string& endpoint) {
+  if (endpoint.rfind("ipc://", 0) == 0 || endpoint.rfind("inproc://", 0) == 0) return true;
+  if (endpoint.rfind("tcp://", 0) != 0) return false;
+  const std::string addr = endpoint.substr(6);
+  const size_t colon = addr.rfind(':');
+  if (colon == std::string::npos) return false;
+  return loopback_host(addr.substr(0, colon));
+}
+
+Status check_security_config(const SecurityConfig& s) {
+  if (s.curve() && s.clients_file.empty())
+    return error(Errc::kInvalidArgument,
+                 "[zmq] curve_secret_key_file is set but [zmq] curve_clients_file is not: CURVE "
+                 "needs the allowlist of client public keys (one public-key = \"...\" line per "
+                 "client, e.g. cat client.pub >> clients.allow)");
+  if (!s.curve() && !s.clients_file.empty())
+    return error(Errc::kInvalidArgument,
+                 "[zmq] curve_clients_file is set but [zmq] curve_secret_key_file is not: the "
+                 "allowlist is enforced only with the server's CURVE key (motionctl keygen)");
+  if (s.curve() && zmq_has("curve") == 0)
+    return error(Errc::kUnsupported,
+                 "[zmq] curve_secret_key_file is set but this libzmq has no CURVE support");
+  return Status::ok();
+}
+
+Status check_bind(const std::string& endpoint, bool curve, bool allow_insecure_remote,
+                  const std::string& key, std::string* warning) {
+  if (curve || is_local_endpoint(endpoint)) return Status::ok();
+  if (!allow_insecure_remote)
+    return error(Errc::kInvalidArgument,
+                 key + " = \"" + endpoint +
+                     "\" is not a loopback address and CURVE is off: anyone who reaches it "
+                     "could send commands or read the stream. Refusing to bind. Set [zmq] "
+                     "curve_secret_key_file (motionctl keygen BASE writes BASE.key) and [zmq] "
+                     "curve_clients_file (the clients' public keys), or set [zmq] "
+                     "allow_insecure_remote = true to accept an open port; or bind 127.0.0.1 "
+                     "and tunnel (ssh -L)");
+  if (warning)
+    *warning = "ZMQ OPEN TO THE NETWORK: [zmq] allow_insecure_remote = true binds " + key + " " +
+               endpoint +
+               " without CURVE: no authentication, no encryption; anyone who reaches it can "
+               "send commands and read the stream";
+  return Status::ok();
+}
+
+Result<ServerKeys> load_server_keys(const SecurityConfig& s) {
+  if (Status st = check_security_config(s); !st) return st;
+  if (!s.curve()) return ServerKeys{};
+  auto kp = load_secret_key_file(s.secret_key_file);
+  if (!kp) return error(kp.status().code(), "[zmq] curve_secret_key_file: " + kp.message());
+  auto clients = load_allowlist_file(s.clients_file);
+  if (!clients)
+    return error(clients.status().code(), "[zmq] curve_clients_file: " + clients.message());
+  ServerKeys k;
+  k.secret_key = std::move(kp->secret_key);
+  k.public_key = std::move(kp->public_key);
+  k.clients = std::move(*clients);
+  return k;
+}
+
+void apply_server_security(zmq::socket_t& sock, const BindSecurity& s) {
+  if (!s.curve()) return;
+  sock.set(zmq::sockopt::curve_server, true);
+  sock.set(zmq::sockopt::curve_secretkey, s.curve_secret_key);
+  sock.set(zmq::sockopt::zap_domain, std::string(kZapDomain));
+}
+
+Result<ClientCurve> load_client_curve(const std::string& server_key_file,
+                                      const std::string& client_key_file) {
+  if (server_key_file.empty() && client_key_file.empty()) return ClientCurve{};
+  if (server_key_file.empty() || client_key_file.empty())
+    return error(Errc::kInvalidArgument,
+                 "CURVE needs both --server-key (the server's .pub file) and --key (this "
+                 "client's .key file, from motionctl keygen)");
+  if (zmq_has("curve") == 0) return error(Errc::kUnsupported, "this libzmq has no CURVE support");
+  auto server = load_public_key_file(server_key_file);
+  if (!server) return error(server.status().code(), "--server-key: " + server.message());
+  auto kp = load_secret_key_file(client_key_file);
+  if (!kp) return error(kp.status().code(), "--key: " + kp.message());
+  ClientCurve c;
+  c.server_key = std::move(*server);
+  c.public_key = std::move(kp->public_key);
+  c.secret_key = std::move(kp->secret_key);
+  return c;
+}
+
+void apply_client_curve(zmq::socket_t& sock, const ClientCurve& c) {
+  if (!c.enabled()) return;
+  sock.set(zmq::sockopt::curve_serverkey, c.server_key);
+  sock.set(zmq::sockopt::curve_publickey, c.public_key);
+  sock.set(zmq::sockopt::curve_secretkey, c.secret_key);
+}
+
+Result<std::unique_ptr<ZapHandler>> ZapHandler::start(zmq::context_t& ctx,
+                                                      const std::vector<std::string>& clients_z85,
+                                                      std::string domain) {
+  std::set<Key> allowed;
+  for (const auto& c : clients_z85) {
+    if (!is_z85_key(c)) return error(Errc::kInvalidArgument, "ZAP: not a Z85 public key");
+    allowed.insert(decode_key(c));
+  }
+  try {
+    zmq::socket_t s(ctx, zmq::socket_type::rep);
+    s.set(zmq::sockopt::linger, 0);
+    // Bound here, on the caller's thread, so that it is in place before any CURVE socket binds.
+    s.bind("inproc://zeromq.zap.01");
+    std::unique_ptr<ZapHandler> h(
+        new ZapHandler(std::move(s), std::move(allowed), std::move(domain)));
+    // The thread start is the memory barrier libzmq asks for when a socket changes threads.
+    h->thread_ = std::thread([p = h.get()] { p->run(); });
+    return h;
+  } catch (const zmq::error_t& e) {
+    return error(Errc::kUnavailable,
+                 std::string("ZAP handler: cannot bind inproc://zeromq.zap.01: ") + e.what() +
+                     " (a second handler in the same context?)");
+  }
+}
+
+ZapHandler::~ZapHandler() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+void ZapHandler::run() {
+  while (!stop_) {
+    zmq::pollitem_t item{sock_.handle(), 0, ZMQ_POLLIN, 0};
+    try {
+      // The timeout bounds how long the destructor waits for the thread.
+      zmq::poll(&item, 1, std::chrono::milliseconds(50));
+      if (!(item.revents & ZMQ_POLLIN)) continue;
+      std::vector<zmq::message_t> req;
+      if (!zmq::recv_multipart(sock_, std::back_inserter(req), zmq::recv_flags::dontwait)) continue;
+      handle(req);
+    } catch (const zmq::error_t& e) {
+      if (e.num() == ETERM) return;
+      // EINTR and the like: poll again.
+    }
+  }
+}
+
+void ZapHandler::handle(std::vector<zmq::message_t>& req) {
+  // RFC 27 request: version, request id, domain, address, identity, mechanism, credentials.
+  auto str = [&](size_t i) { return i < req.size() ? req[i].to_string() : std::string(); };
+  const std::string request_id = str(1);
+  std::string code = "400", text = "refused", user;
+  std::string reason;
+  if (req.size() < 6 || str(0) != "1.0") {
+    code = "500";
+    text = "malformed ZAP request";
+    reason = text;
+  } else if (str(2) != domain_) {
+    reason = "ZAP domain \"" + str(2) + "\"";
+  } else if (str(5) != "CURVE") {
+    reason = "mechanism " + str(5) + " (CURVE required)";
+  } else if (req.size() != 7 || req[6].size() != 32) {
+    reason = "malformed CURVE credentials";
+  } else {
+    Key k{};
+    std::memcpy(k.data(), req[6].data(), 32);
+    user = z85_of(k.data());
+    if (allowed_.count(k)) {
+      code = "200";
+      text = "OK";
+    } else {
+      reason = "client key " + user + " is not on the allowlist";
+    }
+  }
+  if (code == "200") {
+    accepted_.fetch_add(1);
+  } else {
+    refused_.fetch_add(1);
+    user.clear();
+    std::lock_guard<std::mutex> l(report_mu_);
+    last_refused_ = reason + (str(3).empty() ? "" : " from " + str(3));
+  }
+  // Reply: version, request id, status code, status text, user id (the client's Z85 key, which
+  // libzmq attaches to its messages as "User-Id"), metadata (none).
+  std::array<zmq::const_buffer, 6> reply = {zmq::str_buffer("1.0"), zmq::buffer(request_id),
+                                            zmq::buffer(code),      zmq::buffer(text),
+                                            zmq::buffer(user),      zmq::const_buffer(nullptr, 0)};
+  try {
+    zmq::send_multipart(sock_, reply);
+  } catch (const zmq::error_t&) {
+    // ETERM at shutdown: nothing waits for this handshake any more.
+  }
+}
+
+std::string ZapHandler::take_refusal_report() {
+  const uint64_t n = refused_.load();
+  std::lock_guard<std::mutex> l(report_mu_);
+  if (n == reported_) return "";
+  const uint64_t since = n - reported_;
+  reported_ = n;
+  return "CURVE: refused " + std::to_string(since) + " handshake" + (since == 1 ? "" : "s") +
+         " since the last report; last: " + last_refused_;
+}
+
+}  // namespace anim::zmqt

@@ -1,0 +1,117 @@
+#pragma once
+// Who may talk to motiond's ZeroMQ sockets (docs/protocol.md "Security").
+//
+// - Without keys both sockets use ZeroMQ's NULL mechanism (no authentication, no encryption),
+//   which check_bind() allows only on local endpoints (ipc://, inproc://, tcp on a loopback
+//   address) unless allow_insecure_remote says otherwise.
+// - With a server secret key both sockets are CURVE servers: traffic is encrypted, and every
+//   handshake is decided by the ZapHandler (RFC 27 ZAP on inproc://zeromq.zap.01) against an
+//   allowlist of client public keys. The handler runs on its own thread; the handshakes and the
+//   encryption run on libzmq's I/O thread, so the publisher thread's non-blocking send is
+//   unchanged.
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+
+#include "runtime/core/status.hpp"
+
+namespace anim::zmqt {
+
+// The ZAP domain both server sockets announce; the handler refuses any other.
+inline constexpr const char* kZapDomain = "motiond";
+
+// [zmq] keys of the daemon: curve_secret_key_file, curve_clients_file, allow_insecure_remote.
+struct SecurityConfig {
+  std::string secret_key_file;  // server secret key (motionctl keygen's .key); empty: no CURVE
+  std::string clients_file;     // allowlist of client public keys (required with CURVE)
+  bool allow_insecure_remote = false;
+  bool curve() const { return !secret_key_file.empty(); }
+};
+
+// What a server socket needs at bind time.
+struct BindSecurity {
+  std::string curve_secret_key;  // Z85; empty: NULL mechanism
+  bool allow_insecure_remote = false;
+  bool curve() const { return !curve_secret_key.empty(); }
+};
+
+// True for endpoints only this machine can reach: ipc://, inproc://, and tcp:// bound to
+// 127.0.0.0/8, ::1 or "localhost". Everything else (0.0.0.0, *, an interface name, another
+// address, pgm/udp/ws transports) counts as remote.
+bool is_local_endpoint(const std::string& endpoint);
+
+// The bind rule. `key` names the config key of the endpoint ("[zmq] command"). A remote
+// endpoint without CURVE is refused (the message names the keys to set) unless
+// allow_insecure_remote, in which case *warning (when given) gets a loud line for the log.
+Status check_bind(const std::string& endpoint, bool curve, bool allow_insecure_remote,
+                  const std::string& key, std::string* warning);
+
+// Checks a SecurityConfig as the config loader can without reading files.
+Status check_security_config(const SecurityConfig& s);
+
+// The daemon's keys: its secret (and public) key and the allowlist, read and checked.
+struct ServerKeys {
+  std::string secret_key, public_key;  // Z85
+  std::vector<std::string> clients;    // Z85 public keys
+};
+Result<ServerKeys> load_server_keys(const SecurityConfig& s);
+
+// Sets CURVE server options (before bind) when s.curve().
+void apply_server_security(zmq::socket_t& sock, const BindSecurity& s);
+
+// A client's CURVE settings: the server's public key and the client's own pair.
+struct ClientCurve {
+  std::string server_key, public_key, secret_key;  // Z85; all empty: NULL mechanism
+  bool enabled() const { return !server_key.empty(); }
+};
+// From motionctl's --server-key / --key files: both or neither (empty paths: NULL mechanism).
+Result<ClientCurve> load_client_curve(const std::string& server_key_file,
+                                      const std::string& client_key_file);
+void apply_client_curve(zmq::socket_t& sock, const ClientCurve& c);
+
+// RFC 27 ZAP handler: a REP socket on inproc://zeromq.zap.01 of one context, answering 200 for
+// CURVE clients whose public key is on the allowlist and 400 for everything else. It must be
+// started before the CURVE sockets bind and outlive them: libzmq lets every client through when
+// no handler is bound (ZMQ_ZAP_ENFORCE_DOMAIN is a draft option Debian's libzmq lacks).
+class ZapHandler {
+ public:
+  static Result<std::unique_ptr<ZapHandler>> start(zmq::context_t& ctx,
+                                                   const std::vector<std::string>& clients_z85,
+                                                   std::string domain = kZapDomain);
+  ~ZapHandler();
+  ZapHandler(const ZapHandler&) = delete;
+  ZapHandler& operator=(const ZapHandler&) = delete;
+
+  uint64_t accepted() const { return accepted_.load(); }
+  uint64_t refused() const { return refused_.load(); }
+  size_t clients() const { return allowed_.size(); }
+  // Refusals since the last call as one log line ("" when none): a client retrying a refused
+  // handshake reconnects every 100 ms, so the daemon logs a summary, not every attempt.
+  std::string take_refusal_report();
+
+ private:
+  using Key = std::array<uint8_t, 32>;
+  ZapHandler(zmq::socket_t s, std::set<Key> allowed, std::string domain)
+      : sock_(std::move(s)), allowed_(std::move(allowed)), domain_(std::move(domain)) {}
+  void run();
+  void handle(std::vector<zmq::message_t>& req);
+
+  zmq::socket_t sock_;  // used by the handler thread only once started
+  const std::set<Key> allowed_;
+  const std::string domain_;
+  std::atomic<bool> stop_{false};
+  std::atomic<uint64_t> accepted_{0}, refused_{0};
+  std::mutex report_mu_;
+  uint64_t reported_ = 0;
+  std::string last_refused_;  // "client key K from ADDRESS (reason)"
+  std::thread thread_;
+};
+
+}  // namespace anim::zmqt

@@ -8,13 +8,46 @@ Run with /usr/bin/python3 (a pyenv/venv python may lack these modules):
 
 Each message is two frames: [topic, msgpack map]. "meta" (1 Hz) carries joint names, units,
 frame and quaternion order, so a subscriber that joins late can decode everything after it.
+
+With CURVE on the daemon (docs/protocol.md, "Security") pass the server's public key file and
+this client's secret key file, both as `motionctl keygen` writes them:
+
+    /usr/bin/python3 examples/python/subscribe.py --endpoint tcp://robot:5561 \
+        --server-key server.pub --key client.key
 """
 import argparse
+import os
+import re
+import stat
 import sys
 import time
 
 import msgpack
 import zmq
+
+
+KEY_LINE = re.compile(r'^(public-key|secret-key)\s*=\s*"([^"]{40})"\s*(#.*)?$')
+
+
+def read_key(path, name):
+    """The one `name` ("public-key" or "secret-key") line of a motionctl keygen file."""
+    found = None
+    with open(path, encoding="ascii") as f:
+        if name == "secret-key" and stat.S_IMODE(os.fstat(f.fileno()).st_mode) & 0o077:
+            sys.exit(f"{path}: mode {stat.S_IMODE(os.fstat(f.fileno()).st_mode):04o} lets other "
+                     f"users read this CURVE secret key; run: chmod 600 {path}")
+        for n, line in enumerate(f, 1):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            m = KEY_LINE.match(line)
+            if not m:
+                sys.exit(f"{path}:{n}: expected a comment or a line {name} = \"<40 Z85 characters>\"")
+            if m.group(1) == name:
+                found = m.group(2)
+    if found is None:
+        sys.exit(f"{path}: no {name} line")
+    return found.encode("ascii")
 
 
 def main():
@@ -23,9 +56,18 @@ def main():
     ap.add_argument("--count", type=int, default=0, help="exit after N pose messages (0: forever)")
     ap.add_argument("--timeout", type=float, default=10.0, help="give up after this many seconds without data")
     ap.add_argument("--check", action="store_true", help="validate every field (used by the test suite)")
+    ap.add_argument("--server-key", help="CURVE: the server's public key file (.pub)")
+    ap.add_argument("--key", help="CURVE: this client's secret key file (.key, mode 0600)")
     args = ap.parse_args()
 
     sock = zmq.Context.instance().socket(zmq.SUB)
+    if args.server_key or args.key:
+        if not (args.server_key and args.key):
+            sys.exit("CURVE needs both --server-key and --key")
+        secret = read_key(args.key, "secret-key")
+        sock.curve_serverkey = read_key(args.server_key, "public-key")
+        sock.curve_secretkey = secret
+        sock.curve_publickey = zmq.curve_public(secret)
     sock.setsockopt(zmq.LINGER, 0)
     sock.setsockopt(zmq.RCVTIMEO, int(args.timeout * 1000))
     for topic in (b"pose", b"meta"):

@@ -207,6 +207,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("zmq", "topic_meta", p.topics.meta);
   r.get("zmq", "topic_status", p.topics.status);
   r.get("zmq", "topic_joints", p.robot.topic_joints);
+  r.get("zmq", "curve_secret_key_file", p.security.secret_key_file);
+  r.get("zmq", "curve_clients_file", p.security.clients_file);
+  r.get("zmq", "allow_insecure_remote", p.security.allow_insecure_remote);
   auto& rb = p.robot;
   r.get("robot", "retarget", rb.retarget);
   r.get("robot", "urdf", rb.urdf);
@@ -242,6 +245,9 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   if (s.horizon_frames <= s.min_commit_frames + 2)
     return error(Errc::kInvalidArgument,
                  path + ": [stream] horizon_frames must exceed min_commit_frames + 2");
+  // Both keys or neither; the files themselves are read by Runtime::create (and --check-config).
+  if (Status st = zmqt::check_security_config(p.security); !st)
+    return error(st.code(), path + ": " + st.message());
   // The viewer has no authentication: off loopback only when the file says so.
   if (vw.enabled) {
     if (Status st = foxglove::check_viewer_bind(vw, nullptr); !st)

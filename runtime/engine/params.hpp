@@ -66,6 +66,9 @@ struct RuntimeParams {
   zmqt::CommandServerParams command;
   zmqt::PubParams pub;
   zmqt::PoseTopics topics;
+  // [zmq] curve_secret_key_file / curve_clients_file / allow_insecure_remote: who may connect to
+  // both sockets (transports/zmq/security.hpp). Runtime::create reads the files.
+  zmqt::SecurityConfig security;
   foxglove::ViewerParams viewer;         // [viewer]: Foxglove WebSocket server (off by default)
   size_t max_request_bytes = 16 * 1024;  // larger requests get a "too_long" reply
   double meta_period_s = 1.0;

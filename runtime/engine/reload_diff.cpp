@@ -40,6 +40,10 @@ std::vector<std::string> keys_needing_restart(const RuntimeParams& a, const Runt
             a.robot.topic_joints != b.robot.topic_joints ||
             a.robot.topic_avatar != b.robot.topic_avatar,
         "[zmq] topic_*");
+  check(a.security.secret_key_file != b.security.secret_key_file ||
+            a.security.clients_file != b.security.clients_file ||
+            a.security.allow_insecure_remote != b.security.allow_insecure_remote,
+        "[zmq] curve_secret_key_file/curve_clients_file/allow_insecure_remote");
   // [robot], [safety], [can], [vmc]
   check(a.robot.retarget != b.robot.retarget, "[robot] retarget");
   check(a.robot.urdf != b.robot.urdf, "[robot] urdf");

@@ -114,7 +114,19 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
   pp.fps = r->gen_->fps();
   r->pub_ = std::make_unique<stream::Publisher>(pp, *r->buf_);
 
-  auto zs = std::make_unique<zmqt::ZmqPoseSink>(r->ctx_, p.pub, p.topics);
+  r->bind_security_.allow_insecure_remote = p.security.allow_insecure_remote;
+  if (p.security.curve()) {
+    auto keys = zmqt::load_server_keys(p.security);
+    if (!keys) return keys.status();
+    auto zap = zmqt::ZapHandler::start(r->ctx_, keys->clients);
+    if (!zap) return zap.status();
+    r->zap_ = std::move(*zap);
+    r->bind_security_.curve_secret_key = std::move(keys->secret_key);
+    r->curve_public_key_ = std::move(keys->public_key);
+  }
+  zmqt::PubParams pub = p.pub;
+  pub.security = r->bind_security_;
+  auto zs = std::make_unique<zmqt::ZmqPoseSink>(r->ctx_, std::move(pub), p.topics);
   if (Status s = zs->open(); !s) return s;
   r->pose_sink_ = zs.get();
   r->sinks_.push_back(std::move(zs));

@@ -95,6 +95,13 @@ class Runtime {
   void sample_host();
   const RuntimeParams& params() const { return p_; }
   zmq::context_t& zmq_context() { return ctx_; }
+  // What the command socket must bind with: the CURVE key of [zmq] curve_secret_key_file (the
+  // ZAP handler that checks clients runs from create() on) or none.
+  const zmqt::BindSecurity& bind_security() const { return bind_security_; }
+  // The CURVE server public key ("" without CURVE), for the log.
+  const std::string& curve_public_key() const { return curve_public_key_; }
+  // The ZAP handler (null without CURVE): refusal reports for the log.
+  zmqt::ZapHandler* zap() { return zap_.get(); }
   std::string stream_endpoint() const { return pose_sink_ ? pose_sink_->endpoint() : ""; }
   // "ws://host:port" of the Foxglove viewer, or "" when [viewer] is off.
   std::string viewer_address() const { return viewer_ ? viewer_->address() : ""; }
@@ -116,6 +123,11 @@ class Runtime {
 
   RuntimeParams p_;
   zmq::context_t ctx_{1};
+  // Declared before the sinks: it must outlive every CURVE socket (without a bound handler
+  // libzmq admits any client).
+  std::unique_ptr<zmqt::ZapHandler> zap_;
+  zmqt::BindSecurity bind_security_;
+  std::string curve_public_key_;
   std::unique_ptr<stream::WindowGenerator> gen_;
   std::unique_ptr<stream::CommittedBuffer> buf_;
   std::unique_ptr<stream::StreamCore> core_;

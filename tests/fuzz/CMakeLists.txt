@@ -71,6 +71,11 @@ if(ANIM_BUILD_FUZZ)
                           ${_safety}/joint_limits.cpp
                   LIBS tomlplusplus::tomlplusplus PkgConfig::URDFDOM SEEDS safety_config_seeds
                   MAX_LEN 8192 RUNS 150000)
+  # CURVE key files and the client allowlist (transports/zmq/curve_keys.cpp): text users edit
+  # and clients hand in.
+  anim_add_fuzzer(fuzz_curve_keys
+                  SOURCES fuzz_curve_keys.cpp ${CMAKE_SOURCE_DIR}/transports/zmq/curve_keys.cpp
+                  LIBS cppzmq SEEDS curve_keys_seeds MAX_LEN 4096 RUNS 200000)
   anim_add_fuzzer(fuzz_can_config
                   SOURCES fuzz_can_config.cpp ${_can}/can_config.cpp ${_can}/mit_codec.cpp
                   LIBS tomlplusplus::tomlplusplus SEEDS can_config_seeds MAX_LEN 8192 RUNS 400000)

@@ -7,6 +7,16 @@ if(ANIM_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_python_subscriber.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
   set_tests_properties(python_subscriber_example PROPERTIES LABELS integration TIMEOUT 60)
 endif()
+# CURVE on both sockets: keygen, the allowlist, the refusals (docs/protocol.md "Security").
+anim_add_test(test_integration_curve SOURCES test_motiond_curve.cpp
+              LIBS anim::zmq anim::msgpack anim::core LABELS integration)
+if(ANIM_BUILD_TESTS)
+  add_dependencies(test_integration_curve motiond motionctl)
+  add_test(NAME python_subscriber_curve
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_python_subscriber_curve.sh ${CMAKE_BINARY_DIR}
+                   ${CMAKE_SOURCE_DIR})
+  set_tests_properties(python_subscriber_curve PROPERTIES LABELS integration TIMEOUT 60)
+endif()
 # Robot path end to end: motiond -> retarget -> safety -> CAN -> simmotors, record + replay.
 if(ANIM_BUILD_TESTS)
   add_test(NAME robot_path_e2e

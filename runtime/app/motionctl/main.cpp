@@ -21,6 +21,8 @@
 #include "transports/msgpack/command_codec.hpp"
 #include "transports/msgpack/frame_codec.hpp"
 #include "transports/zmq/command_server.hpp"
+#include "transports/zmq/curve_keys.hpp"
+#include "transports/zmq/security.hpp"
 
 using namespace anim;
 
@@ -34,6 +36,8 @@ struct Global {
   std::string stream = "tcp://127.0.0.1:5561";
   int timeout_ms = 3000;
   bool json = false;
+  std::string server_key_file, key_file;  // CURVE: the server's .pub, this client's .key
+  zmqt::ClientCurve curve;                // loaded from them
 };
 
 // cppzmq throws on EINTR, and Ctrl-C is how `record` and `watch` are meant to end: treat it as
@@ -56,7 +60,7 @@ std::string field_json(const mpk::Value* map, const char* key) {
 // Prints a reply; exit code 0 when ok, 3 when the daemon refused, 2 when unreachable.
 int send_and_print(zmq::context_t& ctx, const Global& g, mpk::Map req) {
   const std::string payload = mpk::encode(mpk::Value(std::move(req)));
-  auto rep = zmqt::request(ctx, g.command, payload, g.timeout_ms);
+  auto rep = zmqt::request(ctx, g.command, payload, g.timeout_ms, g.curve);
   if (!rep) {
     std::cerr << "motionctl: " << rep.message() << "\n";
     return 2;
@@ -107,6 +111,7 @@ mpk::Map base(const std::string& op) {
 zmq::socket_t subscribe(zmq::context_t& ctx, const Global& g,
                         std::initializer_list<const char*> topics) {
   zmq::socket_t s(ctx, zmq::socket_type::sub);
+  zmqt::apply_client_curve(s, g.curve);
   s.set(zmq::sockopt::linger, 0);
   s.set(zmq::sockopt::rcvhwm, 10000);
   s.set(zmq::sockopt::rcvtimeo, 200);
@@ -125,6 +130,13 @@ int main(int argc, char** argv) {
   app.add_option("--stream", g.stream, "pose stream endpoint")->capture_default_str();
   app.add_option("--timeout-ms", g.timeout_ms, "reply timeout")->capture_default_str();
   app.add_flag("--json", g.json, "print the raw reply as JSON");
+  app.add_option("--server-key", g.server_key_file,
+                 "CURVE: the server's public key file (its .pub from motionctl keygen)")
+      ->envname("MOTIONCTL_SERVER_KEY");
+  app.add_option("--key", g.key_file,
+                 "CURVE: this client's secret key file (.key from motionctl keygen, mode 0600; "
+                 "its public key must be on the server's allowlist)")
+      ->envname("MOTIONCTL_KEY");
 
   std::string text;
   double seconds = 0;
@@ -152,7 +164,40 @@ int main(int argc, char** argv) {
   record->add_option("FILE", file, "output base path (FILE.npy, FILE.json)")->required();
   record->add_option("-s,--seconds", rec_s, "stop after this long (default: Ctrl-C)");
   record->add_option("-f,--frames", rec_frames, "stop after this many model frames");
+  std::string key_base;
+  bool force = false;
+  auto* keygen = app.add_subcommand(
+      "keygen", "write a new CURVE key pair: BASE.key (secret, mode 0600) and BASE.pub");
+  keygen->add_option("BASE", key_base, "output base path, e.g. /etc/motiond/server")->required();
+  keygen->add_flag("--force", force, "replace existing files (clients of the old key lose access)");
   CLI11_PARSE(app, argc, argv);
+
+  if (keygen->parsed()) {
+    auto kp = zmqt::generate_keypair();
+    if (!kp) {
+      std::cerr << "motionctl keygen: " << kp.message() << "\n";
+      return 1;
+    }
+    if (Status st = zmqt::write_keypair_files(key_base, *kp, force); !st) {
+      std::cerr << "motionctl keygen: " << st.message() << "\n";
+      return 1;
+    }
+    std::cout << "wrote " << key_base << ".key (secret, mode 0600) and " << key_base
+              << ".pub\npublic key: " << kp->public_key
+              << "\nserver: [zmq] curve_secret_key_file = \"" << key_base
+              << ".key\"; clients pass --server-key " << key_base << ".pub\nclient: append "
+              << key_base << ".pub to the server's [zmq] curve_clients_file; pass --key "
+              << key_base << ".key\n";
+    return 0;
+  }
+  {
+    auto c = zmqt::load_client_curve(g.server_key_file, g.key_file);
+    if (!c) {
+      std::cerr << "motionctl: " << c.message() << "\n";
+      return 2;
+    }
+    g.curve = std::move(*c);
+  }
 
   signal(SIGINT, on_sigint);
   signal(SIGTERM, on_sigint);

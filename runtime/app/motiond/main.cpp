@@ -17,6 +17,7 @@
 #include "runtime/engine/config.hpp"
 #include "runtime/engine/runtime.hpp"
 #include "transports/zmq/command_server.hpp"
+#include "transports/zmq/security.hpp"
 
 namespace fs = std::filesystem;
 using anim::engine::RuntimeParams;
@@ -71,9 +72,30 @@ anim::Result<RuntimeParams> load(const std::string& config, const Overrides& o) 
   if (o.rate_hz > 0) p.publish.rate_hz = o.rate_hz;
   p.model.bundle = resolve_bundle(p.model.bundle, config);
   // Robot-path files resolve like the bundle (so the shipped config works from any cwd).
-  for (std::string* f : {&p.robot.retarget, &p.robot.urdf, &p.robot.safety, &p.robot.can_robot})
+  for (std::string* f : {&p.robot.retarget, &p.robot.urdf, &p.robot.safety, &p.robot.can_robot,
+                         &p.security.secret_key_file, &p.security.clients_file})
     *f = resolve_bundle(*f, config);
+  // After the --command/--stream overrides: the endpoints actually bound are the ones checked.
+  for (const auto& [ep, key] : {std::pair{&p.command.endpoint, "[zmq] command"},
+                                std::pair{&p.pub.endpoint, "[zmq] stream"}}) {
+    if (auto st = anim::zmqt::check_bind(*ep, p.security.curve(), p.security.allow_insecure_remote,
+                                         key, nullptr);
+        !st)
+      return st;
+  }
   return p;
+}
+
+// The loud lines for endpoints open to the network without CURVE ([zmq] allow_insecure_remote).
+void log_insecure_binds(const RuntimeParams& p) {
+  for (const auto& [ep, key] : {std::pair{p.command.endpoint, "[zmq] command"},
+                                std::pair{p.pub.endpoint, "[zmq] stream"}}) {
+    std::string warning;
+    if (anim::zmqt::check_bind(ep, p.security.curve(), p.security.allow_insecure_remote, key,
+                               &warning) &&
+        !warning.empty())
+      log(kWarn, warning);
+  }
 }
 
 uint64_t mono_usec() {
@@ -115,9 +137,21 @@ int main(int argc, char** argv) {
       log(kErr, "config: " + what.message());
       return 2;
     }
+    // The key files too: a start would refuse a readable secret or a broken allowlist.
+    auto keys = anim::zmqt::load_server_keys(params->security);
+    if (!keys) {
+      log(kErr, "config: " + keys.message());
+      return 2;
+    }
+    log_insecure_binds(*params);
     std::cout << "config OK: model " << (params->model.fake ? "fake" : params->model.bundle) << " ("
               << *what << "), command " << params->command.endpoint << ", stream "
-              << params->pub.endpoint << ", rate " << params->publish.rate_hz << " Hz\n";
+              << params->pub.endpoint << ", rate " << params->publish.rate_hz << " Hz, "
+              << (params->security.curve()
+                      ? "CURVE (server public key " + keys->public_key + ", " +
+                            std::to_string(keys->clients.size()) + " allowed clients)"
+                      : std::string("no CURVE"))
+              << "\n";
     return 0;
   }
 
@@ -144,6 +178,7 @@ int main(int argc, char** argv) {
     }
     if (!warning.empty()) log(kWarn, warning);  // loud: an unauthenticated open port
   }
+  log_insecure_binds(*params);
   log(kInfo, std::string("loading ") +
                  (params->model.fake ? "fake generator" : "model " + params->model.bundle));
   auto rt = anim::engine::Runtime::create(*params);
@@ -155,7 +190,9 @@ int main(int argc, char** argv) {
   const auto host = anim::engine::apply_host_tuning(params->host);
   log(kInfo, host.summary());
   if (!host.warnings.empty()) log(kWarn, host.warnings.substr(0, host.warnings.size() - 1));
-  auto server = anim::zmqt::CommandServer::bind(runtime.zmq_context(), params->command);
+  anim::zmqt::CommandServerParams command = params->command;
+  command.security = runtime.bind_security();
+  auto server = anim::zmqt::CommandServer::bind(runtime.zmq_context(), command);
   if (!server) {
     log(kErr, server.message());
     return 1;
@@ -171,6 +208,10 @@ int main(int argc, char** argv) {
     log(kInfo, "robot path: " + runtime.status_line());  // says MOTORS BLOCKED when it must
   log(kInfo,
       "commands on " + (*server)->endpoint() + ", pose stream on " + runtime.stream_endpoint());
+  if (runtime.zap())
+    log(kInfo, "CURVE on both sockets: server public key " + runtime.curve_public_key() + ", " +
+                   std::to_string(runtime.zap()->clients()) + " allowed client keys (" +
+                   params->security.clients_file + ")");
   if (!runtime.viewer_address().empty())
     log(kInfo, "Foxglove viewer on " + runtime.viewer_address() +
                    " (Foxglove/Lichtblick: Open connection > Foxglove WebSocket)");
@@ -221,6 +262,8 @@ int main(int argc, char** argv) {
       runtime.sample_host();
       anim::motiond::notify("STATUS=" + runtime.status_line());
       if (const std::string w = runtime.jump_guard_warning(); !w.empty()) log(kWarn, w);
+      if (runtime.zap())
+        if (const std::string w = runtime.zap()->take_refusal_report(); !w.empty()) log(kWarn, w);
     }
     if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {
       last_wd = now;

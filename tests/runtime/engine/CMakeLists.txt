@@ -4,3 +4,4 @@ anim_add_test(test_engine_robot_path SOURCES test_robot_path_config.cpp test_rob
 anim_add_test(test_reload_diff SOURCES test_reload_diff.cpp LIBS anim::engine)
 anim_add_test(test_model_generator SOURCES test_model_generator.cpp LIBS anim::engine anim::generate
               anim::skeleton)
+anim_add_test(test_engine_security SOURCES test_security_config.cpp LIBS anim::engine)

@@ -33,6 +33,14 @@ std::string trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
+// Characters (code points) of UTF-8 text: the bytes that do not continue a sequence. What a
+// client's own string length gives, so max_text_chars means the same on both sides.
+size_t utf8_chars(const std::string& s) {
+  size_t n = 0;
+  for (const char c : s) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+  return n;
+}
+
 }  // namespace
 
 StreamCore::StreamCore(StreamParams p, WindowGenerator& gen, CommittedBuffer& buf)
@@ -41,6 +49,7 @@ StreamCore::StreamCore(StreamParams p, WindowGenerator& gen, CommittedBuffer& bu
       buf_(buf),
       timeline_(p_.idle_text,
                 static_cast<FrameIndex>(std::lround(p_.queue_after_open_s * gen.fps()))),
+      forecast_(timeline_),
       steps_(p_.steps),
       lead_target_(p_.safety_frames + 15) {
   stats_.steps = steps_;
@@ -62,9 +71,9 @@ CommandOutcome StreamCore::submit(const Command& c) {
       o.message = "say: text is empty";
       return o;
     }
-    if (cmd.text.size() > p.max_text_chars) {
+    if (const size_t chars = utf8_chars(cmd.text); chars > p.max_text_chars) {
       o.error_code = "too_long";
-      o.message = "say: text has " + std::to_string(cmd.text.size()) + " characters, limit " +
+      o.message = "say: text has " + std::to_string(chars) + " characters, limit " +
                   std::to_string(p.max_text_chars);
       return o;
     }
@@ -112,32 +121,25 @@ CommandOutcome StreamCore::submit(const Command& c) {
   // Estimated boundary of the cycle that applies the command: an interrupt cycle starts a few
   // frames after the playhead (more if another interrupt is still running), a normal cycle one
   // commit horizon after it (two when a normal cycle must finish first).
-  FrameIndex start;
+  FrameIndex boundary;
   if (interrupts)
-    start = static_cast<FrameIndex>(std::ceil(
+    boundary = static_cast<FrameIndex>(std::ceil(
         playhead + interrupt_lead_frames(p) * (cycle_running_ && interrupt_running_ ? 2 : 1)));
   else
-    start = ahead + lead_target_ * (cycle_running_ ? 2 : 1);
-  start = std::max(start, buf_.end());
-  // A queued segment follows the newest command not yet applied, else the timeline's tail.
-  const Segment* tail = pending_tail_
-                            ? &*pending_tail_
-                            : (stats_.upcoming.empty() ? nullptr : &stats_.upcoming.back());
-  if (cmd.op == Command::Op::kSay && cmd.mode == SayMode::kQueue && tail) {
-    if (tail->end)
-      start = std::max(start, *tail->end);
-    else if (!tail->idle)
-      start = std::max(
-          start, tail->start + static_cast<FrameIndex>(std::lround(p.queue_after_open_s * fps)));
-  }
-  Segment t;
-  t.start = start;
-  t.idle = cmd.op == Command::Op::kStop;
+    boundary = ahead + lead_target_ * (cycle_running_ ? 2 : 1);
+  boundary = std::max(boundary, buf_.end());
+  // The command's segment in the timeline as it will be (apply_pending() does the same on the
+  // real one): a queued segment follows whatever was received before it, applied or not.
+  std::optional<FrameIndex> frames;
   if (cmd.op == Command::Op::kSay && cmd.seconds)
-    t.end = start + std::max<FrameIndex>(1, std::lround(*cmd.seconds * fps));
-  pending_tail_ = t;
-  o.start_frame = start;
-  o.starts_in_s = std::max(0.0, (static_cast<double>(start) - playhead) / fps);
+    frames = std::max<FrameIndex>(1, std::lround(*cmd.seconds * fps));
+  forecast_.set_idle_text(p.idle_text);
+  const Segment& seg = cmd.op == Command::Op::kStop ? forecast_.stop(boundary, id)
+                       : cmd.mode == SayMode::kNow
+                           ? forecast_.say_now(cmd.text, frames, boundary, id)
+                           : forecast_.queue(cmd.text, frames, boundary, id);
+  o.start_frame = seg.start;
+  o.starts_in_s = std::max(0.0, (static_cast<double>(seg.start) - playhead) / fps);
   return o;
 }
 
@@ -204,30 +206,34 @@ void StreamCore::abandon_cycle(const std::string& why) noexcept {
 }
 
 size_t StreamCore::apply_pending(FrameIndex commit) {
-  std::vector<Command> cmds;
-  std::vector<uint64_t> ids;
-  {
-    std::lock_guard<std::mutex> lk(mu_);
-    cmds.swap(pending_);
-    pending_tail_.reset();
-    ids.swap(pending_ids_);
-    timeline_.set_idle_text(p_.idle_text);
-  }
+  // All under mu_ (a few deque operations): a submit() must see either the commands pending
+  // or the timeline with them applied, never neither (its estimate would miss them).
+  std::lock_guard<std::mutex> lk(mu_);
+  timeline_.set_idle_text(p_.idle_text);
   const double fps = gen_.fps();
-  for (size_t i = 0; i < cmds.size(); ++i) {
-    const Command& c = cmds[i];
+  const size_t n = pending_.size();
+  for (size_t i = 0; i < n; ++i) {
+    const Command& c = pending_[i];
     std::optional<FrameIndex> frames;
     if (c.seconds) frames = std::max<FrameIndex>(1, std::lround(*c.seconds * fps));
     if (c.op == Command::Op::kStop)
-      timeline_.stop(commit, ids[i]);
+      timeline_.stop(commit, pending_ids_[i]);
     else if (c.mode == SayMode::kNow)
-      timeline_.say_now(c.text, frames, commit, ids[i]);
+      timeline_.say_now(c.text, frames, commit, pending_ids_[i]);
     else
-      timeline_.queue(c.text, frames, commit, ids[i]);
+      timeline_.queue(c.text, frames, commit, pending_ids_[i]);
   }
-  std::lock_guard<std::mutex> lk(mu_);
-  stats_.commands_applied += cmds.size();
-  return cmds.size();
+  pending_.clear();
+  pending_ids_.clear();
+  forecast_ = timeline_;  // nothing is pending now
+  if (n > 0) {
+    // The status timeline shows the applied commands now, not only once the cycle is done.
+    stats_.upcoming.clear();
+    for (const auto& s : timeline_.segments())
+      if (s.end.value_or(INT64_MAX) > commit) stats_.upcoming.push_back(s);
+  }
+  stats_.commands_applied += n;
+  return n;
 }
 
 bool StreamCore::interrupt_pending() const {

@@ -60,7 +60,7 @@ struct StreamParams {
   std::string idle_text = "respond";
   double queue_after_open_s = 3.0;  // an open segment plays this long before a queued one
   double max_segment_s = 120.0;
-  size_t max_text_chars = 256;
+  size_t max_text_chars = 256;  // characters (UTF-8 code points) after trimming
   // Segments that may wait ahead of the playhead (planned or not yet applied). Each one is
   // copied into every status message, so a client queueing without end would grow memory and
   // the status the publisher thread builds; `stop` is never refused.
@@ -185,6 +185,10 @@ class StreamCore {
   WindowGenerator& gen_;
   CommittedBuffer& buf_;
   Timeline timeline_;
+  // The timeline as it will be (guarded by mu_): timeline_ as of the last apply_pending(),
+  // plus every command accepted since, applied at its estimated boundary. Replies estimate
+  // from it, so they count the commands received before them, applied yet or not.
+  Timeline forecast_;
   std::deque<PlanRow> rows_;
   FrameIndex rows_first_ = 0;  // global index of rows_[0]
   int steps_;
@@ -192,8 +196,7 @@ class StreamCore {
   mutable std::mutex mu_;  // guards pending_, stats_, p_ copy for submit
   std::vector<Command> pending_;
   std::vector<uint64_t> pending_ids_;
-  uint64_t reserved_ids_ = 0;            // ids handed out by submit() before apply
-  std::optional<Segment> pending_tail_;  // estimate of the newest pending command's segment
+  uint64_t reserved_ids_ = 0;  // ids handed out by submit() before apply
   StreamStats stats_;
   bool cycle_running_ = false;
   bool interrupt_running_ = false;

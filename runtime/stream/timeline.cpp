@@ -7,6 +7,21 @@ namespace anim::stream {
 Timeline::Timeline(std::string idle_text, FrameIndex queue_after_open_frames)
     : idle_text_(std::move(idle_text)), queue_after_open_(queue_after_open_frames) {}
 
+Timeline::Timeline(const Timeline& o)
+    : idle_text_(o.idle_text_),
+      queue_after_open_(o.queue_after_open_),
+      segs_(o.segs_),
+      next_id_(o.next_id_.load()) {}
+
+Timeline& Timeline::operator=(const Timeline& o) {
+  if (this == &o) return *this;
+  idle_text_ = o.idle_text_;
+  queue_after_open_ = o.queue_after_open_;
+  segs_ = o.segs_;
+  next_id_ = o.next_id_.load();
+  return *this;
+}
+
 const Segment& Timeline::append(const std::string& text, FrameIndex start,
                                 std::optional<FrameIndex> frames, bool idle, uint64_t id) {
   Segment s;
@@ -48,7 +63,9 @@ const Segment& Timeline::queue(const std::string& text, std::optional<FrameIndex
   fill_to(commit);
   auto& b = segs_.back();
   if (!b.end) {
-    if (b.idle) return say_now(text, frames, commit, id);
+    // An idle that has not begun is the automatic one after a bounded segment: the queued
+    // segment takes its place, so the bounded one keeps its full length.
+    if (b.idle) return say_now(text, frames, std::max(commit, b.start), id);
     b.end = std::max(commit, b.start + queue_after_open_);
   }
   // fill_to(commit) guarantees a bounded tail ends after commit, so starting at its end never

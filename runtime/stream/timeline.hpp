@@ -17,12 +17,17 @@ class Timeline {
   // idle_text: fallback action; queue_after_open_frames: how long an open (non-idle) segment
   // keeps playing before a queued one takes over.
   Timeline(std::string idle_text, FrameIndex queue_after_open_frames);
+  // Copies keep their own id counter: StreamCore forecasts replies on a copy, whose idle
+  // fillers must not use up real ids.
+  Timeline(const Timeline& o);
+  Timeline& operator=(const Timeline& o);
 
   // Interrupt: drops everything at or after `commit` and starts `text` there.
   // `id` 0 allocates one; otherwise an id from allocate_id() (so a reply can name it early).
   const Segment& say_now(const std::string& text, std::optional<FrameIndex> frames,
                          FrameIndex commit, uint64_t id = 0);
-  // Append after the last bounded segment; an open idle tail is replaced at `commit`, an open
+  // Append after the last bounded segment; an open idle tail is replaced at `commit` (at its
+  // start when it has not begun yet: the automatic idle after a bounded segment), an open
   // non-idle tail is closed at max(commit, its start + queue_after_open_frames).
   const Segment& queue(const std::string& text, std::optional<FrameIndex> frames, FrameIndex commit,
                        uint64_t id = 0);

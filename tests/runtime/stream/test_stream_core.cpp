@@ -566,6 +566,76 @@ struct SlowNormalRig {
 
 }  // namespace
 
+namespace {
+
+// The fake, but a window blocks while `gate` is set (any cycle, interrupt or not), so a test
+// can submit while a cycle that has already applied its commands is generating.
+class GateGenerator final : public WrappedFake {
+ public:
+  std::atomic<bool> gate{false}, entered{false};
+  anim::Status generate(const WindowRequest& req, WindowResult& out) override {
+    if (gate) {
+      entered = true;
+      for (int i = 0; i < 5000 && gate; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return inner->generate(req, out);
+  }
+};
+
+}  // namespace
+
+// Issue #20: a `queue` sent right after a `say` (now) was estimated from the timeline as it
+// was before the say whenever the cycle applying the say was still generating (0.61 s
+// announced, 4.19 s real). The estimate must include commands received but not yet in effect.
+TEST(StreamCore, QueueWhileTheCycleApplyingASayRunsIsEstimatedAfterIt) {
+  GateGenerator gen;
+  CommittedBuffer buf{gen.skeleton().joint_count()};
+  StreamCore core(StreamParams{}, gen, buf);
+  Publisher pub({}, buf);
+  std::map<FrameIndex, uint64_t> seg;
+  pub.add_frame_consumer([&](const ModelFrame& f, const std::shared_ptr<const std::string>&) {
+    seg[f.index] = f.segment_id;
+  });
+  std::vector<CycleRecord> cycles;
+  core.set_cycle_observer([&](const CycleRecord& r) { cycles.push_back(r); });
+  int64_t t = 0;
+  auto ticks = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      core.cycle();
+      t += 20'000'000;
+      pub.tick(t, t);
+    }
+  };
+  ticks(60);
+  const auto a = core.submit({Command::Op::kSay, "walk", 4.0, SayMode::kNow});
+  ASSERT_TRUE(a.ok);
+  gen.gate = true;
+  std::thread th([&] { core.cycle(); });  // applies the say, then waits in generate()
+  for (int i = 0; i < 5000 && !gen.entered; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_TRUE(gen.entered);
+  const auto b = core.submit({Command::Op::kSay, "wave", 1.0, SayMode::kQueue});
+  gen.gate = false;
+  th.join();
+  ASSERT_TRUE(b.ok);
+  ASSERT_FALSE(cycles.empty());
+  const FrameIndex said_at = cycles.back().commit_start;
+  EXPECT_EQ(said_at, a.start_frame);
+  EXPECT_EQ(b.start_frame, said_at + 120) << "the queue follows the 4 s say";
+  EXPECT_NEAR(b.starts_in_s, (static_cast<double>(b.start_frame) - buf.playhead.load()) / 30.0,
+              1e-9);
+  EXPECT_GT(b.starts_in_s, 3.5);
+  ticks(300);
+  FrameIndex first_b = -1;
+  for (const auto& [f, s] : seg)
+    if (s == b.segment_id) {
+      first_b = f;
+      break;
+    }
+  EXPECT_EQ(first_b, b.start_frame);
+}
+
 // The point of the provisional plan: a `say now` does not wait for the commit horizon that a
 // slow normal cycle needs, only for the (cheap) interrupt cycle plus safety_frames.
 TEST(StreamCore, SayNowLatencyDoesNotIncludeTheNormalCycle) {
@@ -940,4 +1010,72 @@ TEST(GeneratorWorker, ACommandDoesNotWaitOutTheRetryBackoff) {
   EXPECT_EQ(rig.core.consecutive_failures(), 0u) << "a success ends the backoff";
   EXPECT_EQ(rig.core.stats().commands_applied, 1u);
   rig.worker.stop();
+}
+
+namespace {
+
+size_t frames_of(const std::map<FrameIndex, uint64_t>& seg, uint64_t id) {
+  size_t n = 0;
+  for (const auto& [f, s] : seg) n += s == id;
+  return n;
+}
+
+}  // namespace
+
+// docs/protocol.md: a bounded segment spans round(seconds x fps) model frames (at least one),
+// cut short only by a later `say now` or `stop`. A queue sent while it plays, once the cycles
+// have planned the automatic idle after it, follows it instead of cutting it.
+TEST(StreamCore, ABoundedSegmentSpansSecondsTimesFpsFrames) {
+  Harness h;
+  h.run_ticks(60);
+  const auto walk = h.core->submit({Command::Op::kSay, "walk", 4.0, SayMode::kNow});
+  ASSERT_TRUE(walk.ok);
+  h.run_ticks(150);  // 90 frames into the walk: the plan already holds the idle after it
+  bool idle_planned = false;
+  for (const auto& s : h.core->stats().upcoming) idle_planned = idle_planned || s.idle;
+  ASSERT_TRUE(idle_planned);
+  const auto wave = h.core->submit({Command::Op::kSay, "wave", 1.01, SayMode::kQueue});
+  ASSERT_TRUE(wave.ok);
+  EXPECT_EQ(wave.start_frame, walk.start_frame + 120);
+  h.run_ticks(200);
+  const auto tiny = h.core->submit({Command::Op::kSay, "bow", 0.01, SayMode::kNow});
+  ASSERT_TRUE(tiny.ok);
+  h.run_ticks(100);
+  EXPECT_EQ(first_frame_of(h, walk.segment_id), walk.start_frame);
+  EXPECT_EQ(frames_of(h.published_seg, walk.segment_id), 120u);
+  EXPECT_EQ(first_frame_of(h, wave.segment_id), walk.start_frame + 120);
+  EXPECT_EQ(frames_of(h.published_seg, wave.segment_id), 30u);  // lround(1.01 * 30)
+  EXPECT_EQ(frames_of(h.published_seg, tiny.segment_id), 1u);   // never less than one frame
+}
+
+// docs/protocol.md "pose": `frame` never decreases, `root_pos` is joint 0 (the same float32
+// values), and a pose between two model frames carries the segment of the nearer one (of the
+// later one at exactly half way).
+TEST(Publisher, PosesCarryTheNearestFramesSegmentAndNeverGoBack) {
+  Harness h;
+  h.run_ticks(60);
+  for (int i = 0; i < 6; ++i) {
+    const char* texts[] = {"walk", "wave", "run"};
+    ASSERT_TRUE(h.core->submit({Command::Op::kSay, texts[i % 3], std::nullopt, SayMode::kNow}).ok);
+    h.run_ticks(17 + 5 * i);
+  }
+  h.run_ticks(60);
+  ASSERT_GT(h.poses.size(), 200u);
+  size_t checked = 0, changes = 0;
+  for (size_t k = 0; k < h.poses.size(); ++k) {
+    const PoseFrame& p = h.poses[k];
+    EXPECT_EQ(p.root_pos[0], p.joints[0]);
+    EXPECT_EQ(p.root_pos[1], p.joints[1]);
+    EXPECT_EQ(p.root_pos[2], p.joints[2]);
+    if (k > 0) {
+      ASSERT_GE(p.frame, h.poses[k - 1].frame) << "pose " << k;
+      changes += p.segment_id != h.poses[k - 1].segment_id;
+    }
+    const auto it = h.published_seg.find(static_cast<FrameIndex>(std::floor(p.frame + 0.5)));
+    if (it == h.published_seg.end()) continue;
+    EXPECT_EQ(p.segment_id, it->second) << "pose at frame " << p.frame;
+    ++checked;
+  }
+  EXPECT_GT(checked, 200u);
+  EXPECT_GE(changes, 6u);
 }

@@ -62,3 +62,30 @@ TEST(Timeline, ExplicitIdsAreKeptAndPruneBoundsMemory) {
   EXPECT_LE(t.segments().size(), 3u);
   EXPECT_NE(t.at(995), nullptr);
 }
+
+// A cycle's window that reaches past a bounded segment's end appends the automatic idle after
+// it. A queue applied before that idle has begun must follow the bounded segment, not cut it
+// short at the commit boundary (the segment spans its seconds x fps frames, docs/protocol.md).
+TEST(Timeline, QueueAfterABoundedSegmentWaitsForItsEndEvenOnceIdleFollows) {
+  Timeline t("respond", 90);
+  t.say_now("walk", 60, 10);  // frames [10, 70), after the idle it cut at 10
+  const auto filled = t.covering(0, 100);
+  ASSERT_EQ(filled.size(), 3u);
+  ASSERT_TRUE(filled[2].idle);  // the automatic idle from 70 on
+  const uint64_t idle_id = filled[2].id;
+  const auto& q = t.queue("bow", 30, 40);
+  EXPECT_EQ(q.start, 70);
+  EXPECT_EQ(*q.end, 100);
+  const auto segs = t.covering(10, 200);
+  ASSERT_EQ(segs.size(), 3u);
+  EXPECT_EQ(segs[0].text, "walk");
+  EXPECT_EQ(*segs[0].end, 70) << "the bounded segment keeps its length";
+  EXPECT_EQ(segs[1].text, "bow");
+  EXPECT_TRUE(segs[2].idle);
+  EXPECT_NE(segs[2].id, idle_id) << "the idle that never played is replaced, not resumed";
+  // Once the idle has begun, queueing starts at once (at the boundary).
+  Timeline u("respond", 90);
+  u.say_now("walk", 60, 10);
+  u.covering(0, 100);
+  EXPECT_EQ(u.queue("bow", 30, 80).start, 80);
+}

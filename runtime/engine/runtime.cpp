@@ -521,10 +521,14 @@ std::string Runtime::jump_guard_warning() {
 }
 
 std::string Runtime::framing_error_reply(const std::string& what) {
-  return mpk::encode_error_reply({"malformed", what, {}});
+  return mpk::encode_error_reply({"malformed", what, {}, {}});
 }
 
 std::string Runtime::handle_request(std::string_view bytes) {
+  // What an `internal` reply can still echo (docs/protocol.md: every error after the request
+  // decoded to a map echoes its id, and its op once known).
+  mpk::Value echo_id;
+  std::string echo_op;
   try {
     mpk::DecodeLimits lim;
     lim.max_bytes = p_.max_request_bytes;
@@ -532,6 +536,8 @@ std::string Runtime::handle_request(std::string_view bytes) {
     if (pr.error) return mpk::encode_error_reply(*pr.error);
     const mpk::Request& q = *pr.request;
     const std::string op = mpk::op_name(q.op);
+    echo_id = q.id;
+    echo_op = op;
     auto with_ignored = [&](mpk::Map& m) {
       if (!q.ignored_keys.empty()) m.emplace_back("ignored_keys", strings(q.ignored_keys));
     };
@@ -542,7 +548,7 @@ std::string Runtime::handle_request(std::string_view bytes) {
       return mpk::encode(mpk::Value(std::move(m)));
     }
     if (shutdown_)
-      return mpk::encode_error_reply({"shutting_down", "motiond is shutting down", q.id}, op);
+      return mpk::encode_error_reply({"shutting_down", "motiond is shutting down", q.id, op});
     if (q.op == mpk::Op::kShutdown) {
       shutdown_ = true;
       mpk::Map m = mpk::reply_ok(op, q.id);
@@ -592,7 +598,8 @@ std::string Runtime::handle_request(std::string_view bytes) {
     return mpk::encode(mpk::Value(std::move(m)));
   } catch (const std::exception& e) {
     // Only allocation failures can get here; the client still gets an answer.
-    return mpk::encode_error_reply({"internal", std::string("internal error: ") + e.what(), {}});
+    return mpk::encode_error_reply(
+        {"internal", std::string("internal error: ") + e.what(), echo_id, echo_op});
   }
 }
 

@@ -22,8 +22,8 @@ std::string op_name(Op op) {
 
 ParseResult parse_request(std::string_view bytes, const DecodeLimits& lim) {
   ParseResult r;
-  auto fail = [&](std::string code, std::string msg, Value id = {}) {
-    r.error = RequestError{std::move(code), std::move(msg), std::move(id)};
+  auto fail = [&](std::string code, std::string msg, Value id = {}, std::string op = {}) {
+    r.error = RequestError{std::move(code), std::move(msg), std::move(id), std::move(op)};
     return r;
   };
   auto v = decode(bytes, lim);
@@ -63,36 +63,43 @@ ParseResult parse_request(std::string_view bytes, const DecodeLimits& lim) {
     return fail(
         "unknown_op",
         "unknown op \"" + ops->substr(0, 64) + "\"; known: say, queue, stop, status, shutdown", id);
-  if (q.op == Op::kSay || q.op == Op::kQueue) {
+  // From here on the op is known: errors echo it (docs/protocol.md, "Validation order").
+  const bool says = q.op == Op::kSay || q.op == Op::kQueue;
+  if (says) {
     const Value* t = v->find("text");
-    if (!t) return fail("missing_field", "\"" + *ops + "\" needs key \"text\" (string)", id);
+    if (!t) return fail("missing_field", "\"" + *ops + "\" needs key \"text\" (string)", id, *ops);
     if (!t->is_string())
-      return fail("wrong_type", std::string("\"text\" must be a string, got ") + t->type_name(),
-                  id);
+      return fail("wrong_type", std::string("\"text\" must be a string, got ") + t->type_name(), id,
+                  *ops);
     q.text = *t->as_string();
+    // A bool is not a number here, although some msgpack writers treat it as 0/1.
     if (const Value* s = v->find("seconds"); s && !s->is_nil()) {
       if (!s->is_number())
         return fail("wrong_type",
-                    std::string("\"seconds\" must be a number, got ") + s->type_name(), id);
+                    std::string("\"seconds\" must be a number, got ") + s->type_name(), id, *ops);
       q.seconds = s->as_double();
     }
+    // Checked on `queue` too, but there the op decides: "now" does not turn it into a say.
     if (const Value* m = v->find("mode"); m && !m->is_nil()) {
       if (!m->is_string())
         return fail("wrong_type", std::string("\"mode\" must be a string, got ") + m->type_name(),
-                    id);
+                    id, *ops);
       if (*m->as_string() == "queue")
         q.queue = true;
       else if (*m->as_string() == "now")
         q.queue = q.op == Op::kQueue;
       else
-        return fail("bad_mode", "\"mode\" must be \"now\" or \"queue\"", id);
+        return fail("bad_mode", "\"mode\" must be \"now\" or \"queue\"", id, *ops);
     }
   }
-  static const char* kKnown[] = {"v", "op", "id", "text", "seconds", "mode"};
+  static const char* kCommon[] = {"v", "op", "id"};
+  static const char* kSayKeys[] = {"text", "seconds", "mode"};
   for (const auto& [k, val] : *v->as_map()) {
-    bool known = false;
-    for (const char* kk : kKnown) known = known || k == kk;
-    if (!known && q.ignored_keys.size() < 16) q.ignored_keys.push_back(k.substr(0, 64));
+    bool used = false;
+    for (const char* kk : kCommon) used = used || k == kk;
+    if (says)
+      for (const char* kk : kSayKeys) used = used || k == kk;
+    if (!used && q.ignored_keys.size() < 16) q.ignored_keys.push_back(k.substr(0, 64));
   }
   r.request = std::move(q);
   return r;
@@ -118,7 +125,7 @@ std::string encode_error_reply(const RequestError& e, const std::string& op) {
   Map m;
   m.emplace_back("v", Value(kProtocolVersion));
   m.emplace_back("ok", Value(false));
-  if (!op.empty()) m.emplace_back("op", Value(op));
+  if (const std::string& o = op.empty() ? e.op : op; !o.empty()) m.emplace_back("op", Value(o));
   if (!e.id.is_nil()) m.emplace_back("id", e.id);
   m.emplace_back("error", error_value(e.code, e.message));
   return encode(Value(std::move(m)));

@@ -21,14 +21,15 @@ struct Request {
   std::optional<double> seconds;          // say/queue; empty = until replaced
   bool queue = false;                     // say with mode "queue", or op "queue"
   Value id;                               // optional client tag, echoed in the reply
-  std::vector<std::string> ignored_keys;  // unknown keys (forward compatibility), echoed
+  std::vector<std::string> ignored_keys;  // keys not read (unknown, or other ops'), echoed
 };
 
 struct RequestError {
   std::string
       code;  // malformed, too_long, bad_version, missing_field, wrong_type, unknown_op, bad_mode
   std::string message;
-  Value id;  // echoed when the request got far enough to have one
+  Value id;        // echoed when the request was a map with a non-nil "id"
+  std::string op;  // echoed once "op" was found to be one of the five ("" before that)
 };
 
 struct ParseResult {
@@ -41,6 +42,7 @@ std::string op_name(Op op);
 
 // Reply skeletons: {"v":1, "ok":..., "op":..., "id":...} plus the caller's fields.
 Map reply_ok(const std::string& op, const Value& id);
+// `op` overrides e.op (the runtime's errors after parsing).
 std::string encode_error_reply(const RequestError& e, const std::string& op = "");
 Value error_value(const std::string& code, const std::string& message);
 

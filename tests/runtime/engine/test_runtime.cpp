@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
+#include <map>
+#include <optional>
 #include <random>
 #include <thread>
 #include <zmq_addon.hpp>
@@ -276,6 +279,236 @@ TEST(Runtime, ViewerTakesEveryPoseAndReportsInStatus) {
   EXPECT_NE(second.message().find("cannot listen on 127.0.0.1:"), std::string::npos)
       << second.message();
   (*rt)->deactivate();
+}
+
+namespace {
+
+struct Received {
+  std::string topic;
+  mpk::Value v;
+};
+
+// Everything the stream publishes for `seconds` (all topics: the empty prefix).
+std::vector<Received> receive_all(zmq::socket_t& sub, double seconds) {
+  std::vector<Received> out;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    std::vector<zmq::message_t> parts;
+    if (!zmq::recv_multipart(sub, std::back_inserter(parts)) || parts.size() != 2) continue;
+    auto v = mpk::decode(
+        std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()),
+        {.max_bytes = 1 << 20, .max_depth = 16, .max_items = 1 << 16, .max_string = 1 << 16});
+    if (v) out.push_back({parts[0].to_string(), std::move(*v)});
+  }
+  return out;
+}
+
+bool is_float(const mpk::Value* v) { return v && std::holds_alternative<double>(v->v); }
+
+}  // namespace
+
+// docs/protocol.md "Stream": the meta topic's own name is configurable, so a client that does
+// not know the configuration finds `meta.topics` with an all-topics subscription; meta comes
+// at meta_period_s (on the first tick at least that long after the previous one); integral
+// floats stay floats; pose.frame never decreases and root_pos is joint 0, in the bytes on the
+// wire.
+TEST(Runtime, RenamedMetaTopicIsFoundWithAnAllTopicsSubscription) {
+  auto p = test_params();
+  p.topics.meta = "m3ta";
+  p.topics.pose = "p0se";
+  p.meta_period_s = 0.2;
+  p.pub.sndhwm = 10000;  // this test reads everything
+  auto rt = engine::Runtime::create(p);
+  ASSERT_TRUE(rt) << rt.message();
+  zmq::socket_t sub((*rt)->zmq_context(), zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "");
+  sub.set(zmq::sockopt::rcvtimeo, 200);
+  sub.connect((*rt)->stream_endpoint());
+  ASSERT_TRUE((*rt)->activate());
+  const auto got = receive_all(sub, 1.6);
+  (*rt)->deactivate();
+  std::vector<int64_t> meta_tick_ns;  // the tick that sent a meta: the next pose's t_mono_ns
+  bool want_tick = false;
+  size_t metas = 0, poses = 0;
+  double last_frame = -1;
+  for (const auto& m : got) {
+    if (m.topic == "m3ta") {
+      ++metas;
+      EXPECT_EQ(*m.v.find("schema")->as_string(), "flowmotion.stream");
+      const auto* t = m.v.find("topics");
+      ASSERT_NE(t, nullptr);
+      EXPECT_EQ(*t->find("meta")->as_string(), "m3ta");
+      EXPECT_EQ(*t->find("pose")->as_string(), "p0se");
+      EXPECT_TRUE(is_float(m.v.find("fps"))) << "30.0 is sent as a float";
+      EXPECT_TRUE(is_float(m.v.find("rate_hz")));
+      want_tick = true;
+    } else if (m.topic == "p0se") {
+      ++poses;
+      const auto* j = m.v.find("joints")->as_array();
+      const auto* r = m.v.find("root_pos")->as_array();
+      ASSERT_TRUE(j && r && j->size() >= 3 && r->size() == 3);
+      for (int k = 0; k < 3; ++k) EXPECT_EQ((*r)[k].as_double(), (*j)[k].as_double());
+      ASSERT_TRUE(is_float(m.v.find("frame")));
+      const double f = m.v.find("frame")->as_double();
+      EXPECT_GE(f, last_frame);
+      last_frame = f;
+      if (want_tick)
+        meta_tick_ns.push_back(static_cast<int64_t>(m.v.find("t_mono_ns")->as_double()));
+      want_tick = false;
+    }
+  }
+  EXPECT_GT(poses, 40u);
+  ASSERT_GE(metas, 5u);
+  ASSERT_GE(meta_tick_ns.size(), 5u);
+  for (size_t k = 1; k < meta_tick_ns.size(); ++k) {
+    const double dt = (meta_tick_ns[k] - meta_tick_ns[k - 1]) / 1e9;
+    EXPECT_GE(dt, 0.2 - 1e-6);
+    EXPECT_LT(dt, 0.2 + 0.25) << "one tick late, plus slack for a loaded host";
+  }
+}
+
+// docs/protocol.md "Error codes" and "Validation order", the part after the codec: every error
+// echoes `op` and `id`, and a request with several faults gets the first in the documented
+// order. max_text_chars counts characters (code points), not bytes.
+TEST(Runtime, CommandErrorsEchoOpAndIdAndComeInTheDocumentedOrder) {
+  auto p = test_params();
+  p.stream.max_text_chars = 10;
+  p.stream.max_upcoming_segments = 2;
+  auto rt = engine::Runtime::create(p);
+  ASSERT_TRUE(rt) << rt.message();
+  ASSERT_TRUE((*rt)->activate());
+  auto say = [&](const std::string& text, std::optional<mpk::Value> seconds,
+                 const char* o = "say") {
+    mpk::Map m = op(o);
+    m.emplace_back("text", mpk::Value(text));
+    if (seconds) m.emplace_back("seconds", *seconds);
+    m.emplace_back("id", mpk::Value("tag"));
+    return call(**rt, m);
+  };
+  auto check = [&](const mpk::Value& v, const char* code, const char* o) {
+    EXPECT_EQ(err_code(v), code) << mpk::to_json(v);
+    ASSERT_NE(v.find("op"), nullptr) << code;
+    EXPECT_EQ(*v.find("op")->as_string(), o);
+    ASSERT_NE(v.find("id"), nullptr) << code;
+    EXPECT_EQ(*v.find("id")->as_string(), "tag");
+  };
+  // empty_text before too_long / bad_seconds / unknown_action; then too_long, bad_seconds,
+  // unknown_action in that order.
+  check(say("  \t ", mpk::Value(-1.0)), "empty_text", "say");
+  check(say("juggle juggle juggle", mpk::Value(-1.0)), "too_long", "say");
+  check(say("juggle", mpk::Value(-1.0), "queue"), "bad_seconds", "queue");
+  check(say("juggle", std::nullopt), "unknown_action", "say");
+  // Ten characters in fifteen bytes are within a limit of ten; eleven are not.
+  EXPECT_TRUE(ok(say("walk \xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9", std::nullopt)));
+  const auto eleven = say("walk \xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9\xc3\xa9", std::nullopt);
+  check(eleven, "too_long", "say");
+  EXPECT_NE(mpk::to_json(eleven).find("11 characters"), std::string::npos) << mpk::to_json(eleven);
+  // An integral `seconds` may come as an int; the reply's is a float.
+  const auto two = say("walk", mpk::Value(2), "queue");
+  ASSERT_TRUE(ok(two)) << mpk::to_json(two);
+  EXPECT_TRUE(is_float(two.find("seconds")));
+  EXPECT_TRUE(is_float(two.find("starts_in_s")));
+  EXPECT_EQ(*two.find("mode")->as_string(), "queue");
+  // queue_full comes last: after the text checks.
+  for (int i = 0; i < 4; ++i) (void)say("wave", mpk::Value(1.0), "queue");
+  check(say("wave", mpk::Value(1.0), "queue"), "queue_full", "queue");
+  check(say("juggle", mpk::Value(1.0), "queue"), "unknown_action", "queue");
+  // shutting_down comes before the text checks; status is still answered.
+  mpk::Map sd = op("shutdown");
+  ASSERT_TRUE(ok(call(**rt, sd)));
+  check(say("", std::nullopt), "shutting_down", "say");
+  EXPECT_TRUE(ok(call(**rt, op("status"))));
+  (*rt)->deactivate();
+}
+
+// docs/protocol.md "Segments": ids are unique and never 0; the automatic idle after a bounded
+// segment carries a fresh id and the idle text; `stop` carries its reply's id and the idle
+// text; a bounded segment spans seconds x fps frames; a queue after it starts where it ends,
+// as its reply said relative to the say's; poses carry the nearest frame's segment.
+TEST(Runtime, SegmentIdsAndTextsOfSaidIdleAndStopSegments) {
+  auto p = test_params();
+  p.pub.sndhwm = 10000;
+  auto rt = engine::Runtime::create(p);
+  ASSERT_TRUE(rt) << rt.message();
+  zmq::socket_t sub((*rt)->zmq_context(), zmq::socket_type::sub);
+  sub.set(zmq::sockopt::subscribe, "");
+  sub.set(zmq::sockopt::rcvtimeo, 200);
+  sub.connect((*rt)->stream_endpoint());
+  ASSERT_TRUE((*rt)->activate());
+  std::vector<Received> got = receive_all(sub, 0.6);
+  auto text_req = [&](const char* o, const char* text, double seconds) {
+    mpk::Map m = op(o);
+    m.emplace_back("text", mpk::Value(text));
+    m.emplace_back("seconds", mpk::Value(seconds));
+    return call(**rt, m);
+  };
+  const auto a = text_req("say", "walk", 1.0);
+  const auto b = text_req("queue", "wave", 0.5);
+  ASSERT_TRUE(ok(a) && ok(b));
+  auto more = receive_all(sub, 2.5);  // both played, then the automatic idle
+  got.insert(got.end(), more.begin(), more.end());
+  const auto st = call(**rt, op("stop"));
+  ASSERT_TRUE(ok(st));
+  more = receive_all(sub, 0.8);
+  got.insert(got.end(), more.begin(), more.end());
+  (*rt)->deactivate();
+  auto id_of = [](const mpk::Value& v) {
+    return static_cast<uint64_t>(v.find("segment_id")->as_double());
+  };
+  const uint64_t ida = id_of(a), idb = id_of(b), ids = id_of(st);
+  EXPECT_EQ(b.find("start_frame")->as_double() - a.find("start_frame")->as_double(), 30);
+  std::map<int64_t, std::pair<uint64_t, std::string>> frames;  // index -> segment, text
+  for (const auto& m : got)
+    if (m.topic == p.topics.frame)
+      frames[static_cast<int64_t>(m.v.find("index")->as_double())] = {
+          id_of(m.v), *m.v.find("text")->as_string()};
+  ASSERT_GT(frames.size(), 60u);
+  std::map<uint64_t, std::string> text_of;
+  std::map<uint64_t, int64_t> first, count;
+  std::vector<uint64_t> order;
+  for (const auto& [f, st2] : frames) {
+    EXPECT_NE(st2.first, 0u);
+    if (!first.count(st2.first)) {
+      first[st2.first] = f;
+      order.push_back(st2.first);
+      text_of[st2.first] = st2.second;
+    }
+    EXPECT_EQ(text_of[st2.first], st2.second) << "one text per segment";
+    ++count[st2.first];
+  }
+  // idle (start), walk, wave, automatic idle, stop's idle: each id once, in one run of frames.
+  ASSERT_EQ(order.size(), 5u);
+  EXPECT_EQ(text_of[order[0]], "respond");
+  EXPECT_EQ(order[1], ida);
+  EXPECT_EQ(order[2], idb);
+  EXPECT_EQ(order[4], ids);
+  const uint64_t auto_idle = order[3];
+  EXPECT_NE(auto_idle, ida);
+  EXPECT_NE(auto_idle, idb);
+  EXPECT_NE(auto_idle, ids);
+  EXPECT_EQ(text_of[auto_idle], "respond");
+  EXPECT_EQ(text_of[ids], "respond");
+  EXPECT_EQ(text_of[ida], "walk");
+  EXPECT_EQ(count[ida], 30);
+  EXPECT_EQ(count[idb], 15);
+  EXPECT_EQ(first[idb], first[ida] + 30);
+  // The say's estimate: at or a little after the reply's start_frame (the generator thread
+  // picks the command up a moment later); the queue's is off by exactly as much.
+  const int64_t late = first[ida] - static_cast<int64_t>(a.find("start_frame")->as_double());
+  EXPECT_GE(late, 0);
+  EXPECT_LE(late, 3);
+  EXPECT_EQ(first[idb] - static_cast<int64_t>(b.find("start_frame")->as_double()), late);
+  // Poses: the segment of the nearest model frame.
+  size_t checked = 0;
+  for (const auto& m : got) {
+    if (m.topic != p.topics.pose) continue;
+    const auto it =
+        frames.find(static_cast<int64_t>(std::floor(m.v.find("frame")->as_double() + 0.5)));
+    if (it == frames.end()) continue;
+    EXPECT_EQ(id_of(m.v), it->second.first);
+    ++checked;
+  }
+  EXPECT_GT(checked, 100u);
 }
 
 TEST(Runtime, RejectsAnIdleActionTheModelDoesNotKnow) {

@@ -196,3 +196,145 @@ TEST(FrameCodec, SaturatesCountersThatAreNotIntegers) {
   EXPECT_EQ(e->seq, UINT64_MAX - 1);
   EXPECT_EQ(e->index, 0);  // no index: the rounded frame, and NaN rounds to 0
 }
+
+namespace {
+Value reply_of(const std::string& bytes) {
+  auto r = parse_request(bytes);
+  EXPECT_TRUE(r.error);
+  auto v = decode(r.error ? encode_error_reply(*r.error) : std::string());
+  EXPECT_TRUE(v);
+  return v ? *v : Value();
+}
+}  // namespace
+
+// docs/protocol.md "Error codes": decoding errors echo neither `op` nor `id`; once the request is
+// a map its `id` is echoed; once `op` is one of the five it is echoed too.
+TEST(CommandCodec, ErrorsEchoIdOnceAMapAndOpOnceKnown) {
+  auto with_id = [](Map m) {
+    m.emplace_back("id", Value("c1"));
+    return req(std::move(m));
+  };
+  struct Case {
+    std::string bytes;
+    const char* code;
+    bool id, op;
+  };
+  Map nov;
+  nov.emplace_back("op", Value("say"));
+  Map v2 = base("say");
+  v2[0].second = Value(2);
+  Map noop;
+  noop.emplace_back("v", Value(1));
+  Map opint = noop;
+  opint.emplace_back("op", Value(7));
+  Map notext = base("queue");
+  Map textint = base("say");
+  textint.emplace_back("text", Value(5));
+  Map badsec = base("say");
+  badsec.emplace_back("text", Value("walk"));
+  badsec.emplace_back("seconds", Value(true));
+  Map badmode = base("queue");
+  badmode.emplace_back("text", Value("walk"));
+  badmode.emplace_back("mode", Value("later"));
+  const std::vector<Case> cases = {
+      {"\xc1", "malformed", false, false},
+      {with_id(base("say")) + "x", "malformed", false, false},  // trailing bytes: not decoded
+      {encode(Value(Array{Value(1)})), "malformed", false, false},
+      {with_id(nov), "missing_field", true, false},
+      {with_id(v2), "bad_version", true, false},
+      {with_id(noop), "missing_field", true, false},
+      {with_id(opint), "wrong_type", true, false},
+      {with_id(base("dance")), "unknown_op", true, false},
+      {with_id(notext), "missing_field", true, true},
+      {with_id(textint), "wrong_type", true, true},
+      {with_id(badsec), "wrong_type", true, true},
+      {with_id(badmode), "bad_mode", true, true},
+  };
+  for (const auto& c : cases) {
+    const Value v = reply_of(c.bytes);
+    ASSERT_TRUE(v.find("error")) << c.code;
+    EXPECT_EQ(*v.find("error")->find("code")->as_string(), c.code);
+    EXPECT_EQ(v.find("id") != nullptr, c.id) << c.code;
+    if (c.id) {
+      EXPECT_EQ(*v.find("id")->as_string(), "c1");
+    }
+    EXPECT_EQ(v.find("op") != nullptr, c.op) << c.code;
+  }
+  EXPECT_EQ(*reply_of(with_id(badmode)).find("op")->as_string(), "queue");
+  // A nil id is the same as none.
+  Map nil_id = base("dance");
+  nil_id.emplace_back("id", Value());
+  EXPECT_EQ(reply_of(req(nil_id)).find("id"), nullptr);
+}
+
+// docs/protocol.md "Validation order": with several faults the first in the documented order
+// is reported.
+TEST(CommandCodec, SeveralFaultsReportTheFirstInTheDocumentedOrder) {
+  Map m;  // everything wrong: no v, op not a string, text a number, mode bad
+  m.emplace_back("op", Value(3));
+  m.emplace_back("text", Value(1));
+  m.emplace_back("mode", Value("later"));
+  EXPECT_EQ(code_of(req(m)), "missing_field");  // v first
+  m.emplace_back("v", Value(2));
+  EXPECT_EQ(code_of(req(m)), "bad_version");  // then its value
+  m.back().second = Value(1);
+  EXPECT_EQ(code_of(req(m)), "wrong_type");  // then op
+  m[0].second = Value("fly");
+  EXPECT_EQ(code_of(req(m)), "unknown_op");
+  m[0].second = Value("say");
+  auto r = parse_request(req(m));
+  ASSERT_TRUE(r.error);
+  EXPECT_EQ(r.error->code, "wrong_type");  // then text, before mode
+  EXPECT_NE(r.error->message.find("text"), std::string::npos);
+  m[1].second = Value("walk");
+  m.emplace_back("seconds", Value("x"));
+  r = parse_request(req(m));
+  ASSERT_TRUE(r.error);
+  EXPECT_EQ(r.error->code, "wrong_type");  // seconds before mode
+  EXPECT_NE(r.error->message.find("seconds"), std::string::npos);
+  m.back().second = Value(-1.0);  // out of range is the runtime's check, after the codec's
+  EXPECT_EQ(code_of(req(m)), "bad_mode");
+  // A request too large for the decoder is too_long whatever it holds.
+  EXPECT_EQ(code_of(std::string(70 * 1024, '\xc1')), "too_long");
+}
+
+// docs/protocol.md "Request keys": how `mode` on a `queue`, a bool `seconds`, a float `v` and
+// keys of other ops are classified.
+TEST(CommandCodec, ModeOnQueueBoolSecondsAndKeysOfOtherOps) {
+  Map q = base("queue");
+  q.emplace_back("text", Value("bow"));
+  q.emplace_back("mode", Value("now"));
+  auto r = parse_request(req(q));
+  ASSERT_TRUE(r.request);
+  EXPECT_TRUE(r.request->queue) << "the op decides: a queue op always queues";
+  EXPECT_TRUE(r.request->ignored_keys.empty());
+  q.back().second = Value(1);
+  EXPECT_EQ(code_of(req(q)), "wrong_type") << "mode is still checked on queue";
+  q.back().second = Value();
+  r = parse_request(req(q));
+  ASSERT_TRUE(r.request);  // nil = absent
+  EXPECT_TRUE(r.request->queue);
+
+  Map s = base("say");
+  s.emplace_back("text", Value("bow"));
+  s.emplace_back("seconds", Value(true));
+  EXPECT_EQ(code_of(req(s)), "wrong_type");
+  s.back().second = Value(false);
+  EXPECT_EQ(code_of(req(s)), "wrong_type");
+  s.back().second = Value(static_cast<uint64_t>(2));
+  r = parse_request(req(s));
+  ASSERT_TRUE(r.request);
+  EXPECT_EQ(*r.request->seconds, 2.0);
+
+  Map vf = base("status");
+  vf[0].second = Value(1.0);
+  EXPECT_EQ(code_of(req(vf)), "bad_version") << "v must be an int";
+
+  Map stop = base("stop");
+  stop.emplace_back("text", Value(42));  // not read, so not checked
+  stop.emplace_back("mode", Value("later"));
+  stop.emplace_back("colour", Value("red"));
+  r = parse_request(req(stop));
+  ASSERT_TRUE(r.request);
+  EXPECT_EQ(r.request->ignored_keys, (std::vector<std::string>{"text", "mode", "colour"}));
+}

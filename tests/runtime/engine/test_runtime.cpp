@@ -373,7 +373,7 @@ TEST(Runtime, RenamedMetaTopicIsFoundWithAnAllTopicsSubscription) {
 TEST(Runtime, CommandErrorsEchoOpAndIdAndComeInTheDocumentedOrder) {
   auto p = test_params();
   p.stream.max_text_chars = 10;
-  p.stream.max_upcoming_segments = 2;
+  p.stream.max_upcoming_segments = 4;
   auto rt = engine::Runtime::create(p);
   ASSERT_TRUE(rt) << rt.message();
   ASSERT_TRUE((*rt)->activate());
@@ -410,7 +410,7 @@ TEST(Runtime, CommandErrorsEchoOpAndIdAndComeInTheDocumentedOrder) {
   EXPECT_TRUE(is_float(two.find("starts_in_s")));
   EXPECT_EQ(*two.find("mode")->as_string(), "queue");
   // queue_full comes last: after the text checks.
-  for (int i = 0; i < 4; ++i) (void)say("wave", mpk::Value(1.0), "queue");
+  for (int i = 0; i < 8; ++i) (void)say("wave", mpk::Value(1.0), "queue");
   check(say("wave", mpk::Value(1.0), "queue"), "queue_full", "queue");
   check(say("juggle", mpk::Value(1.0), "queue"), "unknown_action", "queue");
   // shutting_down comes before the text checks; status is still answered.

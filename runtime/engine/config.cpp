@@ -228,6 +228,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("viewer", "allow_remote", vw.allow_remote);
   r.get_in("viewer", "max_clients", vw.max_clients, 1, 256);
   r.get_in("viewer", "client_queue", vw.client_queue, 2, 100000);
+  r.get("viewer", "web_root", vw.web_root);
   r.one_of("safety", "estop", rb.estop, {"none", "fake", "gpio"});
   r.required_if(rb.can, "can", "robot", rb.can_robot);
   r.required_if(rb.can, "robot", "retarget", rb.retarget);

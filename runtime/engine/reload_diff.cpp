@@ -62,6 +62,7 @@ std::vector<std::string> keys_needing_restart(const RuntimeParams& a, const Runt
             a.viewer.max_clients != b.viewer.max_clients ||
             a.viewer.client_queue != b.viewer.client_queue,
         "[viewer] host/port/allow_remote/max_clients/client_queue");
+  check(a.viewer.web_root != b.viewer.web_root, "[viewer] web_root");
   return keys;
 }
 

@@ -131,6 +131,8 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
     foxglove::Viewer::Providers prov;
     prov.timeline = [self] { return self->viewer_timeline_json(); };
     prov.publisher = [self] { return self->viewer_publisher_json(); };
+    // The page's commands take the same path as ZeroMQ requests (same checks, same replies).
+    prov.command = [self](std::string_view req) { return self->handle_request(req); };
     auto v = foxglove::Viewer::create(
         p.viewer, std::move(fsk), p.publish.rate_hz, std::move(prov),
         {{"fps", std::to_string(r->gen_->fps())},
@@ -453,6 +455,10 @@ mpk::Value Runtime::status_value() const {
     v.emplace_back("client_dropped", mpk::Value(vs.server.dropped));
     v.emplace_back("messages_sent", mpk::Value(vs.server.messages_sent));
     v.emplace_back("bad_requests", mpk::Value(vs.server.bad_requests));
+    v.emplace_back("page", mpk::Value(viewer_->page_address()));
+    v.emplace_back("page_built", mpk::Value(viewer_->page_built()));
+    v.emplace_back("http_requests", mpk::Value(vs.server.http_requests));
+    v.emplace_back("commands", mpk::Value(vs.server.commands));
     m.emplace_back("viewer", mpk::Value(std::move(v)));
   }
   mpk::Array sinks;
@@ -525,6 +531,7 @@ std::string Runtime::framing_error_reply(const std::string& what) {
 }
 
 std::string Runtime::handle_request(std::string_view bytes) {
+  const std::lock_guard<std::mutex> lock(command_mu_);
   try {
     mpk::DecodeLimits lim;
     lim.max_bytes = p_.max_request_bytes;
@@ -601,6 +608,7 @@ void Runtime::reopen_logs() noexcept {
 }
 
 Result<std::string> Runtime::reload(const RuntimeParams& np) {
+  const std::lock_guard<std::mutex> lock(command_mu_);
   std::string restart;
   for (const std::string& k : keys_needing_restart(p_, np))
     restart += (restart.empty() ? "" : ", ") + k;

@@ -5,8 +5,9 @@
 //
 // Lifecycle: create() loads the model and binds the stream socket (INACTIVE); activate() starts
 // the threads; deactivate() settles the motion smoothly to a hold and stops them.
-// handle_request() is the command protocol (docs/protocol.md): call it from one command thread;
-// it never blocks on the model and never throws.
+// handle_request() is the command protocol (docs/protocol.md): the ZeroMQ command loop and the
+// viewer page's POST /api/command (viewer I/O thread) both call it, one at a time (a mutex); it
+// never blocks on the model and never throws.
 //
 // Threads: the publisher thread (SCHED_FIFO) runs on_pose/on_frame/on_tick: retarget, safety and
 // the sinks' send/poll, and the sends of meta (bytes built at create()) and status (bytes built
@@ -14,6 +15,7 @@
 // non-RT thread holds for long, and builds no msgpack map.
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -73,7 +75,7 @@ class Runtime {
   void deactivate();
   bool active() const { return active_; }
 
-  // Command protocol: request bytes -> reply bytes. Thread: one command thread.
+  // Command protocol: request bytes -> reply bytes. Any thread; calls are serialized.
   std::string handle_request(std::string_view bytes);
   std::string framing_error_reply(const std::string& what);
   bool shutdown_requested() const { return shutdown_.load(); }
@@ -98,6 +100,9 @@ class Runtime {
   std::string stream_endpoint() const { return pose_sink_ ? pose_sink_->endpoint() : ""; }
   // "ws://host:port" of the Foxglove viewer, or "" when [viewer] is off.
   std::string viewer_address() const { return viewer_ ? viewer_->address() : ""; }
+  // "http://host:port/" of the viewer page (the same port), or "" when [viewer] is off.
+  std::string viewer_page_address() const { return viewer_ ? viewer_->page_address() : ""; }
+  bool viewer_page_built() const { return viewer_ && viewer_->page_built(); }
 
   stream::StreamCore& core() { return *core_; }
   stream::Publisher& publisher() { return *pub_; }
@@ -135,6 +140,9 @@ class Runtime {
   std::atomic<int64_t> last_tick_ns_{0};
   std::atomic<uint64_t> rss_bytes_{0};
   uint64_t last_segment_ = 0;
+  // Serializes handle_request() and reload() (which changes what requests read) between the
+  // command loop and the viewer's HTTP command endpoint.
+  std::mutex command_mu_;
   std::atomic<bool> shutdown_{false};
   std::atomic<bool> active_{false};  // read by status_value() on the status thread
   int64_t started_ns_ = 0;

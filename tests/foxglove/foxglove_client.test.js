@@ -25,6 +25,28 @@ const EXPECTED = {
   "/motion/publisher": "flowmotion.PublisherStats",
 };
 
+// Type of a published schema node: its "type", or for an enum the type of its constants.
+function typeOf(node) {
+  if (node.type) return node.type;
+  if (node.oneOf && node.oneOf.length) return Number.isInteger(node.oneOf[0].const) ? "integer" : typeof node.oneOf[0].const;
+  return undefined;
+}
+
+// Checks every property of `ours` against `theirs` recursively; returns how many it checked.
+function sameFields(ours, theirs, where) {
+  assert.ok(theirs, `${where}: not in the published schema`);
+  const t = typeOf(theirs);
+  assert.strictEqual(ours.type, t, `${where}: type ${ours.type} vs published ${t}`);
+  let n = 1;
+  if (ours.type === "object") {
+    for (const [k, v] of Object.entries(ours.properties || {}))
+      n += sameFields(v, (theirs.properties || {})[k], `${where}.${k}`);
+  } else if (ours.type === "array") {
+    n += sameFields(ours.items, theirs.items, `${where}[]`);
+  }
+  return n;
+}
+
 function connect() {
   const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
   return { ws, client: new FoxgloveClient({ ws }) };
@@ -61,9 +83,11 @@ async function record() {
     const schema = JSON.parse(ch.schema);
     assert.strictEqual(schema.type, "object", `${topic} schema`);
   }
-  // The skeleton's schema is exactly the one of the Foxglove schema set.
+  // The skeleton's schema is our own text; every field it declares must exist with the same
+  // type in the published foxglove.SceneUpdate, or Foxglove's 3D panel would misread it.
   const sk = channels.find((c) => c.topic === "/motion/skeleton");
-  assert.deepStrictEqual(JSON.parse(sk.schema), schemas.SceneUpdate);
+  const fields = sameFields(JSON.parse(sk.schema), schemas.SceneUpdate, "SceneUpdate");
+  assert.ok(fields >= 40, `only ${fields} schema fields checked`);
   out.channels = channels.map((c) => ({ id: c.id, topic: c.topic, schemaName: c.schemaName }));
 
   const key = { "/motion/skeleton": "skeleton", "/motion/jerk": "jerk", "/motion/timing": "timing",

@@ -55,6 +55,13 @@ if(ANIM_BUILD_FUZZ)
   anim_add_fuzzer(fuzz_foxglove_op
                   SOURCES fuzz_foxglove_op.cpp ${CMAKE_SOURCE_DIR}/transports/foxglove/protocol.cpp
                   LIBS nlohmann_json::nlohmann_json SEEDS foxglove_op_seeds MAX_LEN 4096 RUNS 200000)
+  # The viewer page's HTTP side: request targets, Host/Origin, JSON command bodies.
+  set(_fx ${CMAKE_SOURCE_DIR}/transports/foxglove)
+  anim_add_fuzzer(fuzz_viewer_http
+                  SOURCES fuzz_viewer_http.cpp ${_fx}/http_api.cpp ${_fx}/protocol.cpp
+                          ${_mp}/value.cpp ${_mp}/command_codec.cpp
+                  LIBS nlohmann_json::nlohmann_json msgpackc-cxx SEEDS viewer_http_seeds
+                  MAX_LEN 4096 RUNS 200000)
 
   # Parsers of files users and tools hand us. The TOML loaders link Debian's toml++ shared library
   # as the daemon does, not the header-only build: toml++ 3.3.0 itself reaches

@@ -13,30 +13,6 @@ using json = nlohmann::json;
 // refused before nlohmann builds it (its DOM is recursive to destroy).
 constexpr int kMaxDepth = 8;
 
-bool too_deep(std::string_view s) {
-  int depth = 0;
-  bool in_string = false, escaped = false;
-  for (char c : s) {
-    if (in_string) {
-      if (escaped)
-        escaped = false;
-      else if (c == '\\')
-        escaped = true;
-      else if (c == '"')
-        in_string = false;
-      continue;
-    }
-    if (c == '"') {
-      in_string = true;
-    } else if (c == '{' || c == '[') {
-      if (++depth > kMaxDepth) return true;
-    } else if (c == '}' || c == ']') {
-      --depth;
-    }
-  }
-  return false;
-}
-
 // A protocol id: an integer in [0, 2^32).
 std::optional<uint32_t> as_id(const json& v) {
   if (v.is_number_unsigned()) {
@@ -90,12 +66,37 @@ ParseResult parse_unsubscribe(const json& j, const ParseLimits& lim, ClientOp op
 
 }  // namespace
 
+bool json_nested_deeper_than(std::string_view s, int max_depth) {
+  int depth = 0;
+  bool in_string = false, escaped = false;
+  for (char c : s) {
+    if (in_string) {
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '{' || c == '[') {
+      if (++depth > max_depth) return true;
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+  }
+  return false;
+}
+
 ParseResult parse_client_op(std::string_view text, const ParseLimits& lim) {
   try {
     if (text.size() > lim.max_bytes)
       return fail("message of " + std::to_string(text.size()) + " bytes is over the limit of " +
                   std::to_string(lim.max_bytes));
-    if (too_deep(text)) return fail("malformed JSON: nested deeper than 8 levels");
+    if (json_nested_deeper_than(text, kMaxDepth))
+      return fail("malformed JSON: nested deeper than 8 levels");
     const json j = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
     if (j.is_discarded()) return fail("malformed JSON");
     if (!j.is_object()) return fail("an op must be a JSON object");

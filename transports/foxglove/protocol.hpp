@@ -52,6 +52,10 @@ struct ParseResult {
   std::string error;  // set iff !op: what was wrong, for a status message to the client
 };
 
+// True when a JSON text opens more than max_depth nested arrays/objects (a scan, no parse):
+// deeper texts are refused before nlohmann builds them (its DOM is recursive to destroy).
+bool json_nested_deeper_than(std::string_view text, int max_depth);
+
 // Never throws; every input gives an op or an error.
 ParseResult parse_client_op(std::string_view text, const ParseLimits& lim = {});
 

@@ -1,10 +1,11 @@
 #pragma once
-// JSON schemas of the Foxglove schema set (MIT, Foxglove Technologies), exported from the
-// published @foxglove/schemas package by tests/foxglove/export_schemas.js into schemas/ and
-// embedded at build time (schemas.cpp.in).
-#include <string_view>
+// The JSON Schema motiond advertises for /motion/skeleton under the name foxglove.SceneUpdate:
+// written here from the published message definitions (docs.foxglove.dev, "SceneUpdate" and
+// the types it contains), with only the fields motiond sends. Foxglove and Lichtblick pick the
+// 3D panel's renderer by the schema name; the test tests/foxglove checks that every field
+// declared here has the same name and type in the published schema.
+#include <string>
 
 namespace anim::foxglove {
-std::string_view scene_update_schema();
-std::string_view frame_transforms_schema();
+std::string scene_update_schema();
 }  // namespace anim::foxglove

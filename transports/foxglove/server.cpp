@@ -6,9 +6,13 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <deque>
+#include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <thread>
+
+#include "transports/foxglove/http_api.hpp"
 
 namespace anim::foxglove {
 
@@ -36,8 +40,22 @@ bool offers(std::string_view list, std::string_view want) {
 
 struct Counters {
   std::atomic<uint64_t> clients{0}, connections{0}, refused{0}, messages_sent{0}, bytes_sent{0},
-      dropped{0}, bad_requests{0};
+      dropped{0}, bad_requests{0}, http_requests{0}, commands{0};
 };
+
+// A page file, whole (the bundle is a few hundred KB; at most 32 MiB is read). nullopt when
+// it cannot be read.
+std::optional<std::string> read_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return std::nullopt;
+  f.seekg(0, std::ios::end);
+  const std::streamoff n = f.tellg();
+  if (n < 0 || n > (32 << 20)) return std::nullopt;
+  std::string s(static_cast<size_t>(n), '\0');
+  f.seekg(0);
+  if (!f.read(s.data(), n)) return std::nullopt;
+  return s;
+}
 
 }  // namespace
 
@@ -74,7 +92,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void run() {
     ++srv_.pending;
-    parser_.body_limit(4096);
+    parser_.body_limit(srv_.p.max_command_bytes);
     beast::get_lowest_layer(ws_).expires_after(srv_.p.handshake_timeout);
     http::async_read(
         beast::get_lowest_layer(ws_), hbuf_, parser_,
@@ -116,12 +134,23 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void refuse(http::status st, std::string why) {
     srv_.c.refused.fetch_add(1, std::memory_order_relaxed);
+    respond(st, "text/plain", std::move(why) + "\n");
+  }
+
+  // One response, then the connection closes (one request per connection keeps the session
+  // simple; the page makes few requests).
+  void respond(http::status st, std::string_view content_type, std::string body,
+               bool head_only = false) {
     auto res = std::make_shared<http::response<http::string_body>>(st, parser_.get().version());
     res->set(http::field::server, "motiond");
-    res->set(http::field::content_type, "text/plain");
+    res->set(http::field::content_type,
+             beast::string_view(content_type.data(), content_type.size()));
+    res->set(http::field::cache_control, "no-cache");
+    res->set("X-Content-Type-Options", "nosniff");
     res->keep_alive(false);
-    res->body() = std::move(why) + "\n";
+    res->body() = std::move(body);
     res->prepare_payload();
+    if (head_only) res->body().clear();  // Content-Length stays that of the GET
     http::async_write(beast::get_lowest_layer(ws_), *res,
                       [self = shared_from_this(), res](beast::error_code, size_t) {
                         beast::error_code ec;
@@ -130,14 +159,89 @@ class Session : public std::enable_shared_from_this<Session> {
                       });
   }
 
+  // A request that is not a WebSocket upgrade: the page, its assets, or a command.
+  void plain_http(const http::request<http::string_body>& req) {
+    srv_.c.http_requests.fetch_add(1, std::memory_order_relaxed);
+    const std::string_view target(req.target().data(), req.target().size());
+    const std::string_view path = target.substr(0, target.find('?'));
+    if (path == "/api/command") {
+      if (req.method() != http::verb::post) {
+        auto res = http::status::method_not_allowed;
+        return respond(res, "application/json",
+                       error_reply_json("malformed", "use POST with a JSON command body"));
+      }
+      return command(req);
+    }
+    if (req.method() != http::verb::get && req.method() != http::verb::head)
+      return respond(http::status::method_not_allowed, "text/plain",
+                     "motiond: only GET (page), POST /api/command and WebSocket upgrades "
+                     "(foxglove.websocket.v1) are served here\n");
+    const bool head = req.method() == http::verb::head;
+    const auto asset = resolve_asset(target);
+    if (!asset)
+      return respond(http::status::not_found, "text/plain",
+                     "motiond: no such page (the viewer is at /; Foxglove connects with a "
+                     "WebSocket to this address)\n",
+                     head);
+    std::optional<std::string> body;
+    if (!srv_.p.web_root.empty()) body = read_file(srv_.p.web_root + "/" + asset->path);
+    if (!body) {
+      if (asset->path == "index.html")
+        return respond(http::status::service_unavailable, "text/plain", srv_.p.web_missing + "\n",
+                       head);
+      return respond(http::status::not_found, "text/plain", "motiond: no such asset\n", head);
+    }
+    respond(http::status::ok, asset->content_type, std::move(*body), head);
+  }
+
+  void command(const http::request<http::string_body>& req) {
+    auto fail = [&](http::status st, std::string_view code, std::string_view msg) {
+      respond(st, "application/json", error_reply_json(code, msg));
+    };
+    if (!srv_.p.command) return fail(http::status::not_found, "unknown_op", "no command handler");
+    const auto host = req[http::field::host];
+    const auto origin = req[http::field::origin];
+    if (const std::string why =
+            check_command_headers(std::string_view(host.data(), host.size()),
+                                  std::string_view(origin.data(), origin.size()));
+        !why.empty())
+      return fail(http::status::forbidden, "forbidden", why);
+    // A JSON content type makes a cross-site fetch preflight (which is not answered), so
+    // another page cannot post a "simple" form or text request here.
+    const auto ct = req[http::field::content_type];
+    if (std::string_view(ct.data(), ct.size()).substr(0, 16) != "application/json")
+      return fail(http::status::unsupported_media_type, "malformed",
+                  "Content-Type must be application/json");
+    const JsonCommand jc = json_command_to_msgpack(req.body(), srv_.p.max_command_bytes);
+    if (!jc.ok()) {
+      srv_.c.bad_requests.fetch_add(1, std::memory_order_relaxed);
+      return fail(
+          jc.code == "too_long" ? http::status::payload_too_large : http::status::bad_request,
+          jc.code, jc.message);
+    }
+    srv_.c.commands.fetch_add(1, std::memory_order_relaxed);
+    std::string reply;
+    try {
+      reply = srv_.p.command(jc.msgpack);
+    } catch (const std::exception& e) {
+      return fail(http::status::internal_server_error, "internal", e.what());
+    }
+    respond(http::status::ok, "application/json", msgpack_reply_to_json(reply));
+  }
+
   void on_http(beast::error_code ec) {
     --srv_.pending;
+    if (ec == http::error::body_limit) {
+      srv_.c.http_requests.fetch_add(1, std::memory_order_relaxed);
+      srv_.c.bad_requests.fetch_add(1, std::memory_order_relaxed);
+      return respond(
+          http::status::payload_too_large, "application/json",
+          error_reply_json("too_long", "request body over the limit of " +
+                                           std::to_string(srv_.p.max_command_bytes) + " bytes"));
+    }
     if (ec) return;  // timeout, reset, or not HTTP: just closes
     const auto& req = parser_.get();
-    if (!websocket::is_upgrade(req))
-      return refuse(http::status::bad_request,
-                    "motiond: this is a foxglove.websocket.v1 endpoint (connect with Foxglove "
-                    "or Lichtblick)");
+    if (!websocket::is_upgrade(req)) return plain_http(req);
     const auto offered = req[http::field::sec_websocket_protocol];
     if (!offers(std::string_view(offered.data(), offered.size()), kSubprotocol))
       return refuse(
@@ -289,7 +393,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Server::Impl& srv_;
   websocket::stream<beast::tcp_stream> ws_;
   beast::flat_buffer hbuf_;
-  http::request_parser<http::empty_body> parser_;
+  http::request_parser<http::string_body> parser_;
   beast::flat_buffer rbuf_;
   std::map<uint32_t, uint32_t> subs_;  // subscription id -> channel id
   std::deque<Out> queue_;
@@ -420,6 +524,8 @@ ServerStats Server::stats() const {
   s.bytes_sent = c.bytes_sent.load(std::memory_order_relaxed);
   s.dropped = c.dropped.load(std::memory_order_relaxed);
   s.bad_requests = c.bad_requests.load(std::memory_order_relaxed);
+  s.http_requests = c.http_requests.load(std::memory_order_relaxed);
+  s.commands = c.commands.load(std::memory_order_relaxed);
   return s;
 }
 

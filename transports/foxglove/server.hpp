@@ -4,7 +4,9 @@
 // full TCP window) new messages for that client are dropped and counted, never queued without
 // bound, and nothing here ever waits on a client. Bad input gets a "status" message (malformed
 // or unsupported ops, unknown ids) or a close (frames over the size limit: close code 1009;
-// too many clients: HTTP 503 before the upgrade).
+// too many clients: HTTP 503 before the upgrade). Plain HTTP requests on the same port serve the
+// viewer page (GET / and /assets/*, from web_root) and POST /api/command (docs/protocol.md
+// "Viewer page (HTTP)"); one request per connection.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -30,6 +32,14 @@ struct ServerParams {
   size_t max_queued_messages = 64;        // per client send queue
   size_t max_queued_bytes = 4 << 20;      // per client send queue
   std::chrono::milliseconds handshake_timeout{10000};
+  // The viewer page: a folder with index.html and assets/ ("" or no index.html: GET / answers
+  // 503 with web_missing).
+  std::string web_root;
+  std::string web_missing = "motiond: the viewer page is not built";
+  size_t max_command_bytes = 16 * 1024;  // larger POST bodies get HTTP 413
+  // POST /api/command: msgpack request -> msgpack reply, run on the I/O thread (so it must not
+  // block for long). Empty: the endpoint answers 404.
+  std::function<std::string(std::string_view)> command;
 };
 
 struct ServerStats {
@@ -38,8 +48,10 @@ struct ServerStats {
   uint64_t refused = 0;        // connections refused (limit, not a foxglove upgrade)
   uint64_t messages_sent = 0;  // WebSocket messages written
   uint64_t bytes_sent = 0;
-  uint64_t dropped = 0;       // messages dropped at a full client queue
-  uint64_t bad_requests = 0;  // ops answered with an error/warning status
+  uint64_t dropped = 0;        // messages dropped at a full client queue
+  uint64_t bad_requests = 0;   // ops answered with an error/warning status
+  uint64_t http_requests = 0;  // plain HTTP requests answered (page, assets, commands, errors)
+  uint64_t commands = 0;       // POST /api/command bodies handed to the command handler
 };
 
 class Server {

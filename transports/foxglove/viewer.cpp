@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -43,6 +44,24 @@ std::string flat_schema(const char* title, const char* description,
 
 }  // namespace
 
+std::string default_web_root() {
+#ifdef ANIM_VIEWER_WEB_DIR
+  return ANIM_VIEWER_WEB_DIR;
+#else
+  return "";
+#endif
+}
+
+std::string web_missing_message(const std::string& web_root) {
+  if (web_root.empty())
+    return "motiond: the viewer page is not built: node and npm were not found when motiond "
+           "was configured (scripts/install-deps.sh installs them; then rebuild, target "
+           "viewer_web). Foxglove and Lichtblick can still connect to this port.";
+  return "motiond: the viewer page is not built: no index.html in " + web_root +
+         " (build the CMake target viewer_web, which needs node and npm, or set [viewer] "
+         "web_root). Foxglove and Lichtblick can still connect to this port.";
+}
+
 bool is_loopback_address(const std::string& host) {
   in_addr a4{};
   if (inet_pton(AF_INET, host.c_str(), &a4) == 1) return (ntohl(a4.s_addr) >> 24) == 127;
@@ -83,8 +102,7 @@ std::vector<Channel> Viewer::channels() {
     ch.schema = std::move(schema);
     c.push_back(std::move(ch));
   };
-  add(kChSkeleton, "/motion/skeleton", "foxglove.SceneUpdate",
-      nlohmann::json::parse(scene_update_schema()).dump());
+  add(kChSkeleton, "/motion/skeleton", "foxglove.SceneUpdate", scene_update_schema());
   add(kChTimeline, "/motion/timeline", "flowmotion.Timeline",
       nlohmann::json{
           {"title", "flowmotion.Timeline"},
@@ -177,6 +195,10 @@ Result<std::unique_ptr<Viewer>> Viewer::create(
   sp.max_clients = static_cast<size_t>(p.max_clients);
   sp.max_queued_messages = static_cast<size_t>(p.client_queue);
   sp.metadata = std::move(metadata);
+  sp.web_root = p.web_root.empty() ? default_web_root() : p.web_root;
+  sp.web_missing = web_missing_message(sp.web_root);
+  v->page_built_ = !sp.web_root.empty() && access((sp.web_root + "/index.html").c_str(), R_OK) == 0;
+  sp.command = v->providers_.command;
   auto srv = Server::create(std::move(sp), channels());
   if (!srv) return srv.status();
   v->server_ = std::move(*srv);
@@ -184,6 +206,11 @@ Result<std::unique_ptr<Viewer>> Viewer::create(
 }
 
 Viewer::~Viewer() { stop(); }
+
+std::string Viewer::page_address() const {
+  std::string a = server_->address();  // ws://host:port
+  return "http" + a.substr(2) + "/";
+}
 
 void Viewer::start() {
   server_->start([this] { drain(); }, std::chrono::milliseconds(4));

@@ -26,7 +26,15 @@ struct ViewerParams {
   int max_clients = 8;             // [viewer] max_clients
   int client_queue = 64;           // [viewer] client_queue: messages queued per client
   double status_period_s = 1.0;    // timeline / publisher statistics period
+  // [viewer] web_root: the built page (index.html + assets/); "" = the one this build made
+  // (default_web_root()).
+  std::string web_root;
 };
+
+// Where this build put the page (CMake target viewer_web), "" when it could not build it.
+std::string default_web_root();
+// Why GET / has no page, for the reply and the log.
+std::string web_missing_message(const std::string& web_root);
 
 // The bind rule: loopback addresses (127.0.0.0/8, ::1) always; any other only with
 // allow_remote (the viewer has no authentication yet). Returns the refusal, or ok with
@@ -58,6 +66,9 @@ class Viewer {
   struct Providers {
     std::function<std::string()> timeline;
     std::function<std::string()> publisher;
+    // POST /api/command: msgpack request -> msgpack reply (the daemon's command handler),
+    // called on the viewer's I/O thread. Empty: the page cannot send commands.
+    std::function<std::string(std::string_view)> command;
   };
   static Result<std::unique_ptr<Viewer>> create(
       const ViewerParams& p, SkeletonInfo sk, double rate_hz, Providers providers,
@@ -79,6 +90,9 @@ class Viewer {
 
   ViewerStats stats() const;
   std::string address() const { return server_->address(); }
+  // "http://host:port/", the page's address (same port as the WebSocket).
+  std::string page_address() const;
+  bool page_built() const { return page_built_; }
   uint16_t port() const { return server_->port(); }
 
   static std::vector<Channel> channels();
@@ -93,6 +107,7 @@ class Viewer {
   SkeletonInfo sk_;
   double rate_hz_ = 50;
   Providers providers_;
+  bool page_built_ = false;
   std::unique_ptr<Server> server_;
   SampleQueue<PoseSample, 64> queue_;
   std::atomic<uint64_t> queued_{0}, encoded_{0};

@@ -40,6 +40,7 @@ void on_signal(int sig) {
 struct Overrides {
   std::string bundle, command, stream, idle;
   bool fake = false;
+  bool viewer = false;  // --viewer: [viewer] enabled = true (the config's host/port kept)
   double rate_hz = 0;
   double fake_delay = -1;
 };
@@ -69,6 +70,7 @@ anim::Result<RuntimeParams> load(const std::string& config, const Overrides& o) 
   if (!o.stream.empty()) p.pub.endpoint = o.stream;
   if (!o.idle.empty()) p.stream.idle_text = o.idle;
   if (o.rate_hz > 0) p.publish.rate_hz = o.rate_hz;
+  if (o.viewer) p.viewer.enabled = true;
   p.model.bundle = resolve_bundle(p.model.bundle, config);
   // Robot-path files resolve like the bundle (so the shipped config works from any cwd).
   for (std::string* f : {&p.robot.retarget, &p.robot.urdf, &p.robot.safety, &p.robot.can_robot})
@@ -97,6 +99,9 @@ int main(int argc, char** argv) {
   app.add_option("--stream", o.stream, "pose stream endpoint (overrides [zmq] stream)");
   app.add_option("--idle", o.idle, "idle action text (overrides [stream] idle_text)");
   app.add_option("--rate", o.rate_hz, "publish rate [Hz] (overrides [publish] rate_hz)");
+  app.add_flag("--viewer", o.viewer,
+               "serve the viewer page and the Foxglove WebSocket (sets [viewer] enabled; host "
+               "and port from the config, default 127.0.0.1:8765)");
   app.add_flag("--check-config", check_only,
                "load the config, the model and the robot-path files, print what would run and "
                "exit (2 on any error); opens no socket, bus or GPIO");
@@ -171,9 +176,16 @@ int main(int argc, char** argv) {
     log(kInfo, "robot path: " + runtime.status_line());  // says MOTORS BLOCKED when it must
   log(kInfo,
       "commands on " + (*server)->endpoint() + ", pose stream on " + runtime.stream_endpoint());
-  if (!runtime.viewer_address().empty())
+  if (!runtime.viewer_address().empty()) {
     log(kInfo, "Foxglove viewer on " + runtime.viewer_address() +
                    " (Foxglove/Lichtblick: Open connection > Foxglove WebSocket)");
+    if (runtime.viewer_page_built())
+      log(kInfo, "viewer page on " + runtime.viewer_page_address() + " (open it in a browser)");
+    else
+      log(kWarn, "viewer page on " + runtime.viewer_page_address() +
+                     " is not built (node/npm missing at build time, or target viewer_web not "
+                     "built); GET / says so, Foxglove still connects");
+  }
   anim::motiond::notify("READY=1\nSTATUS=streaming: " + runtime.status_line());
 
   const uint64_t wd = anim::motiond::watchdog_usec();

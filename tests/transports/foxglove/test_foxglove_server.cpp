@@ -3,22 +3,28 @@
 // huge frames, no subprotocol, too many clients), a client that never reads, and the Viewer
 // end to end (pose in, SceneUpdate out).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "transports/foxglove/server.hpp"
 #include "transports/foxglove/viewer.hpp"
+#include "transports/msgpack/value.hpp"
 
 namespace fx = anim::foxglove;
 namespace asio = boost::asio;
 namespace beast = boost::beast;
 namespace websocket = beast::websocket;
+namespace http = beast::http;
 using tcp = asio::ip::tcp;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
@@ -82,6 +88,25 @@ std::vector<fx::Channel> two_channels() {
   c[1].schema_name = "B";
   c[1].schema = "{}";
   return c;
+}
+
+// One plain HTTP request on its own connection; the response (status, headers, body).
+http::response<http::string_body> http_request(
+    uint16_t port, http::verb method, const std::string& target, std::string body = "",
+    std::vector<std::pair<std::string, std::string>> headers = {}) {
+  asio::io_context io;
+  beast::tcp_stream s(io);
+  s.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> q(method, target, 11);
+  q.set(http::field::host, "127.0.0.1:" + std::to_string(port));
+  for (const auto& [k, v] : headers) q.set(k, v);
+  q.body() = std::move(body);
+  q.prepare_payload();
+  http::write(s, q);
+  beast::flat_buffer b;
+  http::response<http::string_body> res;
+  http::read(s, b, res);
+  return res;
 }
 
 struct Fixture {
@@ -253,6 +278,115 @@ TEST(FoxgloveServer, AClientThatNeverReadsGetsDropsNotUnboundedQueues) {
   // And another client is still served.
   Client d(f.srv->port());
   EXPECT_EQ(d.read_json()["op"], "serverInfo");
+}
+
+// The viewer page on the same port: files from the web root, 404/405 for anything else, and a
+// clear 503 while the page is not built.
+TEST(FoxgloveServer, PlainHttpServesThePageFromTheWebRoot) {
+  const auto root =
+      std::filesystem::temp_directory_path() / ("anim-web-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(root / "assets");
+  std::ofstream(root / "index.html") << "<html>page</html>";
+  std::ofstream(root / "assets" / "viewer.js") << "console.log(1)";
+  std::ofstream(root / "secret.txt") << "no";
+  fx::ServerParams p;
+  p.web_root = root.string();
+  Fixture f(p);
+  auto r = http_request(f.srv->port(), http::verb::get, "/");
+  EXPECT_EQ(r.result(), http::status::ok);
+  EXPECT_EQ(r.body(), "<html>page</html>");
+  EXPECT_EQ(r[http::field::content_type], "text/html; charset=utf-8");
+  r = http_request(f.srv->port(), http::verb::get, "/assets/viewer.js");
+  EXPECT_EQ(r.result(), http::status::ok);
+  EXPECT_EQ(r.body(), "console.log(1)");
+  r = http_request(f.srv->port(), http::verb::head, "/assets/viewer.js");
+  EXPECT_EQ(r.result(), http::status::ok);
+  EXPECT_EQ(http_request(f.srv->port(), http::verb::get, "/secret.txt").result(),
+            http::status::not_found);
+  EXPECT_EQ(http_request(f.srv->port(), http::verb::get, "/assets/../secret.txt").result(),
+            http::status::not_found);
+  EXPECT_EQ(http_request(f.srv->port(), http::verb::get, "/assets/missing.js").result(),
+            http::status::not_found);
+  EXPECT_EQ(http_request(f.srv->port(), http::verb::put, "/").result(),
+            http::status::method_not_allowed);
+  // No command handler given: the endpoint does not exist.
+  EXPECT_EQ(http_request(f.srv->port(), http::verb::post, "/api/command", "{}",
+                         {{"Content-Type", "application/json"}})
+                .result(),
+            http::status::not_found);
+  // The WebSocket side is unchanged on the same port.
+  Client c(f.srv->port());
+  EXPECT_EQ(c.read_json()["op"], "serverInfo");
+  EXPECT_GE(f.srv->stats().http_requests, 8u);
+  std::filesystem::remove_all(root);
+
+  fx::ServerParams q;
+  q.web_root = "/nonexistent-anim-web";
+  q.web_missing = "motiond: page not built (test)";
+  Fixture g(q);
+  r = http_request(g.srv->port(), http::verb::get, "/");
+  EXPECT_EQ(r.result(), http::status::service_unavailable);
+  EXPECT_EQ(r.body(), "motiond: page not built (test)\n");
+}
+
+// POST /api/command: the JSON body reaches the handler as msgpack and its reply comes back as
+// JSON; bad bodies, wrong content types, other origins and oversized bodies are refused with a
+// JSON error and never reach the handler.
+TEST(FoxgloveServer, CommandEndpointBridgesJsonToTheHandler) {
+  std::atomic<int> calls{0};
+  fx::ServerParams p;
+  p.max_command_bytes = 1024;
+  p.command = [&calls](std::string_view req) {
+    ++calls;
+    auto v = anim::mpk::decode(req);
+    const auto* text = v ? v->find("text") : nullptr;
+    anim::mpk::Map m{{"v", 1},
+                     {"ok", true},
+                     {"op", "say"},
+                     {"text", text && text->as_string() ? *text->as_string() : "?"}};
+    return anim::mpk::encode(anim::mpk::Value(std::move(m)));
+  };
+  Fixture f(p);
+  const std::vector<std::pair<std::string, std::string>> js{{"Content-Type", "application/json"}};
+  auto r = http_request(f.srv->port(), http::verb::post, "/api/command",
+                        R"({"v":1,"op":"say","text":"wave right hand"})", js);
+  EXPECT_EQ(r.result(), http::status::ok);
+  EXPECT_EQ(r[http::field::content_type], "application/json");
+  json j = json::parse(r.body());
+  EXPECT_EQ(j["ok"], true);
+  EXPECT_EQ(j["text"], "wave right hand");
+  EXPECT_EQ(calls.load(), 1);
+
+  r = http_request(f.srv->port(), http::verb::post, "/api/command", "{nope", js);
+  EXPECT_EQ(r.result(), http::status::bad_request);
+  j = json::parse(r.body());
+  EXPECT_EQ(j["ok"], false);
+  EXPECT_EQ(j["error"]["code"], "malformed");
+  EXPECT_EQ(j["error"]["message"], "malformed JSON");
+
+  r = http_request(f.srv->port(), http::verb::post, "/api/command", "{\"op\":\"stop\"}",
+                   {{"Content-Type", "text/plain"}});
+  EXPECT_EQ(r.result(), http::status::unsupported_media_type);
+  r = http_request(f.srv->port(), http::verb::post, "/api/command", "{\"op\":\"stop\"}",
+                   {{"Content-Type", "application/json"}, {"Origin", "http://evil.example"}});
+  EXPECT_EQ(r.result(), http::status::forbidden);
+  EXPECT_EQ(json::parse(r.body())["error"]["code"], "forbidden");
+  r = http_request(f.srv->port(), http::verb::post, "/api/command", "{\"op\":\"stop\"}",
+                   {{"Content-Type", "application/json"}, {"Host", "evil.example:8765"}});
+  EXPECT_EQ(r.result(), http::status::forbidden);
+  r = http_request(f.srv->port(), http::verb::get, "/api/command");
+  EXPECT_EQ(r.result(), http::status::method_not_allowed);
+  r = http_request(f.srv->port(), http::verb::post, "/api/command",
+                   "{\"text\":\"" + std::string(4000, 'a') + "\"}", js);
+  EXPECT_EQ(r.result(), http::status::payload_too_large);
+  EXPECT_EQ(json::parse(r.body())["error"]["code"], "too_long");
+  EXPECT_EQ(calls.load(), 1);
+  EXPECT_GE(f.srv->stats().bad_requests, 2u);
+  EXPECT_EQ(f.srv->stats().commands, 1u);
+  // The server still serves after all that.
+  r = http_request(f.srv->port(), http::verb::post, "/api/command",
+                   R"({"v":1,"op":"say","text":"bow"})", js);
+  EXPECT_EQ(json::parse(r.body())["text"], "bow");
 }
 
 TEST(FoxgloveViewer, BindRule) {

@@ -1,0 +1,99 @@
+#!/usr/bin/env node
+// Drives motiond's viewer page in Debian's chromium (headless, WebGL2 on SwiftShader) through
+// playwright-core. Usage: viewer_page.test.js URL CHROMIUM OUT.json SCREENSHOT.png
+// Checks: no console errors or page errors; the skeleton moves (two screenshots of the 3D
+// canvas differ); "wave right hand" typed + Say gets an ok reply that the page shows, and the
+// page's timeline lists it; an unknown action shows the daemon's known actions. Writes the
+// reply and the page's pose arrival times to OUT.json for latency.py.
+"use strict";
+const fs = require("fs");
+const assert = require("assert");
+const { chromium } = require("playwright-core");
+
+const [url, executablePath, outFile, shotFile] = process.argv.slice(2);
+
+async function waitFor(page, fn, arg, ms, what) {
+  try {
+    return await page.waitForFunction(fn, arg, { timeout: ms, polling: 50 });
+  } catch (e) {
+    throw new Error(`timeout after ${ms} ms: ${what}`);
+  }
+}
+
+(async () => {
+  const browser = await chromium.launch({
+    executablePath,
+    headless: true,
+    args: ["--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+           "--no-sandbox"],
+  });
+  const errors = [];
+  try {
+    const page = await browser.newPage({ viewport: { width: 1100, height: 620 } });
+    page.on("console", (m) => m.type() === "error" && errors.push(`console: ${m.text()}`));
+    page.on("pageerror", (e) => errors.push(`page error: ${e.message}`));
+    page.on("requestfailed", (r) => errors.push(`request failed: ${r.url()}`));
+    const res = await page.goto(url, { waitUntil: "load" });
+    assert.strictEqual(res.status(), 200, "GET / status");
+    const webgl2 = await page.evaluate(() => !!document.createElement("canvas").getContext("webgl2"));
+    assert.ok(webgl2, "WebGL2 is available (SwiftShader)");
+    await waitFor(page, () => window.viewer && window.viewer.poses > 25, null, 20000, "poses in the page");
+
+    // Moving skeleton: the canvas changes between two moments.
+    const canvas = page.locator("#scene");
+    const a = await canvas.screenshot();
+    await page.waitForTimeout(800);
+    const b = await canvas.screenshot();
+    assert.ok(!a.equals(b), "two screenshots of the 3D view 0.8 s apart are identical");
+
+    // A typed command reaches the daemon and comes back as a reply and on the timeline.
+    await page.fill("#text", "wave right hand");
+    await page.fill("#seconds", "30");
+    await page.click("#say");
+    await waitFor(page, () => window.viewer.replies.length >= 1, null, 5000, "reply to say");
+    const say = await page.evaluate(() => window.viewer.replies[0].reply);
+    assert.strictEqual(say.ok, true, `say reply: ${JSON.stringify(say)}`);
+    assert.strictEqual(say.text, "wave right hand");
+    const replyText = await page.textContent("#reply");
+    assert.match(replyText, /wave right hand/, "reply shown");
+    await waitFor(page, (id) => {
+      const t = window.viewer.timeline;
+      return t && t.current_segment_id === id &&
+        document.getElementById("timeline").textContent.includes("wave right hand");
+    }, say.segment_id, 10000, "timeline shows the new segment as current");
+    await waitFor(page, (id) => document.getElementById("now").textContent.startsWith(`#${id} `),
+                  say.segment_id, 5000, "3D view label shows the new segment");
+
+    // An action the model does not know: the error and the known actions are shown.
+    await page.fill("#text", "juggle three balls");
+    await page.click("#queue");
+    await waitFor(page, () => window.viewer.replies.length >= 2, null, 5000, "reply to queue");
+    const bad = await page.evaluate(() => window.viewer.replies[1].reply);
+    assert.strictEqual(bad.ok, false);
+    assert.strictEqual(bad.error.code, "unknown_action");
+    const known = await page.locator("#known button").allTextContents();
+    assert.ok(known.length >= 3 && known.every((k) => bad.error.known_actions.includes(k)),
+              `known actions shown: ${known}`);
+    assert.match(await page.getAttribute("#reply", "class"), /err/);
+
+    // Poses for the latency comparison, then a picture for the docs.
+    await page.waitForTimeout(4000);
+    await page.fill("#text", "");
+    await page.screenshot({ path: shotFile });
+    const state = await page.evaluate(() => ({ arrivals: window.viewer.arrivals,
+                                              poses: window.viewer.poses,
+                                              jerk: window.viewer.jerk.length }));
+    assert.ok(state.jerk > 50, `jerk plot samples: ${state.jerk}`);
+    assert.deepStrictEqual(errors, [], "console/page errors");
+    fs.writeFileSync(outFile + ".tmp", JSON.stringify({ say_reply: say, arrivals: state.arrivals }));
+    fs.renameSync(outFile + ".tmp", outFile);
+    console.log(`viewer page: ${state.poses} poses, say -> segment ${say.segment_id} on the ` +
+                `timeline, unknown action -> ${known.length} known actions shown, ` +
+                `${state.jerk} jerk samples, no console errors; screenshot ${shotFile}`);
+  } finally {
+    await browser.close();
+  }
+})().catch((e) => {
+  console.error(`viewer page FAILED: ${e.stack || e}`);
+  process.exit(1);
+});

@@ -1,0 +1,202 @@
+// motiond's viewer page: subscribes to the daemon's Foxglove channels over the WebSocket on
+// the page's own port (docs/protocol.md "Foxglove WebSocket") and sends commands to
+// POST /api/command (the ZeroMQ command protocol as JSON). No state lives here that the
+// daemon does not send; a reconnect starts from scratch.
+import { FoxgloveClient } from "@foxglove/ws-protocol";
+import { Scene3D } from "./scene3d.js";
+import { drawJerk, drawTimelineBar } from "./plots.js";
+
+const $ = (id) => document.getElementById(id);
+const decoder = new TextDecoder();
+const wallMs = () => performance.timeOrigin + performance.now();
+
+// What the page received, for people (the panels) and for the browser test (window.viewer):
+// pose arrival times by seq are what the latency check compares with ZeroMQ.
+const state = {
+  connected: false,
+  lastSeq: 0,
+  poses: 0,
+  arrivals: [], // {seq, t_wall_ms (pose time), recv_ms, drawn_ms}
+  timeline: null,
+  jerk: [], // {seq, mean, max}
+  safety: null,
+  replies: [],
+  fps: 30, // model frame rate (serverInfo metadata), for the timeline's time axis
+};
+window.viewer = state;
+
+const scene = new Scene3D($("scene"));
+let pendingArrival = null; // the newest pose not drawn yet
+
+function onSkeleton(msg, recvMs) {
+  const e = msg.entities && msg.entities[0];
+  if (!e) return;
+  const md = Object.fromEntries((e.metadata || []).map((kv) => [kv.key, kv.value]));
+  const seq = Number(md.seq);
+  scene.setPose(e);
+  state.lastSeq = seq;
+  state.poses++;
+  const t = e.timestamp ? e.timestamp.sec * 1e3 + e.timestamp.nsec / 1e6 : NaN;
+  const a = { seq, t_wall_ms: t, recv_ms: recvMs, drawn_ms: null };
+  state.arrivals.push(a);
+  if (state.arrivals.length > 3000) state.arrivals.splice(0, 1000);
+  pendingArrival = a;
+  const text = e.texts && e.texts[0] ? e.texts[0].text : "";
+  $("now").textContent = `#${md.segment_id} ${text}  seq ${seq}`;
+}
+
+function onTimeline(msg) {
+  state.timeline = msg;
+  const ol = $("timeline");
+  ol.replaceChildren();
+  const segs = [...(msg.segments || [])];
+  if (!segs.some((s) => s.segment_id === msg.current_segment_id))
+    segs.unshift({ segment_id: msg.current_segment_id, text: msg.current_text, start_frame: null, end_frame: null });
+  for (const s of segs) {
+    const li = document.createElement("li");
+    if (s.segment_id === msg.current_segment_id) li.className = "now";
+    const f = document.createElement("span");
+    f.className = "f";
+    f.textContent = s.start_frame == null ? "playing" : `${s.start_frame}-${s.end_frame ?? "open"}`;
+    li.append(f, `#${s.segment_id} ${s.text}${s.idle ? " (idle)" : ""}`);
+    ol.append(li);
+  }
+}
+
+function onJerk(msg) {
+  state.jerk.push({ seq: msg.seq, mean: msg.mean_jerk, max: msg.max_jerk, limited: false });
+  if (state.jerk.length > 500) state.jerk.shift();
+}
+
+function onSafety(msg) {
+  state.safety = msg;
+  const last = state.jerk[state.jerk.length - 1];
+  if (last && last.seq === msg.seq) last.limited = msg.limited;
+  const el = $("safety");
+  const bad = msg.estop || msg.limited || msg.state === "faulted";
+  el.innerHTML = "";
+  const span = document.createElement("span");
+  if (bad) span.className = "bad";
+  span.textContent =
+    `safety: ${msg.state}` +
+    (msg.robot ? `, motors ${msg.motors_enabled ? "on" : "off"}` : "") +
+    (msg.estop ? ", E-STOP" : "") + (msg.hold ? ", hold" : "") + (msg.limited ? ", LIMITED" : "");
+  el.append(span);
+}
+
+const handlers = {
+  "/motion/skeleton": onSkeleton,
+  "/motion/timeline": onTimeline,
+  "/motion/jerk": onJerk,
+  "/motion/safety": onSafety,
+};
+
+function connect() {
+  const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/`;
+  const client = new FoxgloveClient({ ws: new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]) });
+  const bySub = new Map();
+  const conn = $("conn");
+  client.on("open", () => {
+    state.connected = true;
+    conn.textContent = "live";
+    conn.className = "up";
+  });
+  client.on("serverInfo", (info) => {
+    const fps = Number(info.metadata && info.metadata.fps);
+    if (fps > 0) state.fps = fps;
+  });
+  client.on("advertise", (channels) => {
+    for (const c of channels) if (handlers[c.topic]) bySub.set(client.subscribe(c.id), handlers[c.topic]);
+  });
+  client.on("message", ({ subscriptionId, data }) => {
+    const recv = wallMs();
+    const h = bySub.get(subscriptionId);
+    if (!h) return;
+    h(JSON.parse(decoder.decode(data)), recv);
+  });
+  client.on("status", (s) => console.warn(`motiond: ${s.message}`));
+  client.on("close", () => {
+    state.connected = false;
+    conn.textContent = "disconnected, retrying...";
+    conn.className = "down";
+    setTimeout(connect, 1000);
+  });
+}
+
+// Commands: the same keys as a ZeroMQ request; the reply is shown as the daemon sent it.
+async function send(op) {
+  const body = { v: 1, op };
+  if (op !== "stop") {
+    body.text = $("text").value.trim() || $("text").placeholder;
+    const s = $("seconds").value;
+    if (s !== "") body.seconds = Number(s);
+  }
+  const reply = $("reply");
+  let r;
+  try {
+    const res = await fetch("/api/command", {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      body: JSON.stringify(body),
+    });
+    r = await res.json();
+  } catch (e) {
+    r = { ok: false, error: { code: "network", message: String(e) } };
+  }
+  state.replies.push({ request: body, reply: r });
+  showReply(r);
+}
+
+function showReply(r) {
+  const reply = $("reply");
+  const known = $("known");
+  known.replaceChildren();
+  if (r.ok) {
+    reply.className = "reply ok";
+    if (r.op === "stop") {
+      reply.textContent = `stopping: segment #${r.segment_id} (idle) in ${fmt(r.starts_in_s)} s`;
+    } else {
+      const u = r.understood || {};
+      reply.textContent =
+        `${r.mode === "queue" ? "queued" : "now"}: #${r.segment_id} "${r.text}" starts in ` +
+        `${fmt(r.starts_in_s)} s` + (r.seconds != null ? `, ${r.seconds} s` : ", until replaced") +
+        (u.action ? `\naction: ${u.action}` : "") +
+        (u.unknown_words && u.unknown_words.length ? `; unknown words: ${u.unknown_words.join(", ")}` : "");
+    }
+    return;
+  }
+  const e = r.error || {};
+  reply.className = "reply err";
+  reply.textContent = `${e.code || "error"}: ${e.message || ""}`;
+  for (const a of e.known_actions || []) {
+    const b = document.createElement("button");
+    b.type = "button";
+    b.textContent = a;
+    b.onclick = () => ($("text").value = a);
+    known.append(b);
+  }
+}
+
+const fmt = (x) => (typeof x === "number" ? x.toFixed(2) : "?");
+
+$("cmd").addEventListener("submit", (ev) => {
+  ev.preventDefault();
+  send("say");
+});
+$("queue").onclick = () => send("queue");
+$("stop").onclick = () => send("stop");
+
+function frame() {
+  scene.render();
+  if (pendingArrival) {
+    // The time the newest pose first reached the screen (the frame after it arrived).
+    pendingArrival.drawn_ms = wallMs();
+    pendingArrival = null;
+  }
+  drawJerk($("jerk"), state.jerk);
+  drawTimelineBar($("timeline-bar"), state.timeline, state.fps);
+  requestAnimationFrame(frame);
+}
+
+connect();
+requestAnimationFrame(frame);

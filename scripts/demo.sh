@@ -5,6 +5,8 @@
 #
 #   scripts/demo.sh                # build dir: build/ (override with BUILD_DIR=...)
 #   scripts/demo.sh --fake         # synthetic generator instead of the model (no bundle needed)
+#   scripts/demo.sh --viewer       # also serve the viewer page (prints its URL; open it in a
+#                                  # browser) and the Foxglove WebSocket on the same port
 #   OUT=/tmp/demo scripts/demo.sh  # where the recording goes (OUT.npy + OUT.json)
 #   SKIP_BUILD=1 scripts/demo.sh   # use the binaries already in BUILD_DIR
 #
@@ -16,9 +18,15 @@ OUT="${OUT:-/tmp/flowmotion-demo}"
 CMD_EP="${CMD_EP:-tcp://127.0.0.1:5560}"
 STREAM_EP="${STREAM_EP:-tcp://127.0.0.1:5561}"
 MODEL_ARGS=()
-if [[ "${1:-}" == "--fake" ]]; then
-  MODEL_ARGS=(--fake)
-elif [[ ! -f "$ROOT/models/default/bundle.toml" ]]; then
+VIEWER=0
+for arg in "$@"; do
+  case "$arg" in
+    --fake) MODEL_ARGS=(--fake) ;;
+    --viewer) VIEWER=1 ;;
+    *) echo "demo: unknown argument $arg (use --fake, --viewer)" >&2; exit 2 ;;
+  esac
+done
+if [[ ${#MODEL_ARGS[@]} -eq 0 && ! -f "$ROOT/models/default/bundle.toml" ]]; then
   echo "demo: models/default/bundle.toml not found; running the FAKE generator instead." >&2
   echo "      (train or fetch the default model first for real motion)" >&2
   MODEL_ARGS=(--fake)
@@ -33,8 +41,15 @@ if [[ "${SKIP_BUILD:-0}" != 1 ]]; then
   if [[ ! -f "$BUILD_DIR/build.ninja" ]]; then
     cmake -G Ninja -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE="${BUILD_TYPE:-Release}" >/dev/null
   fi
-  nice -n 10 ninja -C "$BUILD_DIR" motiond motionctl
+  TARGETS=(motiond motionctl)
+  # The page is built by the default target when node/npm exist; name it only then.
+  if [[ $VIEWER == 1 ]] && ninja -C "$BUILD_DIR" -t targets all 2>/dev/null | grep -q '^viewer_web:'; then
+    TARGETS+=(viewer_web)
+  fi
+  nice -n 10 ninja -C "$BUILD_DIR" "${TARGETS[@]}"
 fi
+VIEWER_ARGS=()
+[[ $VIEWER == 1 ]] && VIEWER_ARGS=(--viewer)
 MOTIOND="$BUILD_DIR/runtime/app/motiond/motiond"
 CTL=("$BUILD_DIR/runtime/app/motionctl/motionctl" --command "$CMD_EP" --stream "$STREAM_EP" --timeout-ms 3000)
 
@@ -52,7 +67,7 @@ trap cleanup EXIT INT TERM
 
 echo "== start motiond ${MODEL_ARGS[*]:-(default model)}"
 "$MOTIOND" --config "$ROOT/config/motiond.toml" --command "$CMD_EP" --stream "$STREAM_EP" \
-  "${MODEL_ARGS[@]}" 2> >(sed 's/^<[0-9]>/  [motiond] /' >&2) &
+  "${MODEL_ARGS[@]}" "${VIEWER_ARGS[@]}" 2> >(sed 's/^<[0-9]>/  [motiond] /' >&2) &
 DAEMON_PID=$!
 for i in $(seq 240); do
   if "${CTL[@]}" status >/dev/null 2>&1; then break; fi
@@ -60,6 +75,13 @@ for i in $(seq 240); do
   sleep 0.5
   [[ $i == 240 ]] && { echo "demo: motiond not ready after 120 s" >&2; exit 1; }
 done
+
+if [[ $VIEWER == 1 ]]; then
+  URL=$("${CTL[@]}" status 2>/dev/null | sed -n 's/.*"page": *"\([^"]*\)".*/\1/p' | head -n 1)
+  echo "== viewer page: ${URL:-http://127.0.0.1:8765/} (open it in a browser; Foxglove/Lichtblick:"
+  echo "   Open connection > Foxglove WebSocket > ws://${URL#http://})"
+  [[ -n "${VIEWER_WAIT:-}" ]] && { echo "   (waiting ${VIEWER_WAIT} s before the script starts)"; sleep "$VIEWER_WAIT"; }
+fi
 
 echo "== record the stream to $OUT.npy / $OUT.json (40 s)"
 "${CTL[@]}" record "$OUT" --seconds 40 &
@@ -88,6 +110,10 @@ echo "== status"
 "${CTL[@]}" status || true
 wait "$REC_PID" || true
 REC_PID=""
+if [[ $VIEWER == 1 && -t 0 ]]; then
+  # Interactive: the daemon stays up so the page can be tried (its Say box drives it).
+  read -r -p "== the viewer page stays up: press Enter to stop motiond " _ || true
+fi
 echo "== shutdown"
 "${CTL[@]}" shutdown || true
 for _ in $(seq 50); do kill -0 "$DAEMON_PID" 2>/dev/null || break; sleep 0.1; done

@@ -19,6 +19,7 @@ PACKAGES=(
   liblo-dev
   nlohmann-json3-dev
   libboost-dev
+  chromium  # the viewer page's browser test (tests/viewer_web: headless, WebGL on SwiftShader)
 )
 
 missing=()

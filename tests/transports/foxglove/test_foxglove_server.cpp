@@ -104,9 +104,10 @@ http::response<http::string_body> http_request(
   q.prepare_payload();
   http::write(s, q);
   beast::flat_buffer b;
-  http::response<http::string_body> res;
-  http::read(s, b, res);
-  return res;
+  http::response_parser<http::string_body> parser;
+  parser.skip(method == http::verb::head);  // a HEAD answer has Content-Length but no body
+  http::read(s, b, parser);
+  return parser.release();
 }
 
 struct Fixture {
@@ -301,6 +302,8 @@ TEST(FoxgloveServer, PlainHttpServesThePageFromTheWebRoot) {
   EXPECT_EQ(r.body(), "console.log(1)");
   r = http_request(f.srv->port(), http::verb::head, "/assets/viewer.js");
   EXPECT_EQ(r.result(), http::status::ok);
+  EXPECT_EQ(r[http::field::content_length], "14");
+  EXPECT_EQ(r.body(), "");
   EXPECT_EQ(http_request(f.srv->port(), http::verb::get, "/secret.txt").result(),
             http::status::not_found);
   EXPECT_EQ(http_request(f.srv->port(), http::verb::get, "/assets/../secret.txt").result(),

@@ -31,12 +31,14 @@ add_custom_command(
   COMMENT "viewer page: npm ci (three, @foxglove/ws-protocol, esbuild)"
   VERBATIM)
 file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.js)
-# NODE_PATH lets esbuild resolve the packages in the build tree from the sources' folder.
+# NODE_PATH lets esbuild resolve the packages in the build tree from the sources' folder. The
+# .bin link is run directly: after esbuild's install script it is the native binary, before it
+# a node script with a shebang.
 add_custom_command(
   OUTPUT ${_dist}/assets/viewer.js ${_dist}/assets/viewer.css ${_dist}/index.html
   COMMAND ${CMAKE_COMMAND} -E make_directory ${_dist}/assets
   COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${_npm}/node_modules
-          ${ANIM_NODE} ${_npm}/node_modules/esbuild/bin/esbuild
+          ${_npm}/node_modules/.bin/esbuild
           ${CMAKE_CURRENT_SOURCE_DIR}/src/main.js --bundle --minify --format=esm --target=es2020
           --log-level=warning --outfile=${_dist}/assets/viewer.js
   COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/src/viewer.css ${_dist}/assets/

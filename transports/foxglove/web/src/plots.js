@@ -17,8 +17,10 @@ export function drawJerk(canvas, samples) {
   const { ctx, w, h } = fit(canvas);
   ctx.clearRect(0, 0, w, h);
   const n = 500;
-  let top = 1;
-  for (const s of samples) top = Math.max(top, s.max);
+  // The axis follows the 98th percentile, so one spike (a say-now switch) does not flatten
+  // the rest; taller values are clipped at the top.
+  const sorted = samples.map((s) => s.max).sort((p, q) => p - q);
+  let top = Math.max(1, 1.2 * (sorted[Math.floor(0.98 * (sorted.length - 1))] || 0));
   top = Math.pow(10, Math.ceil(Math.log10(top) * 4) / 4); // stable steps of the axis
   const x = (i) => (w * (i + n - samples.length)) / (n - 1);
   const y = (v) => h - 14 - ((h - 22) * Math.min(v, top)) / top;

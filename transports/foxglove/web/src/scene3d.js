@@ -9,8 +9,11 @@ const BONE_RADIUS = 0.025;
 export class Scene3D {
   constructor(canvas) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+    // No MSAA and at most 1.5 device pixels per CSS pixel: on a software renderer (no GPU,
+    // e.g. a robot's headless PC) a frame then costs a few ms instead of tens, which would
+    // otherwise delay the WebSocket messages queued behind it on the page's one thread.
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: false });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 1.5));
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0x14171c);
     this.camera = new THREE.PerspectiveCamera(45, 1, 0.05, 200);

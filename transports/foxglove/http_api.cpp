@@ -75,7 +75,8 @@ mpk::Value to_value(const json& j) {
   }
 }
 
-json to_json_value(const mpk::Value& v) {
+// Keys keep the reply's order (ordered_json), as a msgpack client would see them.
+nlohmann::ordered_json to_json_value(const mpk::Value& v) {
   switch (v.v.index()) {
     case 1:
       return std::get<bool>(v.v);
@@ -85,17 +86,17 @@ json to_json_value(const mpk::Value& v) {
       return std::get<uint64_t>(v.v);
     case 4: {
       const double d = std::get<double>(v.v);
-      return std::isfinite(d) ? json(d) : json(nullptr);
+      return std::isfinite(d) ? nlohmann::ordered_json(d) : nlohmann::ordered_json(nullptr);
     }
     case 5:
       return std::get<std::string>(v.v);
     case 6: {
-      json a = json::array();
+      nlohmann::ordered_json a = nlohmann::ordered_json::array();
       for (const auto& x : std::get<mpk::Array>(v.v)) a.push_back(to_json_value(x));
       return a;
     }
     case 7: {
-      json o = json::object();
+      nlohmann::ordered_json o = nlohmann::ordered_json::object();
       for (const auto& [k, x] : std::get<mpk::Map>(v.v)) o[k] = to_json_value(x);
       return o;
     }
@@ -177,7 +178,7 @@ std::string msgpack_reply_to_json(std::string_view reply) {
   lim.max_string = 1 << 20;
   auto v = mpk::decode(reply, lim);
   if (!v) return error_reply_json("internal", "the command reply did not decode: " + v.message());
-  return to_json_value(*v).dump(-1, ' ', false, json::error_handler_t::replace);
+  return to_json_value(*v).dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 std::string error_reply_json(std::string_view code, std::string_view message) {

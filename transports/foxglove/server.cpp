@@ -196,6 +196,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void command(const http::request<http::string_body>& req) {
     auto fail = [&](http::status st, std::string_view code, std::string_view msg) {
+      srv_.c.bad_requests.fetch_add(1, std::memory_order_relaxed);
       respond(st, "application/json", error_reply_json(code, msg));
     };
     if (!srv_.p.command) return fail(http::status::not_found, "unknown_op", "no command handler");
@@ -214,7 +215,6 @@ class Session : public std::enable_shared_from_this<Session> {
                   "Content-Type must be application/json");
     const JsonCommand jc = json_command_to_msgpack(req.body(), srv_.p.max_command_bytes);
     if (!jc.ok()) {
-      srv_.c.bad_requests.fetch_add(1, std::memory_order_relaxed);
       return fail(
           jc.code == "too_long" ? http::status::payload_too_large : http::status::bad_request,
           jc.code, jc.message);

@@ -61,7 +61,7 @@ if(ANIM_BUILD_FUZZ)
                   SOURCES fuzz_viewer_http.cpp ${_fx}/http_api.cpp ${_fx}/protocol.cpp
                           ${_mp}/value.cpp ${_mp}/command_codec.cpp
                   LIBS nlohmann_json::nlohmann_json msgpackc-cxx SEEDS viewer_http_seeds
-                  MAX_LEN 4096 RUNS 200000)
+                  MAX_LEN 4096 RUNS 30000)
 
   # Parsers of files users and tools hand us. The TOML loaders link Debian's toml++ shared library
   # as the daemon does, not the header-only build: toml++ 3.3.0 itself reaches

@@ -20,6 +20,7 @@ PACKAGES=(
   nlohmann-json3-dev
   libboost-dev
   libgloo-dev
+  chromium  # the viewer page's browser test (tests/viewer_web: headless, WebGL on SwiftShader)
 )
 
 missing=()

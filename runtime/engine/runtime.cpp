@@ -138,6 +138,8 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
     foxglove::Viewer::Providers prov;
     prov.timeline = [self] { return self->viewer_timeline_json(); };
     prov.publisher = [self] { return self->viewer_publisher_json(); };
+    // The page's commands take the same path as ZeroMQ requests (same checks, same replies).
+    prov.command = [self](std::string_view req) { return self->handle_request(req); };
     auto v = foxglove::Viewer::create(
         p.viewer, std::move(fsk), p.publish.rate_hz, std::move(prov),
         {{"fps", std::to_string(r->gen_->fps())},
@@ -429,7 +431,11 @@ mpk::ViewerStatus viewer_status(const foxglove::Viewer& viewer) {
           vs.queue_dropped,
           vs.server.dropped,
           vs.server.messages_sent,
-          vs.server.bad_requests};
+          vs.server.bad_requests,
+          viewer.page_address(),
+          viewer.page_built(),
+          vs.server.http_requests,
+          vs.server.commands};
 }
 
 }  // namespace
@@ -522,6 +528,7 @@ std::string Runtime::framing_error_reply(const std::string& what) {
 }
 
 std::string Runtime::handle_request(std::string_view bytes) {
+  const std::lock_guard<std::mutex> lock(command_mu_);
   // What an `internal` reply can still echo (docs/protocol.md: every error after the request
   // decoded to a map echoes its id, and its op once known).
   mpk::Value echo_id;
@@ -605,6 +612,7 @@ void Runtime::reopen_logs() noexcept {
 }
 
 Result<std::string> Runtime::reload(const RuntimeParams& np) {
+  const std::lock_guard<std::mutex> lock(command_mu_);
   std::string restart;
   for (const std::string& k : keys_needing_restart(p_, np))
     restart += (restart.empty() ? "" : ", ") + k;

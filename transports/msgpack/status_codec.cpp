@@ -87,6 +87,10 @@ auto visit_viewer = [](auto& w, auto& v) {
   w("client_dropped", v.client_dropped);
   w("messages_sent", v.messages_sent);
   w("bad_requests", v.bad_requests);
+  w("page", v.page);
+  w("page_built", v.page_built);
+  w("http_requests", v.http_requests);
+  w("commands", v.commands);
 };
 
 auto visit_sink = [](auto& w, auto& k) {

@@ -63,6 +63,9 @@ struct ViewerStatus {
   std::string address;
   uint64_t clients = 0, connections = 0, refused = 0, poses = 0, queue_dropped = 0,
            client_dropped = 0, messages_sent = 0, bad_requests = 0;
+  std::string page;  // the viewer page's URL
+  bool page_built = false;
+  uint64_t http_requests = 0, commands = 0;
 };
 
 struct SinkStatus {

@@ -144,7 +144,7 @@ StatusMessage seed_status() {
   robot.emplace_back("motors_enabled", Value(true));
   robot.emplace_back("frames", Value(uint64_t{500}));
   s.robot = Value(std::move(robot));
-  s.viewer = ViewerStatus{"ws://127.0.0.1:8765", 1, 1, 0, 500, 0, 0, 2000, 0};
+  s.viewer = ViewerStatus{"ws://127.0.0.1:8765", 1, 1, 0, 500, 0, 0, 2000, 0, "", false, 0, 0};
   s.sinks = {{"can", 500, 0, 0, true}};
   s.uptime_s = 10.5;
   s.rss_bytes = 205000000;

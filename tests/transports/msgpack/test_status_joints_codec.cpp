@@ -1,8 +1,8 @@
 // The status and joints codecs (transports/msgpack): the bytes are exactly those of an
-// independent encoder written from docs/protocol.md (the fuzz seeds, made with a few lines of
-// Python; like msgpack-c's pack_float it writes integral joint values as ints, as the daemon's
-// joints message always did), decoding gives every field back, optional parts appear only when
-// set, and the decoders name what is wrong.
+// independent encoder written from docs/protocol.md (the fuzz seeds, written by
+// tests/fuzz/make_status_joints_seeds.py; like msgpack-c's pack_float it writes integral joint
+// values as ints, as the daemon's joints message always did), decoding gives every field back,
+// optional parts appear only when set, and the decoders name what is wrong.
 #include <gtest/gtest.h>
 
 #include <fstream>

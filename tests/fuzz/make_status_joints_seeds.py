@@ -70,7 +70,8 @@ STATUS = {
     "robot": {"robot": "g1", "safety_state": "running", "motors_enabled": True, "frames": 500},
     "viewer": {"address": "ws://127.0.0.1:8765", "clients": 1, "connections": 1, "refused": 0,
                "poses": 500, "queue_dropped": 0, "client_dropped": 0, "messages_sent": 2000,
-               "bad_requests": 0},
+               "bad_requests": 0, "page": "", "page_built": False, "http_requests": 0,
+               "commands": 0},
     "sinks": [{"name": "can", "sent": 500, "dropped": 0, "errors": 0, "healthy": True}],
     "uptime_s": 10.5, "rss_bytes": 205000000}
 

@@ -22,4 +22,7 @@ inline std::string trim(std::string_view s) {
   return std::string(s.substr(b, e - b + 1));
 }
 
+// The first line of `s` (LibTorch and Gloo errors append a multi-line backtrace).
+inline std::string first_line(std::string_view s) { return std::string(s.substr(0, s.find('\n'))); }
+
 }  // namespace anim

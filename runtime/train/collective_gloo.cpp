@@ -3,6 +3,7 @@
 #include <torch/csrc/distributed/c10d/ProcessGroupGloo.hpp>
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
+#include "runtime/core/strings.hpp"
 #include "runtime/train/collective.hpp"
 
 namespace anim::train {
@@ -75,11 +76,9 @@ Result<std::unique_ptr<Collective>> connect_gloo(const DistOptions& o) {
         store, pg, o.rank, o.world_size,
         std::chrono::duration_cast<std::chrono::milliseconds>(o.timeout)));
   } catch (const std::exception& e) {
-    std::string msg = e.what();
-    if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
     return error(Errc::kUnavailable,
                  "rank " + std::to_string(o.rank) + " of " + std::to_string(o.world_size) +
-                     ": cannot join the training group at " + where + ": " + msg);
+                     ": cannot join the training group at " + where + ": " + first_line(e.what()));
   }
 }
 

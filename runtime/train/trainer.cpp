@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "runtime/core/npy.hpp"
+#include "runtime/core/strings.hpp"
 #include "runtime/data/dataset.hpp"
 #include "runtime/generate/bundle.hpp"
 #include "runtime/text/from_phrases.hpp"
@@ -87,11 +88,6 @@ std::string normalisation_hash(const std::vector<float>& mean, const std::vector
   std::ostringstream o;
   o << "fnv1a64:" << std::hex << std::setw(16) << std::setfill('0') << h;
   return o.str();
-}
-
-std::string first_line(std::string msg) {
-  if (auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
-  return msg;
 }
 
 // Ranks that would average gradients of different data or networks: refused on every rank that

@@ -76,6 +76,74 @@ Status CropSampler::set_speed_augment(const SpeedAugment& a) {
   return Status::ok();
 }
 
+Status CropSampler::set_composition(const Composition& c) {
+  if (!(c.prob >= 0.0 && c.prob <= 1.0))
+    return error(Errc::kInvalidArgument, "compositions: prob must be in [0, 1]");
+  if (c.blend < 0 || c.blend > 100)
+    return error(Errc::kInvalidArgument, "compositions: blend must be 0..100 frames");
+  if (c.min_segment < 1 || c.min_segment < c.blend / 2)
+    return error(Errc::kInvalidArgument,
+                 "compositions: min_segment must be at least 1 and half the blend");
+  if (c.prob > 0.0) {
+    bool two = false;
+    for (const auto& k : set_.clips) two = two || k.group != set_.clips.front().group;
+    if (!two)
+      return error(Errc::kInvalidArgument,
+                   "compositions need clips of at least two content labels; this set has one");
+  }
+  composition_ = c;
+  return Status::ok();
+}
+
+bool Batch::has_compositions() const {
+  for (size_t b = 0; b < splits.size(); ++b)
+    if (splits[b] < lengths[b]) return true;
+  return false;
+}
+
+void CropSampler::compose(Batch& out, int64_t b, std::mt19937_64& rng) const {
+  const auto& c = composition_;
+  const auto bi = static_cast<size_t>(b);
+  const int64_t L = out.lengths[bi];
+  if (L < 2 * c.min_segment) return;
+  const auto& a = set_.clips[out.clips[bi]];
+  size_t pick = 0;
+  bool found = false;
+  for (int tries = 0; tries < 16 && !found; ++tries) {
+    pick = pick_clip(rng);
+    found = set_.clips[pick].group != a.group;
+  }
+  if (!found) return;
+  const auto& k = set_.clips[pick];
+  const int64_t h = c.blend / 2;
+  int64_t split = c.min_segment + static_cast<int64_t>(uniform_below(
+                                      rng, static_cast<uint64_t>(L - 2 * c.min_segment + 1)));
+  // The second clip covers output frames [split - h, L); a short one moves the split later.
+  split = std::max(split, L - k.length + h);
+  if (split > L - c.min_segment) return;
+  const int64_t first = split - h, n = L - first;
+  const int64_t offset =
+      static_cast<int64_t>(uniform_below(rng, static_cast<uint64_t>(k.length - n + 1)));
+  const int64_t F = set_.feature_dim;
+  float* dst = out.x0.data_ptr<float>() + (b * out.x0.size(1) + first) * F;
+  const float* src = k.features + offset * F;
+  for (int64_t i = 0; i < n; ++i) {
+    // Linear in the normalised features is linear in the raw ones: ric positions and root
+    // velocities cross-fade as a game engine's two-pose blend would.
+    const float w =
+        i < 2 * h ? static_cast<float>((static_cast<double>(i) + 0.5) / static_cast<double>(2 * h))
+                  : 1.0f;
+    for (int64_t f = 0; f < F; ++f)
+      dst[i * F + f] = (1.0f - w) * dst[i * F + f] + w * src[i * F + f];
+  }
+  out.splits[bi] = split;
+  out.clips2[bi] = pick;
+  out.offsets2[bi] = offset;
+  out.texts2[bi] = k.phrases.empty()
+                       ? std::string()
+                       : k.phrases[static_cast<size_t>(uniform_below(rng, k.phrases.size()))];
+}
+
 bool CropSampler::speed_eligible(const TrainingClip& c) const {
   return speed_.contents.empty() || std::find(speed_.contents.begin(), speed_.contents.end(),
                                               c.group) != speed_.contents.end();
@@ -163,6 +231,14 @@ Batch CropSampler::next(int64_t batch_size, std::mt19937_64& rng) const {
     out.clips.push_back(p.clip);
     out.offsets.push_back(p.offset);
     out.valid_frames += p.length;
+  }
+  if (composition_.prob > 0.0) {
+    out.splits = out.lengths;
+    out.texts2.assign(static_cast<size_t>(batch_size), std::string());
+    out.clips2 = out.clips;
+    out.offsets2 = out.offsets;
+    for (int64_t b = 0; b < batch_size; ++b)
+      if (uniform01(rng) < composition_.prob) compose(out, b, rng);
   }
   return out;
 }

@@ -56,6 +56,26 @@ struct Batch {
   std::vector<size_t> clips;     // index into the ClipSet
   std::vector<int64_t> offsets;  // first source frame of each crop
   int64_t valid_frames = 0;
+  // Two-segment compositions (CropSampler::set_composition); empty when that is off. splits[b]
+  // is the first frame of the second segment (= lengths[b] for a single-text crop), texts2[b]
+  // its phrase (empty for a single-text crop).
+  std::vector<int64_t> splits;
+  std::vector<std::string> texts2;
+  std::vector<size_t> clips2;     // the second part's clip (= clips[b] for a single-text crop)
+  std::vector<int64_t> offsets2;  // its first source frame, at output frame splits - blend / 2
+  bool has_compositions() const;
+};
+
+// Two-segment training crops: with probability `prob` a crop of L frames becomes the first
+// part of its own clip followed by a crop of a clip with another content label, the two
+// cross-faded over `blend` frames around the split, each part with its own phrase. Bandai's
+// clips hold one action each, so without them the model never sees a frame whose neighbours
+// within the RPE horizon carry another text, and at a boundary the neighbours' action drowns
+// the segment's own (docs/model.md, "Attention window"). Off (prob 0) draws nothing extra.
+struct Composition {
+  double prob = 0.0;
+  int64_t blend = 10;        // frames of the cross-fade, centred on the split
+  int64_t min_segment = 15;  // frames each side keeps at least
 };
 
 // Speed augmentation: with probability `prob`, a crop of a clip whose content is in `contents`
@@ -78,6 +98,8 @@ class CropSampler {
   CropSampler(const ClipSet& set, int64_t min_crop, int64_t max_crop, double content_balance = 0.0);
   // Refused when the set has no layout/normalisation or the numbers are out of range.
   Status set_speed_augment(const SpeedAugment& a);
+  // Refused when the numbers are out of range or the set has a single content label.
+  Status set_composition(const Composition& c);
   // On: one target length L per batch, each crop min(L, clip): batches pad only where a clip is
   // shorter than L, where per-crop lengths padded every batch to its longest crop (~40% of
   // the frames of 30-200 frame crops). Off (the default) keeps earlier runs' draws exactly.
@@ -88,11 +110,13 @@ class CropSampler {
  private:
   size_t pick_clip(std::mt19937_64& rng) const;
   bool speed_eligible(const TrainingClip& c) const;
+  void compose(Batch& out, int64_t b, std::mt19937_64& rng) const;
 
   const ClipSet& set_;
   int64_t min_crop_, max_crop_;
   std::vector<double> cumulative_;  // empty: uniform over clips
   SpeedAugment speed_;
+  Composition composition_;
   bool batch_length_ = false;
 };
 

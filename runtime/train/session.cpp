@@ -24,6 +24,14 @@ SpeedAugment speed_augment_of(const OptimConfig& o) {
   return a;
 }
 
+Composition composition_of(const OptimConfig& o) {
+  Composition c;
+  c.prob = o.composition_prob;
+  c.blend = o.composition_blend;
+  c.min_segment = std::max<int64_t>(15, (o.composition_blend + 1) / 2);
+  return c;
+}
+
 namespace {
 
 std::vector<torch::Tensor> all_parameters(model::FlowMDM& m, text::LearnedTextEncoder& e) {
@@ -43,6 +51,8 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
       rng_(cfg.optim.seed) {
   // run_training checks these settings against the clip set first (speed_augment_of).
   if (auto st = sampler_.set_speed_augment(speed_augment_of(cfg.optim)); !st)
+    throw std::invalid_argument(st.message());
+  if (auto st = sampler_.set_composition(composition_of(cfg.optim)); !st)
     throw std::invalid_argument(st.message());
   torch::manual_seed(cfg.optim.seed);
   model_ = model::FlowMDM(cfg.model);
@@ -143,14 +153,49 @@ void TrainingSession::swap_ema() {
   }
 }
 
+model::Conditions two_segment_conditions(const torch::Tensor& first, const torch::Tensor& second,
+                                         const std::vector<int64_t>& splits, int64_t T,
+                                         const torch::Tensor& cond_drop) {
+  // As the sampler's compositions (make_composition_conditions), one batch row each: every
+  // frame its own segment's text, APE positions restarting at the split, and APE rows
+  // attending inside their own segment only. A row whose split is >= T has one segment.
+  const auto B = static_cast<int64_t>(splits.size());
+  model::Conditions c;
+  c.text_embeddings = torch::stack({first, second});  // [2,B,clip]
+  auto frame = torch::arange(T, torch::kLong).view({1, T});
+  auto split = torch::tensor(splits, torch::kLong).view({B, 1});
+  auto in_second = frame >= split;  // [B,T]
+  c.conditions_mask = torch::stack({in_second.logical_not(), in_second}).permute({0, 2, 1});
+  c.pos_pe_abs = torch::where(in_second, frame - split, frame).to(torch::kFloat);
+  auto same = in_second.unsqueeze(2) == in_second.unsqueeze(1);  // [B,T,T]
+  // Finite, unlike the sampler's -inf: a padded query row of a single-text row has no key in
+  // its "segment" and must stay finite (its keys and values meet the others' weights of 0).
+  c.pe_bias = torch::where(same, torch::zeros({}, torch::kFloat),
+                           torch::full({}, -1e9f, torch::kFloat));
+  if (cond_drop.defined()) c.cond_drop = cond_drop.view({1, B}).expand({2, B});
+  return c;
+}
+
+model::Conditions TrainingSession::composition_conditions(const Batch& b, int64_t T,
+                                                          const torch::Tensor& cond_drop) {
+  std::vector<std::string> second(b.texts2);
+  for (size_t i = 0; i < second.size(); ++i)
+    if (b.splits[i] >= b.lengths[i]) second[i] = b.texts[i];
+  return two_segment_conditions(encoder_->encode(b.texts), encoder_->encode(second), b.splits, T,
+                                cond_drop);
+}
+
 torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t,
                                        const torch::Tensor& noise, const torch::Tensor& rpe,
                                        const torch::Tensor& cond_drop) {
   auto x_t = diffusion::q_sample(schedule_, b.x0, t, noise);
-  model::Conditions c;
-  c.text_embeddings = encoder_->encode(b.texts);  // [B, clip] single text per sequence
+  model::Conditions c = b.has_compositions() ? composition_conditions(b, x_t.size(1), cond_drop)
+                                             : model::Conditions{};
+  if (!c.text_embeddings.defined()) {
+    c.text_embeddings = encoder_->encode(b.texts);  // [B, clip] single text per sequence
+    c.cond_drop = cond_drop;
+  }
   c.mask = b.mask;
-  c.cond_drop = cond_drop;
   auto x0_hat = model_->forward(x_t, t, c, rpe);
   auto per = masked_l2_per_sample(x0_hat, b.x0, b.mask);
   // Training only: validation stays the plain x0 error, comparable across recipes.

@@ -26,6 +26,11 @@ struct StepStats {
 
 // The sampler's speed augmentation from the [train] speed_* keys.
 SpeedAugment speed_augment_of(const OptimConfig& o);
+Composition composition_of(const OptimConfig& o);
+// Conditions for rows of one or two text segments (Batch::splits; first/second [B,clip]).
+model::Conditions two_segment_conditions(const torch::Tensor& first, const torch::Tensor& second,
+                                         const std::vector<int64_t>& splits, int64_t T,
+                                         const torch::Tensor& cond_drop);
 
 class TrainingSession {
  public:
@@ -96,6 +101,8 @@ class TrainingSession {
   };
   torch::Tensor loss_on(const Batch& b, const torch::Tensor& t, const torch::Tensor& noise,
                         const torch::Tensor& rpe, const torch::Tensor& cond_drop);
+  model::Conditions composition_conditions(const Batch& b, int64_t T,
+                                           const torch::Tensor& cond_drop);
 
   TrainConfig cfg_;
   const ClipSet& train_;

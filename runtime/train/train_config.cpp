@@ -154,6 +154,8 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
            }
            return Status::ok();
          }},
+        {"composition_prob", num_setter(&o.composition_prob, 0.0, 1.0)},
+        {"composition_blend", int_setter(&o.composition_blend, 0, 100)},
         {"threads", int_setter(&o.threads, 1, 256)},
         {"loss_weighting", choice_setter(&o.loss_weighting, {"none", "min_snr", "v", "edm"})},
         {"min_snr_gamma", num_setter(&o.min_snr_gamma, 0.01, 1e6)},
@@ -255,6 +257,10 @@ std::string to_toml_string(const TrainConfig& c) {
   if (o.ema_decay > 0) tt->insert("ema_decay", o.ema_decay);
   if (o.warmup_steps > 0) tt->insert("warmup_steps", o.warmup_steps);
   if (o.crop_length != "clip") tt->insert("crop_length", o.crop_length);
+  if (o.composition_prob > 0) {
+    tt->insert("composition_prob", o.composition_prob);
+    tt->insert("composition_blend", o.composition_blend);
+  }
   root.insert("sampling", toml::table{{"steps", static_cast<int64_t>(c.sampling.steps)},
                                       {"guidance", c.sampling.guidance},
                                       {"eta", c.sampling.eta},

@@ -31,6 +31,10 @@ struct OptimConfig {
   double speed_prob = 0.0;
   double speed_max = 1.0;
   std::vector<std::string> speed_contents;
+  // Two-segment crops (CropSampler's Composition): probability and cross-fade frames; 0 = off
+  // (the reference trains on single-text crops).
+  double composition_prob = 0.0;
+  int64_t composition_blend = 10;
   int threads = 2;  // LibTorch intra-op threads
   // Per-timestep loss weight, applied to the x0 error whatever the model predicts: "none" = 1
   // (the reference's plain x0 loss); "min_snr" = min(SNR_t, gamma) (Hang et al. 2023, the same

@@ -555,6 +555,11 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     CropSampler probe(train, cfg.optim.min_crop, cfg.optim.max_crop);
     if (auto st = probe.set_speed_augment(speed_augment_of(cfg.optim)); !st) return st;
   }
+  if (cfg.optim.composition_prob > 0) {
+    CropSampler probe(train, cfg.optim.min_crop, cfg.optim.max_crop);
+    if (auto st = probe.set_composition(composition_of(cfg.optim)); !st)
+      return error(st.code(), cfg.source + ": train.composition_prob: " + st.message());
+  }
   RunInfo info;
   info.layout_name = ds->layout().name;
   info.skeleton = ds->layout().skeleton;

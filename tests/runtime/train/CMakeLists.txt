@@ -4,3 +4,4 @@ anim_add_test(test_speed_augment SOURCES test_speed_augment.cpp LIBS anim::train
 anim_add_test(test_trainer SOURCES test_trainer.cpp LIBS anim::train LABELS unit)
 anim_add_test(test_train_v2 SOURCES test_train_v2.cpp LIBS anim::train LABELS unit)
 anim_add_test(test_train_dist SOURCES test_train_dist.cpp LIBS anim::train LABELS unit)
+anim_add_test(test_composition SOURCES test_composition.cpp LIBS anim::train LABELS unit)

@@ -126,5 +126,25 @@ TEST(TrainConfig, DecodeKeys) {
   EXPECT_NE(bad.message().find("decode"), std::string::npos) << bad.message();
 }
 
+// The long run's two-segment crops: parsed, written back, absent when off, range-checked.
+TEST(TrainConfig, CompositionKeys) {
+  auto c = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/v2.toml");
+  ASSERT_TRUE(c.ok()) << c.message();
+  EXPECT_EQ(c->optim.composition_prob, 0.5);
+  EXPECT_EQ(c->optim.composition_blend, 16);
+  auto again = parse_train_config(to_toml_string(*c), "roundtrip");
+  ASSERT_TRUE(again.ok()) << again.message();
+  EXPECT_EQ(again->optim.composition_prob, 0.5);
+  EXPECT_EQ(again->optim.composition_blend, 16);
+  auto off = parse_train_config("[train]\nsteps = 10\n", "x.toml");
+  ASSERT_TRUE(off.ok()) << off.message();
+  EXPECT_EQ(off->optim.composition_prob, 0.0);
+  EXPECT_EQ(to_toml_string(*off).find("composition"), std::string::npos);
+  auto bad = parse_train_config("[train]\ncomposition_prob = 1.5\n", "x.toml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("composition_prob"), std::string::npos) << bad.message();
+  EXPECT_FALSE(parse_train_config("[train]\ncomposition_blend = 101\n", "x.toml").ok());
+}
+
 }  // namespace
 }  // namespace anim::train

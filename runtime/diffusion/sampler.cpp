@@ -3,6 +3,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 
 #include <cmath>
+#include <optional>
 #include <string>
 
 namespace anim::diffusion {
@@ -81,7 +82,7 @@ std::vector<int64_t> respaced_timesteps(int steps, int total) {
   return ts;
 }
 
-bool step_uses_rpe(const SampleOptions& opt, int64_t t) {
+bool step_uses_rpe(const SampleOptions& opt, int64_t t, int diffusion_steps) {
   switch (opt.pe_mode) {
     case PeMode::kApe:
       return false;
@@ -89,12 +90,15 @@ bool step_uses_rpe(const SampleOptions& opt, int64_t t) {
       return true;
     case PeMode::kBpe:
     default:
-      return !model::bpe_use_ape(t, opt.bpe_denoising_step);
+      return !model::bpe_use_ape(network_timestep(t, diffusion_steps), opt.bpe_denoising_step);
   }
 }
 
-int64_t step_attention_window(const SampleOptions& opt, int64_t t) {
-  return opt.attention_window > 0 && t >= opt.attention_window_min_t ? opt.attention_window : 0;
+int64_t step_attention_window(const SampleOptions& opt, int64_t t, int diffusion_steps) {
+  return opt.attention_window > 0 &&
+                 network_timestep(t, diffusion_steps) >= opt.attention_window_min_t
+             ? opt.attention_window
+             : 0;
 }
 
 Result<torch::Tensor> guided_x0(model::FlowMDM& m, const model::Conditions& c,
@@ -133,6 +137,11 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
                  "input_feats (" +
                      std::to_string(m->config().input_feats) + ")");
   if (opt.steps <= 0) return error(Errc::kInvalidArgument, "sample: steps must be > 0");
+  const int T_steps = m->config().diffusion_steps;
+  if (opt.steps > T_steps)
+    return error(Errc::kInvalidArgument,
+                 "sample: " + std::to_string(opt.steps) + " sampler steps exceed the model's " +
+                     std::to_string(T_steps) + " diffusion steps ([model] diffusion_steps)");
   torch::Tensor known, kmask;
   if (inpaint) {
     if (!inpaint->known.defined() || !inpaint->known_mask.defined() ||
@@ -145,7 +154,10 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
   }
   ModeGuard mode(m);
   torch::NoGradGuard no_grad;
-  static const Schedule sched = Schedule::cosine(1000);
+  static const Schedule reference = Schedule::cosine(kReferenceSteps);
+  std::optional<Schedule> own;  // another T: ~T cosines, nothing next to the model's forward
+  const Schedule& sched =
+      T_steps == kReferenceSteps ? reference : own.emplace(Schedule::cosine(T_steps));
   auto gen = at::detail::createCPUGenerator(opt.seed);
   torch::Tensor x;
   if (initial_noise) {
@@ -155,15 +167,15 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
   } else {
     x = torch::randn({frames, feats}, gen, torch::kFloat);
   }
-  const auto ts = respaced_timesteps(opt.steps, 1000);
-  const bool ddpm = opt.steps >= 1000;
+  const auto ts = respaced_timesteps(opt.steps, T_steps);
+  const bool ddpm = opt.steps == T_steps;
   const int total = static_cast<int>(ts.size());
   model::Conditions cw = c;  // shares the tensors; only the window changes per step
   for (int i = 0; i < total; ++i) {
     const int64_t t = ts[static_cast<size_t>(i)];
-    cw.attention_window = step_attention_window(opt, t);
+    cw.attention_window = step_attention_window(opt, t, T_steps);
     cw.boundary_zone = opt.attention_full_zone;
-    auto x0r = guided_x0(m, cw, x, t, step_uses_rpe(opt, t), opt.guidance);
+    auto x0r = guided_x0(m, cw, x, t, step_uses_rpe(opt, t, T_steps), opt.guidance);
     if (!x0r) return x0r.status();
     auto x0 = *x0r;
     if (inpaint) x0 = torch::where(kmask, known, x0);

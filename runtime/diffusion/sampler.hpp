@@ -1,6 +1,8 @@
 #pragma once
 // Gaussian diffusion as the FlowMDM reference uses it (cosine schedule, 1000 steps, x0
 // prediction, fixed-small variance) plus a respaced DDIM-style fast sampler and inpainting.
+// A model's diffusion_steps T replaces the 1000 (the schedule is cosine(T)); the BPE rule and
+// the attention window's lowest t stay on the 0..999 scale through network_timestep.
 #include <torch/torch.h>
 
 #include <cstdint>
@@ -22,17 +24,20 @@ torch::Tensor q_sample(const Schedule& s, const torch::Tensor& x0, const torch::
 torch::Tensor p_sample_step(const Schedule& s, const torch::Tensor& x_t, int64_t t,
                             const torch::Tensor& x0_hat, const torch::Tensor& noise);
 
-// Original-scale timesteps visited by a K-step chain, descending from 999 to 0 (K=1000: all).
+// Timesteps of a T-step model (T = total) visited by a K-step chain, descending from T-1 to 0
+// (K >= T: all).
 std::vector<int64_t> respaced_timesteps(int steps, int total = 1000);
 
 enum class PeMode { kBpe, kApe, kRpe };
 
 struct SampleOptions {
-  int steps = 1000;       // 1000 = reference ancestral DDPM; fewer = respaced DDIM sampler
+  // The model's diffusion_steps T (1000 for the reference) = ancestral DDPM; fewer = respaced
+  // DDIM sampler; more is an error (the model has no such steps).
+  int steps = 1000;
   double eta = 0.0;       // DDIM stochasticity for the respaced sampler (0 = deterministic)
   double guidance = 1.5;  // CFG scale s: u + s*(c-u); 1 = conditional only (one pass)
   PeMode pe_mode = PeMode::kBpe;
-  int bpe_denoising_step = 125;  // APE iff original t > 1000 - s, on any chain
+  int bpe_denoising_step = 125;  // APE iff t on the 0..999 scale > 1000 - s, on any chain
   // Narrowed attention window W (keys |i-j| <= W) on the steps with original t >=
   // attention_window_min_t, whatever their PE mode; later steps use the model's H. 0 = H on
   // every step (the reference). With H = 100 a 3 s segment after a walk attends mostly to
@@ -67,10 +72,13 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
 Result<torch::Tensor> guided_x0(model::FlowMDM& m, const model::Conditions& c,
                                 const torch::Tensor& x_t, int64_t t, bool rpe, double guidance);
 
-// True if step t runs in RPE mode under the options' pe_mode / bpe rule.
-bool step_uses_rpe(const SampleOptions& opt, int64_t t);
+// True if step t of a T-step model runs in RPE mode under the options' pe_mode / bpe rule
+// (the rule reads t on the 0..999 scale, network_timestep).
+bool step_uses_rpe(const SampleOptions& opt, int64_t t, int diffusion_steps = kReferenceSteps);
 
-// The attention window of step t (0 = the model's H).
-int64_t step_attention_window(const SampleOptions& opt, int64_t t);
+// The attention window of step t of a T-step model (0 = the model's H); attention_window_min_t
+// is on the 0..999 scale.
+int64_t step_attention_window(const SampleOptions& opt, int64_t t,
+                              int diffusion_steps = kReferenceSteps);
 
 }  // namespace anim::diffusion

@@ -35,6 +35,8 @@ Status FlowMDMConfig::validate(const std::string& where) const {
   if (prediction != "x0" && prediction != "v" && prediction != "x0_skip")
     return bad("prediction must be \"x0\", \"v\" or \"x0_skip\", got \"" + prediction + "\"");
   if (!(skip_sigma > 0 && skip_sigma <= 100)) return bad("skip_sigma must be in (0, 100]");
+  if (diffusion_steps < 2 || diffusion_steps > 1000)
+    return bad("diffusion_steps must be in [2, 1000], got " + std::to_string(diffusion_steps));
   return Status::ok();
 }
 
@@ -66,6 +68,7 @@ Result<FlowMDMConfig> config_from_toml(const toml::table& t, const std::string& 
   int_key("rotary_dim", &c.rotary_dim);
   int_key("rpe_horizon", &c.rpe_horizon);
   int_key("bpe_denoising_step", &c.bpe_denoising_step);
+  int_key("diffusion_steps", &c.diffusion_steps);
   num_key("ape_scale_init", &c.ape_scale_init);
   num_key("dropout", &c.dropout);
   num_key("layer_dropout", &c.layer_dropout);
@@ -105,9 +108,12 @@ toml::table to_toml(const FlowMDMConfig& c) {
                 {"layer_dropout", c.layer_dropout},
                 {"cond_mask_prob", c.cond_mask_prob},
                 {"bpe_denoising_step", static_cast<int64_t>(c.bpe_denoising_step)}};
-  // Written only when not the reference's, so x0 weight files keep their exact header.
+  // Written only when not the reference's, so reference-like weight files keep their exact
+  // header.
   if (c.prediction != "x0") t.insert("prediction", c.prediction);
   if (c.prediction == "x0_skip") t.insert("skip_sigma", c.skip_sigma);
+  if (c.diffusion_steps != 1000)
+    t.insert("diffusion_steps", static_cast<int64_t>(c.diffusion_steps));
   return t;
 }
 

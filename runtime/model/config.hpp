@@ -39,6 +39,12 @@ struct FlowMDMConfig {
   // and an x0-trained head is a warm start at every t.
   std::string prediction = "x0";
   double skip_sigma = 1.0;  // s of "x0_skip"
+  // T, the number of diffusion steps: the schedule is cosine(T), training draws t in [0, T),
+  // the samplers respace from T. 1000 = the reference. The network always sees its timestep on
+  // the reference's 0..999 scale, t_net = (t + 1) * 1000 / T - 1 (diffusion::network_timestep),
+  // where cosine(1000) has the same alpha_bar as step t of cosine(T), so the weights of a
+  // T = 1000 model are a warm start for any T (docs/model.md, "Number of diffusion steps").
+  int diffusion_steps = 1000;
 
   int64_t ff_inner() const;
   int64_t attn_inner() const { return heads * dim_head; }

@@ -239,9 +239,13 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
   const auto fopt = x_t.options().dtype(torch::kFloat);
   const auto w = rpe_weight.to(torch::kFloat);
 
-  // Timestep: fixed float32 interleaved sin/cos table row pe[t], then the MLP.
+  // Timestep: fixed float32 interleaved sin/cos table row pe[t], then the MLP. A model with
+  // T != 1000 steps reads the row of the same noise level on the 0..999 scale (config.hpp).
   auto div = torch::exp(torch::arange(0, d, 2, fopt) * (-std::log(10000.0) / double(d)));
-  auto ang = t.to(torch::kFloat).unsqueeze(1) * div;
+  auto t_net = t.to(torch::kFloat);
+  if (const int T_steps = cfg_.diffusion_steps; T_steps != diffusion::kReferenceSteps)
+    t_net = (t.to(torch::kDouble) + 1.0) * (double(diffusion::kReferenceSteps) / T_steps) - 1.0;
+  auto ang = t_net.to(torch::kFloat).unsqueeze(1) * div;
   auto pe = torch::stack({torch::sin(ang), torch::cos(ang)}, -1).reshape({B, d});
   auto time_emb = time_embed->forward(pe);
 
@@ -348,7 +352,7 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
 }
 
 OutputCoefficients output_coefficients(const FlowMDMConfig& c) {
-  const auto s = diffusion::Schedule::cosine(1000);
+  const auto s = diffusion::Schedule::cosine(c.diffusion_steps);
   const size_t n = s.alphas_cumprod.size();
   OutputCoefficients k{std::vector<double>(n, 0.0), std::vector<double>(n, 1.0)};
   if (c.prediction == "x0") return k;

@@ -47,7 +47,8 @@ class FlowMDMImpl : public torch::nn::Module {
  public:
   explicit FlowMDMImpl(FlowMDMConfig cfg);
 
-  // x_t [B,T,F] frame-major; t [B] int64 (0..999); rpe_weight [B] float, 1 = RPE element,
+  // x_t [B,T,F] frame-major; t [B] int64 (0..diffusion_steps-1; the timestep embedding reads
+  // diffusion::network_timestep(t, diffusion_steps)); rpe_weight [B] float, 1 = RPE element,
   // 0 = APE element. APE elements use pe_bias (own segment) + the APE term; RPE elements get no
   // pe_bias and rotary on. The |i-j| <= H window always applies. uncond=true: null condition
   // for every element. Returns the x0 prediction [B,T,F] whatever config().prediction is. In
@@ -98,7 +99,7 @@ class FlowMDMImpl : public torch::nn::Module {
       project_out{nullptr}, pose_final{nullptr};
   torch::nn::LayerNorm final_norm{nullptr};
   torch::Tensor ape_scale, rotary_inv_freq;
-  torch::Tensor skip_coef_, out_coef_;  // [1000] float; undefined for prediction = "x0"
+  torch::Tensor skip_coef_, out_coef_;  // [diffusion_steps] float; undefined for "x0"
   std::vector<AttnBlock> attn_;
   std::vector<FFBlock> ff_;
 };
@@ -133,8 +134,9 @@ Conditions make_window_conditions(const std::vector<int64_t>& segment_of_frame,
                                   const std::vector<float>& pos_in_segment,
                                   const torch::Tensor& segment_embeddings /*[S,clip_dim]*/);
 
-// Reference inference BPE rule on the original 0..999 timestep.
-inline bool bpe_use_ape(int64_t t, int s) {
+// Reference inference BPE rule on the original 0..999 timestep. A model with T != 1000 steps
+// passes diffusion::network_timestep(t, T): the rule then picks the same noise range.
+inline bool bpe_use_ape(double t, int s) {
   if (s < 0) return true;
   if (s == 0) return false;
   return t > 1000 - s;

@@ -9,7 +9,7 @@
 namespace anim::model {
 
 struct OutputCoefficients {
-  std::vector<double> skip, out;  // [1000] each; x0: skip = 0, out = 1
+  std::vector<double> skip, out;  // [diffusion_steps] each; x0: skip = 0, out = 1
 };
 
 OutputCoefficients output_coefficients(const FlowMDMConfig& c);

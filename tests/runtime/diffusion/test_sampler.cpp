@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/reference/reference_check.hpp"
@@ -219,6 +220,113 @@ TEST_F(SamplerTest, NanInModelIsAnErrorNotSilentData) {
   EXPECT_NE(r.message().find("NaN"), std::string::npos) << r.message();
   auto g = dif::guided_x0(model, cond, torch::randn({T, F}), 500, true, 1.5);
   EXPECT_FALSE(g.ok());
+}
+
+// Issue #19 item 3: a model of T = 50 diffusion steps.
+TEST(Schedule, FiftyStepsIsMonotoneAndEndsNearZero) {
+  const auto s = dif::Schedule::cosine(50);
+  ASSERT_EQ(s.steps, 50);
+  ASSERT_EQ(s.alphas_cumprod.size(), 50u);
+  ASSERT_EQ(s.posterior_log_variance_clipped.size(), 50u);
+  for (size_t i = 1; i < 50; ++i) EXPECT_LT(s.alphas_cumprod[i], s.alphas_cumprod[i - 1]) << i;
+  for (double b : s.betas) EXPECT_TRUE(b > 0 && b <= 0.999) << b;
+  EXPECT_GT(s.alphas_cumprod[0], 0.99);   // step 0: little noise
+  EXPECT_LT(s.alphas_cumprod[49], 1e-5);  // step T-1: nearly pure noise
+  for (double v : s.posterior_log_variance_clipped) EXPECT_TRUE(std::isfinite(v));
+}
+
+// The design claim behind a warm start: step k of cosine(T) has the noise level of step
+// network_timestep(k, T) of cosine(1000), which is the timestep the network is fed. The plain
+// rescale k * 1000 / T (guided-diffusion's rescale_timesteps) is one step of cosine(T) off.
+TEST(Schedule, NetworkTimestepHasTheSameNoiseLevelAsTheReference) {
+  const auto ref = dif::Schedule::cosine(1000);
+  for (int T : {50, 100, 250}) {
+    const auto s = dif::Schedule::cosine(T);
+    double mapped = 0, rescaled = 0;
+    for (int k = 0; k < T; ++k) {
+      const double tn = dif::network_timestep(k, T);
+      ASSERT_EQ(tn, std::round(tn)) << "T " << T << " k " << k;  // T divides 1000: a table row
+      const auto j = static_cast<size_t>(tn);
+      ASSERT_LT(j, 1000u);
+      const auto kk = static_cast<size_t>(k);
+      mapped = std::max(mapped, std::abs(s.alphas_cumprod[kk] - ref.alphas_cumprod[j]));
+      rescaled = std::max(
+          rescaled, std::abs(s.alphas_cumprod[kk] - ref.alphas_cumprod[kk * 1000 / size_t(T)]));
+    }
+    std::printf(
+        "T = %d: max |alpha_bar_T[k] - alpha_bar_1000[t_net]| = %.3g with t_net = "
+        "(k+1)*1000/T-1, %.3g with k*1000/T\n",
+        T, mapped, rescaled);
+    EXPECT_LT(mapped, 1e-5) << T;
+    EXPECT_GT(rescaled, 100 * mapped) << T;
+    EXPECT_EQ(dif::network_timestep(T - 1, T), 999.0);
+  }
+  for (int k : {0, 1, 500, 999}) EXPECT_EQ(dif::network_timestep(k, 1000), double(k));
+}
+
+TEST(Schedule, RespacingFiftyToTwentyPicksValidSteps) {
+  const auto ts = dif::respaced_timesteps(20, 50);
+  ASSERT_EQ(ts.size(), 20u);
+  EXPECT_EQ(ts.front(), 49);
+  EXPECT_EQ(ts.back(), 0);
+  for (size_t i = 1; i < ts.size(); ++i) EXPECT_LT(ts[i], ts[i - 1]);
+  for (auto t : ts) EXPECT_TRUE(t >= 0 && t < 50) << t;
+  EXPECT_EQ(dif::respaced_timesteps(50, 50).size(), 50u);
+  // BPE s = 125 on the 0..999 scale: APE iff 20 (k + 1) - 1 > 875, i.e. k >= 43 (7 of 50
+  // steps, the reference 124 of 1000); the window's lowest t likewise.
+  dif::SampleOptions o;
+  EXPECT_FALSE(dif::step_uses_rpe(o, 43, 50));
+  EXPECT_TRUE(dif::step_uses_rpe(o, 42, 50));
+  o.attention_window = 3;
+  o.attention_window_min_t = 400;  // 20 (k + 1) - 1 >= 400: k >= 20
+  EXPECT_EQ(dif::step_attention_window(o, 20, 50), 3);
+  EXPECT_EQ(dif::step_attention_window(o, 19, 50), 0);
+}
+
+// A T = 50 model with the weights of the T = 1000 fixture model: at step k it is the T = 1000
+// model at step 20 (k + 1) - 1 (the same timestep row); it samples with 50 (ancestral) and 20
+// (respaced) steps and refuses 51.
+TEST_F(SamplerTest, FiftyStepModelSamplesAndRefusesMoreSteps) {
+  auto cfg = model->config();
+  cfg.diffusion_steps = 50;
+  anim::model::FlowMDM m50(cfg);
+  {
+    torch::NoGradGuard ng;
+    auto src = model->named_parameters();
+    for (auto& p : m50->named_parameters()) p.value().copy_(src[p.key()]);
+  }
+  m50->eval();
+  model->eval();
+  {
+    torch::NoGradGuard ng;
+    auto x = torch::randn({1, T, F});
+    for (int64_t k : {0, 21, 49}) {
+      auto a = m50->forward(x, torch::full({1}, k, torch::kLong), cond, torch::ones({1}));
+      auto b = model->forward(x, torch::full({1}, 20 * (k + 1) - 1, torch::kLong), cond,
+                              torch::ones({1}));
+      EXPECT_TRUE(torch::equal(a, b)) << k;
+    }
+  }
+  dif::SampleOptions o;
+  o.seed = 4;
+  for (int steps : {50, 20}) {
+    o.steps = steps;
+    int total = 0;
+    o.progress = [&](int, int n) { total = n; };
+    auto r = dif::sample(m50, cond, T, F, o);
+    ASSERT_TRUE(r.ok()) << r.message();
+    EXPECT_EQ(total, steps);
+    EXPECT_TRUE(torch::isfinite(*r).all().item<bool>());
+  }
+  o.progress = nullptr;
+  o.steps = 51;
+  auto r = dif::sample(m50, cond, T, F, o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("51 sampler steps exceed the model's 50 diffusion steps"),
+            std::string::npos)
+      << r.message();
+  o.steps = 1001;  // the T = 1000 default refuses more than 1000 the same way
+  EXPECT_FALSE(dif::sample(model, cond, T, F, o).ok());
 }
 
 TEST_F(SamplerTest, BadArgumentsAreErrors) {

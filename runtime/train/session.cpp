@@ -39,7 +39,7 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
     : cfg_(cfg),
       train_(train),
       sampler_(train, cfg.optim.min_crop, cfg.optim.max_crop, cfg.optim.content_balance),
-      schedule_(diffusion::Schedule::cosine(1000)),
+      schedule_(diffusion::Schedule::cosine(cfg.model.diffusion_steps)),
       rng_(cfg.optim.seed) {
   // run_training checks these settings against the clip set first (speed_augment_of).
   if (auto st = sampler_.set_speed_augment(speed_augment_of(cfg.optim)); !st)
@@ -69,7 +69,7 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
       ValBatch vb;
       vb.batch = vs.next(cfg.optim.batch_size, vrng);
       const int64_t B = vb.batch.x0.size(0);
-      vb.t = torch::randint(0, 1000, {B}, gen, torch::kLong);
+      vb.t = torch::randint(0, cfg.model.diffusion_steps, {B}, gen, torch::kLong);
       vb.noise = torch::randn(vb.batch.x0.sizes(), gen, torch::kFloat);
       vb.rpe = (torch::rand({B}, gen) < cfg.optim.rpe_ratio).to(torch::kFloat);
       val_.push_back(std::move(vb));
@@ -178,7 +178,7 @@ StepStats TrainingSession::step() {
   auto rpe = torch::empty({B}, torch::kFloat);
   auto drop = torch::empty({B}, torch::kBool);
   for (int64_t i = 0; i < B; ++i) {
-    t[i] = static_cast<int64_t>(rng_() % 1000);
+    t[i] = static_cast<int64_t>(rng_() % static_cast<uint64_t>(cfg_.model.diffusion_steps));
     rpe[i] = uniform01(rng_) < cfg_.optim.rpe_ratio ? 1.0f : 0.0f;
     drop[i] = uniform01(rng_) < cfg_.model.cond_mask_prob;
   }

@@ -110,7 +110,7 @@ class TrainingSession {
   std::vector<torch::Tensor> params_;  // denoiser then encoder, the optimiser's order
   std::vector<torch::Tensor> ema_;     // same order; empty = EMA off
   int64_t ema_updates_ = 0;
-  torch::Tensor edm_weight_;  // [1000], loss_weighting = "edm"
+  torch::Tensor edm_weight_;  // [diffusion_steps], loss_weighting = "edm"
   double validate_current();
   void ema_reset();  // ema <- live
   std::vector<ValBatch> val_;

@@ -199,6 +199,11 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
       return error(Errc::kInvalidArgument,
                    source + ": sampling.attention_window exceeds model.rpe_horizon");
   }
+  if (c.sampling.steps > c.model.diffusion_steps)
+    return error(Errc::kInvalidArgument,
+                 source + ": sampling.steps " + std::to_string(c.sampling.steps) +
+                     " exceeds model.diffusion_steps " + std::to_string(c.model.diffusion_steps) +
+                     " (a sampler can visit at most the model's steps)");
   c.text.out_dim = c.model.clip_dim;
   return c;
 }

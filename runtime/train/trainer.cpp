@@ -299,6 +299,13 @@ Status check_architecture(const fs::path& ckpt, const toml::table& was, const Tr
   if (pa == "x0_skip" && pa == pb && sa != sb)
     diff += std::string(diff.empty() ? "" : "; ") + "model.skip_sigma " + std::to_string(sa) +
             " in the checkpoint vs " + std::to_string(sb) + " now";
+  // The number of diffusion steps changes the schedule the optimiser state was built on (absent
+  // = 1000); --init may change it (the fine-tune from a T = 1000 bundle), --resume may not.
+  const auto ta = was["model"]["diffusion_steps"].value_or(int64_t{1000});
+  const auto tb = now["model"]["diffusion_steps"].value_or(int64_t{1000});
+  if (ta != tb)
+    diff += std::string(diff.empty() ? "" : "; ") + "model.diffusion_steps " + std::to_string(ta) +
+            " in the checkpoint vs " + std::to_string(tb) + " now";
   if (diff.empty()) return Status::ok();
   return error(Errc::kInvalidArgument, "--resume: the model architecture of " + cfg.source +
                                            " differs from checkpoint " +
@@ -595,6 +602,12 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     } else if (!opts.init_from.empty()) {
       if (auto st = s.load_weights(opts.init_from); !st) return st;
       log << "initialised from the weights of " << opts.init_from << "\n";
+      const auto was = model::read_weights_config(opts.init_from + "/denoiser.animw");
+      if (was && was->diffusion_steps != cfg.model.diffusion_steps)
+        log << "diffusion_steps " << was->diffusion_steps << " in those weights, "
+            << cfg.model.diffusion_steps
+            << " now: the network keeps seeing each noise level at the timestep it learned it "
+               "at (docs/model.md, \"Number of diffusion steps\")\n";
     }
     if (!opts.resume && !opts.init_from.empty()) {
       info.init_from = opts.init_from;

@@ -262,5 +262,71 @@ TEST(LossWeights, ValidationStaysUnweighted) {
   EXPECT_DOUBLE_EQ(plain.validate(), weighted.validate());
 }
 
+// Issue #19 item 3: [model] diffusion_steps T.
+TEST(DiffusionSteps, ConfigKeyIsCheckedAndWrittenOnlyWhenNot1000) {
+  auto c = tiny_model("x0");
+  EXPECT_EQ(c.diffusion_steps, 1000);
+  EXPECT_FALSE(model::to_toml(c).contains("diffusion_steps"));  // reference headers unchanged
+  c.diffusion_steps = 50;
+  auto t = model::to_toml(c);
+  ASSERT_TRUE(t.contains("diffusion_steps"));
+  auto back = model::config_from_toml(t, "test");
+  ASSERT_TRUE(back.ok()) << back.message();
+  EXPECT_EQ(back->diffusion_steps, 50);
+  for (int bad : {0, 1, 1001}) {
+    c.diffusion_steps = bad;
+    EXPECT_FALSE(c.validate("test").is_ok()) << bad;
+  }
+  // The bundle defaults of a training config cannot ask for more steps than the model has.
+  const char* text = "[model]\ndiffusion_steps = 50\n[sampling]\nsteps = 60\n";
+  auto r = parse_train_config(text, "t50.toml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("sampling.steps 60 exceeds model.diffusion_steps 50"),
+            std::string::npos)
+      << r.message();
+  auto v2 = load_train_config(std::string(ANIM_SOURCE_DIR) + "/config/train/v2-t50.toml");
+  ASSERT_TRUE(v2.ok()) << v2.message();
+  EXPECT_EQ(v2->model.diffusion_steps, 50);
+}
+
+// The parameterisation and loss-weight tables have one entry per step of the model's schedule.
+TEST(DiffusionSteps, ParameterisationTablesAreSizedT) {
+  auto cfg = tiny_model("v");
+  cfg.diffusion_steps = 50;
+  const auto k = model::output_coefficients(cfg);
+  const auto s = diffusion::Schedule::cosine(50);
+  ASSERT_EQ(k.skip.size(), 50u);
+  ASSERT_EQ(k.out.size(), 50u);
+  for (size_t i = 0; i < 50; ++i) {
+    EXPECT_DOUBLE_EQ(k.skip[i], s.sqrt_alphas_cumprod[i]);
+    EXPECT_DOUBLE_EQ(k.out[i], std::sqrt(1 - s.alphas_cumprod[i]));
+  }
+  EXPECT_EQ(TrainingSession::edm_weights(k, 100.0).size(), 50u);
+  auto x0 = tiny_model("x0");
+  x0.diffusion_steps = 50;
+  EXPECT_EQ(model::output_coefficients(x0).out.size(), 50u);
+}
+
+// One training step of a tiny T = 50 model, for the x0 head and for the v head under the edm
+// weights (the tables indexed by t), with validation on t in [0, 50).
+TEST(DiffusionSteps, TrainingStepsOnFiftySteps) {
+  for (const char* pred : {"x0", "v"}) {
+    auto cfg = testing::tiny_config();
+    cfg.model.prediction = pred;
+    cfg.model.diffusion_steps = 50;
+    cfg.optim.loss_weighting = std::string(pred) == "v" ? "edm" : "none";
+    const ThreeClips c(cfg.model.input_feats);
+    TrainingSession s(cfg, testing::tiny_vocabulary(), c.set, &c.set);
+    EXPECT_EQ(s.model()->config().diffusion_steps, 50);
+    const double v0 = s.validate();
+    EXPECT_TRUE(std::isfinite(v0)) << pred;
+    for (int i = 0; i < 3; ++i) {
+      const auto st = s.step();
+      EXPECT_TRUE(std::isfinite(st.loss)) << pred;
+    }
+    EXPECT_TRUE(std::isfinite(s.validate())) << pred;
+  }
+}
+
 }  // namespace
 }  // namespace anim::train

@@ -8,6 +8,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "runtime/model/flowmdm.hpp"
 #include "runtime/train/trainer.hpp"
 #include "tests/runtime/train/test_train_helpers.hpp"
 #include "tests/support/dataset_cache.hpp"
@@ -144,6 +145,38 @@ TEST_F(RunTraining, ResumeRefusesADifferentArchitecture) {
   other.optim.lr = 5e-4;  // the recipe may change on resume
   auto ok = run(true, &other);
   EXPECT_TRUE(ok.ok()) << ok.message();
+}
+
+// Issue #19 item 3: a run of another diffusion_steps may start from these weights (--init: the
+// T = 50 fine-tune of a T = 1000 bundle, one step of it here) but not continue this run.
+TEST_F(RunTraining, DiffusionStepsChangeNeedsInitNotResume) {
+  ASSERT_TRUE(run(false).ok()) << log_.str();
+  auto t50 = cfg_;
+  t50.model.diffusion_steps = 50;
+  t50.sampling.steps = 20;
+  auto r = run(true, &t50);
+  ASSERT_FALSE(r.ok()) << log_.str();
+  EXPECT_NE(r.message().find("model.diffusion_steps 1000 in the checkpoint vs 50 now"),
+            std::string::npos)
+      << r.message();
+
+  const fs::path init_out = out_.string() + "_t50";
+  fs::remove_all(init_out);
+  TrainOptions o;
+  o.out_dir = init_out.string();
+  o.init_from = ckpt(1).string();
+  o.max_steps = 1;
+  log_.str("");
+  o.log = &log_;
+  auto ok = run_training(t50, o);
+  ASSERT_TRUE(ok.ok()) << ok.message() << "\n" << log_.str();
+  EXPECT_NE(log_.str().find("diffusion_steps 1000 in those weights, 50 now"), std::string::npos)
+      << log_.str();
+  auto w = model::read_weights_config(
+      (init_out / "checkpoints" / "step-000000001" / "denoiser.animw").string());
+  ASSERT_TRUE(w.ok()) << w.message();
+  EXPECT_EQ(w->diffusion_steps, 50);
+  fs::remove_all(init_out);
 }
 
 // An SSH disconnect (SIGHUP) stops the run like Ctrl-C, unless nohup made it ignore SIGHUP;

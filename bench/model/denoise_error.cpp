@@ -10,6 +10,7 @@
 #include <torch/torch.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -53,10 +54,15 @@ int main(int argc, char** argv) {
   auto& b = **bundle;
   torch::NoGradGuard no_grad;
   torch::manual_seed(1);
-  const auto sched = diffusion::Schedule::cosine(1000);
+  // A model with T != 1000 steps is measured at its step nearest each level (0..999 scale);
+  // the t column is that step on the 0..999 scale.
+  const int T_steps = b.model->config().diffusion_steps;
+  const auto sched = diffusion::Schedule::cosine(T_steps);
   const int64_t F = ds->feature_dim();
-  std::printf("model %s, %ld frames per crop, %d noise draws; MSE in normalised units\n",
-              model_dir.c_str(), static_cast<long>(frames), reps);
+  std::printf(
+      "model %s (diffusion_steps %d), %ld frames per crop, %d noise draws; MSE in normalised "
+      "units\n",
+      model_dir.c_str(), T_steps, static_cast<long>(frames), reps);
   std::printf("%-18s %3s %4s %5s | %-7s %-7s %-7s\n", "content", "n", "pe", "t", "cond", "uncond",
               "trivial");
   for (const auto& content : contents) {
@@ -83,8 +89,10 @@ int main(int argc, char** argv) {
       auto w = torch::full({B}, rpe);
       for (int64_t level : levels) {
         double ec = 0, eu = 0, et = 0;
-        auto t = torch::full({B}, level, torch::kLong);
-        const double sab = sched.sqrt_alphas_cumprod[static_cast<size_t>(level)];
+        const int64_t k = std::clamp<int64_t>(
+            std::llround(static_cast<double>(level + 1) * T_steps / 1000.0 - 1.0), 0, T_steps - 1);
+        auto t = torch::full({B}, k, torch::kLong);
+        const double sab = sched.sqrt_alphas_cumprod[static_cast<size_t>(k)];
         for (int r = 0; r < reps; ++r) {
           auto x_t = diffusion::q_sample(sched, x0, t, torch::randn_like(x0));
           ec += (b.model->forward(x_t, t, cond, w, false) - x0).pow(2).mean().item<double>();
@@ -92,7 +100,8 @@ int main(int argc, char** argv) {
           et += (x_t / sab - x0).pow(2).mean().item<double>();
         }
         std::printf("%-18s %3ld %4s %5ld | %7.4f %7.4f %7.4f\n", content.c_str(),
-                    static_cast<long>(B), rpe > 0 ? "RPE" : "APE", static_cast<long>(level),
+                    static_cast<long>(B), rpe > 0 ? "RPE" : "APE",
+                    static_cast<long>(std::llround(diffusion::network_timestep(k, T_steps))),
                     ec / reps, eu / reps, et / reps);
       }
     }

@@ -46,6 +46,7 @@ class ModelGenerator final : public stream::WindowGenerator {
   const stream::SkeletonInfo& skeleton() const override { return skel_; }
   std::string describe() const override { return describe_; }
   bool is_fake() const override { return false; }
+  int max_steps() const override { return b_->model->config().diffusion_steps; }
   std::vector<std::string> known_actions() const override {
     return b_->encoder->vocabulary().action_words();
   }

@@ -64,12 +64,23 @@ Status check_idle_text(stream::WindowGenerator& gen, const std::string& idle_tex
   return Status::ok();
 }
 
+// A window cannot take more steps than the model has; refused at start, not per window.
+Status check_steps(const stream::WindowGenerator& gen, const stream::StreamParams& s) {
+  const int most = gen.max_steps();
+  if (s.steps > most)
+    return error(Errc::kInvalidArgument, "[stream] steps " + std::to_string(s.steps) +
+                                             " exceeds the model's diffusion_steps " +
+                                             std::to_string(most));
+  return Status::ok();
+}
+
 }  // namespace
 
 Result<std::string> Runtime::check(const RuntimeParams& p) {
   auto gen = make_generator(p);
   if (!gen) return gen.status();
   if (Status st = check_idle_text(**gen, p.stream.idle_text); !st) return st;
+  if (Status st = check_steps(**gen, p.stream); !st) return st;
   std::string what = (*gen)->describe();
   if (p.robot.enabled()) {
     auto rp = RobotPath::create(p.robot, (*gen)->skeleton(), p.publish.rate_hz,
@@ -95,6 +106,7 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
   }
   r->gen_ = std::move(gen);
   if (Status st = check_idle_text(*r->gen_, p.stream.idle_text); !st) return st;
+  if (Status st = check_steps(*r->gen_, p.stream); !st) return st;
   const auto& sk = r->gen_->skeleton();
   r->joint_names_ = sk.joint_names;
   r->buf_ = std::make_unique<stream::CommittedBuffer>(sk.joint_count());
@@ -618,6 +630,8 @@ Result<std::string> Runtime::reload(const RuntimeParams& np) {
     restart += (restart.empty() ? "" : ", ") + k;
   if (auto u = gen_->understand(np.stream.idle_text); !u)
     return error(Errc::kInvalidArgument, "reload refused: [stream] idle_text: " + u.message());
+  if (Status st = check_steps(*gen_, np.stream); !st)
+    return error(st.code(), "reload refused: " + st.message());
   core_->update_params(np.stream);
   p_.stream = np.stream;
   p_.meta_period_s = np.meta_period_s;

@@ -246,6 +246,15 @@ Result<Json> run_evaluation(const RunOptions& o, std::ostream& out, std::ostream
                                                std::to_string(bundle->feature_dim()) +
                                                "-D but the evaluator expects " + std::to_string(F));
     }
+    const int most = bundle->model->config().diffusion_steps;
+    std::vector<int> asked(o.steps.begin(), o.steps.end());
+    for (const auto& r : o.rows) asked.push_back(r.second);
+    for (int st : asked)
+      if (st > most)
+        return error(Errc::kInvalidArgument, std::to_string(st) +
+                                                 " sampler steps exceed the model's "
+                                                 "diffusion_steps " +
+                                                 std::to_string(most));
   }
   double j_avg = o.j_avg;
   if (j_avg <= 0) {

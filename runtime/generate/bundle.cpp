@@ -221,6 +221,19 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   b->encoder->set_training(false);
 
   b->sampling.steps = static_cast<int>(root.at_path("sampling.steps").value_or(int64_t{20}));
+  // [model] in bundle.toml mirrors the denoiser's header; the number of diffusion steps changes
+  // what the weights mean, so a hand-edited one must not silently disagree (absent = 1000).
+  const int T_steps = b->model->config().diffusion_steps;
+  if (const auto listed = root.at_path("model.diffusion_steps").value<int64_t>();
+      listed && *listed != T_steps)
+    return error(Errc::kParseError, toml_file + ": [model] diffusion_steps " +
+                                        std::to_string(*listed) + " but " + den.string() +
+                                        " was trained with " + std::to_string(T_steps));
+  if (b->sampling.steps < 1 || b->sampling.steps > T_steps)
+    return error(Errc::kParseError, toml_file + ": [sampling] steps " +
+                                        std::to_string(b->sampling.steps) + " must be in [1, " +
+                                        std::to_string(T_steps) +
+                                        "] (the model's diffusion_steps)");
   b->sampling.guidance = root.at_path("sampling.guidance").value_or(1.5);
   b->sampling.eta = root.at_path("sampling.eta").value_or(0.0);
   if (!(b->sampling.eta >= 0.0 && b->sampling.eta <= 1.0))

@@ -80,6 +80,8 @@ class WindowGenerator {
   virtual Result<Understanding> understand(const std::string& text) = 0;
   virtual std::vector<std::string> known_actions() const = 0;
   virtual Status generate(const WindowRequest& req, WindowResult& out) = 0;
+  // The most denoising steps a window may take: the model's diffusion_steps.
+  virtual int max_steps() const { return 1000; }
 };
 
 }  // namespace anim::stream

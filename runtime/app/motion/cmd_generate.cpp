@@ -147,7 +147,9 @@ void reg(CLI::App& app) {
   sub->add_option("--features", a.features, "denormalised features .npy to write [T, F]");
   sub->add_option("--model", a.model, "model bundle folder (default: models/default)");
   sub->add_option("--seed", a.seed, "noise seed");
-  sub->add_option("--steps", a.steps, "denoising steps (default: the bundle's; 1000 = DDPM)");
+  sub->add_option("--steps", a.steps,
+                  "denoising steps (default: the bundle's; the model's diffusion_steps, "
+                  "usually 1000, = DDPM)");
   sub->add_option("--guidance", a.guidance, "classifier-free guidance scale");
   sub->add_option("--eta", a.eta,
                   "stochasticity of the fast sampler: 0 = deterministic DDIM, 1 = ancestral "

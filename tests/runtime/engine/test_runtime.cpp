@@ -13,6 +13,7 @@
 
 #include "runtime/engine/config.hpp"
 #include "runtime/engine/runtime.hpp"
+#include "runtime/stream/fake_generator.hpp"
 #include "transports/msgpack/command_codec.hpp"
 #include "transports/msgpack/frame_codec.hpp"
 
@@ -517,6 +518,49 @@ TEST(Runtime, RejectsAnIdleActionTheModelDoesNotKnow) {
   auto rt = engine::Runtime::create(p);
   ASSERT_FALSE(rt);
   EXPECT_NE(rt.message().find("idle_text"), std::string::npos);
+}
+
+// A model of T = 50 diffusion steps (issue #19 item 3): a stream asking for more steps per
+// window is refused at start and on reload, naming both numbers.
+namespace {
+class FiftyStepGenerator final : public stream::WindowGenerator {
+ public:
+  int feature_dim() const override { return g_->feature_dim(); }
+  double fps() const override { return g_->fps(); }
+  const stream::SkeletonInfo& skeleton() const override { return g_->skeleton(); }
+  std::string describe() const override { return g_->describe(); }
+  bool is_fake() const override { return true; }
+  Result<stream::Understanding> understand(const std::string& t) override {
+    return g_->understand(t);
+  }
+  std::vector<std::string> known_actions() const override { return g_->known_actions(); }
+  Status generate(const stream::WindowRequest& r, stream::WindowResult& o) override {
+    return g_->generate(r, o);
+  }
+  int max_steps() const override { return 50; }
+
+ private:
+  std::unique_ptr<stream::WindowGenerator> g_ = stream::make_fake_generator();
+};
+}  // namespace
+
+TEST(Runtime, RefusesMoreStepsPerWindowThanTheModelHas) {
+  auto p = test_params();
+  p.stream.steps = 60;
+  auto rt = engine::Runtime::create(p, std::make_unique<FiftyStepGenerator>());
+  ASSERT_FALSE(rt);
+  EXPECT_NE(rt.message().find("[stream] steps 60 exceeds the model's diffusion_steps 50"),
+            std::string::npos)
+      << rt.message();
+  p.stream.steps = 50;
+  p.stream.min_steps = std::min(p.stream.min_steps, 50);
+  auto fine = engine::Runtime::create(p, std::make_unique<FiftyStepGenerator>());
+  ASSERT_TRUE(fine) << fine.message();
+  auto more = p;
+  more.stream.steps = 51;
+  auto r = (*fine)->reload(more);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("reload refused"), std::string::npos) << r.message();
 }
 
 TEST(Config, ShippedConfigParsesAndErrorsNameTheLine) {

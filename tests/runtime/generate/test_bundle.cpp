@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 
 #include "runtime/generate/bundle.hpp"
 #include "runtime/generate/bundle_average.hpp"
@@ -111,6 +112,50 @@ TEST_F(BundleTest, RoundTrip) {
   auto y1 = model_->forward(x, t, c, torch::ones({1}));
   auto y2 = (*b)->model->forward(x, t, c, torch::ones({1}));
   EXPECT_TRUE(torch::allclose(y1, y2));
+}
+
+// Issue #19 item 3: a T = 50 model keeps its diffusion_steps through the bundle (weight header
+// and bundle.toml), samples with the bundle's 4 steps, and a bundle asking for more sampler
+// steps than the model has, or whose bundle.toml disagrees with the weights, is refused.
+TEST_F(BundleTest, DiffusionStepsRoundTripAndLimitTheSampler) {
+  auto mc = model_->config();
+  mc.diffusion_steps = 50;
+  model::FlowMDM m50(mc);
+  m50->eval();
+  const std::string d = dir_ + "_t50";
+  fs::remove_all(d);
+  auto c = contents();
+  c.model = &m50;
+  ASSERT_TRUE(write_bundle(d, c).is_ok());
+  auto b = load_bundle(d);
+  ASSERT_TRUE(b.ok()) << b.message();
+  EXPECT_EQ((*b)->model->config().diffusion_steps, 50);
+  std::stringstream ss;
+  ss << std::ifstream(fs::path(d) / "bundle.toml").rdbuf();
+  const std::string toml = ss.str();
+  EXPECT_NE(toml.find("diffusion_steps = 50"), std::string::npos) << toml;
+  auto comp = Generator(*b).compose({{"walk", 24}}, Generator(*b).default_options());
+  ASSERT_TRUE(comp.ok()) << comp.message();
+  // The default (T = 1000) bundle writes no such key: its files are as before.
+  std::stringstream ref;
+  ref << std::ifstream(fs::path(dir_) / "bundle.toml").rdbuf();
+  EXPECT_EQ(ref.str().find("diffusion_steps"), std::string::npos);
+
+  auto edited = toml;
+  edited.replace(edited.find("steps = 4"), 9, "steps = 60");
+  std::ofstream(fs::path(d) / "bundle.toml") << edited;
+  auto r = load_bundle(d);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("[sampling] steps 60 must be in [1, 50]"), std::string::npos)
+      << r.message();
+  edited = toml;
+  edited.replace(edited.find("diffusion_steps = 50"), 20, "diffusion_steps = 40");
+  std::ofstream(fs::path(d) / "bundle.toml") << edited;
+  r = load_bundle(d);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("diffusion_steps 40"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("trained with 50"), std::string::npos) << r.message();
+  fs::remove_all(d);
 }
 
 // The small text files stay in the stream buffer until close: a full disk (here /dev/full, which

@@ -291,6 +291,16 @@ std::vector<std::unique_ptr<transports::Sink>> RobotPath::take_sinks() {
 
 bool RobotPath::has_robot() const noexcept { return impl_->rt != nullptr; }
 
+const std::array<float, 3>& RobotPath::root_position() const noexcept { return impl_->root_pos; }
+
+const std::array<float, 4>& RobotPath::root_orientation_xyzw() const noexcept {
+  return impl_->root_quat;
+}
+
+const retarget::RobotModel* RobotPath::robot_model() const noexcept {
+  return impl_->rt ? &impl_->rt->model() : nullptr;
+}
+
 const char* RobotPath::safety_state_name() const noexcept {
   return safety::to_string(static_cast<safety::SafetyState>(impl_->state.load()));
 }

@@ -16,6 +16,7 @@
 // stop, then motors off for the run); status and summary name the joint (and the motor's code)
 // or the link.
 // request_disable() + motors_enabled() let the daemon stop the motors before exiting.
+#include <array>
 #include <atomic>
 #include <memory>
 #include <msgpack.hpp>
@@ -29,6 +30,10 @@
 #include "transports/msgpack/value.hpp"
 #include "transports/output_frame.hpp"
 #include "transports/sink.hpp"
+
+namespace anim::retarget {
+class RobotModel;
+}
 
 namespace anim::engine {
 
@@ -53,6 +58,11 @@ class RobotPath {
   void process(transports::OutputFrame& o) noexcept;
   // msgpack payload of the `joints` topic for the last process() (empty without a robot).
   std::string_view joints_payload() const noexcept;
+  // The base pose in that message (robot world frame; publisher thread, after process()).
+  const std::array<float, 3>& root_position() const noexcept;
+  const std::array<float, 4>& root_orientation_xyzw() const noexcept;
+  // The robot (URDF) the path retargets to; nullptr without [robot] retarget.
+  const retarget::RobotModel* robot_model() const noexcept;
 
   void request_disable() noexcept;
   // Any thread (SIGHUP): the [can] record log is closed and opened again at its path on the

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <thread>
 
+#include "retarget/robot/robot_model.hpp"
 #include "runtime/engine/model_generator.hpp"
 #include "runtime/engine/reload_diff.hpp"
 #include "runtime/stream/fake_generator.hpp"
@@ -140,13 +141,17 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
     prov.publisher = [self] { return self->viewer_publisher_json(); };
     // The page's commands take the same path as ZeroMQ requests (same checks, same replies).
     prov.command = [self](std::string_view req) { return self->handle_request(req); };
+    // The robot channels exist only when a robot is driven; the viewer keeps its own copy of
+    // the URDF model (its FK runs on the viewer's thread).
+    std::optional<retarget::RobotModel> robot;
+    if (r->robot_ && r->robot_->robot_model()) robot = *r->robot_->robot_model();
     auto v = foxglove::Viewer::create(
         p.viewer, std::move(fsk), p.publish.rate_hz, std::move(prov),
         {{"fps", std::to_string(r->gen_->fps())},
          {"rate_hz", std::to_string(p.publish.rate_hz)},
          {"model", r->gen_->describe()},
-         {"frame",
-          "motion: z up, x forward (model frame: x = z_model, y = x_model, z = y_model)"}});
+         {"frame", "motion: z up, x forward (model frame: x = z_model, y = x_model, z = y_model)"}},
+        std::move(robot));
     if (!v) return v.status();
     r->viewer_ = std::move(*v);
   }
@@ -271,6 +276,15 @@ void Runtime::feed_viewer(const stream::PoseFrame& f, const transports::OutputFr
   s->text_len = static_cast<uint16_t>(t);
   s->safety_state = robot_ && robot_->has_robot() ? robot_->safety_state_name() : nullptr;
   s->motors_enabled = robot_ ? robot_->motors_enabled() : false;
+  // The published (post-safety) targets and base, as in this seq's `joints` message; the
+  // viewer's thread does the forward kinematics.
+  s->robot_dof = 0;
+  if (robot_ && robot_->has_robot() && o.robot_position.size() <= s->robot_q.size()) {
+    std::copy_n(o.robot_position.begin(), o.robot_position.size(), s->robot_q.begin());
+    s->robot_dof = static_cast<uint16_t>(o.robot_position.size());
+    s->robot_root_pos = robot_->root_position();
+    s->robot_root_quat = robot_->root_orientation_xyzw();
+  }
   viewer_->commit();
 }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env node
 // Client of motiond's Foxglove WebSocket server written on the published protocol library
 // (@foxglove/ws-protocol) and the `ws` WebSocket implementation, as Foxglove/Lichtblick would
-// connect. Usage: foxglove_client.test.js URL OUT.json SECONDS
+// connect. Usage: foxglove_client.test.js URL OUT.json SECONDS [robot]
+// With `robot` the daemon drives one and its channels must be advertised; without, they must not.
 // Checks the channel list and schemas, subscribes to every channel, decodes the messages and
 // writes what it received to OUT.json for compare.py (which checks them against the ZeroMQ
 // stream, seq by seq). Also sends bad input on a second connection and checks the replies.
@@ -12,7 +13,8 @@ const WebSocket = require("ws");
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
 const schemas = require("@foxglove/schemas/jsonschema");
 
-const [url, outFile, secondsArg] = process.argv.slice(2);
+const [url, outFile, secondsArg, mode] = process.argv.slice(2);
+const withRobot = mode === "robot";
 const seconds = Number(secondsArg || 4);
 const decoder = new TextDecoder();
 
@@ -24,6 +26,11 @@ const EXPECTED = {
   "/motion/timing": "flowmotion.PoseTiming",
   "/motion/publisher": "flowmotion.PublisherStats",
 };
+const ROBOT = {
+  "/motion/robot/transforms": "foxglove.FrameTransforms",
+  "/motion/robot/scene": "foxglove.SceneUpdate",
+};
+if (withRobot) Object.assign(EXPECTED, ROBOT);
 
 // Type of a published schema node: its "type", or for an enum the type of its constants.
 function typeOf(node) {
@@ -63,7 +70,7 @@ function withTimeout(promise, ms, what) {
 async function record() {
   const { ws, client } = connect();
   const out = { serverInfo: null, channels: [], skeleton: [], jerk: [], timing: [], safety: [],
-                timeline: [], publisher: [] };
+                timeline: [], publisher: [], robot_tf: [], robot_scene: [] };
   const bySub = new Map();
   const gotChannels = new Promise((resolve, reject) => {
     client.on("error", reject);
@@ -88,11 +95,22 @@ async function record() {
   const sk = channels.find((c) => c.topic === "/motion/skeleton");
   const fields = sameFields(JSON.parse(sk.schema), schemas.SceneUpdate, "SceneUpdate");
   assert.ok(fields >= 40, `only ${fields} schema fields checked`);
+  if (withRobot) {
+    const tf = channels.find((c) => c.topic === "/motion/robot/transforms");
+    const n = sameFields(JSON.parse(tf.schema), schemas.FrameTransforms, "FrameTransforms");
+    assert.ok(n >= 15, `only ${n} FrameTransforms schema fields checked`);
+    const rs = channels.find((c) => c.topic === "/motion/robot/scene");
+    sameFields(JSON.parse(rs.schema), schemas.SceneUpdate, "SceneUpdate (robot)");
+  } else {
+    for (const topic of Object.keys(ROBOT))
+      assert.ok(!channels.some((c) => c.topic === topic), `${topic} advertised without a robot`);
+  }
   out.channels = channels.map((c) => ({ id: c.id, topic: c.topic, schemaName: c.schemaName }));
 
   const key = { "/motion/skeleton": "skeleton", "/motion/jerk": "jerk", "/motion/timing": "timing",
                 "/motion/safety": "safety", "/motion/timeline": "timeline",
-                "/motion/publisher": "publisher" };
+                "/motion/publisher": "publisher", "/motion/robot/transforms": "robot_tf",
+                "/motion/robot/scene": "robot_scene" };
   for (const c of channels) bySub.set(client.subscribe(c.id), key[c.topic]);
   client.on("message", ({ subscriptionId, timestamp, data }) => {
     const k = bySub.get(subscriptionId);
@@ -141,6 +159,7 @@ async function badInput() {
   console.log(`foxglove client: ${out.channels.length} channels, ${out.skeleton.length} scene ` +
               `updates, ${out.jerk.length} jerk, ${out.timing.length} timing, ` +
               `${out.safety.length} safety, ${out.timeline.length} timeline, ` +
+              `${out.robot_tf.length} robot transforms, ${out.robot_scene.length} robot scene, ` +
               `${out.publisher.length} publisher messages; bad input answered: ${out.bad_input.length}`);
 })().catch((e) => {
   console.error(`foxglove client FAILED: ${e.stack || e}`);

@@ -3,7 +3,9 @@
 # checks it loads without console errors, that the skeleton moves (two canvas screenshots
 # differ), that a typed "wave right hand" reaches the daemon (the ZeroMQ stream carries the
 # replied segment) and shows on the page's timeline, that an unknown action shows the known
-# ones; then compares pose arrival times in the page with the ZeroMQ stream's, seq by seq.
+# ones; that the robot (config/robots/default_humanoid.toml, driven by the daemon) is drawn
+# beside the skeleton; then compares pose arrival times in the page with the ZeroMQ stream's,
+# seq by seq.
 # Skips (exit 77) only without chromium or node/npm. VIEWER_SCREENSHOT=FILE keeps a screenshot.
 set -eu
 BIN="$1"; SRC="$2"
@@ -41,7 +43,14 @@ cat > "$CONF" <<TOML
 [viewer]
 enabled = true
 port = 0
+[robot]
+retarget = "$TAG.retarget.toml"
+[safety]
+config = "$SRC/config/safety/default.toml"
 TOML
+# The fake generator has no toes: the shipped mapping without the toe tasks.
+/usr/bin/python3 "$SRC/tests/foxglove/fake_retarget.py" "$SRC/config/robots/default_humanoid.toml" \
+  "$SRC/config/robots/default_humanoid.urdf" "$TAG.retarget.toml"
 "$BIN/runtime/app/motiond/motiond" --config "$CONF" --fake \
   --command "ipc://$TAG-cmd" --stream "ipc://$TAG-pose" 2>"$LOG" &
 PID=$!

@@ -3,7 +3,9 @@
 // playwright-core. Usage: viewer_page.test.js URL CHROMIUM OUT.json SCREENSHOT.png
 // Checks: no console errors or page errors; the skeleton moves (two screenshots of the 3D
 // canvas differ); "wave right hand" typed + Say gets an ok reply that the page shows, and the
-// page's timeline lists it; an unknown action shows the daemon's known actions. Writes the
+// page's timeline lists it; an unknown action shows the daemon's known actions; the robot the
+// daemon drives is drawn (its links from /motion/robot/transforms, green pixels in the canvas
+// that go away when its checkbox is cleared). Writes the
 // reply and the page's pose arrival times to OUT.json for latency.py.
 "use strict";
 const fs = require("fs");
@@ -11,6 +13,25 @@ const assert = require("assert");
 const { chromium } = require("playwright-core");
 
 const [url, executablePath, outFile, shotFile] = process.argv.slice(2);
+
+// Pixels of the robot's colours (green dominant) in a PNG screenshot, counted in the page.
+async function greenPixels(page, png) {
+  return page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement("canvas");
+    c.width = img.width;
+    c.height = img.height;
+    const g = c.getContext("2d");
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4)
+      if (d[i + 1] > 90 && d[i + 1] > 1.3 * d[i] && d[i + 1] > 1.3 * d[i + 2]) n++;
+    return n;
+  }, png.toString("base64"));
+}
 
 async function waitFor(page, fn, arg, ms, what) {
   try {
@@ -45,6 +66,21 @@ async function waitFor(page, fn, arg, ms, what) {
     await page.waitForTimeout(800);
     const b = await canvas.screenshot();
     assert.ok(!a.equals(b), "two screenshots of the 3D view 0.8 s apart are identical");
+
+    // The robot: link frames from the daemon's FrameTransforms, drawn in its greens; clearing
+    // its checkbox removes them (so the pixels counted are the robot's, not the scene's).
+    await waitFor(page, () => window.viewer.robot && window.viewer.robot.updates > 25, null, 10000,
+                  "robot transforms in the page");
+    const robot = await page.evaluate(() => window.viewer.robot);
+    assert.ok(robot.links >= 20, `robot links drawn: ${robot.links}`);
+    assert.ok(await page.isVisible("#robot-toggle"), "robot checkbox shown");
+    const shown = await greenPixels(page, b);
+    await page.uncheck("#show-robot");
+    await page.waitForTimeout(200);
+    const hidden = await greenPixels(page, await canvas.screenshot());
+    await page.check("#show-robot");
+    assert.ok(shown > 500 && hidden < shown / 20,
+              `robot pixels: ${shown} shown, ${hidden} with the robot hidden`);
 
     // A typed command reaches the daemon and comes back as a reply and on the timeline.
     await page.fill("#text", "wave right hand");
@@ -87,7 +123,8 @@ async function waitFor(page, fn, arg, ms, what) {
     assert.deepStrictEqual(errors, [], "console/page errors");
     fs.writeFileSync(outFile + ".tmp", JSON.stringify({ say_reply: say, arrivals: state.arrivals }));
     fs.renameSync(outFile + ".tmp", outFile);
-    console.log(`viewer page: ${state.poses} poses, say -> segment ${say.segment_id} on the ` +
+    console.log(`viewer page: robot ${robot.links} links, ${shown} robot pixels (${hidden} hidden); ` +
+                `${state.poses} poses, say -> segment ${say.segment_id} on the ` +
                 `timeline, unknown action -> ${known.length} known actions shown, ` +
                 `${state.jerk} jerk samples, no console errors; screenshot ${shotFile}`);
   } finally {

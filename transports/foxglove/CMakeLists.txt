@@ -11,10 +11,11 @@ target_link_libraries(anim_foxglove_protocol PUBLIC anim::core nlohmann_json::nl
 # The viewer page (web/: npm + esbuild at build time); sets ANIM_VIEWER_WEB_DIR when it can.
 add_subdirectory(web)
 
-add_library(anim_foxglove STATIC server.cpp viewer.cpp schemas.cpp)
+add_library(anim_foxglove STATIC server.cpp viewer.cpp schemas.cpp robot_frames.cpp)
 add_library(anim::foxglove ALIAS anim_foxglove)
-target_link_libraries(anim_foxglove PUBLIC anim_foxglove_protocol Boost::headers Threads::Threads
-                      PRIVATE anim_warnings)
+# retarget/robot: the URDF model and its forward kinematics for the robot channels.
+target_link_libraries(anim_foxglove PUBLIC anim_foxglove_protocol anim::retarget_robot Boost::headers
+                      Threads::Threads PRIVATE anim_warnings)
 if(ANIM_VIEWER_WEB_DIR)
   target_compile_definitions(anim_foxglove PRIVATE ANIM_VIEWER_WEB_DIR="${ANIM_VIEWER_WEB_DIR}")
 endif()

@@ -15,6 +15,7 @@ namespace anim::foxglove {
 struct PoseSample {
   static constexpr size_t kMaxJoints = 64;
   static constexpr size_t kMaxText = 256;
+  static constexpr size_t kMaxRobotJoints = 64;
   uint64_t seq = 0;
   int64_t t_mono_ns = 0, t_wall_ns = 0;
   double frame = 0;
@@ -28,6 +29,12 @@ struct PoseSample {
   std::array<float, 4> root_quat{0, 0, 0, 1};
   std::array<float, kMaxJoints * 3> joints{};
   std::array<char, kMaxText> text{};
+  // The robot's published joint positions (after the safety layer, URDF joint order) and the
+  // base pose of the same `joints` message; robot_dof = 0: no robot in this sample.
+  uint16_t robot_dof = 0;
+  std::array<float, 3> robot_root_pos{};
+  std::array<float, 4> robot_root_quat{0, 0, 0, 1};
+  std::array<float, kMaxRobotJoints> robot_q{};
   std::string_view text_view() const { return {text.data(), text_len}; }
 };
 

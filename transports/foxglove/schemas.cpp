@@ -60,6 +60,25 @@ json unused(const char* what) { return array_of(json{{"type", "object"}}, what);
 
 }  // namespace
 
+std::string frame_transforms_schema() {
+  const json tf =
+      object("foxglove.FrameTransform", "one URDF link relative to its parent link",
+             {{"timestamp", time_type("time", "the pose's CLOCK_REALTIME time")},
+              {"parent_frame_id",
+               typed("string", "parent frame (the URDF parent link, robot_world, motion)")},
+              {"child_frame_id", typed("string", "child frame (the URDF link name)")},
+              {"translation", xyz("foxglove.Vector3", "child origin in the parent frame [m]")},
+              {"rotation", object("foxglove.Quaternion", "child orientation in the parent frame",
+                                  {{"x", typed("number", "x")},
+                                   {"y", typed("number", "y")},
+                                   {"z", typed("number", "z")},
+                                   {"w", typed("number", "w")}})}});
+  return object("foxglove.FrameTransforms",
+                "motiond's robot: forward kinematics of the published joint positions",
+                {{"transforms", array_of(tf, "motion -> robot_world -> base link -> links")}})
+      .dump();
+}
+
 std::string scene_update_schema() {
   const json sphere = object("foxglove.SpherePrimitive", "one joint",
                              {{"pose", pose()},
@@ -88,18 +107,20 @@ std::string scene_update_schema() {
   const json kv = object("foxglove.KeyValuePair", "one metadata entry",
                          {{"key", typed("string", "key")}, {"value", typed("string", "value")}});
   const json entity = object(
-      "foxglove.SceneEntity", "the skeleton (entity id \"human\"), replaced by each update",
+      "foxglove.SceneEntity",
+      "the skeleton (entity id \"human\") or the robot (\"robot\"), replaced by each update",
       {{"timestamp", time_type("time", "the pose's CLOCK_REALTIME time")},
-       {"frame_id", typed("string", "frame of the primitives (\"motion\", z up)")},
+       {"frame_id",
+        typed("string", "frame of the primitives (\"motion\" or \"robot_world\", z up)")},
        {"id", typed("string", "entity id; an update with the same id replaces it")},
        {"lifetime", time_type("duration", "how long it stays without an update (0: forever)")},
        {"frame_locked", typed("boolean", "follows its frame when the frame moves")},
-       {"metadata", array_of(kv, "seq, segment_id and frame of the pose, as strings")},
+       {"metadata", array_of(kv, "seq, segment_id (and frame or robot) of the pose, as strings")},
        {"arrows", unused("not sent by motiond (always empty)")},
        {"cubes", unused("not sent by motiond (always empty)")},
-       {"spheres", array_of(sphere, "one per joint")},
+       {"spheres", array_of(sphere, "one per joint (skeleton) or link origin (robot)")},
        {"cylinders", unused("not sent by motiond (always empty)")},
-       {"lines", array_of(line, "the bones")},
+       {"lines", array_of(line, "the bones (robot: each link to its parent)")},
        {"triangles", unused("not sent by motiond (always empty)")},
        {"texts", array_of(text, "the segment text")},
        {"models", unused("not sent by motiond (always empty)")}});
@@ -108,10 +129,11 @@ std::string scene_update_schema() {
              {{"timestamp", time_type("time", "when")},
               {"type", typed("integer", "0: the entity with this id, 1: all")},
               {"id", typed("string", "entity id")}});
-  return object("foxglove.SceneUpdate",
-                "motiond's skeleton: entity updates for the 3D panel (fields motiond sends)",
-                {{"deletions", array_of(deletion, "entities to remove (none)")},
-                 {"entities", array_of(entity, "entities to add or replace")}})
+  return object(
+             "foxglove.SceneUpdate",
+             "motiond's skeleton or robot: entity updates for the 3D panel (fields motiond sends)",
+             {{"deletions", array_of(deletion, "entities to remove (none)")},
+              {"entities", array_of(entity, "entities to add or replace")}})
       .dump();
 }
 

@@ -92,7 +92,7 @@ Status check_viewer_bind(const ViewerParams& p, std::string* warning) {
   return Status::ok();
 }
 
-std::vector<Channel> Viewer::channels() {
+std::vector<Channel> Viewer::channels(bool robot) {
   std::vector<Channel> c;
   auto add = [&](uint32_t id, const char* topic, const char* schema_name, std::string schema) {
     Channel ch;
@@ -172,12 +172,18 @@ std::vector<Channel> Viewer::channels() {
                    {"viewer_clients", "integer"},
                    {"viewer_queue_dropped", "integer"},
                    {"viewer_client_dropped", "integer"}}));
+  if (robot) {
+    add(kChRobotTransforms, "/motion/robot/transforms", "foxglove.FrameTransforms",
+        frame_transforms_schema());
+    add(kChRobotScene, "/motion/robot/scene", "foxglove.SceneUpdate", scene_update_schema());
+  }
   return c;
 }
 
 Result<std::unique_ptr<Viewer>> Viewer::create(
     const ViewerParams& p, SkeletonInfo sk, double rate_hz, Providers providers,
-    std::vector<std::pair<std::string, std::string>> metadata) {
+    std::vector<std::pair<std::string, std::string>> metadata,
+    std::optional<retarget::RobotModel> robot) {
   if (Status st = check_viewer_bind(p, nullptr); !st) return st;
   if (sk.joint_names.size() > PoseSample::kMaxJoints)
     return error(Errc::kInvalidArgument,
@@ -185,6 +191,11 @@ Result<std::unique_ptr<Viewer>> Viewer::create(
                      " joints, more than the " + std::to_string(PoseSample::kMaxJoints) +
                      " it carries");
   std::unique_ptr<Viewer> v(new Viewer());
+  if (robot) {
+    auto rf = RobotFrames::create(std::move(*robot));
+    if (!rf) return rf.status();
+    v->robot_.emplace(std::move(*rf));
+  }
   v->p_ = p;
   v->sk_ = std::move(sk);
   v->rate_hz_ = rate_hz;
@@ -199,7 +210,7 @@ Result<std::unique_ptr<Viewer>> Viewer::create(
   sp.web_missing = web_missing_message(sp.web_root);
   v->page_built_ = !sp.web_root.empty() && access((sp.web_root + "/index.html").c_str(), R_OK) == 0;
   sp.command = v->providers_.command;
-  auto srv = Server::create(std::move(sp), channels());
+  auto srv = Server::create(std::move(sp), channels(v->robot_.has_value()));
   if (!srv) return srv.status();
   v->server_ = std::move(*srv);
   return v;
@@ -293,6 +304,14 @@ void Viewer::encode(const PoseSample& s, int64_t now_ns) {
   if (server_->has_subscribers(kChTiming) && consecutive)
     send(kChTiming, timing_json(s, interval_ms, 1000.0 / rate_hz_, (now_ns - s.t_mono_ns) / 1e6,
                                 queue_.dropped()));
+  // The robot: FK here, on the I/O thread, and only when someone looks.
+  if (robot_ &&
+      (server_->has_subscribers(kChRobotTransforms) || server_->has_subscribers(kChRobotScene)) &&
+      robot_->update(s)) {
+    if (server_->has_subscribers(kChRobotTransforms))
+      send(kChRobotTransforms, robot_->transforms_json(s));
+    if (server_->has_subscribers(kChRobotScene)) send(kChRobotScene, robot_->scene_json(s));
+  }
   if (s.segment_id != last_segment_) {
     last_segment_ = s.segment_id;
     send_status(true, false, ts);

@@ -7,11 +7,13 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "runtime/core/status.hpp"
+#include "transports/foxglove/robot_frames.hpp"
 #include "transports/foxglove/sample_queue.hpp"
 #include "transports/foxglove/scene.hpp"
 #include "transports/foxglove/server.hpp"
@@ -50,6 +52,8 @@ enum ChannelId : uint32_t {
   kChJerk = 4,
   kChTiming = 5,
   kChPublisher = 6,
+  kChRobotTransforms = 7,  // only with a robot
+  kChRobotScene = 8,       // only with a robot
 };
 
 struct ViewerStats {
@@ -70,9 +74,12 @@ class Viewer {
     // called on the viewer's I/O thread. Empty: the page cannot send commands.
     std::function<std::string(std::string_view)> command;
   };
+  // `robot`: the robot the daemon drives ([robot] retarget), or none; with one the robot
+  // channels are advertised and the samples' robot fields are drawn (robot_frames.hpp).
   static Result<std::unique_ptr<Viewer>> create(
       const ViewerParams& p, SkeletonInfo sk, double rate_hz, Providers providers,
-      std::vector<std::pair<std::string, std::string>> metadata = {});
+      std::vector<std::pair<std::string, std::string>> metadata = {},
+      std::optional<retarget::RobotModel> robot = std::nullopt);
   ~Viewer();
   Viewer(const Viewer&) = delete;
   Viewer& operator=(const Viewer&) = delete;
@@ -95,7 +102,7 @@ class Viewer {
   bool page_built() const { return page_built_; }
   uint16_t port() const { return server_->port(); }
 
-  static std::vector<Channel> channels();
+  static std::vector<Channel> channels(bool robot = false);
 
  private:
   Viewer() = default;
@@ -109,6 +116,7 @@ class Viewer {
   Providers providers_;
   bool page_built_ = false;
   std::unique_ptr<Server> server_;
+  std::optional<RobotFrames> robot_;  // I/O thread only after create()
   SampleQueue<PoseSample, 64> queue_;
   std::atomic<uint64_t> queued_{0}, encoded_{0};
   // I/O thread only: the last four poses (jerk), the last segment, the status clock.

@@ -3,3 +3,5 @@ anim_add_test(test_foxglove_server SANITIZE SOURCES test_foxglove_server.cpp LIB
               LABELS integration)
 anim_add_test(test_viewer_http SANITIZE SOURCES test_viewer_http.cpp
               LIBS anim::foxglove anim::msgpack)
+anim_add_test(test_robot_frames SANITIZE SOURCES test_robot_frames.cpp
+              LIBS anim::foxglove anim::retarget_robot)

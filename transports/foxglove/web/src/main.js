@@ -22,6 +22,7 @@ const state = {
   safety: null,
   replies: [],
   fps: 30, // model frame rate (serverInfo metadata), for the timeline's time axis
+  robot: null, // {updates, links, t_wall_ms} once /motion/robot/transforms arrives
 };
 window.viewer = state;
 
@@ -84,7 +85,16 @@ function onSafety(msg) {
   el.append(span);
 }
 
+function onRobot(msg) {
+  const links = scene.setRobot(msg);
+  const t0 = msg.transforms && msg.transforms[0];
+  const t = t0 ? t0.timestamp.sec * 1e3 + t0.timestamp.nsec / 1e6 : NaN;
+  state.robot = { updates: (state.robot ? state.robot.updates : 0) + 1, links, t_wall_ms: t };
+  $("robot-toggle").hidden = false;
+}
+
 const handlers = {
+  "/motion/robot/transforms": onRobot,
   "/motion/skeleton": onSkeleton,
   "/motion/timeline": onTimeline,
   "/motion/jerk": onJerk,
@@ -185,6 +195,10 @@ $("cmd").addEventListener("submit", (ev) => {
 });
 $("queue").onclick = () => send("queue");
 $("stop").onclick = () => send("stop");
+$("show-robot").onchange = (ev) => {
+  scene.showRobot = ev.target.checked;
+  scene.robot.setVisible(scene.showRobot);
+};
 
 function frame() {
   scene.render();

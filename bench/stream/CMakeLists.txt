@@ -10,3 +10,6 @@ target_link_libraries(bench_window PRIVATE anim::engine CLI11::CLI11 anim_warnin
 # Torch-free: the publisher tick with the CAN path on (bench/results/stream.md, "Tick").
 add_executable(bench_tick bench_tick.cpp)
 target_link_libraries(bench_tick PRIVATE anim::stream anim::can CLI11::CLI11 anim_warnings)
+# Torch-free: the publisher's hand-over of one pose to the viewer's ring (bench/results/viewer.md).
+add_executable(bench_viewer_push bench_viewer_push.cpp)
+target_link_libraries(bench_viewer_push PRIVATE anim::foxglove_protocol CLI11::CLI11 anim_warnings)

@@ -1,5 +1,6 @@
 #include "transports/foxglove/server.hpp"
 
+#include <algorithm>
 #include <array>
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -69,8 +70,7 @@ struct Server::Impl {
   asio::io_context io{1};
   tcp::acceptor acceptor{io};
   asio::steady_timer timer{io};
-  std::function<void()> on_timer;
-  std::chrono::milliseconds period{10};
+  std::function<std::chrono::nanoseconds()> on_timer;  // returns the wait until its next call
   std::thread th;
   std::set<std::shared_ptr<Session>> sessions;  // upgraded clients; I/O thread only
   size_t pending = 0;                           // connections still in the handshake
@@ -81,7 +81,7 @@ struct Server::Impl {
   bool started = false;
 
   void do_accept();
-  void arm_timer();
+  void arm_timer(std::chrono::nanoseconds wait);
 };
 
 // One client. Lives while an async operation holds a shared_ptr to it (and in `sessions`
@@ -418,12 +418,11 @@ void Server::Impl::do_accept() {
   });
 }
 
-void Server::Impl::arm_timer() {
-  timer.expires_after(period);
+void Server::Impl::arm_timer(std::chrono::nanoseconds wait) {
+  timer.expires_after(std::max(wait, std::chrono::nanoseconds(100000)));
   timer.async_wait([this](beast::error_code ec) {
     if (ec) return;
-    if (on_timer) on_timer();
-    arm_timer();
+    arm_timer(on_timer ? on_timer() : std::chrono::nanoseconds(std::chrono::milliseconds(10)));
   });
 }
 
@@ -462,13 +461,19 @@ Result<std::unique_ptr<Server>> Server::create(ServerParams p, std::vector<Chann
 Server::~Server() { stop(); }
 
 void Server::start(std::function<void()> on_timer, std::chrono::milliseconds period) {
+  start([f = std::move(on_timer), period]() -> std::chrono::nanoseconds {
+    if (f) f();
+    return period;
+  });
+}
+
+void Server::start(std::function<std::chrono::nanoseconds()> on_timer) {
   Impl& m = *impl_;
   if (m.started) return;
   m.started = true;
   m.on_timer = std::move(on_timer);
-  m.period = period;
   m.do_accept();
-  m.arm_timer();
+  m.arm_timer(std::chrono::nanoseconds(0));
   m.th = std::thread([&m] {
     for (;;) {
       try {

@@ -66,6 +66,8 @@ class Server {
   // Starts the I/O thread; on_timer runs on it every `period` (the caller feeds publish()
   // from there, so everything that touches clients stays on one thread).
   void start(std::function<void()> on_timer, std::chrono::milliseconds period);
+  // The same, on_timer returning how long to wait before its next call (at least 100 us).
+  void start(std::function<std::chrono::nanoseconds()> on_timer);
   void stop();  // idempotent; closes every connection
   uint16_t port() const;
   std::string address() const;  // "ws://host:port" (the bound port); any thread

@@ -4,6 +4,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "transports/foxglove/schemas.hpp"
@@ -90,6 +91,16 @@ Status check_viewer_bind(const ViewerParams& p, std::string* warning) {
                ":" + std::to_string(p.port) +
                " without authentication; anyone who reaches it sees the pose stream";
   return Status::ok();
+}
+
+std::chrono::nanoseconds next_drain_wait(int64_t last_pose_ns, int64_t now, double rate_hz) {
+  using std::chrono::nanoseconds;
+  constexpr int64_t kLag = 1000000, kIdlePoll = 4000000, kLatePoll = 1000000;
+  if (last_pose_ns < 0 || !(rate_hz > 0)) return nanoseconds(kIdlePoll);
+  const auto period = static_cast<int64_t>(1e9 / rate_hz);
+  const int64_t due = last_pose_ns + period + kLag;
+  if (due > now) return nanoseconds(std::min(due - now, period + kLag));
+  return nanoseconds(now - last_pose_ns < 4 * period ? kLatePoll : kIdlePoll);
 }
 
 std::vector<Channel> Viewer::channels(bool robot) {
@@ -224,7 +235,7 @@ std::string Viewer::page_address() const {
 }
 
 void Viewer::start() {
-  server_->start([this] { drain(); }, std::chrono::milliseconds(4));
+  server_->start([this] { return drain(); });
 }
 
 void Viewer::stop() {
@@ -233,16 +244,17 @@ void Viewer::stop() {
 
 ViewerStats Viewer::stats() const {
   ViewerStats s;
-  s.queued = queued_.load(std::memory_order_relaxed);
+  s.queued = queue_.pushed();
   s.queue_dropped = queue_.dropped();
   s.encoded = encoded_.load(std::memory_order_relaxed);
   s.server = server_->stats();
   return s;
 }
 
-void Viewer::drain() {
+std::chrono::nanoseconds Viewer::drain() {
   const int64_t now = mono_now();
   while (const PoseSample* s = queue_.front()) {
+    last_pose_ns_ = s->t_mono_ns;
     try {
       encode(*s, now);
     } catch (const std::exception&) {
@@ -255,6 +267,7 @@ void Viewer::drain() {
     last_status_ns_ = now;
     send_status(true, true, static_cast<uint64_t>(wall_now()));
   }
+  return next_drain_wait(last_pose_ns_, mono_now(), rate_hz_);
 }
 
 void Viewer::send_status(bool timeline, bool publisher, uint64_t ts) {

@@ -1,9 +1,13 @@
 #pragma once
 // motiond's Foxglove viewer: the publisher thread hands every pose to a bounded lock-free
 // queue (push never blocks; a full queue drops the new pose and counts it); the server's I/O
-// thread drains it every few milliseconds, encodes only the channels someone subscribed to and
-// sends them (server.hpp). Channels and rates: docs/protocol.md "Foxglove WebSocket".
+// thread drains it once per pose, timed to wake 1 ms after the pose is due (so its encoding and
+// sends, and the clients' reading that they set off, run in the quiet part of the publisher's
+// period instead of at random moments, some of them the publisher's own wake-up), encodes only
+// the channels someone subscribed to and sends them (server.hpp). Channels and rates:
+// docs/protocol.md "Foxglove WebSocket".
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -43,6 +47,12 @@ std::string web_missing_message(const std::string& web_root);
 // *warning set to the loud line to log for an allowed remote bind.
 Status check_viewer_bind(const ViewerParams& p, std::string* warning);
 bool is_loopback_address(const std::string& host);
+
+// How long the viewer's I/O thread sleeps after a drain at `now` (CLOCK_MONOTONIC ns), given
+// the newest pose it drained (-1: none yet): until 1 ms after the next pose is due at rate_hz;
+// a late pose is polled for every 1 ms for up to 4 periods, then (no poses: not started,
+// stopped) every 4 ms.
+std::chrono::nanoseconds next_drain_wait(int64_t last_pose_ns, int64_t now, double rate_hz);
 
 // Channel ids (stable within protocol version 1; docs/protocol.md).
 enum ChannelId : uint32_t {
@@ -88,11 +98,7 @@ class Viewer {
   void stop();
 
   // Publisher thread: fill the returned slot, then commit(). nullptr = queue full (dropped).
-  PoseSample* begin_push() noexcept {
-    PoseSample* s = queue_.begin_push();
-    if (s) queued_.fetch_add(1, std::memory_order_relaxed);
-    return s;
-  }
+  PoseSample* begin_push() noexcept { return queue_.begin_push(); }
   void commit() noexcept { queue_.commit_push(); }
 
   ViewerStats stats() const;
@@ -106,7 +112,9 @@ class Viewer {
 
  private:
   Viewer() = default;
-  void drain();  // I/O thread
+  // I/O thread: encodes what the publisher handed over, returns how long to sleep before the
+  // next call (timed to just after the next expected pose).
+  std::chrono::nanoseconds drain();
   void encode(const PoseSample& s, int64_t now_ns);
   void send_status(bool timeline, bool publisher, uint64_t ts);
 
@@ -118,7 +126,8 @@ class Viewer {
   std::unique_ptr<Server> server_;
   std::optional<RobotFrames> robot_;  // I/O thread only after create()
   SampleQueue<PoseSample, 64> queue_;
-  std::atomic<uint64_t> queued_{0}, encoded_{0};
+  std::atomic<uint64_t> encoded_{0};  // I/O thread writes, stats() reads
+  int64_t last_pose_ns_ = -1;         // t_mono_ns of the newest pose drained (I/O thread)
   // I/O thread only: the last four poses (jerk), the last segment, the status clock.
   std::array<PoseSample, 4> hist_{};
   size_t hist_n_ = 0;

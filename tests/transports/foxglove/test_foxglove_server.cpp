@@ -477,3 +477,17 @@ TEST(FoxgloveViewer, PosesBecomeSceneUpdatesAndPlots) {
   EXPECT_EQ((*v)->stats().queued, 6u);
   EXPECT_EQ((*v)->stats().queue_dropped, 0u);
 }
+
+TEST(FoxgloveViewer, DrainWakesJustAfterTheNextPoseIsDue) {
+  using std::chrono::nanoseconds;
+  const int64_t ms = 1000000;
+  // 50 Hz: a pose at t = 100 ms, drained at 100.3 ms -> next drain at 121 ms.
+  EXPECT_EQ(fx::next_drain_wait(100 * ms, 100 * ms + 300000, 50.0), nanoseconds(20 * ms + 700000));
+  // Woken early (another handler ran first): still aims at 121 ms.
+  EXPECT_EQ(fx::next_drain_wait(100 * ms, 110 * ms, 50.0), nanoseconds(11 * ms));
+  // The pose is late: poll every 1 ms for a few periods, then every 4 ms.
+  EXPECT_EQ(fx::next_drain_wait(100 * ms, 125 * ms, 50.0), nanoseconds(1 * ms));
+  EXPECT_EQ(fx::next_drain_wait(100 * ms, 200 * ms, 50.0), nanoseconds(4 * ms));
+  // No pose yet.
+  EXPECT_EQ(fx::next_drain_wait(-1, 5 * ms, 50.0), nanoseconds(4 * ms));
+}

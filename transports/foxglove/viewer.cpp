@@ -4,6 +4,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "transports/foxglove/schemas.hpp"
@@ -92,7 +93,17 @@ Status check_viewer_bind(const ViewerParams& p, std::string* warning) {
   return Status::ok();
 }
 
-std::vector<Channel> Viewer::channels() {
+std::chrono::nanoseconds next_drain_wait(int64_t last_pose_ns, int64_t now, double rate_hz) {
+  using std::chrono::nanoseconds;
+  constexpr int64_t kLag = 1000000, kIdlePoll = 4000000, kLatePoll = 1000000;
+  if (last_pose_ns < 0 || !(rate_hz > 0)) return nanoseconds(kIdlePoll);
+  const auto period = static_cast<int64_t>(1e9 / rate_hz);
+  const int64_t due = last_pose_ns + period + kLag;
+  if (due > now) return nanoseconds(std::min(due - now, period + kLag));
+  return nanoseconds(now - last_pose_ns < 4 * period ? kLatePoll : kIdlePoll);
+}
+
+std::vector<Channel> Viewer::channels(bool robot) {
   std::vector<Channel> c;
   auto add = [&](uint32_t id, const char* topic, const char* schema_name, std::string schema) {
     Channel ch;
@@ -172,12 +183,18 @@ std::vector<Channel> Viewer::channels() {
                    {"viewer_clients", "integer"},
                    {"viewer_queue_dropped", "integer"},
                    {"viewer_client_dropped", "integer"}}));
+  if (robot) {
+    add(kChRobotTransforms, "/motion/robot/transforms", "foxglove.FrameTransforms",
+        frame_transforms_schema());
+    add(kChRobotScene, "/motion/robot/scene", "foxglove.SceneUpdate", scene_update_schema());
+  }
   return c;
 }
 
 Result<std::unique_ptr<Viewer>> Viewer::create(
     const ViewerParams& p, SkeletonInfo sk, double rate_hz, Providers providers,
-    std::vector<std::pair<std::string, std::string>> metadata) {
+    std::vector<std::pair<std::string, std::string>> metadata,
+    std::optional<retarget::RobotModel> robot) {
   if (Status st = check_viewer_bind(p, nullptr); !st) return st;
   if (sk.joint_names.size() > PoseSample::kMaxJoints)
     return error(Errc::kInvalidArgument,
@@ -185,6 +202,11 @@ Result<std::unique_ptr<Viewer>> Viewer::create(
                      " joints, more than the " + std::to_string(PoseSample::kMaxJoints) +
                      " it carries");
   std::unique_ptr<Viewer> v(new Viewer());
+  if (robot) {
+    auto rf = RobotFrames::create(std::move(*robot));
+    if (!rf) return rf.status();
+    v->robot_.emplace(std::move(*rf));
+  }
   v->p_ = p;
   v->sk_ = std::move(sk);
   v->rate_hz_ = rate_hz;
@@ -199,7 +221,7 @@ Result<std::unique_ptr<Viewer>> Viewer::create(
   sp.web_missing = web_missing_message(sp.web_root);
   v->page_built_ = !sp.web_root.empty() && access((sp.web_root + "/index.html").c_str(), R_OK) == 0;
   sp.command = v->providers_.command;
-  auto srv = Server::create(std::move(sp), channels());
+  auto srv = Server::create(std::move(sp), channels(v->robot_.has_value()));
   if (!srv) return srv.status();
   v->server_ = std::move(*srv);
   return v;
@@ -213,7 +235,7 @@ std::string Viewer::page_address() const {
 }
 
 void Viewer::start() {
-  server_->start([this] { drain(); }, std::chrono::milliseconds(4));
+  server_->start([this] { return drain(); });
 }
 
 void Viewer::stop() {
@@ -222,16 +244,17 @@ void Viewer::stop() {
 
 ViewerStats Viewer::stats() const {
   ViewerStats s;
-  s.queued = queued_.load(std::memory_order_relaxed);
+  s.queued = queue_.pushed();
   s.queue_dropped = queue_.dropped();
   s.encoded = encoded_.load(std::memory_order_relaxed);
   s.server = server_->stats();
   return s;
 }
 
-void Viewer::drain() {
+std::chrono::nanoseconds Viewer::drain() {
   const int64_t now = mono_now();
   while (const PoseSample* s = queue_.front()) {
+    last_pose_ns_ = s->t_mono_ns;
     try {
       encode(*s, now);
     } catch (const std::exception&) {
@@ -244,6 +267,7 @@ void Viewer::drain() {
     last_status_ns_ = now;
     send_status(true, true, static_cast<uint64_t>(wall_now()));
   }
+  return next_drain_wait(last_pose_ns_, mono_now(), rate_hz_);
 }
 
 void Viewer::send_status(bool timeline, bool publisher, uint64_t ts) {
@@ -293,6 +317,14 @@ void Viewer::encode(const PoseSample& s, int64_t now_ns) {
   if (server_->has_subscribers(kChTiming) && consecutive)
     send(kChTiming, timing_json(s, interval_ms, 1000.0 / rate_hz_, (now_ns - s.t_mono_ns) / 1e6,
                                 queue_.dropped()));
+  // The robot: FK here, on the I/O thread, and only when someone looks.
+  if (robot_ &&
+      (server_->has_subscribers(kChRobotTransforms) || server_->has_subscribers(kChRobotScene)) &&
+      robot_->update(s)) {
+    if (server_->has_subscribers(kChRobotTransforms))
+      send(kChRobotTransforms, robot_->transforms_json(s));
+    if (server_->has_subscribers(kChRobotScene)) send(kChRobotScene, robot_->scene_json(s));
+  }
   if (s.segment_id != last_segment_) {
     last_segment_ = s.segment_id;
     send_status(true, false, ts);

@@ -10,3 +10,7 @@ target_link_libraries(bench_window PRIVATE anim::engine CLI11::CLI11 anim_warnin
 # Torch-free: the publisher tick with the CAN path on (bench/results/stream.md, "Tick").
 add_executable(bench_tick bench_tick.cpp)
 target_link_libraries(bench_tick PRIVATE anim::stream anim::can CLI11::CLI11 anim_warnings)
+# The daemon's whole tick (Runtime with the robot path and CAN on; bench/results/stream.md).
+add_executable(bench_runtime_tick bench_runtime_tick.cpp)
+target_link_libraries(bench_runtime_tick PRIVATE anim::engine anim::can CLI11::CLI11 anim_warnings)
+target_compile_definitions(bench_runtime_tick PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,120 @@
+// The daemon's whole real-time tick, timed: a Runtime with the robot path and CAN on
+// (tests/support/robot_runtime.hpp: fake generator, retargeting onto the default humanoid,
+// safety layer, CAN sink on a simulated bus with recording on and simulated motors answering,
+// VMC, the viewer's ring) ticked on a SCHED_FIFO thread (when permitted) that sleeps to an
+// absolute grid, as motiond's loop does. A second thread runs the stream core's cycles (the
+// generator worker's job); the status builder is not running, so no status message is taken.
+//
+//   build/bench/stream/bench_runtime_tick --seconds 20 --rate 200
+//
+// Counted from the first tick with the motors enabled (the bring-up before it is skipped).
+#include <pthread.h>
+#include <sched.h>
+#include <time.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "runtime/engine/runtime.hpp"
+#include "tests/support/robot_runtime.hpp"
+
+using namespace anim;
+
+namespace {
+int64_t clock_ns(clockid_t c) {
+  timespec ts{};
+  clock_gettime(c, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const auto k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
+  return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
+}
+
+// The one call timed per period.
+void tick(engine::Runtime& rt, int64_t mono, int64_t wall) { rt.publisher().tick(mono, wall); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_runtime_tick: the daemon's whole tick with the robot path and CAN on"};
+  double seconds = 20, rate = 200;
+  bool viewer = true;
+  app.add_option("--seconds", seconds, "counted time")->capture_default_str();
+  app.add_option("--rate", rate, "tick rate [Hz]")->capture_default_str();
+  app.add_option("--viewer", viewer, "feed the viewer's ring")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  test::RobotRuntimeRig rig;
+  test::RobotRuntimeRig::Options o;
+  o.rate_hz = rate;
+  o.viewer = viewer;
+  o.tag = "bench-rt-tick";
+  if (Status st = rig.setup(ANIM_SOURCE_DIR, o); !st) {
+    std::fprintf(stderr, "bench_runtime_tick: %s\n", st.message().c_str());
+    return 1;
+  }
+  engine::Runtime& rt = rig.runtime();
+  rig.start_generating();
+
+  const auto ticks = static_cast<int64_t>(seconds * rate);
+  std::vector<double> work_us;
+  work_us.reserve(static_cast<size_t>(ticks));
+  bool realtime = false, enabled = false;
+  int64_t warmup = 0;
+  std::thread ticker([&] {
+    sched_param sp{};
+    sp.sched_priority = 40;
+    realtime = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
+    const auto period = static_cast<int64_t>(1e9 / rate);
+    int64_t next = clock_ns(CLOCK_MONOTONIC);
+    const int64_t warmup_limit = static_cast<int64_t>(20 * rate);  // 20 s
+    while (static_cast<int64_t>(work_us.size()) < ticks) {
+      next += period;
+      timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      const int64_t t0 = clock_ns(CLOCK_MONOTONIC);
+      tick(rt, t0, clock_ns(CLOCK_REALTIME));
+      const int64_t t1 = clock_ns(CLOCK_MONOTONIC);
+      if (enabled) {
+        work_us.push_back(static_cast<double>(t1 - t0) / 1000.0);
+      } else if (++warmup % static_cast<int64_t>(rate / 10 + 1) == 0) {
+        // A status line (allocates) ten times a second, only before counting starts.
+        enabled = rt.status_line().find("motors on") != std::string::npos;
+        if (warmup > warmup_limit) break;
+      }
+      if (clock_ns(CLOCK_MONOTONIC) > next + period) next = clock_ns(CLOCK_MONOTONIC);
+    }
+  });
+  ticker.join();
+  const std::string line = rt.status_line();
+  const auto ps = rt.publisher().stats();
+  rig.shutdown();
+  if (!enabled) {
+    std::fprintf(stderr, "bench_runtime_tick: motors not enabled after %lld ticks: %s\n",
+                 static_cast<long long>(warmup), line.c_str());
+    return 1;
+  }
+  double mean = 0;
+  for (double w : work_us) mean += w;
+  mean /= static_cast<double>(std::max<size_t>(1, work_us.size()));
+  std::printf("bench_runtime_tick: %zu ticks at %.0f Hz (%s) after %lld bring-up ticks; robot "
+              "path + CAN (recording) + VMC%s on\n",
+              work_us.size(), rate, realtime ? "SCHED_FIFO" : "normal scheduling",
+              static_cast<long long>(warmup), viewer ? " + viewer ring" : "");
+  std::printf("tick: mean %.1f us, p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n", mean,
+              quantile(work_us, 0.5), quantile(work_us, 0.99), quantile(work_us, 0.999),
+              quantile(work_us, 1.0));
+  std::printf("published %llu, underrun ticks %llu; %s\n",
+              static_cast<unsigned long long>(ps.published),
+              static_cast<unsigned long long>(ps.underrun_ticks), line.c_str());
+  return 0;
+}

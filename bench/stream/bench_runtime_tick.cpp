@@ -4,6 +4,9 @@
 // VMC, the viewer's ring) ticked on a SCHED_FIFO thread (when permitted) that sleeps to an
 // absolute grid, as motiond's loop does. A second thread runs the stream core's cycles (the
 // generator worker's job); the status builder is not running, so no status message is taken.
+// A subscriber in the process measures the delivery delay of each pose: its receive time minus
+// the pose's t_mono_ns (the tick's wake-up), i.e. the tick, the socket's path and the wake-up of
+// the threads in between.
 //
 //   build/bench/stream/bench_runtime_tick --seconds 20 --rate 200
 //
@@ -14,14 +17,18 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+#include <zmq_addon.hpp>
 
 #include "runtime/engine/runtime.hpp"
 #include "tests/support/robot_runtime.hpp"
+#include "transports/msgpack/frame_codec.hpp"
 
 using namespace anim;
 
@@ -39,8 +46,9 @@ double quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
 }
 
-// The one call timed per period.
-void tick(engine::Runtime& rt, int64_t mono, int64_t wall) { rt.publisher().tick(mono, wall); }
+// The one call timed per period: the daemon's real-time tick.
+engine::TickOutput g_out;
+void tick(engine::Runtime& rt, int64_t mono) { rt.update(mono, g_out); }
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -63,6 +71,25 @@ int main(int argc, char** argv) {
   }
   engine::Runtime& rt = rig.runtime();
   rig.start_generating();
+  std::atomic<bool> counting{false}, stop_sub{false};
+  std::vector<double> delivery_us;
+  delivery_us.reserve(static_cast<size_t>(seconds * rate) + 16);
+  std::thread sub_th([&] {
+    zmq::socket_t sub(rt.zmq_context(), zmq::socket_type::sub);
+    sub.set(zmq::sockopt::subscribe, rt.params().topics.pose);
+    sub.set(zmq::sockopt::rcvtimeo, 100);
+    sub.set(zmq::sockopt::rcvhwm, 100000);
+    sub.connect(rt.stream_endpoint());
+    while (!stop_sub.load()) {
+      std::vector<zmq::message_t> parts;
+      if (!zmq::recv_multipart(sub, std::back_inserter(parts)) || parts.size() != 2) continue;
+      const int64_t now = clock_ns(CLOCK_MONOTONIC);
+      auto f = mpk::decode_frame(
+          std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
+      if (f && counting.load())
+        delivery_us.push_back(static_cast<double>(now - f->t_mono_ns) / 1e3);
+    }
+  });
 
   const auto ticks = static_cast<int64_t>(seconds * rate);
   std::vector<double> work_us;
@@ -82,9 +109,10 @@ int main(int argc, char** argv) {
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
       const int64_t t0 = clock_ns(CLOCK_MONOTONIC);
-      tick(rt, t0, clock_ns(CLOCK_REALTIME));
+      tick(rt, t0);
       const int64_t t1 = clock_ns(CLOCK_MONOTONIC);
       if (enabled) {
+        counting = true;
         work_us.push_back(static_cast<double>(t1 - t0) / 1000.0);
       } else if (++warmup % static_cast<int64_t>(rate / 10 + 1) == 0) {
         // A status line (allocates) ten times a second, only before counting starts.
@@ -95,8 +123,11 @@ int main(int argc, char** argv) {
     }
   });
   ticker.join();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the last poses arrive
+  stop_sub = true;
+  sub_th.join();
   const std::string line = rt.status_line();
-  const auto ps = rt.publisher().stats();
+  const auto ps = rt.publisher_stats();
   rig.shutdown();
   if (!enabled) {
     std::fprintf(stderr, "bench_runtime_tick: motors not enabled after %lld ticks: %s\n",
@@ -106,13 +137,22 @@ int main(int argc, char** argv) {
   double mean = 0;
   for (double w : work_us) mean += w;
   mean /= static_cast<double>(std::max<size_t>(1, work_us.size()));
-  std::printf("bench_runtime_tick: %zu ticks at %.0f Hz (%s) after %lld bring-up ticks; robot "
-              "path + CAN (recording) + VMC%s on\n",
-              work_us.size(), rate, realtime ? "SCHED_FIFO" : "normal scheduling",
-              static_cast<long long>(warmup), viewer ? " + viewer ring" : "");
+  std::printf(
+      "bench_runtime_tick: %zu ticks at %.0f Hz (%s) after %lld bring-up ticks; robot "
+      "path + CAN (recording) + VMC%s on\n",
+      work_us.size(), rate, realtime ? "SCHED_FIFO" : "normal scheduling",
+      static_cast<long long>(warmup), viewer ? " + viewer ring" : "");
   std::printf("tick: mean %.1f us, p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n", mean,
               quantile(work_us, 0.5), quantile(work_us, 0.99), quantile(work_us, 0.999),
               quantile(work_us, 1.0));
+  double dmean = 0;
+  for (double d : delivery_us) dmean += d;
+  dmean /= static_cast<double>(std::max<size_t>(1, delivery_us.size()));
+  std::printf(
+      "pose delivery (receive - t_mono_ns): n=%zu, mean %.1f us, p50 %.1f us, p99 %.1f "
+      "us, max %.1f us\n",
+      delivery_us.size(), dmean, quantile(delivery_us, 0.5), quantile(delivery_us, 0.99),
+      quantile(delivery_us, 1.0));
   std::printf("published %llu, underrun ticks %llu; %s\n",
               static_cast<unsigned long long>(ps.published),
               static_cast<unsigned long long>(ps.underrun_ticks), line.c_str());

@@ -20,6 +20,7 @@
 #include <zmq_addon.hpp>
 
 #include "runtime/engine/runtime.hpp"
+#include "runtime/engine/tick_loop.hpp"
 #include "transports/msgpack/command_codec.hpp"
 #include "transports/msgpack/frame_codec.hpp"
 
@@ -131,15 +132,42 @@ int main(int argc, char** argv) {
   auto& R = **rt;
   const auto host_report = engine::apply_host_tuning(host);
   if (!host_report.warnings.empty()) std::cerr << host_report.warnings;
+  // Model frames as published (topic "frame"), and every cycle's boundary: jerk where a new plan
+  // begins is compared with jerk elsewhere ("no discontinuity at cycle boundaries").
+  std::mutex fmu;
+  std::map<int64_t, std::pair<uint64_t, std::vector<float>>> model_frames;  // index -> seg, joints
+  std::vector<std::pair<int64_t, bool>> boundaries;                         // frame, interrupt
+  // Largest one-frame joint step of the model frames as published (after the jump guard),
+  // kept without storing the frames.
+  double largest_step = 0;
+  int64_t steps_over_04 = 0, last_index = -2;
+  std::vector<float> last_joints;
+  auto on_model_frame = [&](const mpk::DecodedFrame& f) {
+    std::lock_guard<std::mutex> lk(fmu);
+    if (f.index == last_index + 1 && last_joints.size() == f.joints.size()) {
+      double m = 0;
+      for (size_t j = 0; j + 2 < f.joints.size(); j += 3)
+        m = std::max(m, static_cast<double>(std::hypot(f.joints[j] - last_joints[j],
+                                                       f.joints[j + 1] - last_joints[j + 1],
+                                                       f.joints[j + 2] - last_joints[j + 2])));
+      largest_step = std::max(largest_step, m);
+      steps_over_04 += m > 0.4 ? 1 : 0;
+    }
+    last_index = f.index;
+    last_joints = f.joints;
+    if (!no_jerk) model_frames[f.index] = {f.segment_id, f.joints};
+  };
   // Subscriber in-process: records the publish time of the first pose of each segment and the
-  // publish timestamps (interval jitter as a subscriber sees it).
+  // publish timestamps (interval jitter as a subscriber sees it), and takes the model frames.
   std::mutex mu;
   std::map<uint64_t, int64_t> first_pose_ns;
   std::vector<int64_t> pose_ns;
   std::atomic<bool> stop{false};
+  const std::string frame_topic = p.topics.frame;
   std::thread sub_th([&] {
     zmq::socket_t sub(R.zmq_context(), zmq::socket_type::sub);
-    sub.set(zmq::sockopt::subscribe, "pose");
+    sub.set(zmq::sockopt::subscribe, p.topics.pose);
+    sub.set(zmq::sockopt::subscribe, frame_topic);
     sub.set(zmq::sockopt::rcvtimeo, 100);
     sub.set(zmq::sockopt::rcvhwm, 100000);
     sub.connect(R.stream_endpoint());
@@ -149,47 +177,22 @@ int main(int argc, char** argv) {
       auto f = mpk::decode_frame(
           std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
       if (!f) continue;
+      if (parts[0].to_string() == frame_topic) {
+        on_model_frame(*f);
+        continue;
+      }
       std::lock_guard<std::mutex> lk(mu);
       first_pose_ns.try_emplace(f->segment_id, f->t_mono_ns);
       pose_ns.push_back(f->t_mono_ns);
     }
   });
-  // Model frames as handed out, and every cycle's boundary: jerk where a new plan begins is
-  // compared with jerk elsewhere ("no discontinuity at cycle boundaries").
-  std::mutex fmu;
-  std::map<int64_t, std::pair<uint64_t, std::vector<float>>> model_frames;  // index -> seg, joints
-  std::vector<std::pair<int64_t, bool>> boundaries;                         // frame, interrupt
-  // Largest one-frame joint step of the model frames as published (after the jump guard),
-  // kept without storing the frames.
-  double largest_step = 0;
-  int64_t steps_over_04 = 0, last_index = -2;
-  std::vector<float> last_joints;
-  R.publisher().add_frame_consumer(
-      [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
-        std::lock_guard<std::mutex> lk(fmu);
-        if (f.index == last_index + 1 && last_joints.size() == f.joints.size()) {
-          double m = 0;
-          for (size_t j = 0; j + 2 < f.joints.size(); j += 3)
-            m = std::max(m, static_cast<double>(std::hypot(f.joints[j] - last_joints[j],
-                                                           f.joints[j + 1] - last_joints[j + 1],
-                                                           f.joints[j + 2] - last_joints[j + 2])));
-          largest_step = std::max(largest_step, m);
-          steps_over_04 += m > 0.4 ? 1 : 0;
-        }
-        last_index = f.index;
-        last_joints = f.joints;
-      });
-  if (!no_jerk)
-    R.publisher().add_frame_consumer(
-        [&](const stream::ModelFrame& f, const std::shared_ptr<const std::string>&) {
-          std::lock_guard<std::mutex> lk(fmu);
-          model_frames[f.index] = {f.segment_id, f.joints};
-        });
   R.core().set_cycle_observer([&](const stream::CycleRecord& r) {
     std::lock_guard<std::mutex> lk(fmu);
     boundaries.emplace_back(r.commit_start, r.interrupt);
   });
   R.activate();
+  engine::TickLoop loop(R);  // motiond's real-time loop
+  loop.start();
   std::this_thread::sleep_for(std::chrono::seconds(2));  // warm-up
   const auto actions = R.generator().known_actions();
   std::mt19937 rng(42);
@@ -213,8 +216,9 @@ int main(int argc, char** argv) {
   std::this_thread::sleep_for(std::chrono::duration<double>(tail_s));
   const double run_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   const auto cs = R.core().stats();
-  const auto ps = R.publisher().stats();
+  const auto ps = R.publisher_stats();
   R.deactivate();
+  loop.stop();
   stop = true;
   sub_th.join();
   (void)gen_frames0;

@@ -6,8 +6,8 @@
 //
 //   build/bench/stream/bench_tick --seconds 20 --rate 200 --joints 29
 //
-// Each tick is timed around Publisher::tick() on a thread that sleeps to an absolute grid
-// (SCHED_FIFO when permitted, like the daemon's publisher).
+// Each tick is timed around the publisher's advance() and the CAN sink on a thread that sleeps to
+// an absolute grid (SCHED_FIFO when permitted, like the daemon's publisher).
 #include <pthread.h>
 #include <sched.h>
 #include <time.h>
@@ -113,20 +113,24 @@ int main(int argc, char** argv) {
   pp.rate_hz = rate;
   pp.fps = fps;
   stream::Publisher pub(pp, buf);
-  pub.add_pose_consumer([&](const stream::PoseFrame& f) {
-    if (!sink) return;
-    // Stand-in for retarget + safety: one target per robot joint from the human pose.
-    for (size_t j = 0; j < pos.size(); ++j) pos[j] = f.joints[j % f.joints.size()];
-    transports::OutputFrame o;
-    o.seq = f.seq;
-    o.t_mono_ns = f.t_mono_ns;
-    o.robot_joint_names = names;
-    o.robot_position = pos;
-    sink->send(o);
-  });
-  pub.add_tick_consumer([&](int64_t) {
+  // One tick as the daemon's (Runtime::update) minus retargeting: sinks poll, the playhead
+  // advances, the pose goes to the CAN sink, the passed model frames are taken.
+  auto tick = [&](int64_t t) {
     if (sink) sink->poll();
-  });
+    const stream::PoseFrame* f = pub.advance(t, t);
+    if (f && sink) {
+      // Stand-in for retarget + safety: one target per robot joint from the human pose.
+      for (size_t j = 0; j < pos.size(); ++j) pos[j] = f->joints[j % f->joints.size()];
+      transports::OutputFrame o;
+      o.seq = f->seq;
+      o.t_mono_ns = f->t_mono_ns;
+      o.robot_joint_names = names;
+      o.robot_position = pos;
+      sink->send(o);
+    }
+    while (pub.next_passed_frame() != nullptr) {
+    }
+  };
 
   std::atomic<bool> done{false};
   std::atomic<uint64_t> reads{0};
@@ -156,7 +160,7 @@ int main(int argc, char** argv) {
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
       const int64_t t0 = mono_ns();
-      pub.tick(t0, t0);
+      tick(t0);
       work_us.push_back(static_cast<double>(mono_ns() - t0) / 1000.0);
       if (mono_ns() > next + period) next = mono_ns();
     }

@@ -1,6 +1,6 @@
 # anim_engine: the Runtime wiring generator -> stream -> sinks, config loading, the model
 # adapter (FlowMDM bundle -> WindowGenerator).
-set(ENGINE_SOURCES runtime.cpp config.cpp reload_diff.cpp robot_path.cpp host_tuning.cpp)
+set(ENGINE_SOURCES runtime.cpp tick_loop.cpp config.cpp reload_diff.cpp robot_path.cpp host_tuning.cpp)
 if(EXISTS ${CMAKE_SOURCE_DIR}/runtime/generate/bundle.hpp)
   list(APPEND ENGINE_SOURCES model_generator.cpp)
   set(ENGINE_HAS_MODEL ON)

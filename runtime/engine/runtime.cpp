@@ -108,6 +108,7 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
   stream::PublisherParams pp = p.publish;
   pp.fps = r->gen_->fps();
   r->pub_ = std::make_unique<stream::Publisher>(pp, *r->buf_);
+  r->timing_ = std::make_unique<stream::TickTiming>(pp.rate_hz);
 
   r->bind_security_.allow_insecure_remote = p.security.allow_insecure_remote;
   if (p.security.curve()) {
@@ -163,19 +164,12 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
         out = mpk::encode(mpk::Value(std::move(m)));
       },
       r->status_period_ns_);
-  r->pub_->add_pose_consumer([self](const stream::PoseFrame& f) { self->on_pose(f); });
-  r->pub_->add_frame_consumer(
-      [self](const stream::ModelFrame& f, const std::shared_ptr<const std::string>& t) {
-        self->on_frame(f, t);
-      });
-  r->pub_->add_tick_consumer([self](int64_t now) { self->on_tick(now); });
   return r;
 }
 
 Runtime::~Runtime() {
   if (active_) {
     worker_->stop();
-    pub_->stop();
     status_builder_->stop();
   }
   if (viewer_) viewer_->stop();
@@ -193,10 +187,9 @@ Status Runtime::activate() {
   if (active_) return Status::ok();
   started_ns_ = mono_now();
   active_ = true;  // before the first status build, which reports uptime while active
-  if (viewer_) viewer_->start();  // before the publisher: its first poses are shown
+  if (viewer_) viewer_->start();  // before the first tick: its first poses are shown
   worker_->start();
   status_builder_->start();
-  pub_->start();
   return Status::ok();
 }
 
@@ -218,13 +211,42 @@ void Runtime::deactivate() {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a few disabled frames
   }
   worker_->stop();
-  pub_->stop();
   status_builder_->stop();
   if (viewer_) viewer_->stop();
   active_ = false;
 }
 
-void Runtime::on_pose(const stream::PoseFrame& f) noexcept {
+TickResult Runtime::update(int64_t now, TickOutput& out) noexcept {
+  out = TickOutput{};
+  last_tick_ns_.store(now, std::memory_order_relaxed);
+  for (auto& s : sinks_) s->poll();
+  if (now - last_meta_ns_ >= meta_period_ns_.load(std::memory_order_relaxed)) {
+    last_meta_ns_ = now;
+    pose_sink_->send_raw(p_.topics.meta, meta_bytes_);
+    out.meta_sent = true;
+  }
+  // Built and encoded on the status thread; here only taken (try-lock, swap) and sent.
+  if (status_builder_->try_take(status_out_)) {
+    pose_sink_->send_raw(p_.topics.status, status_out_);
+    out.status_sent = true;
+  }
+  timespec wall{};
+  clock_gettime(CLOCK_REALTIME, &wall);
+  const stream::PoseFrame* f =
+      pub_->advance(now, static_cast<int64_t>(wall.tv_sec) * 1000000000LL + wall.tv_nsec);
+  if (f) send_pose(*f, out);
+  while (const stream::ModelFrame* m = pub_->next_passed_frame()) {
+    send_model_frame(*m, pub_->passed_frame_text());
+    ++out.model_frames;
+  }
+  out.motors_enabled = robot_ && robot_->motors_enabled();
+  out.result = !f           ? TickResult::kStarting
+               : f->holding ? TickResult::kHolding
+                            : TickResult::kPublished;
+  return out.result;
+}
+
+void Runtime::send_pose(const stream::PoseFrame& f, TickOutput& out) noexcept {
   transports::OutputFrame o;
   o.seq = f.seq;
   o.t_mono_ns = f.t_mono_ns;
@@ -244,9 +266,13 @@ void Runtime::on_pose(const stream::PoseFrame& f) noexcept {
   if (robot_ && robot_->has_robot())
     pose_sink_->send_raw(p_.robot.topic_joints, robot_->joints_payload());
   if (viewer_) feed_viewer(f, o);
+  out.seq = f.seq;
+  out.frame = f.frame;
+  out.segment_id = f.segment_id;
+  out.flags = o.flags;
 }
 
-// Publisher thread: a copy into the viewer's preallocated ring slot, nothing else (no
+// The tick: a copy into the viewer's preallocated ring slot, nothing else (no
 // allocation, no lock, no syscall). A full ring drops this pose (counted).
 void Runtime::feed_viewer(const stream::PoseFrame& f, const transports::OutputFrame& o) noexcept {
   foxglove::PoseSample* s = viewer_->begin_push();
@@ -299,7 +325,7 @@ std::string Runtime::viewer_timeline_json() const {
 
 // Viewer I/O thread, once a second: the same snapshot a `status` request takes.
 std::string Runtime::viewer_publisher_json() const {
-  const auto ps = pub_->stats();
+  const auto ps = publisher_stats();
   foxglove::JsonWriter w(512);
   w.begin_object();
   w.field("published", ps.published).field("underrun_events", ps.underrun_events);
@@ -310,8 +336,8 @@ std::string Runtime::viewer_publisher_json() const {
   return w.take();
 }
 
-void Runtime::on_frame(const stream::ModelFrame& f,
-                       const std::shared_ptr<const std::string>& t) noexcept {
+void Runtime::send_model_frame(const stream::ModelFrame& f,
+                               const std::shared_ptr<const std::string>& t) noexcept {
   mpk::ModelFrameView v;
   v.index = f.index;
   v.t_mono_ns = mono_now();
@@ -322,17 +348,6 @@ void Runtime::on_frame(const stream::ModelFrame& f,
   v.joints = f.joints.data();
   v.joint_count = f.joints.size() / 3;
   pose_sink_->send_model_frame(v);
-}
-
-void Runtime::on_tick(int64_t now) noexcept {
-  last_tick_ns_.store(now, std::memory_order_relaxed);
-  for (auto& s : sinks_) s->poll();
-  if (now - last_meta_ns_ >= meta_period_ns_.load(std::memory_order_relaxed)) {
-    last_meta_ns_ = now;
-    pose_sink_->send_raw(p_.topics.meta, meta_bytes_);
-  }
-  // Built and encoded on the status thread; here only taken (try-lock, swap) and sent.
-  if (status_builder_->try_take(status_out_)) pose_sink_->send_raw(p_.topics.status, status_out_);
 }
 
 mpk::Value Runtime::meta_value() const {
@@ -440,9 +455,15 @@ mpk::ViewerStatus viewer_status(const foxglove::Viewer& viewer) {
 
 }  // namespace
 
+stream::PublisherStats Runtime::publisher_stats() const {
+  stream::PublisherStats s = pub_->stats();
+  timing_->fill(s);
+  return s;
+}
+
 mpk::StatusMessage Runtime::status_message() const {
   const auto cs = core_->stats();
-  const auto ps = pub_->stats();
+  const auto ps = publisher_stats();
   const auto zs = pose_sink_->stats();
   mpk::StatusMessage m;
   m.state = stream_state(ps);
@@ -494,6 +515,7 @@ std::string Runtime::status_line() const {
     << "cycle " << static_cast<int>(cs.ema_cycle_ms) << " ms, steps " << cs.steps << ", underruns "
     << ps.underrun_events << (cs.degraded ? ", DEGRADED" : "")
     << (gen_->is_fake() ? ", FAKE model" : "");
+  if (const uint64_t n = timing_->overruns(); n > 0) o << ", " << n << " tick overruns";
   if (robot_) o << ", " << robot_->summary();
   return o.str();
 }

@@ -1,12 +1,9 @@
 #include "runtime/stream/publisher.hpp"
 
-#include <pthread.h>
-#include <sched.h>
 #include <time.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 
 #include "runtime/stream/align.hpp"
 #include "runtime/stream/interpolate.hpp"
@@ -25,19 +22,6 @@ Publisher::Publisher(PublisherParams p, CommittedBuffer& buf) : p_(p), buf_(buf)
   for (auto& f : cache_) f.joints.assign(n, 0.f);
   scratch_.joints.assign(n, 0.f);
   pose_frame_.joints.assign(n, 0.f);
-}
-
-Publisher::~Publisher() { stop(); }
-
-void Publisher::start() {
-  if (th_.joinable()) return;
-  stop_ = false;
-  th_ = std::thread([this] { run(); });
-}
-
-void Publisher::stop() {
-  stop_ = true;
-  if (th_.joinable()) th_.join();
 }
 
 void Publisher::settle(double seconds) {
@@ -69,14 +53,13 @@ bool Publisher::fetch(FrameIndex i, int slot) noexcept {
   return true;
 }
 
-void Publisher::tick(int64_t mono, int64_t wall) noexcept {
+const PoseFrame* Publisher::advance(int64_t mono, int64_t wall) noexcept {
   // The publisher may use the provisional plan up to the writer's freeze point; reading a frame
   // commits it.
   const FrameIndex b = buf_.begin(), e = buf_.readable_end();
   bump(ticks_n_);
-  for (auto& c : ticks_) c(mono);
   if (!started_) {
-    if (e - b < 3) return;
+    if (e - b < 3) return nullptr;
     started_ = true;
     playhead_ = static_cast<double>(b);
     emitted_ = b - 1;
@@ -130,19 +113,8 @@ void Publisher::tick(int64_t mono, int64_t wall) noexcept {
   pose_frame_.t_wall_ns = wall;
   pose_frame_.holding = limited || settled;
   ++pose_frame_.seq;
-  for (auto& c : pose_) c(pose_frame_);
-
-  // Model frames passed by the playhead, once each and in order.
-  uint64_t emitted_now = 0;
-  while (emitted_ < static_cast<FrameIndex>(std::floor(playhead_))) {
-    if (!buf_.read(emitted_ + 1, scratch_, &scratch_text_)) break;
-    ++emitted_;
-    ++emitted_now;
-    for (auto& c : frames_) c(scratch_, scratch_text_);
-  }
 
   bump(published_);
-  bump(model_frames_, emitted_now);
   if (!ok) bump(lock_misses_);
   if (limited) {
     bump(underrun_ticks_);
@@ -153,39 +125,23 @@ void Publisher::tick(int64_t mono, int64_t wall) noexcept {
   settling_.store(settling, std::memory_order_relaxed);
   settled_.store(settled, std::memory_order_relaxed);
   playhead_out_.store(playhead_, std::memory_order_relaxed);
+  return &pose_frame_;
 }
 
-void Publisher::run() {
-  if (p_.realtime) {
-    sched_param sp{};
-    sp.sched_priority = p_.rt_priority;
-    realtime_rc_.store(pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp));
-  }
-  const int64_t period = static_cast<int64_t>(1e9 / p_.rate_hz);
-  int64_t next = now_ns(CLOCK_MONOTONIC);
-  last_mono_ = 0;
-  while (!stop_) {
-    next += period;
-    timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    const int64_t mono = now_ns(CLOCK_MONOTONIC);
-    const double wake_us = static_cast<double>(std::max<int64_t>(0, mono - next)) / 1000.0;
-    const bool first = last_mono_ == 0;
-    const double jit_us = std::fabs(static_cast<double>(mono - last_mono_ - period)) / 1000.0;
-    const bool late = mono - next > period;
-    last_mono_ = mono;
-    // After a long stall, restart the grid instead of bursting to catch up.
-    if (late) next = mono;
-    tick(mono, now_ns(CLOCK_REALTIME));
-    const double work_us = static_cast<double>(now_ns(CLOCK_MONOTONIC) - mono) / 1000.0;
-    wake_.add(wake_us);
-    work_.add(work_us);
-    if (!first) {
-      jitter_.add(jit_us);
-      if (late) bump(late_ticks_);
-    }
-  }
+const ModelFrame* Publisher::next_passed_frame() noexcept {
+  if (!started_ || emitted_ >= static_cast<FrameIndex>(std::floor(playhead_))) return nullptr;
+  if (!buf_.read(emitted_ + 1, scratch_, &scratch_text_)) return nullptr;
+  ++emitted_;
+  bump(model_frames_);
+  return &scratch_;
+}
+
+void Publisher::tick(int64_t mono, int64_t wall) noexcept {
+  const PoseFrame* pose = advance(mono, wall);
+  if (!pose) return;
+  for (auto& c : pose_) c(*pose);
+  while (const ModelFrame* f = next_passed_frame())
+    for (auto& c : frames_) c(*f, scratch_text_);
 }
 
 PublisherStats Publisher::stats() const {
@@ -197,23 +153,10 @@ PublisherStats Publisher::stats() const {
   s.underrun_ticks = underrun_ticks_.load(r);
   s.underrun_events = underrun_events_.load(r);
   s.lock_misses = lock_misses_.load(r);
-  s.late_ticks = late_ticks_.load(r);
   s.holding = holding_.load(r);
   s.settling = settling_.load(r);
   s.settled = settled_.load(r);
   s.playhead = playhead_out_.load(r);
-  const int rc = realtime_rc_.load(r);
-  s.realtime = rc == 0;
-  if (rc > 0) s.realtime_error = std::string("SCHED_FIFO not permitted: ") + std::strerror(rc);
-  // Quantiles on the reader's copies: the scan of 3 x 5000 bins costs this thread only.
-  const auto jitter = jitter_.snapshot(), wake = wake_.snapshot(), work = work_.snapshot();
-  s.jitter_p50_us = jitter.quantile(0.5);
-  s.jitter_p99_us = jitter.quantile(0.99);
-  s.jitter_max_us = jitter.max_us;
-  s.wake_p99_us = wake.quantile(0.99);
-  s.wake_max_us = wake.max_us;
-  s.work_p99_us = work.quantile(0.99);
-  s.work_max_us = work.max_us;
   return s;
 }
 

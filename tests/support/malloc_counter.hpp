@@ -7,6 +7,8 @@
 // every library's malloc to these definitions (glibc supports replacing malloc this way), so one
 // counter sees operator new (libstdc++ calls malloc), Eigen's aligned allocator (std::malloc) and
 // plain C allocations alike; replacing only operator new would miss Eigen and C code.
+#include <pthread.h>
+
 #include <atomic>
 #include <cerrno>
 #include <cstddef>
@@ -31,6 +33,9 @@ namespace anim::test {
 
 inline std::atomic<bool> g_malloc_counting{false};
 inline std::atomic<long> g_malloc_count{0};
+// When set, only allocations made on this thread count (see AllocationCounter::on_thread).
+inline std::atomic<bool> g_malloc_one_thread{false};
+inline std::atomic<pthread_t> g_malloc_thread{};
 
 inline constexpr bool kMallocCounting = ANIM_COUNT_MALLOC;
 inline constexpr const char* kNoMallocCounter =
@@ -39,16 +44,27 @@ inline constexpr const char* kNoMallocCounter =
 // Counts allocations (from any thread) made between construction and stop().
 class AllocationCounter {
  public:
-  AllocationCounter() {
-    g_malloc_count.store(0);
-    g_malloc_counting.store(true);
+  AllocationCounter() : AllocationCounter(false, pthread_t{}) {}
+  // Counts only the allocations of thread `t` (pthread_self() of the real-time thread): for a
+  // tick whose neighbours (generator, status builder, viewer I/O) allocate by design.
+  static AllocationCounter on_thread(pthread_t t) { return AllocationCounter(true, t); }
+  ~AllocationCounter() {
+    g_malloc_counting.store(false);
+    g_malloc_one_thread.store(false);
   }
-  ~AllocationCounter() { g_malloc_counting.store(false); }
   AllocationCounter(const AllocationCounter&) = delete;
   AllocationCounter& operator=(const AllocationCounter&) = delete;
   long stop() {
     g_malloc_counting.store(false);
     return g_malloc_count.load();
+  }
+
+ private:
+  AllocationCounter(bool one, pthread_t t) {
+    g_malloc_count.store(0);
+    g_malloc_thread.store(t);
+    g_malloc_one_thread.store(one);
+    g_malloc_counting.store(true);
   }
 };
 
@@ -60,8 +76,11 @@ inline void escape(const void* p) { asm volatile("" : : "r"(p) : "memory"); }
 #if ANIM_COUNT_MALLOC
 namespace anim::test::detail {
 inline void note_allocation() {
-  if (g_malloc_counting.load(std::memory_order_relaxed))
-    g_malloc_count.fetch_add(1, std::memory_order_relaxed);
+  if (!g_malloc_counting.load(std::memory_order_relaxed)) return;
+  if (g_malloc_one_thread.load(std::memory_order_relaxed) &&
+      !pthread_equal(pthread_self(), g_malloc_thread.load(std::memory_order_relaxed)))
+    return;
+  g_malloc_count.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace anim::test::detail
 

@@ -37,8 +37,8 @@ class RobotRuntimeRig {
   // `src`: the source tree (config/robots, config/safety).
   Status setup(const std::string& src, const Options& o) {
     namespace fs = std::filesystem;
-    dir_ = (fs::temp_directory_path() / ("anim-" + o.tag + "-" + std::to_string(::getpid())))
-               .string();
+    dir_ =
+        (fs::temp_directory_path() / ("anim-" + o.tag + "-" + std::to_string(::getpid()))).string();
     fs::create_directories(dir_);
     const std::string can_cfg = src + "/config/robots/default_humanoid_can.toml";
     const std::string retarget = dir_ + "/retarget.toml";

@@ -1,5 +1,6 @@
-// motiond: the streaming daemon. Argument parsing, signals and the command loop only; the
-// work is in anim::engine::Runtime.
+// motiond: the streaming daemon. Argument parsing, signals, the command loop and the real-time
+// loop (engine::TickLoop: the SCHED_FIFO thread calling Runtime::update every period); the work
+// is in anim::engine::Runtime.
 #include <fcntl.h>
 #include <signal.h>
 #include <time.h>
@@ -16,6 +17,7 @@
 #include "runtime/app/motiond/sd_notify.hpp"
 #include "runtime/engine/config.hpp"
 #include "runtime/engine/runtime.hpp"
+#include "runtime/engine/tick_loop.hpp"
 #include "transports/zmq/command_server.hpp"
 #include "transports/zmq/security.hpp"
 
@@ -206,6 +208,9 @@ int main(int argc, char** argv) {
     log(kErr, s.message());
     return 1;
   }
+  // The real-time tick from here on: one Runtime::update per [publish] rate_hz period.
+  anim::engine::TickLoop tick_loop(runtime);
+  tick_loop.start();
   if (runtime.generator().is_fake())
     log(kWarn, "running the FAKE generator (synthetic motion, not the model)");
   log(kInfo, "model: " + runtime.generator().describe());
@@ -279,8 +284,8 @@ int main(int argc, char** argv) {
     }
     if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {
       last_wd = now;
-      // The publisher thread reads the e-stop and commands the motors; if it has stalled, a
-      // live main thread must not tell systemd that all is well.
+      // The tick reads the e-stop and commands the motors; if its loop has stalled, a live
+      // main thread must not tell systemd that all is well.
       const bool ticking = runtime.publisher_ticking(static_cast<int64_t>(wd) * 1000 / 2);
       if (ticking)
         anim::motiond::notify("WATCHDOG=1");
@@ -291,7 +296,8 @@ int main(int argc, char** argv) {
   }
   anim::motiond::notify("STOPPING=1");
   runtime.request_shutdown();
-  runtime.deactivate();
+  runtime.deactivate();  // settles and stops the motors: the loop still ticks meanwhile
+  tick_loop.stop();
   log(kInfo, "stopped: " + runtime.status_line());
   return exit_code;
 }

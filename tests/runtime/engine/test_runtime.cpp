@@ -13,6 +13,7 @@
 
 #include "runtime/engine/config.hpp"
 #include "runtime/engine/runtime.hpp"
+#include "runtime/engine/tick_loop.hpp"
 #include "transports/msgpack/command_codec.hpp"
 #include "transports/msgpack/frame_codec.hpp"
 
@@ -56,6 +57,8 @@ TEST(Runtime, SayReplyHasTheDocumentedFields) {
   auto rt = engine::Runtime::create(test_params());
   ASSERT_TRUE(rt) << rt.message();
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   mpk::Map m = op("say");
   m.emplace_back("text", mpk::Value("walk forward happily"));
   m.emplace_back("seconds", mpk::Value(2.0));
@@ -143,6 +146,8 @@ TEST(Runtime, StatusTopicCarriesFreshStatusAtItsPeriod) {
   sub.set(zmq::sockopt::rcvtimeo, 2000);
   sub.connect((*rt)->stream_endpoint());
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   std::vector<double> published;
   const auto t0 = std::chrono::steady_clock::now();
   while (published.size() < 8) {
@@ -180,6 +185,8 @@ TEST(Runtime, ErrorsAreRepliesAndTheStreamKeepsFlowing) {
   sub.set(zmq::sockopt::rcvtimeo, 2000);
   sub.connect((*rt)->stream_endpoint());
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   auto next_seq = [&]() -> uint64_t {
     std::vector<zmq::message_t> parts;
     if (!zmq::recv_multipart(sub, std::back_inserter(parts)) || parts.size() != 2) return 0;
@@ -232,7 +239,7 @@ TEST(Runtime, ErrorsAreRepliesAndTheStreamKeepsFlowing) {
   EXPECT_TRUE((*rt)->publisher().stats().settled);
 }
 
-// motiond feeds the systemd watchdog only while this holds (the publisher thread reads the
+// motiond feeds the systemd watchdog only while this holds (the tick reads the
 // e-stop and drives the robot path).
 TEST(Runtime, ReportsWhetherThePublisherThreadTicks) {
   auto rt = engine::Runtime::create(test_params());
@@ -240,6 +247,8 @@ TEST(Runtime, ReportsWhetherThePublisherThreadTicks) {
   const int64_t max_age_ns = 200'000'000;
   EXPECT_FALSE((*rt)->publisher_ticking(max_age_ns)) << "not started yet";
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   bool ticked = false;
   for (int i = 0; i < 100 && !ticked; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -247,8 +256,9 @@ TEST(Runtime, ReportsWhetherThePublisherThreadTicks) {
   }
   EXPECT_TRUE(ticked);
   (*rt)->deactivate();
+  loop.stop();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_FALSE((*rt)->publisher_ticking(max_age_ns)) << "stopped threads must not look alive";
+  EXPECT_FALSE((*rt)->publisher_ticking(max_age_ns)) << "a stopped loop must not look alive";
 }
 
 TEST(Runtime, ViewerTakesEveryPoseAndReportsInStatus) {
@@ -259,6 +269,8 @@ TEST(Runtime, ViewerTakesEveryPoseAndReportsInStatus) {
   ASSERT_TRUE(rt) << rt.message();
   EXPECT_EQ((*rt)->viewer_address().rfind("ws://127.0.0.1:", 0), 0u) << (*rt)->viewer_address();
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const auto st = call(**rt, op("status"));
   const mpk::Value* v = st.find("status")->find("viewer");
@@ -325,6 +337,8 @@ TEST(Runtime, RenamedMetaTopicIsFoundWithAnAllTopicsSubscription) {
   sub.set(zmq::sockopt::rcvtimeo, 200);
   sub.connect((*rt)->stream_endpoint());
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   const auto got = receive_all(sub, 1.6);
   (*rt)->deactivate();
   std::vector<int64_t> meta_tick_ns;  // the tick that sent a meta: the next pose's t_mono_ns
@@ -377,6 +391,8 @@ TEST(Runtime, CommandErrorsEchoOpAndIdAndComeInTheDocumentedOrder) {
   auto rt = engine::Runtime::create(p);
   ASSERT_TRUE(rt) << rt.message();
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   auto say = [&](const std::string& text, std::optional<mpk::Value> seconds,
                  const char* o = "say") {
     mpk::Map m = op(o);
@@ -435,6 +451,8 @@ TEST(Runtime, SegmentIdsAndTextsOfSaidIdleAndStopSegments) {
   sub.set(zmq::sockopt::rcvtimeo, 200);
   sub.connect((*rt)->stream_endpoint());
   ASSERT_TRUE((*rt)->activate());
+  engine::TickLoop loop(**rt);  // motiond's loop: Runtime::update every period
+  loop.start();
   std::vector<Received> got = receive_all(sub, 0.6);
   auto text_req = [&](const char* o, const char* text, double seconds) {
     mpk::Map m = op(o);

@@ -1,6 +1,7 @@
-// The publisher thread is SCHED_FIFO in the daemon: after warm-up neither tick() nor the thread's
-// loop (sleep, timing histograms, statistics) may allocate. Own executable: it replaces malloc
-// (tests/support/malloc_counter.hpp).
+// The publisher's calls run in the daemon's real-time tick (Runtime::update, on a SCHED_FIFO
+// thread): after warm-up neither advance()/next_passed_frame() nor the loop's timing record
+// (TickTiming) may allocate. The whole tick is tests/runtime/engine/test_runtime_update_alloc.
+// Own executable: it replaces malloc (tests/support/malloc_counter.hpp).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -10,6 +11,7 @@
 
 #include "runtime/stream/committed_buffer.hpp"
 #include "runtime/stream/publisher.hpp"
+#include "runtime/stream/tick_timing.hpp"
 #include "tests/support/malloc_counter.hpp"
 
 using namespace anim::stream;
@@ -44,12 +46,6 @@ TEST(PublisherAlloc, TickDoesNotAllocateAfterWarmUp) {
   pp.rate_hz = 50;
   Publisher pub(pp, buf);
   uint64_t poses = 0, frames = 0, texts = 0;
-  pub.add_pose_consumer([&](const PoseFrame& f) {
-    ++poses;
-    if (f.segment_text) texts += f.segment_text->size() > 0;
-  });
-  pub.add_frame_consumer(
-      [&](const ModelFrame&, const std::shared_ptr<const std::string>&) { ++frames; });
   // settle() stamps CLOCK_MONOTONIC (steady_clock on Linux): the driven clock starts there.
   int64_t t = std::chrono::duration_cast<std::chrono::nanoseconds>(
                   std::chrono::steady_clock::now().time_since_epoch())
@@ -57,7 +53,12 @@ TEST(PublisherAlloc, TickDoesNotAllocateAfterWarmUp) {
   auto ticks = [&](int n) {
     for (int i = 0; i < n; ++i) {
       t += 20'000'000;
-      pub.tick(t, t);
+      // The daemon's calls (Runtime::update), not the callback adapter.
+      if (const PoseFrame* f = pub.advance(t, t)) {
+        ++poses;
+        if (f->segment_text) texts += f->segment_text->size() > 0;
+      }
+      while (pub.next_passed_frame() != nullptr) ++frames;
     }
   };
   ticks(20);  // warm-up
@@ -69,7 +70,7 @@ TEST(PublisherAlloc, TickDoesNotAllocateAfterWarmUp) {
     ticks(50);  // settling into a hold
     n = c.stop();
   }
-  EXPECT_EQ(n, 0) << "allocations in Publisher::tick after warm-up";
+  EXPECT_EQ(n, 0) << "allocations in Publisher::advance/next_passed_frame after warm-up";
   EXPECT_GT(poses, 1500u);
   EXPECT_GT(frames, 800u);
   EXPECT_GT(texts, 1500u);
@@ -78,29 +79,27 @@ TEST(PublisherAlloc, TickDoesNotAllocateAfterWarmUp) {
   EXPECT_EQ(st.lock_misses, 0u);
 }
 
-TEST(PublisherAlloc, PublisherThreadDoesNotAllocateAfterWarmUp) {
+TEST(PublisherAlloc, TickTimingRecordDoesNotAllocate) {
   if (!kMallocCounting) GTEST_SKIP() << kNoMallocCounter;
-  CommittedBuffer buf(kJoints);
-  fill(buf, 3000);
-  PublisherParams pp;
-  pp.rate_hz = 200;
-  pp.realtime = false;
-  Publisher pub(pp, buf);
-  std::atomic<uint64_t> poses{0};
-  pub.add_pose_consumer([&](const PoseFrame&) { poses.fetch_add(1); });
-  pub.start();
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // warm-up
+  TickTiming timing(200);
+  const int64_t period = timing.period_ns();
+  int64_t deadline = 1'000'000'000;
   long n = 0;
-  uint64_t during = 0;
   {
-    const uint64_t p0 = poses.load();
     AllocationCounter c;
-    std::this_thread::sleep_for(std::chrono::milliseconds(400));
+    for (int i = 0; i < 5000; ++i) {
+      deadline += period;
+      // Wake-ups up to 2 periods late (some restart the grid), work up to 1.5 periods.
+      const int64_t woke = deadline + (i % 7) * period / 3;
+      timing.record(deadline, woke, woke + (i % 5) * period * 3 / 8);
+    }
     n = c.stop();
-    during = poses.load() - p0;
   }
-  pub.stop();
-  EXPECT_EQ(n, 0) << "allocations on the publisher thread after warm-up";
-  EXPECT_GT(during, 40u) << "the thread ticked while counted";
-  EXPECT_GT(pub.stats().ticks, 60u);
+  EXPECT_EQ(n, 0) << "allocations in TickTiming::record";
+  EXPECT_EQ(timing.periods(), 5000u);
+  EXPECT_GT(timing.overruns(), 0u);
+  PublisherStats s;
+  timing.fill(s);
+  EXPECT_GT(s.late_ticks, 0u);
+  EXPECT_GT(s.work_max_us, s.work_p99_us * 0.5);
 }

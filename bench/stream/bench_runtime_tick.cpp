@@ -64,6 +64,7 @@ int main(int argc, char** argv) {
   test::RobotRuntimeRig::Options o;
   o.rate_hz = rate;
   o.viewer = viewer;
+  o.realtime = true;  // as motiond's default: the PUB sender thread asks for SCHED_FIFO too
   o.tag = "bench-rt-tick";
   if (Status st = rig.setup(ANIM_SOURCE_DIR, o); !st) {
     std::fprintf(stderr, "bench_runtime_tick: %s\n", st.message().c_str());

@@ -3,6 +3,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <sstream>
@@ -122,6 +123,8 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
   }
   zmqt::PubParams pub = p.pub;
   pub.security = r->bind_security_;
+  // The PUB socket's sender thread (the tick's hand-over to zmq_send) just below the tick.
+  if (p.publish.realtime) pub.sender_rt_priority = std::max(1, p.publish.rt_priority - 1);
   auto zs = std::make_unique<zmqt::ZmqPoseSink>(r->ctx_, std::move(pub), p.topics);
   if (Status s = zs->open(); !s) return s;
   r->pose_sink_ = zs.get();

@@ -31,6 +31,7 @@ class RobotRuntimeRig {
     double rate_hz = 200;
     bool viewer = false;
     bool vmc = true;
+    bool realtime = false;    // [publish] realtime: SCHED_FIFO for TickLoop and the PUB sender
     std::string tag = "rig";  // names the bus and the scratch directory
   };
 
@@ -60,7 +61,7 @@ class RobotRuntimeRig {
     p.stream.idle_text = "respond";
     p.pub.endpoint = "ipc://" + dir_ + "/pose";
     p.publish.rate_hz = o.rate_hz;
-    p.publish.realtime = false;
+    p.publish.realtime = o.realtime;
     p.robot.retarget = retarget;
     p.robot.safety = src + "/config/safety/default.toml";
     p.robot.estop = "fake";

@@ -1,5 +1,8 @@
 #include "transports/zmq/pub_socket.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <cstring>
 
 namespace anim::zmqt {
@@ -28,15 +31,16 @@ Result<std::unique_ptr<PubSocket>> PubSocket::bind(zmq::context_t& ctx, const Pu
     s.set(zmq::sockopt::sndhwm, p.sndhwm);
     s.bind(p.endpoint);
     std::string ep = s.get(zmq::sockopt::last_endpoint);
-    return std::unique_ptr<PubSocket>(new PubSocket(std::move(s), std::move(ep), p.outbox_bytes));
+    return std::unique_ptr<PubSocket>(
+        new PubSocket(std::move(s), std::move(ep), p.outbox_bytes, p.sender_rt_priority));
   } catch (const zmq::error_t& e) {
     return error(Errc::kUnavailable, "stream socket: cannot bind " + p.endpoint + ": " + e.what() +
                                          " (change [zmq] stream in the config)");
   }
 }
 
-PubSocket::PubSocket(zmq::socket_t s, std::string ep, size_t outbox_bytes)
-    : sock_(std::move(s)), endpoint_(std::move(ep)) {
+PubSocket::PubSocket(zmq::socket_t s, std::string ep, size_t outbox_bytes, int sender_rt_priority)
+    : sock_(std::move(s)), endpoint_(std::move(ep)), sender_rt_priority_(sender_rt_priority) {
   size_t n = 4096;
   while (n < outbox_bytes) n *= 2;
   ring_ = std::make_unique<char[]>(n);
@@ -106,6 +110,11 @@ bool PubSocket::pop_and_send() noexcept {
 }
 
 void PubSocket::run() noexcept {
+  if (sender_rt_priority_ > 0) {
+    sched_param sp{};
+    sp.sched_priority = sender_rt_priority_;
+    (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);  // else normal scheduling
+  }
   for (;;) {
     const uint32_t seen = wake_.load(std::memory_order_seq_cst);
     while (pop_and_send()) {

@@ -29,6 +29,9 @@ struct PubParams {
   // Bytes of messages waiting for the sender thread (~100 poses of a 22-joint skeleton fit in
   // 64 KiB; the default holds seconds of the stream's messages).
   size_t outbox_bytes = 1 << 20;
+  // > 0: the sender thread asks for SCHED_FIFO at this priority (below the tick's), so the
+  // extra hop does not wait behind normal threads on a loaded machine; not permitted: normal.
+  int sender_rt_priority = 0;
 };
 
 class PubSocket {
@@ -45,7 +48,7 @@ class PubSocket {
   const std::string& endpoint() const { return endpoint_; }
 
  private:
-  PubSocket(zmq::socket_t s, std::string ep, size_t outbox_bytes);
+  PubSocket(zmq::socket_t s, std::string ep, size_t outbox_bytes, int sender_rt_priority);
   void run() noexcept;  // the sender thread
   bool pop_and_send() noexcept;
 
@@ -60,6 +63,7 @@ class PubSocket {
   std::atomic<bool> sender_waiting_{false};
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> sent_{0}, dropped_{0};
+  int sender_rt_priority_ = 0;
   std::thread th_;  // last: started after everything above exists
 };
 

@@ -1,7 +1,11 @@
 #include "transports/zmq/pub_socket.hpp"
 
+#include <linux/futex.h>
 #include <pthread.h>
 #include <sched.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
 
 #include <cstring>
 
@@ -16,6 +20,19 @@ struct RecordHeader {
 };
 constexpr uint32_t kWrap = 0xffffffffu;
 constexpr size_t pad8(size_t n) { return (n + 7) & ~size_t{7}; }
+
+// The sender sleeps on wake_ with a plain futex: the kernel re-checks the value as it queues
+// the waiter, so a bump between the sender's check and its sleep is never lost; the timeout is
+// a backstop so a full outbox can never stay undrained.
+void futex_wait(std::atomic<uint32_t>& word, uint32_t seen) noexcept {
+  const timespec timeout{0, 10'000'000};
+  syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word), FUTEX_WAIT_PRIVATE, seen, &timeout,
+          nullptr, 0);
+}
+void futex_wake(std::atomic<uint32_t>& word) noexcept {
+  syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr,
+          0);
+}
 
 }  // namespace
 
@@ -51,7 +68,7 @@ PubSocket::PubSocket(zmq::socket_t s, std::string ep, size_t outbox_bytes, int s
 PubSocket::~PubSocket() {
   stop_.store(true);
   wake_.fetch_add(1);
-  wake_.notify_one();
+  futex_wake(wake_);
   if (th_.joinable()) th_.join();
 }
 
@@ -65,6 +82,7 @@ bool PubSocket::send(std::string_view topic, std::string_view payload) noexcept 
   const size_t skip = at + need > cap ? cap - at : 0;
   if (need > cap / 2 || (h - t) + skip + need > cap) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
+    if (sender_waiting_.load(std::memory_order_seq_cst)) futex_wake(wake_);  // drain it
     return false;
   }
   uint64_t w = h;
@@ -83,7 +101,7 @@ bool PubSocket::send(std::string_view topic, std::string_view payload) noexcept 
   // Dekker with the sender's sender_waiting_ store and re-check (both seq_cst): either it sees
   // this record before sleeping, or this sees it waiting and wakes it.
   wake_.fetch_add(1, std::memory_order_seq_cst);
-  if (sender_waiting_.load(std::memory_order_seq_cst)) wake_.notify_one();
+  if (sender_waiting_.load(std::memory_order_seq_cst)) futex_wake(wake_);
   return true;
 }
 
@@ -122,7 +140,7 @@ void PubSocket::run() noexcept {
     if (stop_.load()) break;
     sender_waiting_.store(true, std::memory_order_seq_cst);
     if (tail_.load(std::memory_order_relaxed) == head_.load(std::memory_order_seq_cst))
-      wake_.wait(seen, std::memory_order_seq_cst);
+      futex_wait(wake_, seen);
     sender_waiting_.store(false, std::memory_order_relaxed);
   }
   while (pop_and_send()) {  // what was queued before stop

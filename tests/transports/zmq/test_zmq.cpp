@@ -110,7 +110,7 @@ TEST(PubSocket, OutboxDeliversEveryMessageInOrderAcrossWraps) {
   const auto payload = [](int i) {
     return std::string(static_cast<size_t>(1 + (i * 37) % 1000), static_cast<char>('a' + i % 26));
   };
-  constexpr int kN = 2000;
+  constexpr int kN = 300;  // ~40 wraps; small enough for the TSan job
   int refused = 0;
   for (int i = 0; i < kN; ++i) {
     const std::string topic = "t" + std::to_string(i % 7);

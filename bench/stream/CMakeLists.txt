@@ -13,3 +13,7 @@ target_link_libraries(bench_tick PRIVATE anim::stream anim::can CLI11::CLI11 ani
 # Torch-free: the publisher's hand-over of one pose to the viewer's ring (bench/results/viewer.md).
 add_executable(bench_viewer_push bench_viewer_push.cpp)
 target_link_libraries(bench_viewer_push PRIVATE anim::foxglove_protocol CLI11::CLI11 anim_warnings)
+# The daemon's whole tick (Runtime with the robot path and CAN on; bench/results/stream.md).
+add_executable(bench_runtime_tick bench_runtime_tick.cpp)
+target_link_libraries(bench_runtime_tick PRIVATE anim::engine anim::can CLI11::CLI11 anim_warnings)
+target_compile_definitions(bench_runtime_tick PRIVATE ANIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

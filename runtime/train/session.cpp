@@ -170,8 +170,8 @@ model::Conditions two_segment_conditions(const torch::Tensor& first, const torch
   auto same = in_second.unsqueeze(2) == in_second.unsqueeze(1);  // [B,T,T]
   // Finite, unlike the sampler's -inf: a padded query row of a single-text row has no key in
   // its "segment" and must stay finite (its keys and values meet the others' weights of 0).
-  c.pe_bias = torch::where(same, torch::zeros({}, torch::kFloat),
-                           torch::full({}, -1e9f, torch::kFloat));
+  c.pe_bias =
+      torch::where(same, torch::zeros({}, torch::kFloat), torch::full({}, -1e9f, torch::kFloat));
   if (cond_drop.defined()) c.cond_drop = cond_drop.view({1, B}).expand({2, B});
   return c;
 }

@@ -279,57 +279,60 @@ void StreamCore::degrade(double ms) {
   }
 }
 
-bool StreamCore::cycle(bool force) {
-  if (!force && !due()) return false;
-  StreamParams p;
-  int steps, lead;
+StreamCore::CyclePlan StreamCore::begin_cycle() {
+  CyclePlan c;
   double ilead;
-  bool interrupt;
   {
     std::lock_guard<std::mutex> lk(mu_);
     cycle_running_ = true;
-    p = p_;
-    steps = steps_;
-    lead = lead_target_;
-    interrupt = interrupt_pending();
-    interrupt_running_ = interrupt;
-    ilead = interrupt_lead_frames(p);
+    c.p = p_;
+    c.steps = steps_;
+    c.lead = lead_target_;
+    c.interrupt = interrupt_pending();
+    interrupt_running_ = c.interrupt;
+    ilead = interrupt_lead_frames(c.p);
     cancel_ = false;
   }
-  const FrameIndex committed_at_start = buf_.end();
+  c.committed_at_start = buf_.end();
   // The boundary B: frames before it (taken or still provisional) are the context and stay;
   // the reader is frozen at B so that nothing after it is promised while the window runs.
   const double playhead0 = buf_.playhead.load();
   const FrameIndex ahead = static_cast<FrameIndex>(std::ceil(playhead0));
-  const FrameIndex B = buf_.freeze_at(
-      interrupt ? static_cast<FrameIndex>(std::ceil(playhead0 + ilead)) : ahead + lead);
-  const size_t applied = apply_pending(B);
-  const auto& sk = gen_.skeleton();
-  const int J = sk.joint_count(), F = gen_.feature_dim();
-  const int ctx_want = interrupt && p.interrupt_context_frames >= 0
+  c.B = buf_.freeze_at(c.interrupt ? static_cast<FrameIndex>(std::ceil(playhead0 + ilead))
+                                   : ahead + c.lead);
+  c.applied = apply_pending(c.B);
+  return c;
+}
+
+void StreamCore::plan_window(CyclePlan& c) {
+  const StreamParams& p = c.p;
+  const int J = gen_.skeleton().joint_count(), F = gen_.feature_dim();
+  const int ctx_want = c.interrupt && p.interrupt_context_frames >= 0
                            ? std::min(p.interrupt_context_frames, p.context_frames)
                            : p.context_frames;
-  const int ctx =
-      static_cast<int>(std::clamp<FrameIndex>(B - rows_first_, 0, std::max(ctx_want, 0)));
+  c.ctx = static_cast<int>(std::clamp<FrameIndex>(c.B - rows_first_, 0, std::max(ctx_want, 0)));
   // An interrupt cycle samples only what the publisher needs until the next normal cycle can
   // have finished: its cost is what the new segment waits for.
-  const int H =
-      interrupt ? std::clamp(std::max(p.interrupt_horizon_frames, lead + p.min_commit_frames + 1),
-                             p.min_commit_frames + 1, p.horizon_frames)
-                : p.horizon_frames;
-  const int T = ctx + H;
-  if (interrupt) steps = std::max(1, std::min(steps, p.interrupt_steps));
-  const FrameIndex W0 = B - ctx;
-  const size_t r0 = static_cast<size_t>(W0 - rows_first_);
+  c.H = c.interrupt
+            ? std::clamp(std::max(p.interrupt_horizon_frames, c.lead + p.min_commit_frames + 1),
+                         p.min_commit_frames + 1, p.horizon_frames)
+            : p.horizon_frames;
+  c.T = c.ctx + c.H;
+  if (c.interrupt) c.steps = std::max(1, std::min(c.steps, p.interrupt_steps));
+  c.W0 = c.B - c.ctx;
+  c.r0 = static_cast<size_t>(c.W0 - rows_first_);
+  const int ctx = c.ctx, T = c.T;
+  const FrameIndex W0 = c.W0;
 
-  WindowRequest req;
+  WindowRequest& req = c.req;
   req.context_frames = ctx;
   req.total_frames = T;
-  req.steps = steps;
+  req.steps = c.steps;
   req.seed = p.seed + stats_.cycles;
-  if (interrupt) req.guidance = p.interrupt_guidance;
-  req.cancel = interrupt ? nullptr : &cancel_;
-  const auto segs = timeline_.covering(W0, W0 + T);
+  if (c.interrupt) req.guidance = p.interrupt_guidance;
+  req.cancel = c.interrupt ? nullptr : &cancel_;
+  c.segs = timeline_.covering(W0, W0 + T);
+  const auto& segs = c.segs;
   req.frame_segment.assign(static_cast<size_t>(T), 0);
   for (size_t s = 0; s < segs.size(); ++s) {
     const FrameIndex a = std::max(segs[s].start, W0);
@@ -347,129 +350,162 @@ bool StreamCore::cycle(bool force) {
   req.known.reserve(static_cast<size_t>(ctx) * F);
   req.known_joints.reserve(static_cast<size_t>(ctx) * J * 3);
   for (int k = 0; k < ctx; ++k) {
-    const auto& row = rows_[r0 + static_cast<size_t>(k)];
+    const auto& row = rows_[c.r0 + static_cast<size_t>(k)];
     req.known.insert(req.known.end(), row.features.begin(), row.features.end());
     req.known_joints.insert(req.known_joints.end(), row.joints.begin(), row.joints.end());
   }
   if (req.known_joints.size() != static_cast<size_t>(ctx) * J * 3) req.known_joints.clear();
+}
 
-  WindowResult res;
+Status StreamCore::run_generator(const CyclePlan& c, WindowResult& res, double& ms) {
+  const int J = gen_.skeleton().joint_count(), F = gen_.feature_dim();
   const auto t0 = std::chrono::steady_clock::now();
-  Status st = gen_.generate(req, res);
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  if (st.is_ok() && (res.features.size() != static_cast<size_t>(T) * F ||
-                     res.joints.size() != static_cast<size_t>(T) * J * 3))
+  Status st = gen_.generate(c.req, res);
+  ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (st.is_ok() && (res.features.size() != static_cast<size_t>(c.T) * F ||
+                     res.joints.size() != static_cast<size_t>(c.T) * J * 3))
     st = error(Errc::kInternal, "generator returned a window of the wrong size");
-  if (!st.is_ok()) {
-    // The old plan stays valid (it is continuous with everything before it): let the
-    // publisher go on with it. A cancelled cycle is followed at once by the interrupt.
-    buf_.unfreeze();
-    std::lock_guard<std::mutex> lk(mu_);
-    if (cancel_.load()) {
-      ++stats_.cancelled_cycles;
-    } else {
-      ++stats_.generator_errors;
-      stats_.last_error = st.message();
-      ++stats_.cycles;
-      ++failures_in_row_;
-    }
-    cycle_running_ = false;
-    return true;
-  }
+  return st;
+}
 
+void StreamCore::fail_cycle(const Status& st) {
+  // The old plan stays valid (it is continuous with everything before it): let the
+  // publisher go on with it. A cancelled cycle is followed at once by the interrupt.
+  buf_.unfreeze();
+  std::lock_guard<std::mutex> lk(mu_);
+  if (cancel_.load()) {
+    ++stats_.cancelled_cycles;
+  } else {
+    ++stats_.generator_errors;
+    stats_.last_error = st.message();
+    ++stats_.cycles;
+    ++failures_in_row_;
+  }
+  cycle_running_ = false;
+}
+
+StreamCore::PlacedWindow StreamCore::place_window(const CyclePlan& c,
+                                                  const WindowResult& res) const {
+  const int J = gen_.skeleton().joint_count();
+  const int ctx = c.ctx;
+  PlacedWindow w;
   // Place the window: the fit uses the context frames, which exist in both frames.
-  std::vector<float> global(res.joints.size());
+  w.global.resize(res.joints.size());
   std::vector<float> known_global;
   known_global.reserve(static_cast<size_t>(ctx) * J * 3);
   for (int k = 0; k < ctx; ++k) {
-    const auto& row = rows_[r0 + static_cast<size_t>(k)].joints;
+    const auto& row = rows_[c.r0 + static_cast<size_t>(k)].joints;
     known_global.insert(known_global.end(), row.begin(), row.end());
   }
   // Fit on the context rows after the last blended one (their joints are what their features
   // decode to); all rows if fewer than two such remain.
   int fit_from = 0;
   for (int k = 0; k < ctx; ++k)
-    if (rows_[r0 + static_cast<size_t>(k)].blended) fit_from = k + 1;
+    if (rows_[c.r0 + static_cast<size_t>(k)].blended) fit_from = k + 1;
   if (ctx - fit_from < 2) fit_from = 0;
-  float rms = 0;
   const size_t off = static_cast<size_t>(fit_from) * J * 3;
   const GroundTransform g = fit_ground_transform(res.joints.data() + off, known_global.data() + off,
-                                                 (ctx - fit_from) * J, &rms);
-  g.apply(res.joints.data(), global.data(), T * J);
-  const int blended = (!interrupt && applied == 0)
-                          ? blend_into_old_plan(B, ctx, std::min(p.blend_frames, H), global)
-                          : 0;
+                                                 (ctx - fit_from) * J, &w.rms);
+  g.apply(res.joints.data(), w.global.data(), c.T * J);
+  w.blended = (!c.interrupt && c.applied == 0)
+                  ? blend_into_old_plan(c.B, ctx, std::min(c.p.blend_frames, c.H), w.global)
+                  : 0;
+  return w;
+}
 
-  const int lh = sk.hip_left >= 0
-                     ? sk.hip_left
-                     : find_joint(sk, {"upperleg_l", "left_hip", "lefthip", "l_hip", "leftupleg"});
-  const int rh =
-      sk.hip_right >= 0
-          ? sk.hip_right
-          : find_joint(sk, {"upperleg_r", "right_hip", "righthip", "r_hip", "rightupleg"});
-  const int ls = sk.shoulder_left >= 0 ? sk.shoulder_left
-                                       : find_joint(sk, {"upperarm_l", "left_shoulder",
-                                                         "leftshoulder", "l_shoulder", "leftarm"});
-  const int rs = sk.shoulder_right >= 0
-                     ? sk.shoulder_right
-                     : find_joint(sk, {"upperarm_r", "right_shoulder", "rightshoulder",
-                                       "r_shoulder", "rightarm"});
+StreamCore::FacingJoints StreamCore::facing_joints() const {
+  const auto& sk = gen_.skeleton();
+  FacingJoints j;
+  j.lh = sk.hip_left >= 0
+             ? sk.hip_left
+             : find_joint(sk, {"upperleg_l", "left_hip", "lefthip", "l_hip", "leftupleg"});
+  j.rh = sk.hip_right >= 0
+             ? sk.hip_right
+             : find_joint(sk, {"upperleg_r", "right_hip", "righthip", "r_hip", "rightupleg"});
+  j.ls = sk.shoulder_left >= 0 ? sk.shoulder_left
+                               : find_joint(sk, {"upperarm_l", "left_shoulder", "leftshoulder",
+                                                 "l_shoulder", "leftarm"});
+  j.rs = sk.shoulder_right >= 0 ? sk.shoulder_right
+                                : find_joint(sk, {"upperarm_r", "right_shoulder", "rightshoulder",
+                                                  "r_shoulder", "rightarm"});
+  return j;
+}
 
+bool StreamCore::commit_frames(const CyclePlan& c, const WindowResult& res, const PlacedWindow& w) {
+  const int J = gen_.skeleton().joint_count(), F = gen_.feature_dim();
+  const FrameIndex B = c.B, W0 = c.W0;
+  const FacingJoints fj = facing_joints();
   // The new plan replaces everything from B on (rows and buffer alike).
   rows_.resize(static_cast<size_t>(B - rows_first_));
   bool have_yaw = !rows_.empty();
   double prev_yaw = have_yaw ? rows_.back().yaw : 0.0;
   std::vector<ModelFrame> frames;
-  frames.reserve(static_cast<size_t>(H));
-  for (FrameIndex f = B; f < B + H; ++f) {
-    const size_t w = static_cast<size_t>(f - W0);
+  frames.reserve(static_cast<size_t>(c.H));
+  for (FrameIndex f = B; f < B + c.H; ++f) {
+    const size_t i = static_cast<size_t>(f - W0);
     ModelFrame m;
     m.index = f;
-    m.segment_id = segs[static_cast<size_t>(req.frame_segment[w])].id;
-    m.joints.assign(global.begin() + static_cast<std::ptrdiff_t>(w * J * 3),
-                    global.begin() + static_cast<std::ptrdiff_t>((w + 1) * J * 3));
+    m.segment_id = c.segs[static_cast<size_t>(c.req.frame_segment[i])].id;
+    m.joints.assign(w.global.begin() + static_cast<std::ptrdiff_t>(i * J * 3),
+                    w.global.begin() + static_cast<std::ptrdiff_t>((i + 1) * J * 3));
     m.root_pos = {m.joints[0], m.joints[1], m.joints[2]};
-    const float h = heading_from_joints(m.joints.data(), lh, rh, ls, rs);
+    const float h = heading_from_joints(m.joints.data(), fj.lh, fj.rh, fj.ls, fj.rs);
     m.root_yaw = have_yaw ? prev_yaw + wrap_pi(static_cast<double>(h) - prev_yaw) : h;
     prev_yaw = m.root_yaw;
     have_yaw = true;
     PlanRow row;
-    row.features.assign(res.features.begin() + static_cast<std::ptrdiff_t>(w * F),
-                        res.features.begin() + static_cast<std::ptrdiff_t>((w + 1) * F));
+    row.features.assign(res.features.begin() + static_cast<std::ptrdiff_t>(i * F),
+                        res.features.begin() + static_cast<std::ptrdiff_t>((i + 1) * F));
     row.joints = m.joints;
     row.yaw = m.root_yaw;
-    row.blended = f < B + blended;
+    row.blended = f < B + w.blended;
     rows_.push_back(std::move(row));
     frames.push_back(std::move(m));
   }
-  for (const auto& s : segs) buf_.register_segment(s.id, s.text);
+  for (const auto& s : c.segs) buf_.register_segment(s.id, s.text);
   const bool placed = buf_.replace_plan(B, frames);
   // Context for any later boundary (never before the frames already taken) is all we keep.
-  const FrameIndex keep_from = buf_.end() - std::max(p.context_frames, 1);
+  const FrameIndex keep_from = buf_.end() - std::max(c.p.context_frames, 1);
   while (!rows_.empty() && rows_first_ < keep_from) {
     rows_.pop_front();
     ++rows_first_;
   }
   timeline_.prune(std::min(W0, keep_from) - 1);
+  return placed;
+}
 
-  if (observer_ && placed) {
-    CycleRecord r;
-    r.cycle = stats_.cycles;
-    r.window_start = W0;
-    r.commit_start = B;
-    r.commit_end = B + H;
-    r.committed_at_start = committed_at_start;
-    r.context_frames = ctx;
-    r.total_frames = T;
-    r.pe_mode = req.pe_mode;
-    r.steps = steps;
-    r.interrupt = interrupt;
-    r.blended_frames = blended;
-    r.global_joints = global;
-    observer_(r);
-  }
+void StreamCore::report_cycle(const CyclePlan& c, const PlacedWindow& w) const {
+  CycleRecord r;
+  r.cycle = stats_.cycles;
+  r.window_start = c.W0;
+  r.commit_start = c.B;
+  r.commit_end = c.B + c.H;
+  r.committed_at_start = c.committed_at_start;
+  r.context_frames = c.ctx;
+  r.total_frames = c.T;
+  r.pe_mode = c.req.pe_mode;
+  r.steps = c.steps;
+  r.interrupt = c.interrupt;
+  r.blended_frames = w.blended;
+  r.global_joints = w.global;
+  observer_(r);
+}
 
+void StreamCore::add_jump_guard(const JumpGuardWindow& jg) {
+  if (!jg.ran) return;
+  auto& t = stats_.jump_guard;
+  ++t.windows;
+  t.jump_windows += jg.jumps_found > 0;
+  t.left_windows += jg.jumps_left > 0;
+  t.jumps_spread += static_cast<uint64_t>(std::max(0, jg.jumps_found - jg.jumps_left));
+  t.jumps_left += static_cast<uint64_t>(std::max(0, jg.jumps_left));
+  t.max_step_m = std::max(t.max_step_m, jg.max_step_m);
+  t.flickers_smoothed += static_cast<uint64_t>(std::max(0, jg.flickers_found - jg.flickers_left));
+  t.flickers_left += static_cast<uint64_t>(std::max(0, jg.flickers_left));
+}
+
+void StreamCore::finish_cycle(const CyclePlan& c, const WindowResult& res, const PlacedWindow& w,
+                              bool placed, double ms) {
   std::lock_guard<std::mutex> lk(mu_);
   ++stats_.cycles;
   if (!placed) {
@@ -481,28 +517,18 @@ bool StreamCore::cycle(bool force) {
   } else {
     failures_in_row_ = 0;
   }
-  stats_.generated_frames += H;
+  stats_.generated_frames += c.H;
   stats_.generation_s += ms / 1000.0;
-  stats_.last_align_rms_m = rms;
-  if (const JumpGuardWindow& jg = res.jump_guard; jg.ran) {
-    auto& t = stats_.jump_guard;
-    ++t.windows;
-    t.jump_windows += jg.jumps_found > 0;
-    t.left_windows += jg.jumps_left > 0;
-    t.jumps_spread += static_cast<uint64_t>(std::max(0, jg.jumps_found - jg.jumps_left));
-    t.jumps_left += static_cast<uint64_t>(std::max(0, jg.jumps_left));
-    t.max_step_m = std::max(t.max_step_m, jg.max_step_m);
-    t.flickers_smoothed += static_cast<uint64_t>(std::max(0, jg.flickers_found - jg.flickers_left));
-    t.flickers_left += static_cast<uint64_t>(std::max(0, jg.flickers_left));
-  }
+  stats_.last_align_rms_m = w.rms;
+  add_jump_guard(res.jump_guard);
   stats_.committed_end = buf_.end();
   stats_.plan_end = buf_.plan_end();
-  stats_.last_mode = interrupt ? "interrupt" : "normal";
-  stats_.last_window_frames = T;
-  stats_.last_steps = steps;
+  stats_.last_mode = c.interrupt ? "interrupt" : "normal";
+  stats_.last_window_frames = c.T;
+  stats_.last_steps = c.steps;
   // The commit horizon and degradation follow the normal cycles: those are what the lead must
   // cover; interrupt cycles are shorter by construction and only measured.
-  if (interrupt)
+  if (c.interrupt)
     record_interrupt(ms);
   else
     degrade(ms);
@@ -513,9 +539,25 @@ bool StreamCore::cycle(bool force) {
       stats_.current_segment_id = s.id;
       stats_.current_text = s.text;
     }
-    if (s.end.value_or(INT64_MAX) > B) stats_.upcoming.push_back(s);
+    if (s.end.value_or(INT64_MAX) > c.B) stats_.upcoming.push_back(s);
   }
   cycle_running_ = false;
+}
+
+bool StreamCore::cycle(bool force) {
+  if (!force && !due()) return false;
+  CyclePlan c = begin_cycle();
+  plan_window(c);
+  WindowResult res;
+  double ms = 0;
+  if (Status st = run_generator(c, res, ms); !st.is_ok()) {
+    fail_cycle(st);
+    return true;
+  }
+  const PlacedWindow w = place_window(c, res);
+  const bool placed = commit_frames(c, res, w);
+  if (observer_ && placed) report_cycle(c, w);
+  finish_cycle(c, res, w, placed, ms);
   return true;
 }
 

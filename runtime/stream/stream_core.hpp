@@ -172,6 +172,57 @@ class StreamCore {
   // Frames between the playhead and an interrupt cycle's boundary (caller holds mu_).
   double interrupt_lead_frames(const StreamParams& p) const;
 
+  // What one cycle took and planned: filled by begin_cycle() and plan_window(), read by the
+  // steps after them.
+  struct CyclePlan {
+    StreamParams p;  // snapshot at the start of the cycle
+    int steps = 0;   // sampler steps (fewer for an interrupt)
+    int lead = 0;    // commit horizon (frames between playhead and boundary)
+    bool interrupt = false;
+    FrameIndex committed_at_start = 0;  // buffer end() when the cycle started
+    FrameIndex B = 0;                   // the boundary: first frame of the new plan
+    size_t applied = 0;                 // commands applied at B
+    int ctx = 0, H = 0, T = 0;          // context, new and total window frames
+    FrameIndex W0 = 0;                  // the window's first frame (B - ctx)
+    size_t r0 = 0;                      // index of W0 in rows_
+    std::vector<Segment> segs;          // the timeline's segments over the window
+    WindowRequest req;
+  };
+  // The window's joints placed in the stream frame.
+  struct PlacedWindow {
+    std::vector<float> global;  // [T * J * 3]
+    float rms = 0;              // fit residual on the context [m]
+    int blended = 0;            // new frames cross-faded from the old plan
+  };
+  // Joints that define the heading.
+  struct FacingJoints {
+    int lh = -1, rh = -1, ls = -1, rs = -1;
+  };
+  // Takes the commands: snapshots the parameters, freezes the reader at the boundary and
+  // applies the pending commands there.
+  CyclePlan begin_cycle();
+  // Plans the window: context and horizon sizes, segments and known frames of the request.
+  void plan_window(CyclePlan& c);
+  // Runs the generator (timed into `ms`); a window of the wrong size is an error.
+  Status run_generator(const CyclePlan& c, WindowResult& res, double& ms);
+  // Ends a cycle whose generator failed or was cancelled: the old plan plays on.
+  void fail_cycle(const Status& st);
+  // Fits the window onto the context in the stream frame and blends it into the old plan.
+  PlacedWindow place_window(const CyclePlan& c, const WindowResult& res) const;
+  // The skeleton's hips and shoulders (named, else looked up by common names).
+  FacingJoints facing_joints() const;
+  // Commits the frames: replaces the plan from B on (rows and buffer) and drops old context.
+  // Returns whether the buffer took the plan.
+  bool commit_frames(const CyclePlan& c, const WindowResult& res, const PlacedWindow& w);
+  // Hands the cycle's record to the observer.
+  void report_cycle(const CyclePlan& c, const PlacedWindow& w) const;
+  // Adds up what the jump guard did to one window (caller holds mu_).
+  void add_jump_guard(const JumpGuardWindow& jg);
+  // Updates the statistics, the commit horizon and the status timeline after a generated
+  // window.
+  void finish_cycle(const CyclePlan& c, const WindowResult& res, const PlacedWindow& w, bool placed,
+                    double ms);
+
   // Features and placed joints of the plan, kept from context_frames before the committed
   // end to the plan end: the context of any later boundary.
   struct PlanRow {

@@ -55,13 +55,14 @@ Result<std::unique_ptr<Retargeter>> Retargeter::from_config_file(
   return create(std::move(*model), std::move(*cfg), std::move(human_names));
 }
 
+int Retargeter::human_index(const std::string& n) const {
+  for (size_t i = 0; i < human_names_.size(); ++i)
+    if (human_names_[i] == n) return static_cast<int>(i);
+  return -1;
+}
+
 Status Retargeter::bind() {
   const std::string& file = config_.source;
-  auto human_index = [&](const std::string& n) -> int {
-    for (size_t i = 0; i < human_names_.size(); ++i)
-      if (human_names_[i] == n) return static_cast<int>(i);
-    return -1;
-  };
   if (!config_.root_link.empty() && model_.link_index(config_.root_link) != 0)
     return error(Errc::kInvalidArgument, file + ": robot.root_link '" + config_.root_link +
                                              "' is not the URDF base '" + model_.links()[0].name +
@@ -71,47 +72,64 @@ Status Retargeter::bind() {
     return error(Errc::kNotFound,
                  file + ": human.root '" + config_.human_root + "' is not a joint of the input");
   for (size_t i = 0; i < config_.tasks.size(); ++i) {
-    const TaskConfig& tc = config_.tasks[i];
-    auto t = std::make_shared<Task>();
-    t->cfg = tc;
-    const std::string where = file + ": task[" + std::to_string(i) + "]";
-    t->link = model_.link_index(tc.link);
-    if (t->link < 0)
-      return error(Errc::kNotFound,
-                   where + ".link '" + tc.link + "' is not a link of " + model_.source());
-    t->human = human_index(tc.human);
-    if (t->human < 0)
-      return error(Errc::kNotFound,
-                   where + ".human '" + tc.human + "' is not a joint of the input skeleton");
-    if (tc.relative()) {
-      t->anchor_link = model_.link_index(tc.anchor_link);
-      t->anchor_human = human_index(tc.anchor_human);
-      if (t->anchor_link < 0)
-        return error(Errc::kNotFound, where + ".anchor_link '" + tc.anchor_link +
-                                          "' is not a link of " + model_.source());
-      if (t->anchor_human < 0)
-        return error(Errc::kNotFound, where + ".anchor_human '" + tc.anchor_human +
+    auto t = bind_task(i);
+    if (!t) return t.status();
+    tasks_.push_back(*t);
+  }
+  if (auto s = check_auto_scale_joints(); !s) return s;
+  if (auto s = init_joint_state(); !s) return s;
+  build_link_chains();
+  size_solver();
+  scale_ = config_.scale;
+  reset();
+  return Status::ok();
+}
+
+Result<std::shared_ptr<Retargeter::Task>> Retargeter::bind_task(size_t i) const {
+  const TaskConfig& tc = config_.tasks[i];
+  auto t = std::make_shared<Task>();
+  t->cfg = tc;
+  const std::string where = config_.source + ": task[" + std::to_string(i) + "]";
+  t->link = model_.link_index(tc.link);
+  if (t->link < 0)
+    return error(Errc::kNotFound,
+                 where + ".link '" + tc.link + "' is not a link of " + model_.source());
+  t->human = human_index(tc.human);
+  if (t->human < 0)
+    return error(Errc::kNotFound,
+                 where + ".human '" + tc.human + "' is not a joint of the input skeleton");
+  if (tc.relative()) {
+    t->anchor_link = model_.link_index(tc.anchor_link);
+    t->anchor_human = human_index(tc.anchor_human);
+    if (t->anchor_link < 0)
+      return error(Errc::kNotFound, where + ".anchor_link '" + tc.anchor_link +
+                                        "' is not a link of " + model_.source());
+    if (t->anchor_human < 0)
+      return error(Errc::kNotFound, where + ".anchor_human '" + tc.anchor_human +
+                                        "' is not a joint of the input skeleton");
+  }
+  if (tc.orientation) {
+    const std::optional<HumanDirection>* axes[3] = {&tc.orientation->x, &tc.orientation->y,
+                                                    &tc.orientation->z};
+    for (int a = 0; a < 3; ++a) {
+      if (!*axes[a]) continue;
+      t->has_axis[a] = true;
+      const HumanDirection& d = **axes[a];
+      if (d.world_up()) continue;
+      t->dir_from[a] = human_index(d.from);
+      t->dir_to[a] = human_index(d.to);
+      if (t->dir_from[a] < 0 || t->dir_to[a] < 0)
+        return error(Errc::kNotFound, where + ".orientation: joint '" +
+                                          (t->dir_from[a] < 0 ? d.from : d.to) +
                                           "' is not a joint of the input skeleton");
     }
-    if (tc.orientation) {
-      const std::optional<HumanDirection>* axes[3] = {&tc.orientation->x, &tc.orientation->y,
-                                                      &tc.orientation->z};
-      for (int a = 0; a < 3; ++a) {
-        if (!*axes[a]) continue;
-        t->has_axis[a] = true;
-        const HumanDirection& d = **axes[a];
-        if (d.world_up()) continue;
-        t->dir_from[a] = human_index(d.from);
-        t->dir_to[a] = human_index(d.to);
-        if (t->dir_from[a] < 0 || t->dir_to[a] < 0)
-          return error(Errc::kNotFound, where + ".orientation: joint '" +
-                                            (t->dir_from[a] < 0 ? d.from : d.to) +
-                                            "' is not a joint of the input skeleton");
-      }
-      t->primary = tc.orientation->primary - 'x';
-    }
-    tasks_.push_back(t);
+    t->primary = tc.orientation->primary - 'x';
   }
+  return t;
+}
+
+Status Retargeter::check_auto_scale_joints() const {
+  const std::string& file = config_.source;
   for (const auto& n : config_.auto_scale_joints) {
     if (human_index(n) < 0)
       return error(Errc::kNotFound,
@@ -122,7 +140,10 @@ Status Retargeter::bind() {
       return error(Errc::kInvalidArgument,
                    file + ": scale.auto_joints: '" + n + "' is not mapped by any [[task]]");
   }
+  return Status::ok();
+}
 
+Status Retargeter::init_joint_state() {
   const int n = model_.dof();
   q_init_ = Eigen::VectorXd::Zero(n);
   q_lo_.resize(n);
@@ -134,12 +155,15 @@ Status Retargeter::bind() {
   for (const auto& [name, v] : config_.initial) {
     const int j = model_.joint_index(name);
     if (j < 0)
-      return error(Errc::kNotFound,
-                   file + ": initial." + name + " is not an actuated joint of " + model_.source());
+      return error(Errc::kNotFound, config_.source + ": initial." + name +
+                                        " is not an actuated joint of " + model_.source());
     q_init_[j] = v;
   }
   model_.clamp_to_limits(q_init_);
+  return Status::ok();
+}
 
+void Retargeter::build_link_chains() {
   // Actuated joints on the path from the base to every link.
   link_joint_chain_.assign(model_.links().size(), {});
   for (size_t l = 0; l < model_.links().size(); ++l) {
@@ -148,7 +172,10 @@ Status Retargeter::bind() {
       if (j >= 0) link_joint_chain_[l].push_back(j);
     }
   }
+}
 
+void Retargeter::size_solver() {
+  const int n = model_.dof();
   int rows = 0;
   for (const auto& t : tasks_) {
     if (t->cfg.position_weight > 0) rows += 3;
@@ -176,9 +203,6 @@ Status Retargeter::bind() {
     task_results_[i].position_weight = tasks_[i]->cfg.position_weight;
     task_results_[i].is_root = tasks_[i]->link == 0 && tasks_[i]->human == human_root_;
   }
-  scale_ = config_.scale;
-  reset();
-  return Status::ok();
 }
 
 void Retargeter::reset() {

@@ -81,7 +81,19 @@ class Retargeter {
  private:
   Retargeter() = default;
   struct Task;
+  // Resolves the configuration against the robot and the input skeleton and sizes the solver.
   Status bind();
+  int human_index(const std::string& name) const;  // -1 when not a joint of the input
+  // One [[task]] with its links and human joints resolved by index.
+  Result<std::shared_ptr<Task>> bind_task(size_t i) const;
+  // scale.auto_joints are joints of the input that some task maps.
+  Status check_auto_scale_joints() const;
+  // Joint limits and the initial pose (clamped to them).
+  Status init_joint_state();
+  // The actuated joints between the base and every link.
+  void build_link_chains();
+  // Sizes the solver's matrices and the per-frame buffers, off the per-frame path.
+  void size_solver();
   void resolve_scale(const Eigen::Matrix3Xd& human_robot_frame);
   void compute_targets(const Eigen::Matrix3Xd& h);
   void solve();

@@ -38,6 +38,148 @@ using braking::ginv;
 using braking::is_safe;
 using braking::Lim;
 
+namespace {
+
+// Where the full-braking continuation of one frame at acceleration `an` stops (`ok`: the plan
+// is safe).
+double end_after(const Lim& l, double p, double v, double an, bool& ok) noexcept {
+  const double vn = v + an * l.h;
+  return brake_end(p + vn * l.h, vn, an, l, ok);
+}
+
+// 2. Approach: the acceleration whose full-braking continuation stops exactly on the target,
+//    i.e. treat the target as a position limit on the side we approach it from. Planned in a
+//    frame moving with the target's velocity estimate v_ff, so a moving target is joined
+//    (relative stop = matching its speed) instead of chased with a plan to stop. F(a) =
+//    relative stop position is monotone in a, so solve F(a) = 0 on [lo_v, hi_v] (regula falsi,
+//    Illinois); out of range -> the nearer end (max effort). `ok` gets the absolute safety of
+//    the chosen plan; the filter after it enforces it.
+double approach_accel(const Lim& l, double p, double v, double a, double tgt, double v_ff,
+                      double lo_v, double hi_v, double tol, bool& ok) noexcept {
+  const Lim lr{0.0, 0.0, 1e300, l.amax, l.delta, l.h, false, 0.0, l.inv_h, l.inv_delta};
+  // For a target at rest the relative plan is the absolute one shifted by tgt, so one
+  // evaluation gives both the stop position and the absolute safety verdict (cached).
+  double cached_a = std::numeric_limits<double>::quiet_NaN();
+  bool cached_ok = false;
+  auto rel_end = [&](double an) noexcept {
+    if (v_ff == 0.0) {
+      cached_a = an;
+      return end_after(l, p, v, an, cached_ok) - tgt;
+    }
+    bool unused = false;
+    const double vn = v + an * l.h;
+    return brake_end(p + vn * l.h - tgt, vn - v_ff, an, lr, unused);
+  };
+  // Illinois regula falsi on a bracket [x0, x1] with g(x0) < 0 < g(x1).
+  auto solve = [&](double x0, double x1, double g0, double g1) noexcept {
+    int side = 0;
+    double x = x0;
+    for (int it = 0; it < 8; ++it) {
+      x = (x0 * g1 - x1 * g0) / (g1 - g0);
+      if (!(x > x0 && x < x1)) x = 0.5 * (x0 + x1);
+      const double gx = rel_end(x);
+      if (std::fabs(gx) <= tol) break;
+      if (gx < 0.0) {
+        x0 = x;
+        g0 = gx;
+        if (side == -1) g1 *= 0.5;
+        side = -1;
+      } else {
+        x1 = x;
+        g1 = gx;
+        if (side == 1) g0 *= 0.5;
+        side = 1;
+      }
+    }
+    return x;
+  };
+  double a_track;
+  // Try full effort towards the target first (the common case far from it: one plan).
+  const bool up = tgt - p - v_ff * l.h >= 0.0;
+  const double bang = up ? hi_v : lo_v;
+  const double g_bang = rel_end(bang);
+  if (up ? g_bang <= 0.0 : g_bang >= 0.0) {
+    a_track = bang;
+  } else {
+    bool oc_rel = false;
+    const double ab = std::clamp(backup_accel(v - v_ff, a, lr, oc_rel), lo_v, hi_v);
+    const double g_b = rel_end(ab);
+    if (std::fabs(g_b) <= tol) {
+      a_track = ab;          // on the braking curve that ends on the target
+    } else if (g_b < 0.0) {  // braking now stops short: accelerate
+      if (up) {
+        a_track = solve(ab, hi_v, g_b, g_bang);
+      } else {  // bang (lo_v) also stops short, g increasing: need more than ab
+        const double g_hi = rel_end(hi_v);
+        a_track = g_hi <= 0.0 ? hi_v : solve(ab, hi_v, g_b, g_hi);
+      }
+    } else {  // braking now stops beyond the target: decelerate harder
+      if (!up) {
+        a_track = solve(lo_v, ab, g_bang, g_b);
+      } else {
+        const double g_lo = rel_end(lo_v);
+        a_track = g_lo >= 0.0 ? lo_v : solve(lo_v, ab, g_lo, g_b);
+      }
+    }
+  }
+  if (v_ff == 0.0 && a_track == cached_a) {
+    ok = cached_ok;
+  } else {
+    end_after(l, p, v, a_track, ok);  // absolute safety of the chosen plan
+  }
+  return a_track;
+}
+
+// The tracking acceleration towards `tgt` within the jerk and acceleration limits: deadbeat
+// when the target is reachable this frame, else the approach; `ok` = its plan is safe.
+double tracking_accel(const Lim& l, double p, double v, double a, double tgt, double v_ff,
+                      double a_brake, bool& ok) noexcept {
+  const double h = l.h;
+  const double lo = std::max(-l.amax, a - l.delta);
+  const double hi = std::min(l.amax, a + l.delta);
+  // Accelerations beyond these overrun vmax even with an immediate full-jerk ramp back to
+  // zero (v + h*g(a) is where that ramp ends), so the tracker never proposes them.
+  double lo_v = std::max(lo, ginv((-l.vmax - v) / h, l.delta));
+  double hi_v = std::min(hi, ginv((l.vmax - v) / h, l.delta));
+  if (lo_v > hi_v) lo_v = hi_v = a_brake;
+  const double e = tgt - p;
+  // The plan is re-solved every frame, so a loose tolerance only costs a tiny, later
+  // corrected, miss; the landing itself is exact (deadbeat).
+  const double tol = 1e-9 + 1e-6 * std::fabs(e);
+  // 1. Deadbeat: land exactly on the target this frame when the limits allow it, so real
+  //    motion inside the limits passes through unchanged (zero lag). For a target that is
+  //    not moving, only if we can also stop there (no overshoot after landing).
+  const double a_db = (e / h - v) / h;
+  if (a_db >= lo && a_db <= hi && std::fabs(v + a_db * h) <= l.vmax) {
+    const double end = end_after(l, p, v, a_db, ok);
+    if (ok && (v_ff != 0.0 || std::fabs(end - tgt) <= 1e-4 * std::fabs(e) + tol)) return a_db;
+  }
+  return approach_accel(l, p, v, a, tgt, v_ff, lo_v, hi_v, tol, ok);
+}
+
+// Safety filter for an unsafe tracking plan: bisection on the segment [a_brake (safe), a_track
+// (unsafe)], keeping the safe end; counts a fallback when not even a_brake is safe.
+double safe_towards(const Lim& l, double p, double v, double a_brake, double a_track,
+                    std::uint32_t& fallbacks) noexcept {
+  auto safe_with = [&](double an) noexcept {
+    const double vn = v + an * l.h;
+    return is_safe(p + vn * l.h, vn, an, l);
+  };
+  double s_lo = 0.0, s_hi = 1.0;
+  for (int it = 0; it < 6; ++it) {
+    const double mid = 0.5 * (s_lo + s_hi);
+    if (safe_with(a_brake + mid * (a_track - a_brake))) {
+      s_lo = mid;
+    } else {
+      s_hi = mid;
+    }
+  }
+  if (s_lo == 0.0 && !safe_with(a_brake)) ++fallbacks;
+  return a_brake + s_lo * (a_track - a_brake);
+}
+
+}  // namespace
+
 Status Limiter::configure(std::span<const JointLimits> joints, double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt)) {
     return error(Errc::kInvalidArgument,
@@ -124,6 +266,79 @@ LimiterStepInfo Limiter::hold() noexcept {
   return info;
 }
 
+bool Limiter::select_target(std::size_t i, Mode mode, double raw, double& tgt, double& v_ff,
+                            LimiterStepInfo& info) noexcept {
+  const Joint& q = jl_[i];
+  // NaN/inf -> frozen (last valid target), absurd -> clamped.
+  bool track = mode == Mode::kTrack;
+  tgt = last_target_[i];
+  v_ff = 0.0;
+  if (mode != Mode::kTrack) {
+    // No fresh target: the next fresh one must not derive a velocity across the gap.
+    prev_valid_[i] = 0;
+    track = mode == Mode::kRepeat && have_target_[i] != 0;
+  } else {
+    if (std::isfinite(raw)) {
+      tgt = raw;
+      if (q.has_pos && (tgt < q.pmin || tgt > q.pmax)) {
+        tgt = std::clamp(tgt, q.pmin, q.pmax);
+        ++clamps_[i];
+        ++info.clamped_targets;
+      }
+      if (prev_valid_[i]) {
+        v_ff = (tgt - prev_target_[i]) / h_;
+        if (!(std::fabs(v_ff) <= q.vmax)) v_ff = 0.0;  // a step, not motion: no feed-forward
+      }
+      last_target_[i] = prev_target_[i] = tgt;
+      have_target_[i] = 1;
+      prev_valid_[i] = 1;
+    } else {
+      ++nonfinite_[i];
+      ++info.nonfinite_targets;
+      prev_valid_[i] = 0;
+      track = have_target_[i] != 0;
+      tgt = last_target_[i];
+    }
+  }
+  return track;
+}
+
+void Limiter::integrate(std::size_t i, const Lim& l, double a_next,
+                        LimiterStepInfo& info) noexcept {
+  const Joint& q = jl_[i];
+  const double h = h_;
+  const double p = p_[i], v = v_[i], a = a_[i];
+  // Positions are hard-clamped as a last line of defence against rounding.
+  double vn = v + a_next * h;
+  double pn = p + vn * h;
+  if (q.has_pos && (pn < l.pmin || pn > l.pmax)) {
+    if (pn < l.pmin - q.ptol || pn > l.pmax + q.ptol) ++info.fallbacks;  // more than rounding
+    pn = std::clamp(pn, l.pmin, l.pmax);
+    vn = (pn - p) / h;
+    a_next = (vn - v) / h;
+  }
+  j_[i] = (a_next - a) / h;
+  a_[i] = a_next;
+  v_[i] = vn;
+  p_[i] = pn;
+}
+
+void Limiter::tighten_limits(std::size_t i, const Lim& l) noexcept {
+  const Joint& q = jl_[i];
+  const double pn = p_[i];
+  // A limit widened by reset() tightens towards the real one as soon as the new, tighter
+  // bound still leaves the state safe (so tightening can never strand the joint).
+  if (pmin_eff_[i] < q.pmin || pmax_eff_[i] > q.pmax) {
+    Lim l2 = l;
+    l2.pmin = std::min(q.pmin, std::max(pmin_eff_[i], pn));
+    l2.pmax = std::max(q.pmax, std::min(pmax_eff_[i], pn));
+    if (is_safe(pn, v_[i], a_[i], l2)) {
+      pmin_eff_[i] = l2.pmin;
+      pmax_eff_[i] = l2.pmax;
+    }
+  }
+}
+
 template <typename T>
 LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
   LimiterStepInfo info;
@@ -135,37 +350,10 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
                 q.has_pos,    q.ptol,       1.0 / h, 1.0 / q.delta};
     const double p = p_[i], v = v_[i], a = a_[i];
 
-    // ---- target selection: NaN/inf -> frozen (last valid target), absurd -> clamped.
-    bool track = mode == Mode::kTrack;
-    double tgt = last_target_[i], v_ff = 0.0;
-    if (mode != Mode::kTrack) {
-      // No fresh target: the next fresh one must not derive a velocity across the gap.
-      prev_valid_[i] = 0;
-      track = mode == Mode::kRepeat && have_target_[i] != 0;
-    } else {
-      const double raw = static_cast<double>(targets[i]);
-      if (std::isfinite(raw)) {
-        tgt = raw;
-        if (q.has_pos && (tgt < q.pmin || tgt > q.pmax)) {
-          tgt = std::clamp(tgt, q.pmin, q.pmax);
-          ++clamps_[i];
-          ++info.clamped_targets;
-        }
-        if (prev_valid_[i]) {
-          v_ff = (tgt - prev_target_[i]) / h;
-          if (!(std::fabs(v_ff) <= q.vmax)) v_ff = 0.0;  // a step, not motion: no feed-forward
-        }
-        last_target_[i] = prev_target_[i] = tgt;
-        have_target_[i] = 1;
-        prev_valid_[i] = 1;
-      } else {
-        ++nonfinite_[i];
-        ++info.nonfinite_targets;
-        prev_valid_[i] = 0;
-        track = have_target_[i] != 0;
-        tgt = last_target_[i];
-      }
-    }
+    // ---- target selection.
+    double tgt = 0.0, v_ff = 0.0;
+    const bool track = select_target(
+        i, mode, mode == Mode::kTrack ? static_cast<double>(targets[i]) : 0.0, tgt, v_ff, info);
 
     // ---- backup (braking) acceleration; safe whenever the current state is.
     bool oc = false;
@@ -173,167 +361,24 @@ LimiterStepInfo Limiter::step_impl(const T* targets, Mode mode) noexcept {
     double a_next = a_brake;
 
     if (track) {
-      const double lo = std::max(-q.amax, a - q.delta);
-      const double hi = std::min(q.amax, a + q.delta);
-      // Accelerations beyond these overrun vmax even with an immediate full-jerk ramp back to
-      // zero (v + h*g(a) is where that ramp ends), so the tracker never proposes them.
-      double lo_v = std::max(lo, ginv((-q.vmax - v) / h, q.delta));
-      double hi_v = std::min(hi, ginv((q.vmax - v) / h, q.delta));
-      if (lo_v > hi_v) lo_v = hi_v = a_brake;
-      auto end_with = [&](double an, bool& ok) noexcept {
-        const double vn = v + an * h;
-        return brake_end(p + vn * h, vn, an, l, ok);
-      };
-      const double e = tgt - p;
-      // The plan is re-solved every frame, so a loose tolerance only costs a tiny, later
-      // corrected, miss; the landing itself is exact (deadbeat).
-      const double tol = 1e-9 + 1e-6 * std::fabs(e);
       bool ok = false;
-      double a_track;
-      // 1. Deadbeat: land exactly on the target this frame when the limits allow it, so real
-      //    motion inside the limits passes through unchanged (zero lag). For a target that is
-      //    not moving, only if we can also stop there (no overshoot after landing).
-      const double a_db = (e / h - v) / h;
-      bool have = false;
-      if (a_db >= lo && a_db <= hi && std::fabs(v + a_db * h) <= q.vmax) {
-        const double end = end_with(a_db, ok);
-        if (ok && (v_ff != 0.0 || std::fabs(end - tgt) <= 1e-4 * std::fabs(e) + tol)) {
-          a_track = a_db;
-          have = true;
-        }
-      }
-      if (!have) {
-        // 2. Approach: the acceleration whose full-braking continuation stops exactly on the
-        //    target, i.e. treat the target as a position limit on the side we approach it
-        //    from. Planned in a frame moving with the target's velocity estimate v_ff, so a
-        //    moving target is joined (relative stop = matching its speed) instead of chased
-        //    with a plan to stop. F(a) = relative stop position is monotone in a, so solve
-        //    F(a) = 0 on [lo_v, hi_v] (regula falsi, Illinois); out of range -> the nearer end
-        //    (max effort). Absolute safety is checked afterwards by the filter below.
-        const Lim lr{0.0, 0.0, 1e300, q.amax, q.delta, h, false, 0.0, l.inv_h, l.inv_delta};
-        // For a target at rest the relative plan is the absolute one shifted by tgt, so one
-        // evaluation gives both the stop position and the absolute safety verdict (cached).
-        double cached_a = std::numeric_limits<double>::quiet_NaN();
-        bool cached_ok = false;
-        auto rel_end = [&](double an) noexcept {
-          if (v_ff == 0.0) {
-            cached_a = an;
-            return end_with(an, cached_ok) - tgt;
-          }
-          bool unused = false;
-          const double vn = v + an * h;
-          return brake_end(p + vn * h - tgt, vn - v_ff, an, lr, unused);
-        };
-        // Illinois regula falsi on a bracket [x0, x1] with g(x0) < 0 < g(x1).
-        auto solve = [&](double x0, double x1, double g0, double g1) noexcept {
-          int side = 0;
-          double x = x0;
-          for (int it = 0; it < 8; ++it) {
-            x = (x0 * g1 - x1 * g0) / (g1 - g0);
-            if (!(x > x0 && x < x1)) x = 0.5 * (x0 + x1);
-            const double gx = rel_end(x);
-            if (std::fabs(gx) <= tol) break;
-            if (gx < 0.0) {
-              x0 = x;
-              g0 = gx;
-              if (side == -1) g1 *= 0.5;
-              side = -1;
-            } else {
-              x1 = x;
-              g1 = gx;
-              if (side == 1) g0 *= 0.5;
-              side = 1;
-            }
-          }
-          return x;
-        };
-        // Try full effort towards the target first (the common case far from it: one plan).
-        const bool up = tgt - p - v_ff * h >= 0.0;
-        const double bang = up ? hi_v : lo_v;
-        const double g_bang = rel_end(bang);
-        if (up ? g_bang <= 0.0 : g_bang >= 0.0) {
-          a_track = bang;
-        } else {
-          bool oc_rel = false;
-          const double ab = std::clamp(backup_accel(v - v_ff, a, lr, oc_rel), lo_v, hi_v);
-          const double g_b = rel_end(ab);
-          if (std::fabs(g_b) <= tol) {
-            a_track = ab;          // on the braking curve that ends on the target
-          } else if (g_b < 0.0) {  // braking now stops short: accelerate
-            if (up) {
-              a_track = solve(ab, hi_v, g_b, g_bang);
-            } else {  // bang (lo_v) also stops short, g increasing: need more than ab
-              const double g_hi = rel_end(hi_v);
-              a_track = g_hi <= 0.0 ? hi_v : solve(ab, hi_v, g_b, g_hi);
-            }
-          } else {  // braking now stops beyond the target: decelerate harder
-            if (!up) {
-              a_track = solve(lo_v, ab, g_bang, g_b);
-            } else {
-              const double g_lo = rel_end(lo_v);
-              a_track = g_lo >= 0.0 ? lo_v : solve(lo_v, ab, g_lo, g_b);
-            }
-          }
-        }
-        if (v_ff == 0.0 && a_track == cached_a) {
-          ok = cached_ok;
-        } else {
-          end_with(a_track, ok);  // absolute safety of the chosen plan
-        }
-      }
-      // ---- safety filter.
-      auto safe_with = [&](double an) noexcept {
-        const double vn = v + an * h;
-        return is_safe(p + vn * h, vn, an, l);
-      };
-      // `ok` is the absolute safety verdict of a_track's plan (deadbeat or approach).
+      const double a_track = tracking_accel(l, p, v, a, tgt, v_ff, a_brake, ok);
+      // ---- safety filter: `ok` is the absolute safety verdict of a_track's plan.
       if (ok) {
         a_next = a_track;
       } else {
         ++interventions_[i];
         ++info.interventions;
-        // Bisection on the segment [a_brake (safe), a_track (unsafe)], keeping the safe end.
-        double s_lo = 0.0, s_hi = 1.0;
-        for (int it = 0; it < 6; ++it) {
-          const double mid = 0.5 * (s_lo + s_hi);
-          if (safe_with(a_brake + mid * (a_track - a_brake))) {
-            s_lo = mid;
-          } else {
-            s_hi = mid;
-          }
-        }
-        a_next = a_brake + s_lo * (a_track - a_brake);
-        if (s_lo == 0.0 && !safe_with(a_brake)) ++info.fallbacks;
+        a_next = safe_towards(l, p, v, a_brake, a_track, info.fallbacks);
       }
     } else if (!is_safe(p + (v + a_brake * h) * h, v + a_brake * h, a_brake, l)) {
       ++info.fallbacks;  // only reachable if an invariant was broken (rounding); still brake
     }
 
-    // ---- integrate; positions are hard-clamped as a last line of defence against rounding.
-    double vn = v + a_next * h;
-    double pn = p + vn * h;
-    if (q.has_pos && (pn < l.pmin || pn > l.pmax)) {
-      if (pn < l.pmin - q.ptol || pn > l.pmax + q.ptol) ++info.fallbacks;  // more than rounding
-      pn = std::clamp(pn, l.pmin, l.pmax);
-      vn = (pn - p) / h;
-      a_next = (vn - v) / h;
-    }
-    j_[i] = (a_next - a) / h;
-    a_[i] = a_next;
-    v_[i] = vn;
-    p_[i] = pn;
-    // A limit widened by reset() tightens towards the real one as soon as the new, tighter
-    // bound still leaves the state safe (so tightening can never strand the joint).
-    if (pmin_eff_[i] < q.pmin || pmax_eff_[i] > q.pmax) {
-      Lim l2 = l;
-      l2.pmin = std::min(q.pmin, std::max(pmin_eff_[i], pn));
-      l2.pmax = std::max(q.pmax, std::min(pmax_eff_[i], pn));
-      if (is_safe(pn, vn, a_next, l2)) {
-        pmin_eff_[i] = l2.pmin;
-        pmax_eff_[i] = l2.pmax;
-      }
-    }
-    if (std::fabs(vn) > 1e-9 * q.vmax || std::fabs(a_next) > 1e-9 * (q.amax + q.vmax / h)) {
+    // ---- integrate, then tighten a widened limit.
+    integrate(i, l, a_next, info);
+    tighten_limits(i, l);
+    if (std::fabs(v_[i]) > 1e-9 * q.vmax || std::fabs(a_[i]) > 1e-9 * (q.amax + q.vmax / h)) {
       all_rest = false;
     }
   }

@@ -25,6 +25,10 @@ struct LimiterStepInfo {
   bool at_rest = false;                 // all joints |v|, |a| tiny
 };
 
+namespace braking {
+struct Lim;
+}  // namespace braking
+
 class Limiter {
  public:
   // Requires validate_for_limiter(joints) to pass; dt > 0.
@@ -63,6 +67,15 @@ class Limiter {
   template <typename T>
   LimiterStepInfo step_impl(const T* targets, Mode mode) noexcept;
   bool within_rest() const noexcept;
+  // Joint i's target this frame (a fresh finite one clamped into the limits, else the last
+  // valid one) and its feed-forward velocity; returns whether to track it.
+  bool select_target(std::size_t i, Mode mode, double raw, double& tgt, double& v_ff,
+                     LimiterStepInfo& info) noexcept;
+  // Advances joint i one frame at acceleration a_next (positions hard-clamped into the limits).
+  void integrate(std::size_t i, const braking::Lim& l, double a_next,
+                 LimiterStepInfo& info) noexcept;
+  // Tightens a limit widened by reset() towards the real one while the state stays safe.
+  void tighten_limits(std::size_t i, const braking::Lim& l) noexcept;
   struct Joint {                                 // per-joint constants
     double pmin, pmax, vmax, amax, jmax, delta;  // delta = jmax * h
     double ptol;                                 // rounding slack on positions

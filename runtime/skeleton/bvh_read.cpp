@@ -250,7 +250,10 @@ Status parse_hierarchy(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
   }
 }
 
-Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
+// The MOTION header: "Frames: N" and "Frame Time: dt", checked against the limits; `frames_line`
+// is where N stood (for the size errors).
+Status parse_motion_header(Cursor& c, const BvhReadOptions& opt, int64_t& frames, int& frames_line,
+                           double& dt) {
   if (Status s = expect(c, "MOTION"); !s) return s;
   // "Frames:" N
   std::string_view tok = c.token();
@@ -269,8 +272,8 @@ Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
     return c.fail(std::string("Frames: ") + buf + " exceeds the limit of " +
                   std::to_string(opt.max_frames));
   }
-  const auto frames = static_cast<int64_t>(nf);
-  const int frames_line = c.line();
+  frames = static_cast<int64_t>(nf);
+  frames_line = c.line();
   // "Frame Time:" dt
   if (c.token() != "Frame") return c.fail("expected 'Frame Time:'");
   tok = c.token();
@@ -279,7 +282,7 @@ Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
   } else if (tok != "Time:") {
     return c.fail("expected 'Frame Time:', found " + printable(tok));
   }
-  double dt = 0;
+  dt = 0;
   if (!c.number(dt, true)) {
     return c.fail("Frame Time: needs a positive number of seconds, found " + c.peek_word());
   }
@@ -288,13 +291,13 @@ Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
     std::snprintf(buf, sizeof buf, "%.6g", dt);
     return c.fail(std::string("Frame Time: must be in (0, 3600] seconds, found ") + buf);
   }
-  m.frame_time = dt;
+  return Status::ok();
+}
 
-  const int J = m.skeleton.num_joints();
-  int C = 0;
-  for (const auto& ch : m.channels) C += static_cast<int>(ch.size());
-  // Each value takes at least 2 bytes ("0 "); reject counts the file cannot possibly hold before
-  // allocating for them.
+// Rejects frame counts the file cannot possibly hold (each of the C values per frame takes at
+// least 2 bytes, "0 ") or that exceed max_poses, before allocating for them.
+Status check_motion_size(Cursor& c, const BvhReadOptions& opt, int64_t frames, int frames_line,
+                         int J, int C) {
   if (frames > 0 && C > 0 &&
       static_cast<double>(frames) * C > static_cast<double>(c.remaining()) / 2.0 + 1.0) {
     return error(Errc::kParseError,
@@ -309,53 +312,79 @@ Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
                                         std::to_string(J) + " joints exceeds the " + "limit of " +
                                         std::to_string(opt.max_poses) + " stored poses");
   }
+  return Status::ok();
+}
+
+// Frame f's C channel values, which must fill exactly one line.
+Status read_frame_values(Cursor& c, int64_t f, int64_t frames, int C, std::vector<double>& vals) {
+  c.skip_space();
+  const int line = c.line();
+  for (int k = 0; k < C; ++k) {
+    if (c.at_line_end()) {
+      if (c.eof()) {
+        return c.fail("truncated MOTION block: frame " + std::to_string(f + 1) + " of " +
+                      std::to_string(frames) + " has " + std::to_string(k) + " of " +
+                      std::to_string(C) + " values");
+      }
+      return c.fail("frame " + std::to_string(f + 1) + " has " + std::to_string(k) +
+                    " values, expected " + std::to_string(C));
+    }
+    if (!c.number(vals[static_cast<size_t>(k)], true)) {
+      return c.fail("frame " + std::to_string(f + 1) + " value " + std::to_string(k + 1) +
+                    ": not a finite number: " + c.peek_word());
+    }
+  }
+  if (!c.at_line_end()) {
+    return c.fail("frame " + std::to_string(f + 1) + " has more than " + std::to_string(C) +
+                  " values (line " + std::to_string(line) + ")");
+  }
+  return Status::ok();
+}
+
+// Frame f's pose from its channel values: translations (scaled; the OFFSET where a joint has no
+// position channel) and rotations composed in channel order.
+void set_frame_pose(BvhMotion& m, int64_t f, const std::vector<double>& vals, double scale) {
+  static const Eigen::Vector3d kAxes[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
+                                           Eigen::Vector3d::UnitZ()};
+  const int J = m.skeleton.num_joints();
+  size_t v = 0;
+  for (int j = 0; j < J; ++j) {
+    const auto idx = static_cast<size_t>(f * J + j);
+    Eigen::Vector3d t = m.skeleton.offsets[static_cast<size_t>(j)];
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    for (Channel ch : m.channels[static_cast<size_t>(j)]) {
+      const double x = vals[v++];
+      const int ci = static_cast<int>(ch);
+      if (ci < 3) {
+        t[ci] = x * scale;
+      } else {
+        q = q * Eigen::Quaterniond(Eigen::AngleAxisd(x * kDegToRad, kAxes[ci - 3]));
+      }
+    }
+    m.rotations[idx] = q.normalized();
+    m.translations[idx] = t;
+  }
+}
+
+Status parse_motion(Cursor& c, const BvhReadOptions& opt, BvhMotion& m) {
+  int64_t frames = 0;
+  int frames_line = 0;
+  double dt = 0;
+  if (Status s = parse_motion_header(c, opt, frames, frames_line, dt); !s) return s;
+  m.frame_time = dt;
+
+  const int J = m.skeleton.num_joints();
+  int C = 0;
+  for (const auto& ch : m.channels) C += static_cast<int>(ch.size());
+  if (Status s = check_motion_size(c, opt, frames, frames_line, J, C); !s) return s;
   m.frames = frames;
   m.rotations.assign(static_cast<size_t>(frames * J), Eigen::Quaterniond::Identity());
   m.translations.resize(static_cast<size_t>(frames * J));
 
-  // Per-joint rotation axes, precomputed.
-  static const Eigen::Vector3d kAxes[3] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
-                                           Eigen::Vector3d::UnitZ()};
   std::vector<double> vals(static_cast<size_t>(C));
   for (int64_t f = 0; f < frames; ++f) {
-    c.skip_space();
-    const int line = c.line();
-    for (int k = 0; k < C; ++k) {
-      if (c.at_line_end()) {
-        if (c.eof()) {
-          return c.fail("truncated MOTION block: frame " + std::to_string(f + 1) + " of " +
-                        std::to_string(frames) + " has " + std::to_string(k) + " of " +
-                        std::to_string(C) + " values");
-        }
-        return c.fail("frame " + std::to_string(f + 1) + " has " + std::to_string(k) +
-                      " values, expected " + std::to_string(C));
-      }
-      if (!c.number(vals[static_cast<size_t>(k)], true)) {
-        return c.fail("frame " + std::to_string(f + 1) + " value " + std::to_string(k + 1) +
-                      ": not a finite number: " + c.peek_word());
-      }
-    }
-    if (!c.at_line_end()) {
-      return c.fail("frame " + std::to_string(f + 1) + " has more than " + std::to_string(C) +
-                    " values (line " + std::to_string(line) + ")");
-    }
-    size_t v = 0;
-    for (int j = 0; j < J; ++j) {
-      const auto idx = static_cast<size_t>(f * J + j);
-      Eigen::Vector3d t = m.skeleton.offsets[static_cast<size_t>(j)];
-      Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-      for (Channel ch : m.channels[static_cast<size_t>(j)]) {
-        const double x = vals[v++];
-        const int ci = static_cast<int>(ch);
-        if (ci < 3) {
-          t[ci] = x * opt.scale;
-        } else {
-          q = q * Eigen::Quaterniond(Eigen::AngleAxisd(x * kDegToRad, kAxes[ci - 3]));
-        }
-      }
-      m.rotations[idx] = q.normalized();
-      m.translations[idx] = t;
-    }
+    if (Status s = read_frame_values(c, f, frames, C, vals); !s) return s;
+    set_frame_pose(m, f, vals, opt.scale);
   }
   if (!c.at_end()) {
     return c.fail("unexpected data after the last of " + std::to_string(frames) +

@@ -38,19 +38,23 @@ void append_num(std::string& out, double v, int precision) {
 
 void indent(std::string& out, int depth) { out.append(static_cast<size_t>(depth) * 2, ' '); }
 
-}  // namespace
-
-std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
-  const Skeleton& s = m.skeleton;
-  const int J = s.num_joints();
-  const double inv = 1.0 / opt.scale;
+// The Euler axes of the rotation channels (0 = X); ZXY, the Bandai order, unless the options
+// name three valid axes.
+std::vector<int> rotation_axes(const BvhWriteOptions& opt) {
   std::vector<int> rot_axes;
   for (Channel c : opt.rotation_order) rot_axes.push_back(static_cast<int>(c) - 3);
   if (rot_axes.size() != 3 || rot_axes[0] < 0 || rot_axes[1] < 0 || rot_axes[2] < 0 ||
       rot_axes[0] == rot_axes[1] || rot_axes[1] == rot_axes[2]) {
     rot_axes = {2, 0, 1};  // ZXY, the Bandai order
   }
-  // A joint needs position channels if its translation ever leaves its OFFSET.
+  return rot_axes;
+}
+
+// Which joints get position channels: the root, and a joint whose translation ever leaves its
+// OFFSET (all of them with all_joints_have_position).
+std::vector<bool> position_channels(const BvhMotion& m, const BvhWriteOptions& opt) {
+  const Skeleton& s = m.skeleton;
+  const int J = s.num_joints();
   std::vector<bool> has_pos(static_cast<size_t>(J), opt.all_joints_have_position);
   if (J > 0) has_pos[0] = true;
   for (int j = 1; j < J; ++j) {
@@ -60,8 +64,27 @@ std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
       }
     }
   }
-  std::string out;
-  out.reserve(static_cast<size_t>(m.frames * J) * 40 + 4096);
+  return has_pos;
+}
+
+// Appends "OFFSET x y z" (file units) at `depth`.
+void append_offset(std::string& out, int depth, const Eigen::Vector3d& o, double inv,
+                   int precision) {
+  indent(out, depth);
+  out += "OFFSET";
+  for (int k = 0; k < 3; ++k) {
+    out += ' ';
+    append_num(out, o[k] * inv, precision);
+  }
+  out += "\n";
+}
+
+// Appends the HIERARCHY section; returns the joints in the order their channels appear in the
+// MOTION lines.
+std::vector<int> append_hierarchy(std::string& out, const Skeleton& s,
+                                  const std::vector<bool>& has_pos,
+                                  const std::vector<int>& rot_axes, double inv, int precision) {
+  const int J = s.num_joints();
   out += "HIERARCHY\n";
   const auto children = s.children();
   // Iterative depth-first walk in index order (parents-first storage keeps file order stable).
@@ -93,13 +116,7 @@ std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
     out += "\n";
     indent(out, d);
     out += "{\n";
-    indent(out, d + 1);
-    out += "OFFSET";
-    for (int k = 0; k < 3; ++k) {
-      out += ' ';
-      append_num(out, s.offsets[j][k] * inv, opt.precision);
-    }
-    out += "\n";
+    append_offset(out, d + 1, s.offsets[j], inv, precision);
     indent(out, d + 1);
     out += has_pos[j] ? "CHANNELS 6 Xposition Yposition Zposition" : "CHANNELS 3";
     for (int a : rot_axes) {
@@ -116,19 +133,20 @@ std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
       out += "End Site\n";
       indent(out, d + 1);
       out += "{\n";
-      indent(out, d + 2);
-      out += "OFFSET";
-      for (int k = 0; k < 3; ++k) {
-        out += ' ';
-        append_num(out, e[k] * inv, opt.precision);
-      }
-      out += "\n";
+      append_offset(out, d + 2, e, inv, precision);
       indent(out, d + 1);
       out += "}\n";
     }
     stack.push_back({it.joint, true});
     for (auto c = children[j].rbegin(); c != children[j].rend(); ++c) stack.push_back({*c, false});
   }
+  return order;
+}
+
+// Appends the MOTION section: frame count, frame time and one line of channel values a frame.
+void append_motion(std::string& out, const BvhMotion& m, const std::vector<int>& order,
+                   const std::vector<bool>& has_pos, const std::vector<int>& rot_axes, double inv,
+                   int precision) {
   out += "MOTION\nFrames: " + std::to_string(m.frames) + "\nFrame Time: ";
   {
     // Shortest text that reads back to the same double: append_num's noise floor would turn
@@ -146,7 +164,7 @@ std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
         for (int k = 0; k < 3; ++k) {
           if (!first) out += ' ';
           first = false;
-          append_num(out, t[k], opt.precision);
+          append_num(out, t[k], precision);
         }
       }
       const Eigen::Matrix3d r = m.rotation(f, j).normalized().toRotationMatrix();
@@ -154,11 +172,25 @@ std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
       for (int k = 0; k < 3; ++k) {
         if (!first) out += ' ';
         first = false;
-        append_num(out, e[k], opt.precision);
+        append_num(out, e[k], precision);
       }
     }
     out += "\n";
   }
+}
+
+}  // namespace
+
+std::string format_bvh(const BvhMotion& m, const BvhWriteOptions& opt) {
+  const int J = m.skeleton.num_joints();
+  const double inv = 1.0 / opt.scale;
+  const std::vector<int> rot_axes = rotation_axes(opt);
+  const std::vector<bool> has_pos = position_channels(m, opt);
+  std::string out;
+  out.reserve(static_cast<size_t>(m.frames * J) * 40 + 4096);
+  const std::vector<int> order =
+      append_hierarchy(out, m.skeleton, has_pos, rot_axes, inv, opt.precision);
+  append_motion(out, m, order, has_pos, rot_axes, inv, opt.precision);
   return out;
 }
 

@@ -311,8 +311,108 @@ void Retargeter::add_point_jacobian(int row, const Eigen::Vector3d& x, int link,
   }
 }
 
-void Retargeter::solve() {
+void Retargeter::build_task_rows() {
+  J_.setZero();
+  int row = 0;
+  for (const auto& tp : tasks_) {
+    const Task& t = *tp;
+    const Eigen::Isometry3d& T = poses_[static_cast<size_t>(t.link)];
+    const auto& chain = link_joint_chain_[static_cast<size_t>(t.link)];
+    if (t.cfg.position_weight > 0) {
+      const Eigen::Vector3d x = T * t.cfg.position_offset;
+      add_point_jacobian(row, x, t.link, 1.0);
+      if (t.anchor_link >= 0) {
+        // Error of the vector anchor -> x; its Jacobian is J(x) - J(anchor).
+        const Eigen::Vector3d xa = poses_[static_cast<size_t>(t.anchor_link)].translation();
+        add_point_jacobian(row, xa, t.anchor_link, -1.0);
+        e_.segment<3>(row) = t.target_p - (x - xa);
+      } else {
+        e_.segment<3>(row) = t.target_p - x;
+      }
+      w_.segment<3>(row).setConstant(t.cfg.position_weight);
+      row += 3;
+    }
+    if (t.cfg.orientation_weight > 0) {
+      const double w = t.orient_valid ? t.cfg.orientation_weight : 0.0;
+      e_.segment<3>(row) = t.orient_valid ? rotation_log(t.target_R * T.linear().transpose())
+                                          : Eigen::Vector3d::Zero();
+      w_.segment<3>(row).setConstant(w);
+      J_.block<3, 3>(row, 3).setIdentity();
+      for (int j : chain) {
+        const RobotJoint& jt = model_.joints()[static_cast<size_t>(j)];
+        if (jt.type == JointType::kPrismatic) continue;
+        J_.block<3, 1>(row, 6 + j) = poses_[static_cast<size_t>(jt.child_link)].linear() * jt.axis;
+      }
+      row += 3;
+    }
+  }
+}
+
+void Retargeter::build_normal_equations(double reg, double base_reg) {
   const int n = model_.dof();
+  const SolverConfig& sc = config_.solver;
+  // Normal equations of: sum w |e - J dx|^2 + damping |dx|^2 + reg |q + dq - q_prev|^2
+  // + posture |q + dq - q_init|^2 (+ the same pull of the base toward its previous pose).
+  // Evaluated into members: written as one expression each, Eigen would heap-allocate the
+  // inner product / cwise product as a temporary in every iteration.
+  JtW_.noalias() = J_.transpose() * w_.asDiagonal();
+  H_.noalias() = JtW_ * J_;
+  we_ = w_.cwiseProduct(e_);
+  g_.noalias() = J_.transpose() * we_;
+  for (int k = 0; k < 6; ++k) H_(k, k) += sc.damping + base_reg;
+  g_.segment<3>(0) += base_reg * (base_p_prev_ - base_p_);
+  g_.segment<3>(3) += base_reg * rotation_log(base_R_prev_ * base_R_.transpose());
+  for (int j = 0; j < n; ++j) {
+    H_(6 + j, 6 + j) += sc.damping + reg + sc.posture_weight;
+    g_[6 + j] += reg * (q_prev_[j] - q_[j]) + sc.posture_weight * (q_init_[j] - q_[j]);
+    // Quadratic ramp inside `limit_margin` of each limit: joints slow down before the hard
+    // clamp instead of hitting it (a hard stop is a jerk spike).
+    const double lo = q_lo_[j] + sc.limit_margin, hi = q_hi_[j] - sc.limit_margin;
+    if (q_[j] < lo) {
+      H_(6 + j, 6 + j) += sc.limit_weight;
+      g_[6 + j] += sc.limit_weight * (lo - q_[j]);
+    } else if (q_[j] > hi) {
+      H_(6 + j, 6 + j) += sc.limit_weight;
+      g_[6 + j] += sc.limit_weight * (hi - q_[j]);
+    }
+  }
+}
+
+void Retargeter::solve_active_set() {
+  const int n = model_.dof();
+  // Joints on a limit that the step would push further out are held (active set), otherwise
+  // clamping after the step would leave the rest of the body solving for a motion that never
+  // happened.
+  for (int pass = 0; pass < 4; ++pass) {
+    ldlt_.compute(H_);
+    dx_.noalias() = ldlt_.solve(g_);
+    if (pass == 3) break;
+    bool changed = false;
+    for (int j = 0; j < n; ++j) {
+      const double d = dx_[6 + j];
+      if ((d < 0 && q_[j] <= q_lo_[j]) || (d > 0 && q_[j] >= q_hi_[j])) {
+        H_.row(6 + j).setZero();
+        H_.col(6 + j).setZero();
+        H_(6 + j, 6 + j) = 1.0;
+        g_[6 + j] = 0.0;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+}
+
+void Retargeter::apply_step(double step_limit) {
+  const int n = model_.dof();
+  const double max_step = dx_.tail(n).cwiseAbs().maxCoeff();
+  if (max_step > step_limit) dx_ *= step_limit / max_step;
+  base_p_ += dx_.segment<3>(0);
+  base_R_ = rotation_exp(dx_.segment<3>(3)) * base_R_;
+  q_ += dx_.tail(n);
+  q_ = q_.cwiseMax(q_lo_).cwiseMin(q_hi_);
+}
+
+void Retargeter::solve() {
   const SolverConfig& sc = config_.solver;
   // The first frame starts from the initial pose, possibly far from the target: many short steps
   // keep it in the basin of the natural solution (long steps can e.g. twist a hip by 120 deg to
@@ -326,93 +426,11 @@ void Retargeter::solve() {
     base.linear() = base_R_;
     base.translation() = base_p_;
     model_.forward_kinematics(base, q_, poses_);
-    J_.setZero();
-    int row = 0;
-    for (const auto& tp : tasks_) {
-      const Task& t = *tp;
-      const Eigen::Isometry3d& T = poses_[static_cast<size_t>(t.link)];
-      const auto& chain = link_joint_chain_[static_cast<size_t>(t.link)];
-      if (t.cfg.position_weight > 0) {
-        const Eigen::Vector3d x = T * t.cfg.position_offset;
-        add_point_jacobian(row, x, t.link, 1.0);
-        if (t.anchor_link >= 0) {
-          // Error of the vector anchor -> x; its Jacobian is J(x) - J(anchor).
-          const Eigen::Vector3d xa = poses_[static_cast<size_t>(t.anchor_link)].translation();
-          add_point_jacobian(row, xa, t.anchor_link, -1.0);
-          e_.segment<3>(row) = t.target_p - (x - xa);
-        } else {
-          e_.segment<3>(row) = t.target_p - x;
-        }
-        w_.segment<3>(row).setConstant(t.cfg.position_weight);
-        row += 3;
-      }
-      if (t.cfg.orientation_weight > 0) {
-        const double w = t.orient_valid ? t.cfg.orientation_weight : 0.0;
-        e_.segment<3>(row) = t.orient_valid ? rotation_log(t.target_R * T.linear().transpose())
-                                            : Eigen::Vector3d::Zero();
-        w_.segment<3>(row).setConstant(w);
-        J_.block<3, 3>(row, 3).setIdentity();
-        for (int j : chain) {
-          const RobotJoint& jt = model_.joints()[static_cast<size_t>(j)];
-          if (jt.type == JointType::kPrismatic) continue;
-          J_.block<3, 1>(row, 6 + j) =
-              poses_[static_cast<size_t>(jt.child_link)].linear() * jt.axis;
-        }
-        row += 3;
-      }
-    }
-    // Normal equations of: sum w |e - J dx|^2 + damping |dx|^2 + reg |q + dq - q_prev|^2
-    // + posture |q + dq - q_init|^2 (+ the same pull of the base toward its previous pose).
-    // Evaluated into members: written as one expression each, Eigen would heap-allocate the
-    // inner product / cwise product as a temporary in every iteration.
-    JtW_.noalias() = J_.transpose() * w_.asDiagonal();
-    H_.noalias() = JtW_ * J_;
-    we_ = w_.cwiseProduct(e_);
-    g_.noalias() = J_.transpose() * we_;
-    for (int k = 0; k < 6; ++k) H_(k, k) += sc.damping + base_reg;
-    g_.segment<3>(0) += base_reg * (base_p_prev_ - base_p_);
-    g_.segment<3>(3) += base_reg * rotation_log(base_R_prev_ * base_R_.transpose());
-    for (int j = 0; j < n; ++j) {
-      H_(6 + j, 6 + j) += sc.damping + reg + sc.posture_weight;
-      g_[6 + j] += reg * (q_prev_[j] - q_[j]) + sc.posture_weight * (q_init_[j] - q_[j]);
-      // Quadratic ramp inside `limit_margin` of each limit: joints slow down before the hard
-      // clamp instead of hitting it (a hard stop is a jerk spike).
-      const double lo = q_lo_[j] + sc.limit_margin, hi = q_hi_[j] - sc.limit_margin;
-      if (q_[j] < lo) {
-        H_(6 + j, 6 + j) += sc.limit_weight;
-        g_[6 + j] += sc.limit_weight * (lo - q_[j]);
-      } else if (q_[j] > hi) {
-        H_(6 + j, 6 + j) += sc.limit_weight;
-        g_[6 + j] += sc.limit_weight * (hi - q_[j]);
-      }
-    }
-    // Joints on a limit that the step would push further out are held (active set), otherwise
-    // clamping after the step would leave the rest of the body solving for a motion that never
-    // happened.
-    for (int pass = 0; pass < 4; ++pass) {
-      ldlt_.compute(H_);
-      dx_.noalias() = ldlt_.solve(g_);
-      if (pass == 3) break;
-      bool changed = false;
-      for (int j = 0; j < n; ++j) {
-        const double d = dx_[6 + j];
-        if ((d < 0 && q_[j] <= q_lo_[j]) || (d > 0 && q_[j] >= q_hi_[j])) {
-          H_.row(6 + j).setZero();
-          H_.col(6 + j).setZero();
-          H_(6 + j, 6 + j) = 1.0;
-          g_[6 + j] = 0.0;
-          changed = true;
-        }
-      }
-      if (!changed) break;
-    }
+    build_task_rows();
+    build_normal_equations(reg, base_reg);
+    solve_active_set();
     if (!dx_.allFinite()) break;
-    const double max_step = dx_.tail(n).cwiseAbs().maxCoeff();
-    if (max_step > step_limit) dx_ *= step_limit / max_step;
-    base_p_ += dx_.segment<3>(0);
-    base_R_ = rotation_exp(dx_.segment<3>(3)) * base_R_;
-    q_ += dx_.tail(n);
-    q_ = q_.cwiseMax(q_lo_).cwiseMin(q_hi_);
+    apply_step(step_limit);
     if (dx_.norm() < sc.tolerance) break;
   }
   // Keep the rotation orthonormal over long runs.

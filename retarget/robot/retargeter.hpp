@@ -96,7 +96,16 @@ class Retargeter {
   void size_solver();
   void resolve_scale(const Eigen::Matrix3Xd& human_robot_frame);
   void compute_targets(const Eigen::Matrix3Xd& h);
+  // Damped least squares over the tasks, iterated from the previous frame's solution.
   void solve();
+  // The task rows of the Jacobian J_, errors e_ and weights w_ at the current poses_.
+  void build_task_rows();
+  // The normal equations H_ dx = g_ with damping, regularisation, posture and limit ramps.
+  void build_normal_equations(double reg, double base_reg);
+  // Solves for dx_, holding joints on a limit the step would push further out (active set).
+  void solve_active_set();
+  // Applies dx_ (scaled to step_limit) to the base pose and the joints, clamped to the limits.
+  void apply_step(double step_limit);
   void add_point_jacobian(int row, const Eigen::Vector3d& x, int link, double sign);
   bool measure_orientation(const Task& t, const Eigen::Matrix3Xd& h, Eigen::Matrix3d& out) const;
 

@@ -55,13 +55,14 @@ Result<std::unique_ptr<Retargeter>> Retargeter::from_config_file(
   return create(std::move(*model), std::move(*cfg), std::move(human_names));
 }
 
+int Retargeter::human_index(const std::string& n) const {
+  for (size_t i = 0; i < human_names_.size(); ++i)
+    if (human_names_[i] == n) return static_cast<int>(i);
+  return -1;
+}
+
 Status Retargeter::bind() {
   const std::string& file = config_.source;
-  auto human_index = [&](const std::string& n) -> int {
-    for (size_t i = 0; i < human_names_.size(); ++i)
-      if (human_names_[i] == n) return static_cast<int>(i);
-    return -1;
-  };
   if (!config_.root_link.empty() && model_.link_index(config_.root_link) != 0)
     return error(Errc::kInvalidArgument, file + ": robot.root_link '" + config_.root_link +
                                              "' is not the URDF base '" + model_.links()[0].name +
@@ -71,47 +72,64 @@ Status Retargeter::bind() {
     return error(Errc::kNotFound,
                  file + ": human.root '" + config_.human_root + "' is not a joint of the input");
   for (size_t i = 0; i < config_.tasks.size(); ++i) {
-    const TaskConfig& tc = config_.tasks[i];
-    auto t = std::make_shared<Task>();
-    t->cfg = tc;
-    const std::string where = file + ": task[" + std::to_string(i) + "]";
-    t->link = model_.link_index(tc.link);
-    if (t->link < 0)
-      return error(Errc::kNotFound,
-                   where + ".link '" + tc.link + "' is not a link of " + model_.source());
-    t->human = human_index(tc.human);
-    if (t->human < 0)
-      return error(Errc::kNotFound,
-                   where + ".human '" + tc.human + "' is not a joint of the input skeleton");
-    if (tc.relative()) {
-      t->anchor_link = model_.link_index(tc.anchor_link);
-      t->anchor_human = human_index(tc.anchor_human);
-      if (t->anchor_link < 0)
-        return error(Errc::kNotFound, where + ".anchor_link '" + tc.anchor_link +
-                                          "' is not a link of " + model_.source());
-      if (t->anchor_human < 0)
-        return error(Errc::kNotFound, where + ".anchor_human '" + tc.anchor_human +
+    auto t = bind_task(i);
+    if (!t) return t.status();
+    tasks_.push_back(*t);
+  }
+  if (auto s = check_auto_scale_joints(); !s) return s;
+  if (auto s = init_joint_state(); !s) return s;
+  build_link_chains();
+  size_solver();
+  scale_ = config_.scale;
+  reset();
+  return Status::ok();
+}
+
+Result<std::shared_ptr<Retargeter::Task>> Retargeter::bind_task(size_t i) const {
+  const TaskConfig& tc = config_.tasks[i];
+  auto t = std::make_shared<Task>();
+  t->cfg = tc;
+  const std::string where = config_.source + ": task[" + std::to_string(i) + "]";
+  t->link = model_.link_index(tc.link);
+  if (t->link < 0)
+    return error(Errc::kNotFound,
+                 where + ".link '" + tc.link + "' is not a link of " + model_.source());
+  t->human = human_index(tc.human);
+  if (t->human < 0)
+    return error(Errc::kNotFound,
+                 where + ".human '" + tc.human + "' is not a joint of the input skeleton");
+  if (tc.relative()) {
+    t->anchor_link = model_.link_index(tc.anchor_link);
+    t->anchor_human = human_index(tc.anchor_human);
+    if (t->anchor_link < 0)
+      return error(Errc::kNotFound, where + ".anchor_link '" + tc.anchor_link +
+                                        "' is not a link of " + model_.source());
+    if (t->anchor_human < 0)
+      return error(Errc::kNotFound, where + ".anchor_human '" + tc.anchor_human +
+                                        "' is not a joint of the input skeleton");
+  }
+  if (tc.orientation) {
+    const std::optional<HumanDirection>* axes[3] = {&tc.orientation->x, &tc.orientation->y,
+                                                    &tc.orientation->z};
+    for (int a = 0; a < 3; ++a) {
+      if (!*axes[a]) continue;
+      t->has_axis[a] = true;
+      const HumanDirection& d = **axes[a];
+      if (d.world_up()) continue;
+      t->dir_from[a] = human_index(d.from);
+      t->dir_to[a] = human_index(d.to);
+      if (t->dir_from[a] < 0 || t->dir_to[a] < 0)
+        return error(Errc::kNotFound, where + ".orientation: joint '" +
+                                          (t->dir_from[a] < 0 ? d.from : d.to) +
                                           "' is not a joint of the input skeleton");
     }
-    if (tc.orientation) {
-      const std::optional<HumanDirection>* axes[3] = {&tc.orientation->x, &tc.orientation->y,
-                                                      &tc.orientation->z};
-      for (int a = 0; a < 3; ++a) {
-        if (!*axes[a]) continue;
-        t->has_axis[a] = true;
-        const HumanDirection& d = **axes[a];
-        if (d.world_up()) continue;
-        t->dir_from[a] = human_index(d.from);
-        t->dir_to[a] = human_index(d.to);
-        if (t->dir_from[a] < 0 || t->dir_to[a] < 0)
-          return error(Errc::kNotFound, where + ".orientation: joint '" +
-                                            (t->dir_from[a] < 0 ? d.from : d.to) +
-                                            "' is not a joint of the input skeleton");
-      }
-      t->primary = tc.orientation->primary - 'x';
-    }
-    tasks_.push_back(t);
+    t->primary = tc.orientation->primary - 'x';
   }
+  return t;
+}
+
+Status Retargeter::check_auto_scale_joints() const {
+  const std::string& file = config_.source;
   for (const auto& n : config_.auto_scale_joints) {
     if (human_index(n) < 0)
       return error(Errc::kNotFound,
@@ -122,7 +140,10 @@ Status Retargeter::bind() {
       return error(Errc::kInvalidArgument,
                    file + ": scale.auto_joints: '" + n + "' is not mapped by any [[task]]");
   }
+  return Status::ok();
+}
 
+Status Retargeter::init_joint_state() {
   const int n = model_.dof();
   q_init_ = Eigen::VectorXd::Zero(n);
   q_lo_.resize(n);
@@ -134,12 +155,15 @@ Status Retargeter::bind() {
   for (const auto& [name, v] : config_.initial) {
     const int j = model_.joint_index(name);
     if (j < 0)
-      return error(Errc::kNotFound,
-                   file + ": initial." + name + " is not an actuated joint of " + model_.source());
+      return error(Errc::kNotFound, config_.source + ": initial." + name +
+                                        " is not an actuated joint of " + model_.source());
     q_init_[j] = v;
   }
   model_.clamp_to_limits(q_init_);
+  return Status::ok();
+}
 
+void Retargeter::build_link_chains() {
   // Actuated joints on the path from the base to every link.
   link_joint_chain_.assign(model_.links().size(), {});
   for (size_t l = 0; l < model_.links().size(); ++l) {
@@ -148,7 +172,10 @@ Status Retargeter::bind() {
       if (j >= 0) link_joint_chain_[l].push_back(j);
     }
   }
+}
 
+void Retargeter::size_solver() {
+  const int n = model_.dof();
   int rows = 0;
   for (const auto& t : tasks_) {
     if (t->cfg.position_weight > 0) rows += 3;
@@ -176,9 +203,6 @@ Status Retargeter::bind() {
     task_results_[i].position_weight = tasks_[i]->cfg.position_weight;
     task_results_[i].is_root = tasks_[i]->link == 0 && tasks_[i]->human == human_root_;
   }
-  scale_ = config_.scale;
-  reset();
-  return Status::ok();
 }
 
 void Retargeter::reset() {
@@ -287,8 +311,108 @@ void Retargeter::add_point_jacobian(int row, const Eigen::Vector3d& x, int link,
   }
 }
 
-void Retargeter::solve() {
+void Retargeter::build_task_rows() {
+  J_.setZero();
+  int row = 0;
+  for (const auto& tp : tasks_) {
+    const Task& t = *tp;
+    const Eigen::Isometry3d& T = poses_[static_cast<size_t>(t.link)];
+    const auto& chain = link_joint_chain_[static_cast<size_t>(t.link)];
+    if (t.cfg.position_weight > 0) {
+      const Eigen::Vector3d x = T * t.cfg.position_offset;
+      add_point_jacobian(row, x, t.link, 1.0);
+      if (t.anchor_link >= 0) {
+        // Error of the vector anchor -> x; its Jacobian is J(x) - J(anchor).
+        const Eigen::Vector3d xa = poses_[static_cast<size_t>(t.anchor_link)].translation();
+        add_point_jacobian(row, xa, t.anchor_link, -1.0);
+        e_.segment<3>(row) = t.target_p - (x - xa);
+      } else {
+        e_.segment<3>(row) = t.target_p - x;
+      }
+      w_.segment<3>(row).setConstant(t.cfg.position_weight);
+      row += 3;
+    }
+    if (t.cfg.orientation_weight > 0) {
+      const double w = t.orient_valid ? t.cfg.orientation_weight : 0.0;
+      e_.segment<3>(row) = t.orient_valid ? rotation_log(t.target_R * T.linear().transpose())
+                                          : Eigen::Vector3d::Zero();
+      w_.segment<3>(row).setConstant(w);
+      J_.block<3, 3>(row, 3).setIdentity();
+      for (int j : chain) {
+        const RobotJoint& jt = model_.joints()[static_cast<size_t>(j)];
+        if (jt.type == JointType::kPrismatic) continue;
+        J_.block<3, 1>(row, 6 + j) = poses_[static_cast<size_t>(jt.child_link)].linear() * jt.axis;
+      }
+      row += 3;
+    }
+  }
+}
+
+void Retargeter::build_normal_equations(double reg, double base_reg) {
   const int n = model_.dof();
+  const SolverConfig& sc = config_.solver;
+  // Normal equations of: sum w |e - J dx|^2 + damping |dx|^2 + reg |q + dq - q_prev|^2
+  // + posture |q + dq - q_init|^2 (+ the same pull of the base toward its previous pose).
+  // Evaluated into members: written as one expression each, Eigen would heap-allocate the
+  // inner product / cwise product as a temporary in every iteration.
+  JtW_.noalias() = J_.transpose() * w_.asDiagonal();
+  H_.noalias() = JtW_ * J_;
+  we_ = w_.cwiseProduct(e_);
+  g_.noalias() = J_.transpose() * we_;
+  for (int k = 0; k < 6; ++k) H_(k, k) += sc.damping + base_reg;
+  g_.segment<3>(0) += base_reg * (base_p_prev_ - base_p_);
+  g_.segment<3>(3) += base_reg * rotation_log(base_R_prev_ * base_R_.transpose());
+  for (int j = 0; j < n; ++j) {
+    H_(6 + j, 6 + j) += sc.damping + reg + sc.posture_weight;
+    g_[6 + j] += reg * (q_prev_[j] - q_[j]) + sc.posture_weight * (q_init_[j] - q_[j]);
+    // Quadratic ramp inside `limit_margin` of each limit: joints slow down before the hard
+    // clamp instead of hitting it (a hard stop is a jerk spike).
+    const double lo = q_lo_[j] + sc.limit_margin, hi = q_hi_[j] - sc.limit_margin;
+    if (q_[j] < lo) {
+      H_(6 + j, 6 + j) += sc.limit_weight;
+      g_[6 + j] += sc.limit_weight * (lo - q_[j]);
+    } else if (q_[j] > hi) {
+      H_(6 + j, 6 + j) += sc.limit_weight;
+      g_[6 + j] += sc.limit_weight * (hi - q_[j]);
+    }
+  }
+}
+
+void Retargeter::solve_active_set() {
+  const int n = model_.dof();
+  // Joints on a limit that the step would push further out are held (active set), otherwise
+  // clamping after the step would leave the rest of the body solving for a motion that never
+  // happened.
+  for (int pass = 0; pass < 4; ++pass) {
+    ldlt_.compute(H_);
+    dx_.noalias() = ldlt_.solve(g_);
+    if (pass == 3) break;
+    bool changed = false;
+    for (int j = 0; j < n; ++j) {
+      const double d = dx_[6 + j];
+      if ((d < 0 && q_[j] <= q_lo_[j]) || (d > 0 && q_[j] >= q_hi_[j])) {
+        H_.row(6 + j).setZero();
+        H_.col(6 + j).setZero();
+        H_(6 + j, 6 + j) = 1.0;
+        g_[6 + j] = 0.0;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+}
+
+void Retargeter::apply_step(double step_limit) {
+  const int n = model_.dof();
+  const double max_step = dx_.tail(n).cwiseAbs().maxCoeff();
+  if (max_step > step_limit) dx_ *= step_limit / max_step;
+  base_p_ += dx_.segment<3>(0);
+  base_R_ = rotation_exp(dx_.segment<3>(3)) * base_R_;
+  q_ += dx_.tail(n);
+  q_ = q_.cwiseMax(q_lo_).cwiseMin(q_hi_);
+}
+
+void Retargeter::solve() {
   const SolverConfig& sc = config_.solver;
   // The first frame starts from the initial pose, possibly far from the target: many short steps
   // keep it in the basin of the natural solution (long steps can e.g. twist a hip by 120 deg to
@@ -302,93 +426,11 @@ void Retargeter::solve() {
     base.linear() = base_R_;
     base.translation() = base_p_;
     model_.forward_kinematics(base, q_, poses_);
-    J_.setZero();
-    int row = 0;
-    for (const auto& tp : tasks_) {
-      const Task& t = *tp;
-      const Eigen::Isometry3d& T = poses_[static_cast<size_t>(t.link)];
-      const auto& chain = link_joint_chain_[static_cast<size_t>(t.link)];
-      if (t.cfg.position_weight > 0) {
-        const Eigen::Vector3d x = T * t.cfg.position_offset;
-        add_point_jacobian(row, x, t.link, 1.0);
-        if (t.anchor_link >= 0) {
-          // Error of the vector anchor -> x; its Jacobian is J(x) - J(anchor).
-          const Eigen::Vector3d xa = poses_[static_cast<size_t>(t.anchor_link)].translation();
-          add_point_jacobian(row, xa, t.anchor_link, -1.0);
-          e_.segment<3>(row) = t.target_p - (x - xa);
-        } else {
-          e_.segment<3>(row) = t.target_p - x;
-        }
-        w_.segment<3>(row).setConstant(t.cfg.position_weight);
-        row += 3;
-      }
-      if (t.cfg.orientation_weight > 0) {
-        const double w = t.orient_valid ? t.cfg.orientation_weight : 0.0;
-        e_.segment<3>(row) = t.orient_valid ? rotation_log(t.target_R * T.linear().transpose())
-                                            : Eigen::Vector3d::Zero();
-        w_.segment<3>(row).setConstant(w);
-        J_.block<3, 3>(row, 3).setIdentity();
-        for (int j : chain) {
-          const RobotJoint& jt = model_.joints()[static_cast<size_t>(j)];
-          if (jt.type == JointType::kPrismatic) continue;
-          J_.block<3, 1>(row, 6 + j) =
-              poses_[static_cast<size_t>(jt.child_link)].linear() * jt.axis;
-        }
-        row += 3;
-      }
-    }
-    // Normal equations of: sum w |e - J dx|^2 + damping |dx|^2 + reg |q + dq - q_prev|^2
-    // + posture |q + dq - q_init|^2 (+ the same pull of the base toward its previous pose).
-    // Evaluated into members: written as one expression each, Eigen would heap-allocate the
-    // inner product / cwise product as a temporary in every iteration.
-    JtW_.noalias() = J_.transpose() * w_.asDiagonal();
-    H_.noalias() = JtW_ * J_;
-    we_ = w_.cwiseProduct(e_);
-    g_.noalias() = J_.transpose() * we_;
-    for (int k = 0; k < 6; ++k) H_(k, k) += sc.damping + base_reg;
-    g_.segment<3>(0) += base_reg * (base_p_prev_ - base_p_);
-    g_.segment<3>(3) += base_reg * rotation_log(base_R_prev_ * base_R_.transpose());
-    for (int j = 0; j < n; ++j) {
-      H_(6 + j, 6 + j) += sc.damping + reg + sc.posture_weight;
-      g_[6 + j] += reg * (q_prev_[j] - q_[j]) + sc.posture_weight * (q_init_[j] - q_[j]);
-      // Quadratic ramp inside `limit_margin` of each limit: joints slow down before the hard
-      // clamp instead of hitting it (a hard stop is a jerk spike).
-      const double lo = q_lo_[j] + sc.limit_margin, hi = q_hi_[j] - sc.limit_margin;
-      if (q_[j] < lo) {
-        H_(6 + j, 6 + j) += sc.limit_weight;
-        g_[6 + j] += sc.limit_weight * (lo - q_[j]);
-      } else if (q_[j] > hi) {
-        H_(6 + j, 6 + j) += sc.limit_weight;
-        g_[6 + j] += sc.limit_weight * (hi - q_[j]);
-      }
-    }
-    // Joints on a limit that the step would push further out are held (active set), otherwise
-    // clamping after the step would leave the rest of the body solving for a motion that never
-    // happened.
-    for (int pass = 0; pass < 4; ++pass) {
-      ldlt_.compute(H_);
-      dx_.noalias() = ldlt_.solve(g_);
-      if (pass == 3) break;
-      bool changed = false;
-      for (int j = 0; j < n; ++j) {
-        const double d = dx_[6 + j];
-        if ((d < 0 && q_[j] <= q_lo_[j]) || (d > 0 && q_[j] >= q_hi_[j])) {
-          H_.row(6 + j).setZero();
-          H_.col(6 + j).setZero();
-          H_(6 + j, 6 + j) = 1.0;
-          g_[6 + j] = 0.0;
-          changed = true;
-        }
-      }
-      if (!changed) break;
-    }
+    build_task_rows();
+    build_normal_equations(reg, base_reg);
+    solve_active_set();
     if (!dx_.allFinite()) break;
-    const double max_step = dx_.tail(n).cwiseAbs().maxCoeff();
-    if (max_step > step_limit) dx_ *= step_limit / max_step;
-    base_p_ += dx_.segment<3>(0);
-    base_R_ = rotation_exp(dx_.segment<3>(3)) * base_R_;
-    q_ += dx_.tail(n);
-    q_ = q_.cwiseMax(q_lo_).cwiseMin(q_hi_);
+    apply_step(step_limit);
     if (dx_.norm() < sc.tolerance) break;
   }
   // Keep the rotation orthonormal over long runs.

@@ -81,10 +81,31 @@ class Retargeter {
  private:
   Retargeter() = default;
   struct Task;
+  // Resolves the configuration against the robot and the input skeleton and sizes the solver.
   Status bind();
+  int human_index(const std::string& name) const;  // -1 when not a joint of the input
+  // One [[task]] with its links and human joints resolved by index.
+  Result<std::shared_ptr<Task>> bind_task(size_t i) const;
+  // scale.auto_joints are joints of the input that some task maps.
+  Status check_auto_scale_joints() const;
+  // Joint limits and the initial pose (clamped to them).
+  Status init_joint_state();
+  // The actuated joints between the base and every link.
+  void build_link_chains();
+  // Sizes the solver's matrices and the per-frame buffers, off the per-frame path.
+  void size_solver();
   void resolve_scale(const Eigen::Matrix3Xd& human_robot_frame);
   void compute_targets(const Eigen::Matrix3Xd& h);
+  // Damped least squares over the tasks, iterated from the previous frame's solution.
   void solve();
+  // The task rows of the Jacobian J_, errors e_ and weights w_ at the current poses_.
+  void build_task_rows();
+  // The normal equations H_ dx = g_ with damping, regularisation, posture and limit ramps.
+  void build_normal_equations(double reg, double base_reg);
+  // Solves for dx_, holding joints on a limit the step would push further out (active set).
+  void solve_active_set();
+  // Applies dx_ (scaled to step_limit) to the base pose and the joints, clamped to the limits.
+  void apply_step(double step_limit);
   void add_point_jacobian(int row, const Eigen::Vector3d& x, int link, double sign);
   bool measure_orientation(const Task& t, const Eigen::Matrix3Xd& h, Eigen::Matrix3d& out) const;
 

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "retarget/robot/robot_model.hpp"
+#include "runtime/core/clock.hpp"
 #include "runtime/engine/model_generator.hpp"
 #include "runtime/engine/reload_diff.hpp"
 #include "runtime/stream/fake_generator.hpp"
@@ -18,12 +19,6 @@
 
 namespace anim::engine {
 namespace {
-
-int64_t mono_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 mpk::Value strings(const std::vector<std::string>& v) {
   mpk::Array a;
@@ -205,7 +200,7 @@ Status Runtime::add_sink(std::unique_ptr<transports::Sink> s) {
 
 Status Runtime::activate() {
   if (active_) return Status::ok();
-  started_ns_ = mono_now();
+  started_ns_ = mono_now_ns();
   active_ = true;  // before the first status build, which reports uptime while active
   if (viewer_) viewer_->start();  // before the first tick: its first poses are shown
   worker_->start();
@@ -369,7 +364,7 @@ void Runtime::send_model_frame(const stream::ModelFrame& f,
                                const std::shared_ptr<const std::string>& t) noexcept {
   mpk::ModelFrameView v;
   v.index = f.index;
-  v.t_mono_ns = mono_now();
+  v.t_mono_ns = mono_now_ns();
   v.segment_id = f.segment_id;
   if (t) v.text = *t;
   v.root_pos = f.root_pos.data();
@@ -518,7 +513,7 @@ mpk::StatusMessage Runtime::status_message() const {
     m.sinks.push_back(
         {std::string(s->name()), st.frames_sent, st.frames_dropped, st.errors, st.healthy});
   }
-  m.uptime_s = active_ ? (mono_now() - started_ns_) / 1e9 : 0.0;
+  m.uptime_s = active_ ? (mono_now_ns() - started_ns_) / 1e9 : 0.0;
   m.rss_bytes = rss_bytes_.load(std::memory_order_relaxed);
   return m;
 }
@@ -571,7 +566,7 @@ std::string JumpGuardWarning::update(const stream::StreamStats::JumpGuardTotals&
 }
 
 std::string Runtime::jump_guard_warning() {
-  return jump_warning_.update(core_->stats().jump_guard, mono_now());
+  return jump_warning_.update(core_->stats().jump_guard, mono_now_ns());
 }
 
 std::string Runtime::framing_error_reply(const std::string& what) {

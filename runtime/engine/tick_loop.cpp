@@ -6,15 +6,9 @@
 
 #include <cerrno>
 
-namespace anim::engine {
-namespace {
-int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-}  // namespace
+#include "runtime/core/clock.hpp"
 
+namespace anim::engine {
 TickLoop::TickLoop(Runtime& rt) : rt_(rt) {}
 
 TickLoop::~TickLoop() { stop(); }
@@ -40,16 +34,16 @@ void TickLoop::run() noexcept {
   }
   const int64_t period = timing.period_ns();
   TickOutput out;
-  int64_t next = mono_ns();
+  int64_t next = mono_now_ns();
   while (!stop_.load(std::memory_order_relaxed)) {
     next += period;
     const timespec ts{static_cast<time_t>(next / 1000000000LL),
                       static_cast<long>(next % 1000000000LL)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
-    const int64_t woke = mono_ns();
+    const int64_t woke = mono_now_ns();
     rt_.update(woke, out);
-    timing.record(next, woke, mono_ns());
+    timing.record(next, woke, mono_now_ns());
     if (woke - next > period) next = woke;  // a long stall: restart the grid, no burst
   }
 }

@@ -5,18 +5,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "runtime/core/clock.hpp"
 #include "runtime/stream/align.hpp"
 #include "runtime/stream/interpolate.hpp"
 
 namespace anim::stream {
-namespace {
-int64_t now_ns(clockid_t c) {
-  timespec ts{};
-  clock_gettime(c, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-}  // namespace
-
 Publisher::Publisher(PublisherParams p, CommittedBuffer& buf) : p_(p), buf_(buf) {
   const size_t n = static_cast<size_t>(buf.joints()) * 3;
   for (auto& f : cache_) f.joints.assign(n, 0.f);
@@ -26,7 +19,7 @@ Publisher::Publisher(PublisherParams p, CommittedBuffer& buf) : p_(p), buf_(buf)
 
 void Publisher::settle(double seconds) {
   settle_len_ns_ = static_cast<int64_t>(std::max(0.0, seconds) * 1e9);
-  settle_start_ns_ = now_ns(CLOCK_MONOTONIC);
+  settle_start_ns_ = clock_ns(CLOCK_MONOTONIC);
 }
 
 void Publisher::resume() { settle_start_ns_ = -1; }

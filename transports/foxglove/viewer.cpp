@@ -7,22 +7,11 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "runtime/core/clock.hpp"
 #include "transports/foxglove/schemas.hpp"
 
 namespace anim::foxglove {
 namespace {
-
-int64_t mono_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
-int64_t wall_now() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 // Our own plottable messages: flat objects of numbers (and a few strings/bools), so every
 // field can be plotted in Foxglove as /topic.field.
@@ -252,7 +241,7 @@ ViewerStats Viewer::stats() const {
 }
 
 std::chrono::nanoseconds Viewer::drain() {
-  const int64_t now = mono_now();
+  const int64_t now = mono_now_ns();
   while (const PoseSample* s = queue_.front()) {
     last_pose_ns_ = s->t_mono_ns;
     try {
@@ -265,9 +254,9 @@ std::chrono::nanoseconds Viewer::drain() {
   }
   if (now - last_status_ns_ >= static_cast<int64_t>(p_.status_period_s * 1e9)) {
     last_status_ns_ = now;
-    send_status(true, true, static_cast<uint64_t>(wall_now()));
+    send_status(true, true, static_cast<uint64_t>(wall_now_ns()));
   }
-  return next_drain_wait(last_pose_ns_, mono_now(), rate_hz_);
+  return next_drain_wait(last_pose_ns_, mono_now_ns(), rate_hz_);
 }
 
 void Viewer::send_status(bool timeline, bool publisher, uint64_t ts) {

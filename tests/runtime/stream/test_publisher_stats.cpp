@@ -10,19 +10,12 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/core/clock.hpp"
 #include "runtime/stream/committed_buffer.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "runtime/stream/tick_timing.hpp"
 
 using namespace anim::stream;
-
-namespace {
-int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-}  // namespace
 
 TEST(PublisherStats, ConcurrentReadersSeeGrowingCountersWhileAThreadTicks) {
   constexpr int kJoints = 4;
@@ -41,17 +34,17 @@ TEST(PublisherStats, ConcurrentReadersSeeGrowingCountersWhileAThreadTicks) {
   std::atomic<bool> done{false};
   // A loop like engine::TickLoop (no Runtime here): absolute grid, tick, timing record.
   std::thread ticker([&] {
-    int64_t next = mono_ns();
+    int64_t next = anim::mono_now_ns();
     while (!done.load()) {
       next += timing.period_ns();
       const timespec ts{static_cast<time_t>(next / 1000000000LL),
                         static_cast<long>(next % 1000000000LL)};
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
       }
-      const int64_t woke = mono_ns();
+      const int64_t woke = anim::mono_now_ns();
       if (pub.advance(woke, woke)) poses.fetch_add(1);
       while (pub.next_passed_frame() != nullptr) passed.fetch_add(1);
-      timing.record(next, woke, mono_ns());
+      timing.record(next, woke, anim::mono_now_ns());
       if (woke - next > timing.period_ns()) next = woke;
     }
   });

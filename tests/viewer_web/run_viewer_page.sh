@@ -6,7 +6,8 @@
 # ones; that the robot (config/robots/default_humanoid.toml, driven by the daemon) is drawn
 # beside the skeleton; then compares pose arrival times in the page with the ZeroMQ stream's,
 # seq by seq.
-# Skips (exit 77) only without chromium or node/npm. VIEWER_SCREENSHOT=FILE keeps a screenshot.
+# Skips (exit 77) only without chromium or node/npm. VIEWER_SCREENSHOT=FILE keeps a screenshot;
+# VIEWER_LATENCY_DIR=DIR keeps the recorded times (zmq.json, page.json) for latency.py.
 set -eu
 BIN="$1"; SRC="$2"
 HERE="$SRC/tests/viewer_web"
@@ -71,4 +72,7 @@ ZPID=$!
 node "$HERE/viewer_page.test.js" "$URL" "$CHROMIUM" "$TAG.page.json" "${VIEWER_SCREENSHOT:-$TAG.shot.png}"
 wait $ZPID
 ZPID=""
+if [ -n "${VIEWER_LATENCY_DIR:-}" ]; then
+  mkdir -p "$VIEWER_LATENCY_DIR" && cp "$TAG.zmq.json" "$TAG.page.json" "$VIEWER_LATENCY_DIR/"
+fi
 /usr/bin/python3 "$HERE/latency.py" "$TAG.zmq.json" "$TAG.page.json"

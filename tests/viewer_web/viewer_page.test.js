@@ -54,7 +54,8 @@ async function waitFor(page, fn, arg, ms, what) {
     page.on("console", (m) => m.type() === "error" && errors.push(`console: ${m.text()}`));
     page.on("pageerror", (e) => errors.push(`page error: ${e.message}`));
     page.on("requestfailed", (r) => errors.push(`request failed: ${r.url()}`));
-    const res = await page.goto(url, { waitUntil: "load" });
+    // `?probe`: the page's latency probe worker (src/probe.js), for latency.py's stage split.
+    const res = await page.goto(`${url}?probe`, { waitUntil: "load" });
     assert.strictEqual(res.status(), 200, "GET / status");
     const webgl2 = await page.evaluate(() => !!document.createElement("canvas").getContext("webgl2"));
     assert.ok(webgl2, "WebGL2 is available (SwiftShader)");
@@ -118,10 +119,16 @@ async function waitFor(page, fn, arg, ms, what) {
     await page.screenshot({ path: shotFile });
     const state = await page.evaluate(() => ({ arrivals: window.viewer.arrivals,
                                               poses: window.viewer.poses,
-                                              jerk: window.viewer.jerk.length }));
+                                              jerk: window.viewer.jerk.length,
+                                              frames: window.viewer.frames,
+                                              longtasks: window.viewer.longtasks,
+                                              probe: window.viewer.probe }));
     assert.ok(state.jerk > 50, `jerk plot samples: ${state.jerk}`);
     assert.deepStrictEqual(errors, [], "console/page errors");
-    fs.writeFileSync(outFile + ".tmp", JSON.stringify({ say_reply: say, arrivals: state.arrivals }));
+    fs.writeFileSync(outFile + ".tmp", JSON.stringify({ say_reply: say, arrivals: state.arrivals,
+                                                       frames: state.frames,
+                                                       longtasks: state.longtasks,
+                                                       probe: state.probe }));
     fs.renameSync(outFile + ".tmp", outFile);
     console.log(`viewer page: robot ${robot.links} links, ${shown} robot pixels (${hidden} hidden); ` +
                 `${state.poses} poses, say -> segment ${say.segment_id} on the ` +

@@ -5,6 +5,7 @@
 import { FoxgloveClient } from "@foxglove/ws-protocol";
 import { Scene3D } from "./scene3d.js";
 import { drawJerk, drawTimelineBar } from "./plots.js";
+import { startProbe } from "./probe.js";
 
 const $ = (id) => document.getElementById(id);
 const decoder = new TextDecoder();
@@ -16,13 +17,20 @@ const state = {
   connected: false,
   lastSeq: 0,
   poses: 0,
-  arrivals: [], // {seq, t_wall_ms (pose time), recv_ms, drawn_ms}
+  arrivals: [], // {seq, t_wall_ms (pose time), recv_ms, handled_ms, drawn_ms}
   timeline: null,
   jerk: [], // {seq, mean, max}
   safety: null,
   replies: [],
   fps: 30, // model frame rate (serverInfo metadata), for the timeline's time axis
   robot: null, // {updates, links, t_wall_ms} once /motion/robot/transforms arrives
+  // Where the page's time goes, for the latency test (tests/viewer_web/latency.py): the last
+  // animation frames {start_ms, render_ms, plots_ms, committed_ms}, the main thread's long
+  // tasks (> 50 ms) {start_ms, ms}, and with `?probe` the probe worker's pose arrivals and the
+  // daemon's drain latency (src/probe.js).
+  frames: [],
+  longtasks: [],
+  probe: null,
 };
 window.viewer = state;
 
@@ -44,6 +52,7 @@ function onSkeleton(msg, recvMs) {
   pendingArrival = a;
   const text = e.texts && e.texts[0] ? e.texts[0].text : "";
   $("now").textContent = `#${md.segment_id} ${text}  seq ${seq}`;
+  a.handled_ms = wallMs(); // after JSON.parse and the scene update
 }
 
 function onTimeline(msg) {
@@ -200,16 +209,49 @@ $("show-robot").onchange = (ev) => {
   scene.robot.setVisible(scene.showRobot);
 };
 
+// Runs fn in a task after the current one (a MessageChannel message, not clamped like a timer):
+// after a frame's callback, that is after the frame's commit, which with software compositing
+// reads the WebGL image back and waits for the GPU process to finish it.
+const afterFrameCh = new MessageChannel();
+const afterFrameFns = [];
+afterFrameCh.port1.onmessage = () => afterFrameFns.shift()();
+function afterFrame(fn) {
+  afterFrameFns.push(fn);
+  afterFrameCh.port2.postMessage(0);
+}
+
 function frame() {
+  const t0 = wallMs();
   scene.render();
+  const t1 = wallMs();
   if (pendingArrival) {
-    // The time the newest pose first reached the screen (the frame after it arrived).
-    pendingArrival.drawn_ms = wallMs();
+    // The newest pose is in this frame (its draw calls are issued; it reaches the screen once
+    // the frame's commit is done: state.frames).
+    pendingArrival.drawn_ms = t1;
     pendingArrival = null;
   }
   drawJerk($("jerk"), state.jerk);
   drawTimelineBar($("timeline-bar"), state.timeline, state.fps);
+  const f = { start_ms: t0, render_ms: t1 - t0, plots_ms: wallMs() - t1, committed_ms: null };
+  afterFrame(() => (f.committed_ms = wallMs()));
+  state.frames.push(f);
+  if (state.frames.length > 3000) state.frames.splice(0, 1000);
   requestAnimationFrame(frame);
+}
+
+if (typeof PerformanceObserver !== "undefined" &&
+    (PerformanceObserver.supportedEntryTypes || []).includes("longtask")) {
+  new PerformanceObserver((list) => {
+    for (const e of list.getEntries()) {
+      state.longtasks.push({ start_ms: performance.timeOrigin + e.startTime, ms: e.duration });
+      if (state.longtasks.length > 3000) state.longtasks.splice(0, 1000);
+    }
+  }).observe({ type: "longtask", buffered: true });
+}
+if (new URLSearchParams(location.search).has("probe")) {
+  // Test-only: a second connection, from a worker, records when poses reach the browser.
+  state.probe = { skeleton: [], timing: [] };
+  startProbe(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/`, state.probe);
 }
 
 connect();

@@ -5,7 +5,7 @@ ZeroMQ did. Prints the page-minus-ZeroMQ arrival latency; fails when its median 
 100 ms. Then splits the page's latency into stages, each as time after the pose's publish tick
 (its t_wall): the daemon's viewer drain (/motion/timing viewer_latency_ms), the ZeroMQ
 subscriber, the page's probe worker (its own WebSocket on a thread that does not draw), the
-page's main thread (message handler start, handler end) and the frame that drew the pose; and
+page's main thread (message handler) and the frame that drew the pose; and
 how much of the main thread's wait (probe worker -> handler) was spent in the page's own
 animation frames. Usage: latency.py ZMQ.json PAGE.json"""
 import bisect
@@ -68,8 +68,6 @@ def stages(z, page, matched):
     for a, p in matched:
         tick = p["t_wall_ns"] / 1e6
         r = {"zmq": p["recv_ms"] - tick, "main": a["recv_ms"] - tick}
-        if a.get("handled_ms") is not None:
-            r["handled"] = a["handled_ms"] - tick
         if a["drawn_ms"] is not None:
             r["drawn"] = a["drawn_ms"] - tick
         sh = shown_at(a, starts, ends)
@@ -89,7 +87,6 @@ def stages(z, page, matched):
     print(line("ZeroMQ subscriber receive", col("zmq")))
     print(line("page probe worker receive (own socket)", col("worker")))
     print(line("page main thread: handler start", col("main")))
-    print(line("page main thread: handler end", col("handled")))
     print(line("page: frame that drew it: draw calls", col("drawn")))
     print(line("page: that frame committed (shown)", col("shown")))
     wait = [r["main"] - r["worker"] for r in rows if "worker" in r]
@@ -129,6 +126,7 @@ def stages(z, page, matched):
 def main():
     z = {int(k): v for k, v in json.load(open(sys.argv[1]))["poses"].items()}
     page = json.load(open(sys.argv[2]))
+    print(f"page: WebGL {'software (half resolution)' if page.get('software_gl') else 'GPU'}")
     say = page["say_reply"]
     seg = say["segment_id"]
     on_stream = [s for s, p in z.items() if p["segment_id"] == seg]
@@ -136,11 +134,15 @@ def main():
     assert z[on_stream[0]]["text"] == "wave right hand", z[on_stream[0]]["text"]
     recv, drawn, shown, matched = [], [], [], []
     _, starts, ends = frame_ends(page)
+    # The page records each pose by its message timestamp (the pose's t_wall, in us) and learns
+    # the seq only of those it decoded (the newest at each frame).
+    by_us = {p["t_wall_ns"] // 1000: (s, p) for s, p in z.items()}
     for a in page["arrivals"]:
-        p = z.get(a["seq"])
+        seq, p = by_us.get(a["t_wall_us"], (None, None))
         if p is None:
             continue
-        assert abs(a["t_wall_ms"] - p["t_wall_ns"] / 1e6) < 0.01, f"seq {a['seq']}: pose times differ"
+        assert a["seq"] is None or a["seq"] == seq, f"t_wall {a['t_wall_us']} us: seq {a['seq']} != {seq}"
+        a["seq"] = seq
         matched.append((a, p))
         recv.append(a["recv_ms"] - p["recv_ms"])
         if a["drawn_ms"] is not None:
@@ -148,8 +150,8 @@ def main():
         sh = shown_at(a, starts, ends)
         if sh is not None:
             shown.append(sh - p["recv_ms"])
-    assert len(recv) >= 100, f"only {len(recv)} page poses matched a ZeroMQ pose by seq"
-    print(f"latency: page receive - ZeroMQ receive over {len(recv)} poses (same seq): "
+    assert len(recv) >= 100, f"only {len(recv)} page poses matched a ZeroMQ pose"
+    print(f"latency: page receive - ZeroMQ receive over {len(recv)} poses (same pose): "
           f"p50 {pct(recv, 0.5):.1f} ms, p95 {pct(recv, 0.95):.1f} ms, max {max(recv):.1f} ms")
     if drawn:
         print(f"latency: page drawn - ZeroMQ receive over {len(drawn)} drawn poses: "

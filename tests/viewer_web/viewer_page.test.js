@@ -122,13 +122,15 @@ async function waitFor(page, fn, arg, ms, what) {
                                               jerk: window.viewer.jerk.length,
                                               frames: window.viewer.frames,
                                               longtasks: window.viewer.longtasks,
-                                              probe: window.viewer.probe }));
+                                              probe: window.viewer.probe,
+                                              software_gl: window.viewer.software_gl }));
     assert.ok(state.jerk > 50, `jerk plot samples: ${state.jerk}`);
     assert.deepStrictEqual(errors, [], "console/page errors");
     fs.writeFileSync(outFile + ".tmp", JSON.stringify({ say_reply: say, arrivals: state.arrivals,
                                                        frames: state.frames,
                                                        longtasks: state.longtasks,
-                                                       probe: state.probe }));
+                                                       probe: state.probe,
+                                                       software_gl: state.software_gl }));
     fs.renameSync(outFile + ".tmp", outFile);
     console.log(`viewer page: robot ${robot.links} links, ${shown} robot pixels (${hidden} hidden); ` +
                 `${state.poses} poses, say -> segment ${say.segment_id} on the ` +

@@ -17,7 +17,7 @@ const state = {
   connected: false,
   lastSeq: 0,
   poses: 0,
-  arrivals: [], // {seq, t_wall_ms (pose time), recv_ms, handled_ms, drawn_ms}
+  arrivals: [], // {seq (once decoded), t_wall_us (pose time), recv_ms, drawn_ms}
   timeline: null,
   jerk: [], // {seq, mean, max}
   safety: null,
@@ -35,28 +35,51 @@ const state = {
 window.viewer = state;
 
 const scene = new Scene3D($("scene"));
-let pendingArrival = null; // the newest pose not drawn yet
+state.software_gl = scene.software;
 
-function onSkeleton(msg, recvMs) {
+// Poses and robot frames are drawn, never queued: a message only records its arrival and
+// replaces the newest one kept undecoded; the next animation frame decodes and draws that one.
+// With software WebGL a frame holds the page's thread for tens of ms (its commit waits for the
+// GPU process), so several poses can arrive during one; the older ones are then dropped
+// without spending the thread's time on them.
+const latest = { skeleton: null, robot: null }; // {data (DataView), arrival} / DataView
+
+function onSkeletonMessage(data, timestamp, recvMs) {
+  // The message's timestamp is the pose's t_wall (docs/protocol.md), exact in microseconds.
+  const a = { seq: null, t_wall_us: Number(timestamp / 1000n), recv_ms: recvMs, drawn_ms: null };
+  state.arrivals.push(a);
+  if (state.arrivals.length > 3000) state.arrivals.splice(0, 1000);
+  state.poses++;
+  latest.skeleton = { data, a };
+}
+
+// In the frame: the newest pose into the scene. Returns its arrival record, or null.
+function applySkeleton() {
+  if (!latest.skeleton) return null;
+  const { data, a } = latest.skeleton;
+  latest.skeleton = null;
+  const msg = JSON.parse(decoder.decode(data));
   const e = msg.entities && msg.entities[0];
-  if (!e) return;
+  if (!e) return null;
   const md = Object.fromEntries((e.metadata || []).map((kv) => [kv.key, kv.value]));
   const seq = Number(md.seq);
   scene.setPose(e);
   state.lastSeq = seq;
-  state.poses++;
-  const t = e.timestamp ? e.timestamp.sec * 1e3 + e.timestamp.nsec / 1e6 : NaN;
-  const a = { seq, t_wall_ms: t, recv_ms: recvMs, drawn_ms: null };
-  state.arrivals.push(a);
-  if (state.arrivals.length > 3000) state.arrivals.splice(0, 1000);
-  pendingArrival = a;
+  a.seq = seq;
   const text = e.texts && e.texts[0] ? e.texts[0].text : "";
-  $("now").textContent = `#${md.segment_id} ${text}  seq ${seq}`;
-  a.handled_ms = wallMs(); // after JSON.parse and the scene update
+  setText($("now"), `#${md.segment_id} ${text}  seq ${seq}`);
+  return a;
+}
+
+// DOM writes only when the text changes (each one costs a style and paint pass in the frame).
+function setText(el, text, className) {
+  if (el.textContent !== text) el.textContent = text;
+  if (className !== undefined && el.className !== className) el.className = className;
 }
 
 function onTimeline(msg) {
   state.timeline = msg;
+  plotsDirty = true;
   const ol = $("timeline");
   ol.replaceChildren();
   const segs = [...(msg.segments || [])];
@@ -76,39 +99,41 @@ function onTimeline(msg) {
 function onJerk(msg) {
   state.jerk.push({ seq: msg.seq, mean: msg.mean_jerk, max: msg.max_jerk, limited: false });
   if (state.jerk.length > 500) state.jerk.shift();
+  plotsDirty = true;
 }
 
 function onSafety(msg) {
   state.safety = msg;
   const last = state.jerk[state.jerk.length - 1];
   if (last && last.seq === msg.seq) last.limited = msg.limited;
-  const el = $("safety");
   const bad = msg.estop || msg.limited || msg.state === "faulted";
-  el.innerHTML = "";
-  const span = document.createElement("span");
-  if (bad) span.className = "bad";
-  span.textContent =
-    `safety: ${msg.state}` +
-    (msg.robot ? `, motors ${msg.motors_enabled ? "on" : "off"}` : "") +
-    (msg.estop ? ", E-STOP" : "") + (msg.hold ? ", hold" : "") + (msg.limited ? ", LIMITED" : "");
-  el.append(span);
+  setText($("safety-text"),
+          `safety: ${msg.state}` +
+            (msg.robot ? `, motors ${msg.motors_enabled ? "on" : "off"}` : "") +
+            (msg.estop ? ", E-STOP" : "") + (msg.hold ? ", hold" : "") + (msg.limited ? ", LIMITED" : ""),
+          bad ? "bad" : "");
+  plotsDirty = true;
 }
 
-function onRobot(msg) {
+function applyRobot() {
+  if (!latest.robot) return false;
+  const msg = JSON.parse(decoder.decode(latest.robot));
+  latest.robot = null;
   const links = scene.setRobot(msg);
   const t0 = msg.transforms && msg.transforms[0];
   const t = t0 ? t0.timestamp.sec * 1e3 + t0.timestamp.nsec / 1e6 : NaN;
   state.robot = { updates: (state.robot ? state.robot.updates : 0) + 1, links, t_wall_ms: t };
   $("robot-toggle").hidden = false;
+  return true;
 }
 
+// Channels decoded as they arrive (small, and every message counts for the plots).
 const handlers = {
-  "/motion/robot/transforms": onRobot,
-  "/motion/skeleton": onSkeleton,
   "/motion/timeline": onTimeline,
   "/motion/jerk": onJerk,
   "/motion/safety": onSafety,
 };
+const FRAME_TOPICS = ["/motion/skeleton", "/motion/robot/transforms"];
 
 function connect() {
   const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/`;
@@ -125,13 +150,15 @@ function connect() {
     if (fps > 0) state.fps = fps;
   });
   client.on("advertise", (channels) => {
-    for (const c of channels) if (handlers[c.topic]) bySub.set(client.subscribe(c.id), handlers[c.topic]);
+    for (const c of channels)
+      if (handlers[c.topic] || FRAME_TOPICS.includes(c.topic)) bySub.set(client.subscribe(c.id), c.topic);
   });
-  client.on("message", ({ subscriptionId, data }) => {
+  client.on("message", ({ subscriptionId, timestamp, data }) => {
     const recv = wallMs();
-    const h = bySub.get(subscriptionId);
-    if (!h) return;
-    h(JSON.parse(decoder.decode(data)), recv);
+    const topic = bySub.get(subscriptionId);
+    if (topic === "/motion/skeleton") onSkeletonMessage(data, timestamp, recv);
+    else if (topic === "/motion/robot/transforms") latest.robot = data;
+    else if (topic) handlers[topic](JSON.parse(decoder.decode(data)), recv);
   });
   client.on("status", (s) => console.warn(`motiond: ${s.message}`));
   client.on("close", () => {
@@ -207,6 +234,7 @@ $("stop").onclick = () => send("stop");
 $("show-robot").onchange = (ev) => {
   scene.showRobot = ev.target.checked;
   scene.robot.setVisible(scene.showRobot);
+  scene.invalidate();
 };
 
 // Runs fn in a task after the current one (a MessageChannel message, not clamped like a timer):
@@ -220,23 +248,33 @@ function afterFrame(fn) {
   afterFrameCh.port2.postMessage(0);
 }
 
+// The side panel's plots are redrawn at most this often (their data comes at the pose rate;
+// 10 Hz is smooth for a scrolling plot and saves the frame a 2D raster pass most of the time).
+const PLOTS_PERIOD_MS = 100;
+let plotsDirty = true;
+let lastPlotsMs = 0;
+
 function frame() {
+  requestAnimationFrame(frame);
   const t0 = wallMs();
-  scene.render();
+  const a = applySkeleton();
+  const robot = applyRobot();
+  // Only a frame with something new (a pose, the robot, the camera moving) is drawn.
+  const drew = scene.render(a !== null || robot);
   const t1 = wallMs();
-  if (pendingArrival) {
-    // The newest pose is in this frame (its draw calls are issued; it reaches the screen once
-    // the frame's commit is done: state.frames).
-    pendingArrival.drawn_ms = t1;
-    pendingArrival = null;
+  if (a) a.drawn_ms = t1; // reaches the screen once the frame's commit is done (state.frames)
+  const plots = plotsDirty && t1 - lastPlotsMs >= PLOTS_PERIOD_MS;
+  if (plots) {
+    drawJerk($("jerk"), state.jerk);
+    drawTimelineBar($("timeline-bar"), state.timeline, state.fps);
+    plotsDirty = false;
+    lastPlotsMs = t1;
   }
-  drawJerk($("jerk"), state.jerk);
-  drawTimelineBar($("timeline-bar"), state.timeline, state.fps);
+  if (!drew && !plots) return; // nothing changed: no frame to record
   const f = { start_ms: t0, render_ms: t1 - t0, plots_ms: wallMs() - t1, committed_ms: null };
   afterFrame(() => (f.committed_ms = wallMs()));
   state.frames.push(f);
   if (state.frames.length > 3000) state.frames.splice(0, 1000);
-  requestAnimationFrame(frame);
 }
 
 if (typeof PerformanceObserver !== "undefined" &&

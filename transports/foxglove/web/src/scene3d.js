@@ -69,14 +69,24 @@ class Figure {
   }
 }
 
+// SwiftShader, llvmpipe and the like: WebGL without a GPU.
+function isSoftwareRenderer(gl) {
+  const ext = gl.getExtension("WEBGL_debug_renderer_info");
+  const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER) || "");
+  return /swiftshader|llvmpipe|softpipe|lavapipe|software/i.test(name);
+}
+
 export class Scene3D {
   constructor(canvas) {
     this.canvas = canvas;
-    // No MSAA and at most 1.5 device pixels per CSS pixel: on a software renderer (no GPU,
-    // e.g. a robot's headless PC) a frame then costs a few ms instead of tens, which would
-    // otherwise delay the WebSocket messages queued behind it on the page's one thread.
+    // No MSAA and at most 1.5 device pixels per CSS pixel. On a software renderer (no GPU,
+    // e.g. a robot's headless PC, or SwiftShader in the browser test) half a pixel per CSS
+    // pixel: there the page's compositor reads every WebGL frame back and the page's thread
+    // waits for it, so the frame's cost is how late the next pose is shown; a quarter of the
+    // pixels makes that wait shorter (bench/results/viewer.md).
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: false });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 1.5));
+    this.software = isSoftwareRenderer(this.renderer.getContext());
+    this.renderer.setPixelRatio(this.software ? 0.5 : Math.min(window.devicePixelRatio, 1.5));
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0x14171c);
     this.camera = new THREE.PerspectiveCamera(45, 1, 0.05, 200);
@@ -104,6 +114,12 @@ export class Scene3D {
     this.root = new THREE.Vector3();
     this.follow = null; // smoothed root the camera follows
     this.tmp = { a: new THREE.Vector3() };
+    this.dirty = true; // something other than a pose changed (robot toggle, first frame)
+    this.controls.addEventListener("change", () => (this.dirty = true));
+  }
+
+  invalidate() {
+    this.dirty = true;
   }
 
   // entity: a SceneUpdate entity with spheres (joints) and lines[0] (LINE_LIST of bones).
@@ -158,13 +174,16 @@ export class Scene3D {
     return links.length;
   }
 
-  render() {
+  // Draws the scene when `changed` (a new pose or robot state), the view was resized, or the
+  // camera moves (following the root, the user's orbit, damping); returns whether it drew.
+  render(changed) {
     const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
     if (this.canvas.width !== Math.floor(w * this.renderer.getPixelRatio()) ||
         this.canvas.height !== Math.floor(h * this.renderer.getPixelRatio())) {
       this.renderer.setSize(w, h, false);
       this.camera.aspect = w / Math.max(1, h);
       this.camera.updateProjectionMatrix();
+      this.dirty = true;
     }
     // Follow: move camera and target by the smoothed root's step, so a walk stays in view and
     // the user's orbit angle and zoom are kept.
@@ -173,7 +192,10 @@ export class Scene3D {
     this.follow.add(step);
     this.camera.position.add(step);
     this.controls.target.add(step);
-    this.controls.update();
+    const moved = this.controls.update() || step.lengthSq() > 1e-10;
+    if (!changed && !moved && !this.dirty) return false;
+    this.dirty = false;
     this.renderer.render(this.scene, this.camera);
+    return true;
   }
 }

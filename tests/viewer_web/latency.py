@@ -138,10 +138,13 @@ def main():
     # the seq only of those it decoded (the newest at each frame).
     by_us = {p["t_wall_ns"] // 1000: (s, p) for s, p in z.items()}
     for a in page["arrivals"]:
-        seq, p = by_us.get(a["t_wall_us"], (None, None))
+        if "t_wall_us" in a:
+            seq, p = by_us.get(a["t_wall_us"], (None, None))
+        else:  # a page from before 2026-12-25 (recorded the seq of every pose): same comparison
+            seq, p = a["seq"], z.get(a["seq"])
         if p is None:
             continue
-        assert a["seq"] is None or a["seq"] == seq, f"t_wall {a['t_wall_us']} us: seq {a['seq']} != {seq}"
+        assert a["seq"] is None or a["seq"] == seq, f"pose {seq}: the page has seq {a['seq']}"
         a["seq"] = seq
         matched.append((a, p))
         recv.append(a["recv_ms"] - p["recv_ms"])

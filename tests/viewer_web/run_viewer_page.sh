@@ -7,7 +7,8 @@
 # beside the skeleton; then compares pose arrival times in the page with the ZeroMQ stream's,
 # seq by seq.
 # Skips (exit 77) only without chromium or node/npm. VIEWER_SCREENSHOT=FILE keeps a screenshot;
-# VIEWER_LATENCY_DIR=DIR keeps the recorded times (zmq.json, page.json) for latency.py.
+# VIEWER_LATENCY_DIR=DIR keeps the recorded times (zmq.json, page.json) for latency.py;
+# VIEWER_WEB_ROOT=DIR serves another build of the page ([viewer] web_root), e.g. to compare two.
 set -eu
 BIN="$1"; SRC="$2"
 HERE="$SRC/tests/viewer_web"
@@ -40,10 +41,13 @@ export NODE_PATH="$NPM_DIR/node_modules"
 TAG="/tmp/anim-webtest-$$"
 CONF="$TAG.toml"
 LOG="$TAG.log"
+WEB_ROOT_LINE=""
+[ -n "${VIEWER_WEB_ROOT:-}" ] && WEB_ROOT_LINE="web_root = \"$VIEWER_WEB_ROOT\""
 cat > "$CONF" <<TOML
 [viewer]
 enabled = true
 port = 0
+$WEB_ROOT_LINE
 [robot]
 retarget = "$TAG.retarget.toml"
 [safety]

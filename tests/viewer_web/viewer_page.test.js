@@ -80,7 +80,9 @@ async function waitFor(page, fn, arg, ms, what) {
     await page.waitForTimeout(200);
     const hidden = await greenPixels(page, await canvas.screenshot());
     await page.check("#show-robot");
-    assert.ok(shown > 500 && hidden < shown / 20,
+    // (Hidden, a few remain: the axes' green y line, wider when a software renderer draws at
+    // half resolution.)
+    assert.ok(shown > 500 && hidden < shown / 10,
               `robot pixels: ${shown} shown, ${hidden} with the robot hidden`);
 
     // A typed command reaches the daemon and comes back as a reply and on the timeline.

@@ -130,21 +130,33 @@ void apply_client_curve(zmq::socket_t& sock, const ClientCurve& c) {
   sock.set(zmq::sockopt::curve_secretkey, c.secret_key);
 }
 
+namespace {
+
+// The allowlist as the handler looks keys up, or why these keys cannot be one.
+Result<std::shared_ptr<const std::set<std::array<uint8_t, 32>>>> key_set(
+    const std::vector<std::string>& clients_z85) {
+  auto set = std::make_shared<std::set<std::array<uint8_t, 32>>>();
+  for (const auto& c : clients_z85) {
+    if (!is_z85_key(c)) return error(Errc::kInvalidArgument, "ZAP: not a Z85 public key");
+    set->insert(decode_key(c));
+  }
+  return std::shared_ptr<const std::set<std::array<uint8_t, 32>>>(std::move(set));
+}
+
+}  // namespace
+
 Result<std::unique_ptr<ZapHandler>> ZapHandler::start(zmq::context_t& ctx,
                                                       const std::vector<std::string>& clients_z85,
                                                       std::string domain) {
-  std::set<Key> allowed;
-  for (const auto& c : clients_z85) {
-    if (!is_z85_key(c)) return error(Errc::kInvalidArgument, "ZAP: not a Z85 public key");
-    allowed.insert(decode_key(c));
-  }
+  auto allowed = key_set(clients_z85);
+  if (!allowed) return allowed.status();
   try {
     zmq::socket_t s(ctx, zmq::socket_type::rep);
     s.set(zmq::sockopt::linger, 0);
     // Bound here, on the caller's thread, so that it is in place before any CURVE socket binds.
     s.bind("inproc://zeromq.zap.01");
     std::unique_ptr<ZapHandler> h(
-        new ZapHandler(std::move(s), std::move(allowed), std::move(domain)));
+        new ZapHandler(std::move(s), std::move(*allowed), std::move(domain)));
     // The thread start is the memory barrier libzmq asks for when a socket changes threads.
     h->thread_ = std::thread([p = h.get()] { p->run(); });
     return h;
@@ -153,6 +165,51 @@ Result<std::unique_ptr<ZapHandler>> ZapHandler::start(zmq::context_t& ctx,
                  std::string("ZAP handler: cannot bind inproc://zeromq.zap.01: ") + e.what() +
                      " (a second handler in the same context?)");
   }
+}
+
+ZapStats ZapHandler::stats() const {
+  ZapStats s;
+  s.clients = allowed()->size();
+  s.accepted = accepted_.load();
+  s.refused = refused_.load();
+  s.refused_unknown_key = refused_unknown_key_.load();
+  s.refused_mechanism = refused_mechanism_.load();
+  s.refused_other = refused_other_.load();
+  s.reloads = reloads_.load();
+  s.reload_errors = reload_errors_.load();
+  return s;
+}
+
+Result<AllowlistChange> ZapHandler::replace_clients(const std::vector<std::string>& clients_z85) {
+  auto next = key_set(clients_z85);
+  if (next && (*next)->empty())
+    next = error(Errc::kInvalidArgument, "ZAP: an empty allowlist would refuse every client");
+  if (!next) {
+    reload_errors_.fetch_add(1);
+    return next.status();
+  }
+  AllowlistChange c;
+  std::shared_ptr<const KeySet> old;
+  {
+    std::lock_guard<std::mutex> l(allowed_mu_);
+    old = std::move(allowed_);
+    allowed_ = *next;
+  }
+  // The comparison and the old set's release happen here, off the handler's lock.
+  c.clients = (*next)->size();
+  for (const Key& k : **next) c.added += old->count(k) ? 0 : 1;
+  for (const Key& k : *old) c.removed += (*next)->count(k) ? 0 : 1;
+  reloads_.fetch_add(1);
+  return c;
+}
+
+Result<AllowlistChange> ZapHandler::reload_clients_file(const std::string& path) {
+  auto keys = load_allowlist_file(path);
+  if (!keys) {
+    reload_errors_.fetch_add(1);
+    return keys.status();
+  }
+  return replace_clients(*keys);
 }
 
 ZapHandler::~ZapHandler() {
@@ -183,6 +240,7 @@ void ZapHandler::handle(std::vector<zmq::message_t>& req) {
   const std::string request_id = str(1);
   std::string code = "400", text = "refused", user;
   std::string reason;
+  std::atomic<uint64_t>* counter = &refused_other_;  // which refusal counter, if refused
   if (req.size() < 6 || str(0) != "1.0") {
     code = "500";
     text = "malformed ZAP request";
@@ -191,22 +249,25 @@ void ZapHandler::handle(std::vector<zmq::message_t>& req) {
     reason = "ZAP domain \"" + str(2) + "\"";
   } else if (str(5) != "CURVE") {
     reason = "mechanism " + str(5) + " (CURVE required)";
+    counter = &refused_mechanism_;
   } else if (req.size() != 7 || req[6].size() != 32) {
     reason = "malformed CURVE credentials";
   } else {
     Key k{};
     std::memcpy(k.data(), req[6].data(), 32);
     user = z85_of(k.data());
-    if (allowed_.count(k)) {
+    if (allowed()->count(k)) {
       code = "200";
       text = "OK";
     } else {
       reason = "client key " + user + " is not on the allowlist";
+      counter = &refused_unknown_key_;
     }
   }
   if (code == "200") {
     accepted_.fetch_add(1);
   } else {
+    counter->fetch_add(1);
     refused_.fetch_add(1);
     user.clear();
     std::lock_guard<std::mutex> l(report_mu_);

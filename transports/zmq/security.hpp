@@ -76,10 +76,31 @@ Result<ClientCurve> load_client_curve(const std::string& server_key_file,
                                       const std::string& client_key_file);
 void apply_client_curve(zmq::socket_t& sock, const ClientCurve& c);
 
+// The ZAP handler's counters since it started (status.security, docs/protocol.md).
+struct ZapStats {
+  uint64_t clients = 0;              // keys on the allowlist now
+  uint64_t accepted = 0;             // handshakes answered 200
+  uint64_t refused = 0;              // all refusals (the three below)
+  uint64_t refused_unknown_key = 0;  // CURVE with a key not on the allowlist
+  uint64_t refused_mechanism = 0;    // a mechanism other than CURVE (NULL, PLAIN)
+  uint64_t refused_other = 0;        // another ZAP domain, malformed request or credentials
+  uint64_t reloads = 0;              // allowlist replacements (SIGHUP)
+  uint64_t reload_errors = 0;        // reloads refused (the old allowlist stayed)
+};
+
+// What an allowlist reload changed.
+struct AllowlistChange {
+  size_t clients = 0, added = 0, removed = 0;
+};
+
 // RFC 27 ZAP handler: a REP socket on inproc://zeromq.zap.01 of one context, answering 200 for
 // CURVE clients whose public key is on the allowlist and 400 for everything else. It must be
 // started before the CURVE sockets bind and outlive them: libzmq lets every client through when
 // no handler is bound (ZMQ_ZAP_ENFORCE_DOMAIN is a draft option Debian's libzmq lacks).
+// The allowlist can be replaced while it runs (SIGHUP): the new set is built on the caller's
+// thread and swapped in under the handler's lock, which the handler thread holds only to copy
+// the set's pointer at each request; connections already admitted stay (ZAP runs once per
+// handshake), new handshakes see the new set.
 class ZapHandler {
  public:
   static Result<std::unique_ptr<ZapHandler>> start(zmq::context_t& ctx,
@@ -91,23 +112,39 @@ class ZapHandler {
 
   uint64_t accepted() const { return accepted_.load(); }
   uint64_t refused() const { return refused_.load(); }
-  size_t clients() const { return allowed_.size(); }
+  size_t clients() const { return allowed()->size(); }
+  ZapStats stats() const;  // any thread
+
+  // Any thread: replaces the allowlist with these Z85 public keys. Invalid keys or an empty
+  // list: an error, and the old allowlist stays.
+  Result<AllowlistChange> replace_clients(const std::vector<std::string>& clients_z85);
+  // Any thread: reads an allowlist file (load_allowlist_file) and replaces the allowlist with
+  // it. A file that cannot be read or parsed: an error naming it, and the old allowlist stays.
+  Result<AllowlistChange> reload_clients_file(const std::string& path);
   // Refusals since the last call as one log line ("" when none): a client retrying a refused
   // handshake reconnects every 100 ms, so the daemon logs a summary, not every attempt.
   std::string take_refusal_report();
 
  private:
   using Key = std::array<uint8_t, 32>;
-  ZapHandler(zmq::socket_t s, std::set<Key> allowed, std::string domain)
+  using KeySet = std::set<Key>;
+  ZapHandler(zmq::socket_t s, std::shared_ptr<const KeySet> allowed, std::string domain)
       : sock_(std::move(s)), allowed_(std::move(allowed)), domain_(std::move(domain)) {}
   void run();
   void handle(std::vector<zmq::message_t>& req);
+  std::shared_ptr<const KeySet> allowed() const {
+    std::lock_guard<std::mutex> l(allowed_mu_);
+    return allowed_;
+  }
 
   zmq::socket_t sock_;  // used by the handler thread only once started
-  const std::set<Key> allowed_;
+  mutable std::mutex allowed_mu_;
+  std::shared_ptr<const KeySet> allowed_;  // replaced whole, never modified
   const std::string domain_;
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> accepted_{0}, refused_{0};
+  std::atomic<uint64_t> refused_unknown_key_{0}, refused_mechanism_{0}, refused_other_{0};
+  std::atomic<uint64_t> reloads_{0}, reload_errors_{0};
   std::mutex report_mu_;
   uint64_t reported_ = 0;
   std::string last_refused_;  // "client key K from ADDRESS (reason)"

@@ -372,6 +372,101 @@ TEST_F(CurveEndToEnd, ClientsWithoutTheRightKeysGetNothing) {
   EXPECT_EQ(handled_.load(), 1);
 }
 
+// SIGHUP's allowlist reload, on the handler: a key added is admitted from the next handshake
+// on, a key removed is refused, and a file that cannot be read or parsed keeps the old set.
+TEST_F(CurveEndToEnd, ReloadedAllowlistAppliesToNewHandshakes) {
+  TempDir t;
+  const ClientCurve good = client(good_, server_.public_key);
+  const ClientCurve stranger = client(stranger_, server_.public_key);
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "before", 700, stranger));
+  // (At least one: a refused client reconnects and retries every 100 ms.)
+  const uint64_t refused_before = zap_->stats().refused_unknown_key;
+  EXPECT_GE(refused_before, 1u);
+
+  const std::string allow =
+      t.write("clients.allow",
+              public_key_text(good_.public_key) + public_key_text(stranger_.public_key), 0644);
+  auto added = zap_->reload_clients_file(allow);
+  ASSERT_TRUE(added) << added.message();
+  EXPECT_EQ(added->clients, 2u);
+  EXPECT_EQ(added->added, 1u);
+  EXPECT_EQ(added->removed, 0u);
+  auto r = request(ctx_, srv_->endpoint(), "after", 3000, stranger);
+  ASSERT_TRUE(r) << r.message();
+  EXPECT_EQ(*r, "echo:after");
+
+  // The good key removed: refused from its next connection on; the stranger stays admitted.
+  t.write("clients.allow", public_key_text(stranger_.public_key), 0644);
+  auto removed = zap_->reload_clients_file(allow);
+  ASSERT_TRUE(removed) << removed.message();
+  EXPECT_EQ(removed->clients, 1u);
+  EXPECT_EQ(removed->removed, 1u);
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "revoked", 700, good));
+  EXPECT_GT(zap_->stats().refused_unknown_key, refused_before);
+  EXPECT_TRUE(request(ctx_, srv_->endpoint(), "still", 3000, stranger));
+
+  // Malformed, empty, missing: each an error naming the problem; the set in force stays.
+  for (const char* text : {"public-key = \"not a key\"\n", "# nobody\n"}) {
+    t.write("clients.allow", text, 0644);
+    auto bad = zap_->reload_clients_file(allow);
+    ASSERT_FALSE(bad) << text;
+    EXPECT_NE(bad.message().find(allow), std::string::npos) << bad.message();
+  }
+  EXPECT_FALSE(zap_->reload_clients_file((t.dir / "missing.allow").string()));
+  EXPECT_FALSE(zap_->replace_clients({}));
+  EXPECT_EQ(zap_->clients(), 1u);
+  EXPECT_TRUE(request(ctx_, srv_->endpoint(), "kept", 3000, stranger));
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "still revoked", 700, good));
+
+  const ZapStats z = zap_->stats();
+  EXPECT_EQ(z.clients, 1u);
+  EXPECT_EQ(z.reloads, 2u);
+  EXPECT_EQ(z.reload_errors, 4u);
+  EXPECT_GE(z.refused_unknown_key, 3u);  // before, revoked, still revoked
+  EXPECT_EQ(z.accepted, 3u);
+  EXPECT_EQ(z.refused, z.refused_unknown_key + z.refused_mechanism + z.refused_other);
+  EXPECT_EQ(handled_.load(), 3);  // after, still, kept
+}
+
+// The refusal counters by cause: a NULL-mechanism socket and a CURVE socket of another ZAP
+// domain in the same context also ask this handler (libzmq consults ZAP for NULL when a domain
+// is set), and are refused under their own counters.
+TEST_F(CurveEndToEnd, RefusalsAreCountedByCause) {
+  auto listen = [&](bool curve, const char* domain) {
+    auto s = std::make_unique<zmq::socket_t>(ctx_, zmq::socket_type::router);
+    s->set(zmq::sockopt::linger, 0);
+    s->set(zmq::sockopt::rcvtimeo, 700);
+    if (curve) {
+      s->set(zmq::sockopt::curve_server, true);
+      s->set(zmq::sockopt::curve_secretkey, server_.secret_key);
+    }
+    s->set(zmq::sockopt::zap_domain, std::string(domain));
+    s->bind("tcp://127.0.0.1:*");
+    return s;
+  };
+  auto reaches = [&](zmq::socket_t& server, const ClientCurve& c) {
+    zmq::socket_t d(ctx_, zmq::socket_type::dealer);
+    apply_client_curve(d, c);
+    d.set(zmq::sockopt::linger, 0);
+    d.connect(server.get(zmq::sockopt::last_endpoint));
+    d.send(zmq::str_buffer("x"), zmq::send_flags::dontwait);
+    std::vector<zmq::message_t> parts;
+    return zmq::recv_multipart(server, std::back_inserter(parts)).has_value();
+  };
+  auto null_socket = listen(false, kZapDomain);
+  EXPECT_FALSE(reaches(*null_socket, ClientCurve{}));
+  auto other_domain = listen(true, "elsewhere");
+  EXPECT_FALSE(reaches(*other_domain, client(good_, server_.public_key)));
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "x", 700, client(stranger_, server_.public_key)));
+  const ZapStats z = zap_->stats();
+  EXPECT_GE(z.refused_mechanism, 1u);
+  EXPECT_GE(z.refused_other, 1u);
+  EXPECT_GE(z.refused_unknown_key, 1u);
+  EXPECT_EQ(z.refused, z.refused_unknown_key + z.refused_mechanism + z.refused_other);
+  EXPECT_EQ(z.accepted, 0u);
+  EXPECT_NE(zap_->take_refusal_report().find("is not on the allowlist"), std::string::npos);
+}
+
 TEST(ZapHandler, OnePerContextAndBadKeysRefused) {
   zmq::context_t ctx(1);
   auto a = ZapHandler::start(ctx, {pair().public_key});

@@ -508,6 +508,12 @@ mpk::StatusMessage Runtime::status_message() const {
   m.stream = {pose_sink_->endpoint(), zs.messages_sent, zs.frames_dropped};
   if (robot_) m.robot = robot_->status_value();
   if (viewer_) m.viewer = viewer_status(*viewer_);
+  if (zap_) {
+    const zmqt::ZapStats z = zap_->stats();
+    m.security =
+        mpk::SecurityStatus{z.clients,           z.accepted,      z.refused, z.refused_unknown_key,
+                            z.refused_mechanism, z.refused_other, z.reloads, z.reload_errors};
+  }
   for (const auto& s : sinks_) {
     const auto st = s->stats();
     m.sinks.push_back(
@@ -655,6 +661,20 @@ std::string Runtime::handle_request(std::string_view bytes) {
 
 void Runtime::reopen_logs() noexcept {
   if (robot_) robot_->reopen_logs();
+}
+
+Result<std::string> Runtime::reload_allowlist() {
+  if (!zap_) return std::string();
+  const std::string& path = p_.security.clients_file;
+  const size_t before = zap_->clients();
+  auto c = zap_->reload_clients_file(path);
+  if (!c)
+    return error(c.status().code(), "CURVE allowlist reload failed, keeping the " +
+                                        std::to_string(before) +
+                                        " client keys loaded before: " + c.message());
+  return "CURVE allowlist reloaded from " + path + ": " + std::to_string(c->clients) +
+         " client keys (" + std::to_string(c->added) + " added, " + std::to_string(c->removed) +
+         " removed); connected clients stay, new handshakes use it";
 }
 
 Result<std::string> Runtime::reload(const RuntimeParams& np) {

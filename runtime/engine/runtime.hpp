@@ -132,6 +132,10 @@ class Runtime {
   // SIGHUP: applies what can change live (stream/model sampling params, idle text, periods);
   // returns a note naming keys that need a restart (endpoints, rate, bundle).
   Result<std::string> reload(const RuntimeParams& p);
+  // SIGHUP with CURVE: re-reads [zmq] curve_clients_file (the running config's path) into the
+  // ZAP handler; a file that cannot be read or parsed leaves the old allowlist in force (the
+  // error says so). "" without CURVE. Touches neither the tick nor the sockets.
+  Result<std::string> reload_allowlist();
 
   // The status body (docs/protocol.md "status"): gathered from the components' statistics here,
   // encoded by transports/msgpack/status_codec.

@@ -72,6 +72,9 @@ STATUS = {
                "poses": 500, "queue_dropped": 0, "client_dropped": 0, "messages_sent": 2000,
                "bad_requests": 0, "page": "", "page_built": False, "http_requests": 0,
                "commands": 0},
+    "security": {"allowed_clients": 2, "accepted": 3, "refused": 7, "refused_unknown_key": 5,
+                 "refused_mechanism": 1, "refused_other": 1, "allowlist_reloads": 1,
+                 "allowlist_reload_errors": 1},
     "sinks": [{"name": "can", "sent": 500, "dropped": 0, "errors": 0, "healthy": True}],
     "uptime_s": 10.5, "rss_bytes": 205000000}
 

@@ -279,6 +279,96 @@ TEST(MotiondCurve, OnlyTheAllowlistedClientCommandsAndWatches) {
   EXPECT_NE(log.find("is not on the allowlist"), std::string::npos) << log;
 }
 
+// The allowlist is re-read on SIGHUP without a restart: a key appended to the file gets replies
+// after the signal and not before, a key taken out is refused after it, a malformed or missing
+// file keeps the allowlist in force (and says so in the log); status.security counts it all.
+TEST(MotiondCurve, SighupReloadsTheAllowlist) {
+  Keys k;
+  Daemon d(k.config, "hup");
+  ASSERT_GT(d.pid, 0);
+  const zmqt::ClientCurve good = k.curve("client"), stranger = k.curve("stranger");
+  ASSERT_TRUE(d.wait_ready(good)) << slurp(d.log);
+  const std::string allow = (k.dir / "clients.allow").string();
+  auto security = [&](const zmqt::ClientCurve& c) -> std::optional<mpk::Value> {
+    auto st = d.call(Daemon::op("status"), c);
+    if (!st || !st->find("status") || !st->find("status")->find("security")) return std::nullopt;
+    return *st->find("status")->find("security");
+  };
+  auto count = [](const mpk::Value& sec, const char* key) {
+    const mpk::Value* v = sec.find(key);
+    return v ? static_cast<uint64_t>(v->as_double()) : uint64_t{999999};
+  };
+  // Sends SIGHUP and waits for the n-th allowlist line (reloaded or failed) in the log.
+  int hups = 0;
+  auto hup = [&] {
+    ++hups;
+    ASSERT_EQ(kill(d.pid, SIGHUP), 0);
+    for (int i = 0; i < 100; ++i) {
+      const std::string log = slurp(d.log);
+      size_t n = 0;
+      for (size_t p = log.find("CURVE allowlist reload"); p != std::string::npos;
+           p = log.find("CURVE allowlist reload", p + 1))
+        ++n;
+      if (static_cast<int>(n) >= hups) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    FAIL() << "no allowlist line in the log after SIGHUP " << hups << ": " << slurp(d.log);
+  };
+
+  EXPECT_FALSE(d.call(Daemon::op("status"), stranger)) << "a stranger got a reply";
+  auto sec = security(good);
+  ASSERT_TRUE(sec);
+  EXPECT_EQ(count(*sec, "allowed_clients"), 1u);
+  EXPECT_GE(count(*sec, "refused_unknown_key"), 1u);
+  EXPECT_EQ(count(*sec, "refused_mechanism"), 0u);
+
+  // Added to the file, but no signal yet: still refused.
+  std::ofstream(allow, std::ios::app) << slurp(k.base("stranger") + ".pub");
+  EXPECT_FALSE(d.call(Daemon::op("status"), stranger)) << "admitted before the SIGHUP";
+  hup();
+  EXPECT_NE(slurp(d.log).find("2 client keys (1 added, 0 removed)"), std::string::npos)
+      << slurp(d.log);
+  auto st = d.call(Daemon::say("wave right hand"), stranger);
+  ASSERT_TRUE(st) << "no reply after the SIGHUP: " << slurp(d.log);
+  EXPECT_TRUE(std::get<bool>(st->find("ok")->v)) << mpk::to_json(*st);
+  EXPECT_EQ(d.poses(stranger, 5000), 3);
+
+  // The first client taken out: refused from its next connection on.
+  std::ofstream(allow) << slurp(k.base("stranger") + ".pub");
+  hup();
+  EXPECT_FALSE(d.call(Daemon::op("status"), good)) << "a removed key still gets replies";
+  EXPECT_EQ(d.poses(good, 1500), 0);
+  ASSERT_TRUE(d.call(Daemon::op("status"), stranger));
+
+  // A malformed file, then a missing one: the error is logged, the allowlist in force stays.
+  std::ofstream(allow) << "public-key = \"" << std::string(40, '#') << "\"\n";
+  hup();
+  fs::remove(allow);
+  hup();
+  const std::string log = slurp(d.log);
+  EXPECT_NE(
+      log.find("CURVE allowlist reload failed, keeping the 1 client keys loaded before: " + allow),
+      std::string::npos)
+      << log;
+  EXPECT_TRUE(d.call(Daemon::op("status"), stranger)) << "the kept allowlist lost the stranger";
+  EXPECT_FALSE(d.call(Daemon::op("status"), good)) << "the failed reload restored an old key";
+  sec = security(stranger);
+  ASSERT_TRUE(sec);
+  EXPECT_EQ(count(*sec, "allowed_clients"), 1u);
+  EXPECT_EQ(count(*sec, "allowlist_reloads"), 2u);
+  EXPECT_EQ(count(*sec, "allowlist_reload_errors"), 2u);
+  EXPECT_GE(count(*sec, "refused_unknown_key"), 4u);  // 2 stranger + 2 good attempts, at least
+  EXPECT_EQ(count(*sec, "refused"), count(*sec, "refused_unknown_key") +
+                                        count(*sec, "refused_mechanism") +
+                                        count(*sec, "refused_other"));
+  EXPECT_GE(count(*sec, "accepted"), 5u);
+
+  // The daemon kept streaming through the reloads and stops cleanly.
+  ASSERT_EQ(kill(d.pid, SIGTERM), 0);
+  EXPECT_EQ(wait_exit(d.pid, 10000), 0);
+  d.pid = -1;
+}
+
 TEST(MotiondCurve, NonLoopbackWithoutCurveIsRefused) {
   const std::string dir = "/tmp/anim-curve-bind-" + std::to_string(getpid());
   fs::create_directories(dir);

@@ -93,6 +93,17 @@ auto visit_viewer = [](auto& w, auto& v) {
   w("commands", v.commands);
 };
 
+auto visit_security = [](auto& w, auto& z) {
+  w("allowed_clients", z.allowed_clients);
+  w("accepted", z.accepted);
+  w("refused", z.refused);
+  w("refused_unknown_key", z.refused_unknown_key);
+  w("refused_mechanism", z.refused_mechanism);
+  w("refused_other", z.refused_other);
+  w("allowlist_reloads", z.allowlist_reloads);
+  w("allowlist_reload_errors", z.allowlist_reload_errors);
+};
+
 auto visit_sink = [](auto& w, auto& k) {
   w("name", k.name);
   w("sent", k.sent);
@@ -119,6 +130,7 @@ auto visit_status = [](auto& w, auto& s) {
   w.section("stream", s.stream, visit_stream);
   w.value_if_present("robot", s.robot);
   w.section_if_present("viewer", s.viewer, visit_viewer);
+  w.section_if_present("security", s.security, visit_security);
   w.list("sinks", s.sinks, visit_sink);
   w("uptime_s", s.uptime_s);
   w("rss_bytes", s.rss_bytes);

@@ -68,6 +68,13 @@ struct ViewerStatus {
   uint64_t http_requests = 0, commands = 0;
 };
 
+// Present only with CURVE: the ZAP handler's counters (transports/zmq/security.hpp ZapStats).
+struct SecurityStatus {
+  uint64_t allowed_clients = 0, accepted = 0, refused = 0, refused_unknown_key = 0,
+           refused_mechanism = 0, refused_other = 0, allowlist_reloads = 0,
+           allowlist_reload_errors = 0;
+};
+
 struct SinkStatus {
   std::string name;
   uint64_t sent = 0, dropped = 0, errors = 0;
@@ -91,6 +98,7 @@ struct StatusMessage {
   StreamSocketStatus stream;
   std::optional<Value> robot;  // the robot path's own section, passed through
   std::optional<ViewerStatus> viewer;
+  std::optional<SecurityStatus> security;
   std::vector<SinkStatus> sinks;
   double uptime_s = 0;
   uint64_t rss_bytes = 0;

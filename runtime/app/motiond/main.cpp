@@ -251,6 +251,12 @@ int main(int argc, char** argv) {
         if (signo == SIGHUP) {
           anim::motiond::notify("RELOADING=1\nMONOTONIC_USEC=" + std::to_string(mono_usec()));
           runtime.reopen_logs();  // first: logrotate's move must not depend on the new config
+          // The allowlist next, also whether or not the config parses: revoking a key must not
+          // wait for an unrelated config fix.
+          if (auto a = runtime.reload_allowlist(); !a)
+            log(kErr, a.message());
+          else if (!a->empty())
+            log(kInfo, *a);
           auto np = load(config, o);
           if (!np) {
             log(kErr, "reload failed, keeping the running config: " + np.message());

@@ -145,6 +145,7 @@ StatusMessage seed_status() {
   robot.emplace_back("frames", Value(uint64_t{500}));
   s.robot = Value(std::move(robot));
   s.viewer = ViewerStatus{"ws://127.0.0.1:8765", 1, 1, 0, 500, 0, 0, 2000, 0, "", false, 0, 0};
+  s.security = SecurityStatus{2, 3, 7, 5, 1, 1, 1, 1};
   s.sinks = {{"can", 500, 0, 0, true}};
   s.uptime_s = 10.5;
   s.rss_bytes = 205000000;
@@ -164,7 +165,8 @@ TEST(StatusCodec, KeysInWireOrder) {
                 "state",          "model",         "fake",        "fps",       "rate_hz",
                 "playhead_frame", "committed_end", "lead_frames", "plan_end",  "plan_lead_frames",
                 "current",        "timeline",      "generator",   "publisher", "stream",
-                "robot",          "viewer",        "sinks",       "uptime_s",  "rss_bytes"}));
+                "robot",          "viewer",        "security",    "sinks",     "uptime_s",
+                "rss_bytes"}));
   EXPECT_EQ(keys(*v.find("publisher")).back(), "realtime_error");
   EXPECT_TRUE(v.find("timeline")->as_array()->at(1).find("end_frame")->is_nil());
   // Integers stay integers and counters unsigned, as clients read them.
@@ -178,15 +180,18 @@ TEST(StatusCodec, OptionalPartsOnlyWhenSet) {
   StatusMessage s = seed_status();
   s.robot.reset();
   s.viewer.reset();
+  s.security.reset();
   s.publisher.realtime_error.clear();
   const Value v = encode_status(s);
   EXPECT_EQ(v.find("robot"), nullptr);
   EXPECT_EQ(v.find("viewer"), nullptr);
+  EXPECT_EQ(v.find("security"), nullptr);
   EXPECT_EQ(v.find("publisher")->find("realtime_error"), nullptr);
   auto d = decode_status(v);
   ASSERT_TRUE(d.ok()) << d.status().message();
   EXPECT_FALSE(d->robot.has_value());
   EXPECT_FALSE(d->viewer.has_value());
+  EXPECT_FALSE(d->security.has_value());
 }
 
 TEST(StatusCodec, DecodeGivesTheSameMessageBack) {
@@ -202,6 +207,9 @@ TEST(StatusCodec, DecodeGivesTheSameMessageBack) {
   EXPECT_EQ(d->publisher.realtime_error, "EPERM");
   ASSERT_TRUE(d->viewer.has_value());
   EXPECT_EQ(d->viewer->messages_sent, 2000u);
+  ASSERT_TRUE(d->security.has_value());
+  EXPECT_EQ(d->security->refused_unknown_key, 5u);
+  EXPECT_EQ(d->security->allowlist_reload_errors, 1u);
   EXPECT_EQ(d->sinks.at(0).name, "can");
   EXPECT_EQ(encode(encode_status(*d)), bytes);
 }

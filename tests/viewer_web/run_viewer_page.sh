@@ -6,7 +6,9 @@
 # ones; that the robot (config/robots/default_humanoid.toml, driven by the daemon) is drawn
 # beside the skeleton; then compares pose arrival times in the page with the ZeroMQ stream's,
 # seq by seq.
-# Skips (exit 77) only without chromium or node/npm. VIEWER_SCREENSHOT=FILE keeps a screenshot.
+# Skips (exit 77) only without chromium or node/npm. VIEWER_SCREENSHOT=FILE keeps a screenshot;
+# VIEWER_LATENCY_DIR=DIR keeps the recorded times (zmq.json, page.json) for latency.py;
+# VIEWER_WEB_ROOT=DIR serves another build of the page ([viewer] web_root), e.g. to compare two.
 set -eu
 BIN="$1"; SRC="$2"
 HERE="$SRC/tests/viewer_web"
@@ -39,10 +41,13 @@ export NODE_PATH="$NPM_DIR/node_modules"
 TAG="/tmp/anim-webtest-$$"
 CONF="$TAG.toml"
 LOG="$TAG.log"
+WEB_ROOT_LINE=""
+[ -n "${VIEWER_WEB_ROOT:-}" ] && WEB_ROOT_LINE="web_root = \"$VIEWER_WEB_ROOT\""
 cat > "$CONF" <<TOML
 [viewer]
 enabled = true
 port = 0
+$WEB_ROOT_LINE
 [robot]
 retarget = "$TAG.retarget.toml"
 [safety]
@@ -71,4 +76,7 @@ ZPID=$!
 node "$HERE/viewer_page.test.js" "$URL" "$CHROMIUM" "$TAG.page.json" "${VIEWER_SCREENSHOT:-$TAG.shot.png}"
 wait $ZPID
 ZPID=""
+if [ -n "${VIEWER_LATENCY_DIR:-}" ]; then
+  mkdir -p "$VIEWER_LATENCY_DIR" && cp "$TAG.zmq.json" "$TAG.page.json" "$VIEWER_LATENCY_DIR/"
+fi
 /usr/bin/python3 "$HERE/latency.py" "$TAG.zmq.json" "$TAG.page.json"

@@ -100,24 +100,18 @@ SafetyOutput SafetyLayer::update(const double* targets, std::size_t n, double t)
   return update_impl(targets, n, t);
 }
 
+// Size check and freshness. A wrong-sized frame is dropped (targets = nullptr) and faults the
+// layer; a frame is fresh if it carries at least one finite target (all-NaN = a dead generator).
 template <typename T>
-SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t) noexcept {
-  SafetyOutput out;
-  if (!configured_) {
-    out.flags = flags::kSizeMismatch;
-    return out;
-  }
-  std::uint32_t fl = 0;
-  ++stats_.frames;
+bool SafetyLayer::take_frame(const T*& targets, std::size_t n, double t, std::uint32_t& fl,
+                             bool& config_fault) noexcept {
   const std::size_t nj = limiter_.size();
-  bool config_fault = false;
   if (targets && n != nj) {
     fl |= flags::kSizeMismatch;
     ++stats_.size_mismatches;
     config_fault = true;
     targets = nullptr;
   }
-  // A frame is fresh if it carries at least one finite target (all-NaN = a dead generator).
   bool fresh = false;
   if (targets) {
     for (std::size_t i = 0; i < nj && !fresh; ++i)
@@ -135,8 +129,11 @@ SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t)
       fl |= flags::kNonFiniteTarget;
     }
   }
-  const bool wd_expired = !have_fresh_ || (t - last_fresh_t_) > params_.watchdog_timeout_s;
+  return fresh;
+}
 
+// E-stop, requests and faults into the state machine; counts each trip once.
+SafetyState SafetyLayer::step_state(double t, bool config_fault, bool wd_expired) noexcept {
   // E-stop: trips on the first sample; reset only clears it after a debounced release.
   const bool reset_req = reset_req_.exchange(false);
   if (estop_) latch_.sample(estop_->stop_requested(), t);
@@ -168,8 +165,12 @@ SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t)
     ++stats_.faults;
     if (sm_.reason() == FaultReason::kWatchdog) ++stats_.watchdog_trips;
   }
+  return st;
+}
 
-  // Motion for this frame.
+// Motion for this frame: the limiter follows, repeats, brakes or holds by state.
+template <typename T>
+void SafetyLayer::move(SafetyState st, bool fresh, const T* targets, std::uint32_t& fl) noexcept {
   LimiterStepInfo info;
   switch (st) {
     case SafetyState::kRunning:
@@ -196,9 +197,14 @@ SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t)
   stats_.nonfinite_targets += info.nonfinite_targets;
   stats_.interventions += info.interventions;
   stats_.fallbacks += info.fallbacks;
+}
 
-  // Monitors: incoming targets (when fresh) and every outgoing frame.
+// Monitors: incoming targets (when fresh) and every outgoing frame.
+template <typename T>
+void SafetyLayer::monitor(bool fresh, const T* targets, SafetyOutput& out,
+                          std::uint32_t& fl) noexcept {
   if (fresh) {
+    const std::size_t nj = limiter_.size();
     for (std::size_t i = 0; i < nj; ++i) in_buf_[i] = static_cast<double>(targets[i]);
     out.jerk_in = mon_in_.update(in_buf_.data());
   } else {
@@ -214,8 +220,11 @@ SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t)
     ++stats_.pj_violations_out;
     if (params_.fault_on_pj_violation) pending_pj_fault_ = true;
   }
+}
 
-  // Enable output: asserted only while healthy (enabling, running, or a normal stop).
+// Enable output: asserted only while healthy (enabling, running, or a normal stop); and the
+// state flags of the frame.
+void SafetyLayer::drive_enable(SafetyState st, bool wd_expired, std::uint32_t& fl) noexcept {
   const bool healthy = st == SafetyState::kEnabling || st == SafetyState::kRunning ||
                        (st == SafetyState::kStopping && !sm_.stopping_for_fault());
   if (enable_ && (healthy != enable_level_ || !enable_written_)) {
@@ -237,6 +246,24 @@ SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t)
     fl |= flags::kWatchdogExpired;
   }
   stats_.estop_trips = latch_.trips();
+}
+
+template <typename T>
+SafetyOutput SafetyLayer::update_impl(const T* targets, std::size_t n, double t) noexcept {
+  SafetyOutput out;
+  if (!configured_) {
+    out.flags = flags::kSizeMismatch;
+    return out;
+  }
+  std::uint32_t fl = 0;
+  ++stats_.frames;
+  bool config_fault = false;
+  const bool fresh = take_frame(targets, n, t, fl, config_fault);
+  const bool wd_expired = !have_fresh_ || (t - last_fresh_t_) > params_.watchdog_timeout_s;
+  const SafetyState st = step_state(t, config_fault, wd_expired);
+  move(st, fresh, targets, fl);
+  monitor(fresh, targets, out, fl);
+  drive_enable(st, wd_expired, fl);
 
   out.positions = limiter_.positions();
   out.velocities = limiter_.velocities();

@@ -103,6 +103,16 @@ class SafetyLayer {
  private:
   template <typename T>
   SafetyOutput update_impl(const T* targets, std::size_t n, double t) noexcept;
+  // The stages of update_impl, in order (none allocates or blocks). `fl` collects the flags.
+  template <typename T>
+  bool take_frame(const T*& targets, std::size_t n, double t, std::uint32_t& fl,
+                  bool& config_fault) noexcept;
+  SafetyState step_state(double t, bool config_fault, bool wd_expired) noexcept;
+  template <typename T>
+  void move(SafetyState st, bool fresh, const T* targets, std::uint32_t& fl) noexcept;
+  template <typename T>
+  void monitor(bool fresh, const T* targets, SafetyOutput& out, std::uint32_t& fl) noexcept;
+  void drive_enable(SafetyState st, bool wd_expired, std::uint32_t& fl) noexcept;
   SafetyParams params_;
   bool configured_ = false;
   Limiter limiter_;

@@ -91,4 +91,23 @@ bool wait_for_feedback(const MotorFeedback& fb, const std::function<void()>& pol
   }
 }
 
+Status attach_estop(safety::SafetyLayer& layer, safety::EStopInput* estop,
+                    safety::EnableOutput* enable, const std::string& who,
+                    const std::string& where) {
+  if (estop != nullptr || enable != nullptr) {
+    if (estop != nullptr)
+      if (auto st = estop->open(); !st) return error(st.code(), who + ": " + st.message());
+    if (enable != nullptr)
+      if (auto st = enable->open(); !st) return error(st.code(), who + ": " + st.message());
+    layer.attach_io(estop, enable);
+  } else if (layer.params().gpio.enabled) {
+    if (auto st = layer.open_gpio(); !st)
+      return error(st.code(), who + ": [safety.gpio] is enabled" + where +
+                                  " but the e-stop GPIO cannot be opened, so nothing was "
+                                  "replayed: " +
+                                  st.message());
+  }
+  return Status::ok();
+}
+
 }  // namespace anim::robot

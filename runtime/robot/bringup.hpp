@@ -14,12 +14,15 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "runtime/core/status.hpp"
 
 namespace anim::safety {
 class SafetyLayer;
+class EStopInput;
+class EnableOutput;
 }  // namespace anim::safety
 namespace anim::transports::can {
 class CanSink;
@@ -95,5 +98,12 @@ class BringUp {
 // (true), or timeout_ms passed or *stop was set (false). sleep_us between rounds.
 bool wait_for_feedback(const MotorFeedback& fb, const std::function<void()>& poll, int timeout_ms,
                        int sleep_us, const std::atomic<bool>* stop);
+
+// The replays' e-stop, before anything is sent, as the daemon does: `estop` and `enable` (tests,
+// hardware-less runs) are opened and attached when given, else the layer's [safety.gpio] is
+// opened when enabled, and a GPIO that cannot be opened refuses the replay. Messages start with
+// `who` ("replay"); `where` (" in FILE", or empty) names the config after "enabled".
+Status attach_estop(safety::SafetyLayer& layer, safety::EStopInput* estop,
+                    safety::EnableOutput* enable, const std::string& who, const std::string& where);
 
 }  // namespace anim::robot

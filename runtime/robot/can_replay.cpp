@@ -487,24 +487,6 @@ Result<std::vector<std::unique_ptr<CanBus>>> open_buses(const std::vector<std::s
   return buses;
 }
 
-// The e-stop before anything is sent (the feedback probe included), as the daemon does.
-Status attach_estop(const ReplayOptions& o) {
-  if (o.estop != nullptr || o.enable != nullptr) {
-    if (o.estop != nullptr)
-      if (auto st = o.estop->open(); !st) return error(st.code(), "replay: " + st.message());
-    if (o.enable != nullptr)
-      if (auto st = o.enable->open(); !st) return error(st.code(), "replay: " + st.message());
-    o.safety->attach_io(o.estop, o.enable);
-  } else if (o.safety->params().gpio.enabled) {
-    if (auto st = o.safety->open_gpio(); !st)
-      return error(st.code(),
-                   "replay: [safety.gpio] is enabled but the e-stop GPIO cannot be opened, so "
-                   "nothing was replayed: " +
-                       st.message());
-  }
-  return Status::ok();
-}
-
 // Start the limiter where the motors are: starting at the recorded first pose would command
 // a step from wherever the robot stands to it. Joints the log never commands are never
 // sent a frame; they start at their first (or zero) target. `stopped`: the stop flag ended the
@@ -596,127 +578,185 @@ CanFrame command_frame(const ReplayOptions& o, const Cycles& cy, const Plan& p,
   return encode_command(jc.can_id, c, jc.ranges).frame;
 }
 
+// Everything the replay works out from the log and the options before a bus is opened.
+struct Schedule {
+  std::vector<std::string> specs;  // destination bus of each Plan::bus
+  std::vector<Plan> plan;
+  Cycles cy;
+  bool grid = false;  // through safety: command cycles on the limiter's grid
+  double rate = 0.0;  // the limiter's rate in Hz (0: raw)
+  double grid_ns = 0.0;
+  std::size_t first_cycle_entry = 0;
+  std::vector<std::int64_t> off;  // send times relative to the loop start
+};
+
+Status make_schedule(const std::vector<LogEntry>& log, const ReplayOptions& o, Schedule& s,
+                     ReplayReport& rep) {
+  if (Status st = check_options(log, o); !st) return st;
+  s.plan = route(log, o, s.specs);
+  if (!o.raw) {
+    if (Status st = plan_cycles(log, o, s.plan, s.cy); !st) return st;
+    rep.rate_hz = command_rate_hz(log, *o.robot);
+  }
+  s.grid = !o.raw && !s.cy.targets.empty();
+  s.rate = s.grid ? o.safety->params().rate_hz : 0.0;
+  s.grid_ns = s.grid ? 1e9 / s.rate : 0.0;
+  rep.cycle_rate_hz = s.rate;
+  s.off = send_offsets(log, o, s.plan, s.cy, s.grid, s.grid_ns, &s.first_cycle_entry);
+  return Status::ok();
+}
+
+// The send loop: every log entry at its time, each command cycle through the safety layer,
+// with the timing measured into the report.
+class Player {
+ public:
+  Player(const std::vector<LogEntry>& log, const ReplayOptions& o, const Schedule& s,
+         const std::vector<std::unique_ptr<CanBus>>& buses, std::vector<double>& safety_targets,
+         ReplayReport& rep, std::int64_t spin_ns)
+      : log_(log),
+        o_(o),
+        s_(s),
+        buses_(buses),
+        safety_targets_(safety_targets),
+        rep_(rep),
+        spin_ns_(spin_ns),
+        dt_cycle_(s.grid ? 1.0 / s.rate : 0.0) {
+    cur_.pos.assign(s.cy.nj, 0.f);
+    cur_.vel.assign(s.cy.nj, 0.f);
+  }
+
+  // Plays the log once; false when the stop flag ended it.
+  bool play(int loop) {
+    // Through safety the next loop's first cycle takes the slot after the previous loop's last.
+    const std::int64_t start =
+        s_.grid && loop > 0 ? next_cycle_min_ - s_.off[s_.first_cycle_entry] : now_mono_ns();
+    std::int64_t shift = 0;
+    last_cycle_ = -1;
+    for (std::size_t i = 0; i < log_.size(); ++i) {
+      if (o_.stop != nullptr && o_.stop->load()) return false;
+      if (loop == 0) ++rep_.frames_in;
+      if (!send_entry(i, loop, start, shift)) return false;
+    }
+    return true;
+  }
+
+  double mean_late_us() const { return late_n_ ? late_sum_ / static_cast<double>(late_n_) : 0.0; }
+
+ private:
+  // Entry i at its scheduled time (false: the stop flag ended the wait).
+  bool send_entry(std::size_t i, int loop, std::int64_t start, std::int64_t& shift) {
+    std::int64_t sched = std::max(start + s_.off[i] + shift, prev_sched_);
+    const Plan& p = s_.plan[i];
+    if (p.bus < 0) {
+      ++rep_.frames_filtered;
+      return true;
+    }
+    CanFrame f = log_[i].frame;
+    bool cycle_start = false;
+    if (!o_.raw && p.cycle >= 0) {
+      if (p.cycle != last_cycle_) {
+        // New robot frame: one safety update per command cycle.
+        cycle_start = true;
+        if (sched < next_cycle_min_) {
+          shift += next_cycle_min_ - sched;
+          sched = next_cycle_min_;
+        }
+        last_cycle_ = p.cycle;
+        t_safety_ += dt_cycle_;
+        update_cycle(o_, s_.cy, p.cycle, t_safety_, safety_targets_, cur_, rep_);
+      }
+      f = command_frame(o_, s_.cy, p, cur_, rep_);
+    }
+    prev_sched_ = sched;
+    const WaitResult w = wait_until_mono(sched, spin_ns_, o_.stop);
+    if (w.stopped) return false;
+    send_timed(p, f, w, sched, cycle_start, loop);
+    return true;
+  }
+
+  // Sends f now (the wait woke at w.woke_ns) and counts its lateness and stalls.
+  void send_timed(const Plan& p, const CanFrame& f, const WaitResult& w, std::int64_t sched,
+                  bool cycle_start, int loop) {
+    const std::int64_t now = w.woke_ns;
+    if (cycle_start) next_cycle_min_ = now + static_cast<std::int64_t>(std::llround(s_.grid_ns));
+    const double late_us = static_cast<double>(now - sched) / 1000.0;
+    rep_.max_late_us = std::max(rep_.max_late_us, late_us);
+    late_sum_ += late_us;
+    ++late_n_;
+    if (loop == 0) {
+      rep_.send_mono_ns.push_back(now);
+      rep_.sched_mono_ns.push_back(sched);
+    }
+    if (buses_[static_cast<std::size_t>(p.bus)]->send(f) == 1)
+      ++rep_.frames_sent;
+    else
+      ++rep_.frames_not_sent;
+    // A send that took this long was descheduled too (a sendto() takes a few microseconds).
+    const std::int64_t lost = std::max(w.lost_ns, now_mono_ns() - now);
+    if (lost > kStallNs) ++rep_.frames_stalled;
+    rep_.max_stall_us = std::max(rep_.max_stall_us, static_cast<double>(lost) / 1000.0);
+    if (loop == 0) rep_.stall_ns.push_back(lost);
+  }
+
+  const std::vector<LogEntry>& log_;
+  const ReplayOptions& o_;
+  const Schedule& s_;
+  const std::vector<std::unique_ptr<CanBus>>& buses_;
+  std::vector<double>& safety_targets_;
+  ReplayReport& rep_;
+  const std::int64_t spin_ns_;
+  const double dt_cycle_;
+  CycleOutput cur_;
+  double late_sum_ = 0;
+  std::uint64_t late_n_ = 0;
+  double t_safety_ = 0.0;  // seconds on the replay's own clock, strictly increasing across loops
+  int last_cycle_ = -1;
+  // A cycle never goes out sooner than one step after the previous one was actually sent: when
+  // the thread was late, the rest of the schedule moves back instead of catching up (a burst of
+  // cycles would move the motors faster than the limits).
+  std::int64_t next_cycle_min_ = std::numeric_limits<std::int64_t>::min();
+  std::int64_t prev_sched_ = std::numeric_limits<std::int64_t>::min();
+};
+
 }  // namespace
 
 Result<ReplayReport> replay_log(const std::vector<LogEntry>& log, const ReplayOptions& o) {
   ReplayReport rep;
-  if (Status st = check_options(log, o); !st) return st;
-  std::vector<std::string> specs;
-  std::vector<Plan> plan = route(log, o, specs);
-  Cycles cy;
-  if (!o.raw) {
-    if (Status st = plan_cycles(log, o, plan, cy); !st) return st;
-    rep.rate_hz = command_rate_hz(log, *o.robot);
-  }
-  const bool grid = !o.raw && !cy.targets.empty();
-  const double rate = grid ? o.safety->params().rate_hz : 0.0;
-  const double grid_ns = grid ? 1e9 / rate : 0.0;
-  rep.cycle_rate_hz = rate;
-  std::size_t first_cycle_entry = 0;
-  const std::vector<std::int64_t> off =
-      send_offsets(log, o, plan, cy, grid, grid_ns, &first_cycle_entry);
+  Schedule s;
+  if (Status st = make_schedule(log, o, s, rep); !st) return st;
 
-  auto opened = open_buses(specs);
+  auto opened = open_buses(s.specs);
   if (!opened) return opened.status();
   const std::vector<std::unique_ptr<CanBus>> buses = std::move(*opened);
+  // The e-stop before anything is sent (the feedback probe included), as the daemon does.
   if (!o.raw)
-    if (Status st = attach_estop(o); !st) return st;
+    if (Status st = attach_estop(*o.safety, o.estop, o.enable, "replay", ""); !st) return st;
   std::vector<double> safety_targets(o.safety ? o.safety->size() : 0, 0.0);
-  if (grid && o.safety->state() == anim::safety::SafetyState::kDisabled) {
+  if (s.grid && o.safety->state() == anim::safety::SafetyState::kDisabled) {
     bool stopped = false;
-    if (Status st = start_at_feedback(buses, specs, o, plan, cy, safety_targets, rep, &stopped);
+    if (Status st =
+            start_at_feedback(buses, s.specs, o, s.plan, s.cy, safety_targets, rep, &stopped);
         !st)
       return st;
     if (stopped) return rep;
   }
-
-  CycleOutput cur;
-  cur.pos.assign(cy.nj, 0.f);
-  cur.vel.assign(cy.nj, 0.f);
-  double late_sum = 0;
-  std::uint64_t late_n = 0;
-  double t_safety = 0.0;  // seconds on the replay's own clock, strictly increasing across loops
-  const double dt_cycle = grid ? 1.0 / rate : 0.0;
-  int last_cycle = -1;
-  // A cycle never goes out sooner than one step after the previous one was actually sent: when
-  // the thread was late, the rest of the schedule moves back instead of catching up (a burst of
-  // cycles would move the motors faster than the limits).
-  std::int64_t next_cycle_min = std::numeric_limits<std::int64_t>::min();
-  std::int64_t prev_sched = std::numeric_limits<std::int64_t>::min();
 
   RealtimeScope rt(o.realtime);
   rep.realtime = rt.active;
   rep.spin_us = o.spin_us >= 0 ? o.spin_us : (rt.active ? 2000 : 0);
   const std::int64_t spin_ns = static_cast<std::int64_t>(rep.spin_us) * 1000;
   TimerSlackScope slack;
+  Player player(log, o, s, buses, safety_targets, rep, spin_ns);
   for (int loop = 0; o.loops <= 0 || loop < o.loops; ++loop) {
-    // Through safety the next loop's first cycle takes the slot after the previous loop's last.
-    const std::int64_t start =
-        grid && loop > 0 ? next_cycle_min - off[first_cycle_entry] : now_mono_ns();
-    std::int64_t shift = 0;
-    last_cycle = -1;
-    for (std::size_t i = 0; i < log.size(); ++i) {
-      if (o.stop != nullptr && o.stop->load()) {
-        loop = o.loops;  // leave both loops
-        break;
-      }
-      if (loop == 0) ++rep.frames_in;
-      std::int64_t sched = std::max(start + off[i] + shift, prev_sched);
-      const Plan& p = plan[i];
-      if (p.bus < 0) {
-        ++rep.frames_filtered;
-        continue;
-      }
-      CanFrame f = log[i].frame;
-      bool cycle_start = false;
-      if (!o.raw && p.cycle >= 0) {
-        if (p.cycle != last_cycle) {
-          // New robot frame: one safety update per command cycle.
-          cycle_start = true;
-          if (sched < next_cycle_min) {
-            shift += next_cycle_min - sched;
-            sched = next_cycle_min;
-          }
-          last_cycle = p.cycle;
-          t_safety += dt_cycle;
-          update_cycle(o, cy, p.cycle, t_safety, safety_targets, cur, rep);
-        }
-        f = command_frame(o, cy, p, cur, rep);
-      }
-      prev_sched = sched;
-      const WaitResult w = wait_until_mono(sched, spin_ns, o.stop);
-      if (w.stopped) {
-        loop = o.loops;
-        break;
-      }
-      const std::int64_t now = w.woke_ns;
-      if (cycle_start) next_cycle_min = now + static_cast<std::int64_t>(std::llround(grid_ns));
-      const double late_us = static_cast<double>(now - sched) / 1000.0;
-      rep.max_late_us = std::max(rep.max_late_us, late_us);
-      late_sum += late_us;
-      ++late_n;
-      if (loop == 0) {
-        rep.send_mono_ns.push_back(now);
-        rep.sched_mono_ns.push_back(sched);
-      }
-      if (buses[static_cast<std::size_t>(p.bus)]->send(f) == 1)
-        ++rep.frames_sent;
-      else
-        ++rep.frames_not_sent;
-      // A send that took this long was descheduled too (a sendto() takes a few microseconds).
-      const std::int64_t lost = std::max(w.lost_ns, now_mono_ns() - now);
-      if (lost > kStallNs) ++rep.frames_stalled;
-      rep.max_stall_us = std::max(rep.max_stall_us, static_cast<double>(lost) / 1000.0);
-      if (loop == 0) rep.stall_ns.push_back(lost);
-    }
+    if (!player.play(loop)) break;
     if (o.stop != nullptr && o.stop->load()) break;
     if (o.loops > 0 && loop + 1 >= o.loops) break;  // no gap after the last loop
-    if (grid) continue;  // a pause would make the limiter's next step longer than it thinks
+    if (s.grid) continue;  // a pause would make the limiter's next step longer than it thinks
     if (wait_until_mono(now_mono_ns() + static_cast<std::int64_t>(o.gap_ms * 1e6), 0, o.stop)
             .stopped)
       break;
   }
-  rep.mean_late_us = late_n ? late_sum / static_cast<double>(late_n) : 0.0;
+  rep.mean_late_us = player.mean_late_us();
   if (o.safety != nullptr) rep.safety_state = anim::safety::to_string(o.safety->state());
   return rep;
 }

@@ -130,6 +130,183 @@ Result<skeleton::Skeleton> skeleton_from_toml(const std::string& text, const std
   return s;
 }
 
+namespace {
+
+// A file the bundle names under `key` (default `dflt`), inside the bundle folder.
+fs::path file_of(const fs::path& dir, const toml::table& root, const char* key, const char* dflt) {
+  return dir / root.at_path(key).value_or(std::string(dflt));
+}
+
+// [bundle]: format, name, fps and the feature layout.
+Status read_header(const toml::table& root, const std::string& toml_file, Bundle& b) {
+  auto format = need<int64_t>(root, toml_file, "bundle.format");
+  if (!format) return format.status();
+  if (*format != kBundleFormat)
+    return error(Errc::kUnsupported, toml_file + ": bundle format " + std::to_string(*format) +
+                                         " not supported (expected " +
+                                         std::to_string(kBundleFormat) + ")");
+  b.name = root.at_path("bundle.name").value_or(std::string("unnamed"));
+  auto fps = need<int64_t>(root, toml_file, "bundle.fps");
+  if (!fps) return fps.status();
+  if (*fps <= 0 || *fps > 1000) return error(Errc::kParseError, toml_file + ": bad bundle.fps");
+  b.fps = static_cast<int>(*fps);
+  auto layout = need<std::string>(root, toml_file, "bundle.feature_layout");
+  if (!layout) return layout.status();
+  b.layout_name = *layout;
+  auto lay = skeleton::layout_by_name(*layout);
+  if (!lay) return error(Errc::kParseError, toml_file + ": " + lay.message());
+  b.layout = *lay;
+  return Status::ok();
+}
+
+// The normalisation statistics and the skeleton.
+Status read_data_files(const fs::path& dir, const toml::table& root, Bundle& b) {
+  auto mean = read_vector(file_of(dir, root, "bundle.mean", "mean.npy"), b.layout.dim);
+  if (!mean) return mean.status();
+  auto stdv = read_vector(file_of(dir, root, "bundle.std", "std.npy"), b.layout.dim);
+  if (!stdv) return stdv.status();
+  b.mean = std::move(*mean);
+  b.std = std::move(*stdv);
+
+  const fs::path skel_file = file_of(dir, root, "bundle.skeleton", "skeleton.toml");
+  auto skel_text = read_text(skel_file);
+  if (!skel_text) return skel_text.status();
+  auto skel = skeleton_from_toml(*skel_text, skel_file.string());
+  if (!skel) return skel.status();
+  b.skeleton = std::move(*skel);
+  return Status::ok();
+}
+
+// The denoiser's weights, in eval mode; its input must be the layout's features.
+Status load_denoiser(const fs::path& den, Bundle& b) {
+  auto m = model::load_model(den.string());
+  if (!m) return m.status();
+  b.model = *m;
+  b.model->eval();
+  if (b.model->config().input_feats != b.layout.dim)
+    return error(Errc::kParseError, den.string() + ": denoiser has " +
+                                        std::to_string(b.model->config().input_feats) +
+                                        " input features, layout '" + b.layout_name + "' has " +
+                                        std::to_string(b.layout.dim));
+  return Status::ok();
+}
+
+// [text]: the learned encoder, its vocabulary and weights, sized to the denoiser's clip_dim.
+Status load_text_encoder(const fs::path& dir, const toml::table& root, const std::string& toml_file,
+                         Bundle& b) {
+  auto kind = root.at_path("text.encoder").value_or(std::string("learned"));
+  if (kind != "learned")
+    return error(Errc::kUnsupported, toml_file + ": text.encoder '" + kind +
+                                         "' not supported by bundles (only 'learned')");
+  text::LearnedEncoderConfig tc;
+  for (auto [key, field] :
+       {std::pair{"text.embed_dim", &tc.embed_dim}, std::pair{"text.hidden_dim", &tc.hidden_dim},
+        std::pair{"text.out_dim", &tc.out_dim}, std::pair{"text.layers", &tc.layers},
+        std::pair{"text.heads", &tc.heads}, std::pair{"text.max_tokens", &tc.max_tokens}}) {
+    auto v = need<int64_t>(root, toml_file, key);
+    if (!v) return v.status();
+    if (*v < 0 || *v > 65536) return error(Errc::kParseError, toml_file + ": bad " + key);
+    *field = *v;
+  }
+  if (tc.out_dim != b.model->config().clip_dim)
+    return error(Errc::kParseError, toml_file + ": text.out_dim " + std::to_string(tc.out_dim) +
+                                        " != denoiser clip_dim " +
+                                        std::to_string(b.model->config().clip_dim));
+  if (tc.embed_dim <= 0 || tc.heads <= 0 || tc.max_tokens <= 0 ||
+      (tc.layers > 0 && tc.embed_dim % tc.heads != 0))
+    return error(Errc::kParseError, toml_file + ": inconsistent [text] sizes");
+  auto vocab = text::Vocabulary::load(file_of(dir, root, "text.vocabulary", "vocab.txt").string());
+  if (!vocab) return vocab.status();
+  b.encoder = std::make_shared<text::LearnedTextEncoder>(std::move(*vocab), tc);
+  if (auto st =
+          b.encoder->load_weights(file_of(dir, root, "text.weights", "text_encoder.pt").string());
+      !st)
+    return st;
+  b.encoder->set_training(false);
+  return Status::ok();
+}
+
+// [sampling]: the defaults generation runs with, checked against the denoiser.
+Status read_sampling(const toml::table& root, const std::string& toml_file, const fs::path& den,
+                     Bundle& b) {
+  b.sampling.steps = static_cast<int>(root.at_path("sampling.steps").value_or(int64_t{20}));
+  // [model] in bundle.toml mirrors the denoiser's header; the number of diffusion steps changes
+  // what the weights mean, so a hand-edited one must not silently disagree (absent = 1000).
+  const int T_steps = b.model->config().diffusion_steps;
+  if (const auto listed = root.at_path("model.diffusion_steps").value<int64_t>();
+      listed && *listed != T_steps)
+    return error(Errc::kParseError, toml_file + ": [model] diffusion_steps " +
+                                        std::to_string(*listed) + " but " + den.string() +
+                                        " was trained with " + std::to_string(T_steps));
+  if (b.sampling.steps < 1 || b.sampling.steps > T_steps)
+    return error(Errc::kParseError, toml_file + ": [sampling] steps " +
+                                        std::to_string(b.sampling.steps) + " must be in [1, " +
+                                        std::to_string(T_steps) +
+                                        "] (the model's diffusion_steps)");
+  b.sampling.guidance = root.at_path("sampling.guidance").value_or(1.5);
+  b.sampling.eta = root.at_path("sampling.eta").value_or(0.0);
+  if (!(b.sampling.eta >= 0.0 && b.sampling.eta <= 1.0))
+    return error(Errc::kParseError, toml_file + ": [sampling] eta must be in [0, 1]");
+  // Integer [sampling] keys: absent = 0 (what bundles written before the key meant).
+  auto sampling_int = [&](const char* key, int64_t hi, const std::string& why, int* out) -> Status {
+    const int64_t v = root.at_path(std::string("sampling.") + key).value_or(int64_t{0});
+    if (v < 0 || v > hi)
+      return error(Errc::kParseError, toml_file + ": [sampling] " + key + " " + std::to_string(v) +
+                                          " must be in [0, " + std::to_string(hi) + "]" + why);
+    *out = static_cast<int>(v);
+    return Status::ok();
+  };
+  if (auto st = sampling_int("condition_blend", 100, "", &b.sampling.condition_blend); !st)
+    return st;
+  b.sampling.bpe_denoising_step =
+      static_cast<int>(root.at_path("sampling.bpe_denoising_step")
+                           .value_or(int64_t{b.model->config().bpe_denoising_step}));
+  if (auto st =
+          sampling_int("attention_window", b.model->config().rpe_horizon,
+                       " (the model's rpe_horizon; 0 = the horizon)", &b.sampling.attention_window);
+      !st)
+    return st;
+  if (auto st = sampling_int("attention_window_min_t", 999, "", &b.sampling.attention_window_min_t);
+      !st)
+    return st;
+  if (auto st = sampling_int("attention_full_zone", 1000, "", &b.sampling.attention_full_zone); !st)
+    return st;
+  b.sampling.jump_guard_speed = root.at_path("sampling.jump_guard_speed").value_or(0.0);
+  if (!(b.sampling.jump_guard_speed >= 0.0 && b.sampling.jump_guard_speed <= 1000.0))
+    return error(Errc::kParseError,
+                 toml_file + ": [sampling] jump_guard_speed must be in [0, 1000] m/s (0 = off)");
+  b.sampling.jump_guard_deviation = root.at_path("sampling.jump_guard_deviation").value_or(0.0);
+  if (!(b.sampling.jump_guard_deviation >= 0.0 && b.sampling.jump_guard_deviation <= 10.0))
+    return error(Errc::kParseError,
+                 toml_file + ": [sampling] jump_guard_deviation must be in [0, 10] m (0 = off)");
+  auto decode = decode_options_from_toml(root, toml_file);
+  if (!decode) return decode.status();
+  b.sampling.decode = *decode;
+  return Status::ok();
+}
+
+// [training]: provenance, kept as text (key -> value).
+void read_training(const toml::table& root, Bundle& b) {
+  auto* t = root.at_path("training").as_table();
+  if (t == nullptr) return;
+  for (const auto& [k, v] : *t) {
+    std::ostringstream s;
+    if (auto str = v.value<std::string>())
+      s << *str;
+    else if (auto i = v.as_integer())
+      s << i->get();
+    else if (auto f = v.as_floating_point())
+      s << f->get();
+    else if (auto bo = v.as_boolean())
+      s << (bo->get() ? "true" : "false");
+    else
+      continue;
+    b.training[std::string(k.str())] = s.str();
+  }
+}
+
+}  // namespace
+
 Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   const fs::path dir(dir_in);
   if (!fs::is_directory(dir))
@@ -146,151 +323,13 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   }
   auto b = std::make_shared<Bundle>();
   b->dir = dir_in;
-  auto format = need<int64_t>(root, toml_file, "bundle.format");
-  if (!format) return format.status();
-  if (*format != kBundleFormat)
-    return error(Errc::kUnsupported, toml_file + ": bundle format " + std::to_string(*format) +
-                                         " not supported (expected " +
-                                         std::to_string(kBundleFormat) + ")");
-  b->name = root.at_path("bundle.name").value_or(std::string("unnamed"));
-  auto fps = need<int64_t>(root, toml_file, "bundle.fps");
-  if (!fps) return fps.status();
-  if (*fps <= 0 || *fps > 1000) return error(Errc::kParseError, toml_file + ": bad bundle.fps");
-  b->fps = static_cast<int>(*fps);
-  auto layout = need<std::string>(root, toml_file, "bundle.feature_layout");
-  if (!layout) return layout.status();
-  b->layout_name = *layout;
-  auto lay = skeleton::layout_by_name(*layout);
-  if (!lay) return error(Errc::kParseError, toml_file + ": " + lay.message());
-  b->layout = *lay;
-
-  auto file_of = [&](const char* key, const char* dflt) {
-    return dir / root.at_path(key).value_or(std::string(dflt));
-  };
-  auto mean = read_vector(file_of("bundle.mean", "mean.npy"), b->layout.dim);
-  if (!mean) return mean.status();
-  auto stdv = read_vector(file_of("bundle.std", "std.npy"), b->layout.dim);
-  if (!stdv) return stdv.status();
-  b->mean = std::move(*mean);
-  b->std = std::move(*stdv);
-
-  const fs::path skel_file = file_of("bundle.skeleton", "skeleton.toml");
-  auto skel_text = read_text(skel_file);
-  if (!skel_text) return skel_text.status();
-  auto skel = skeleton_from_toml(*skel_text, skel_file.string());
-  if (!skel) return skel.status();
-  b->skeleton = std::move(*skel);
-
-  const fs::path den = file_of("bundle.denoiser", "denoiser.animw");
-  auto m = model::load_model(den.string());
-  if (!m) return m.status();
-  b->model = *m;
-  b->model->eval();
-  if (b->model->config().input_feats != b->layout.dim)
-    return error(Errc::kParseError, den.string() + ": denoiser has " +
-                                        std::to_string(b->model->config().input_feats) +
-                                        " input features, layout '" + b->layout_name + "' has " +
-                                        std::to_string(b->layout.dim));
-
-  auto kind = root.at_path("text.encoder").value_or(std::string("learned"));
-  if (kind != "learned")
-    return error(Errc::kUnsupported, toml_file + ": text.encoder '" + kind +
-                                         "' not supported by bundles (only 'learned')");
-  text::LearnedEncoderConfig tc;
-  for (auto [key, field] :
-       {std::pair{"text.embed_dim", &tc.embed_dim}, std::pair{"text.hidden_dim", &tc.hidden_dim},
-        std::pair{"text.out_dim", &tc.out_dim}, std::pair{"text.layers", &tc.layers},
-        std::pair{"text.heads", &tc.heads}, std::pair{"text.max_tokens", &tc.max_tokens}}) {
-    auto v = need<int64_t>(root, toml_file, key);
-    if (!v) return v.status();
-    if (*v < 0 || *v > 65536) return error(Errc::kParseError, toml_file + ": bad " + key);
-    *field = *v;
-  }
-  if (tc.out_dim != b->model->config().clip_dim)
-    return error(Errc::kParseError, toml_file + ": text.out_dim " + std::to_string(tc.out_dim) +
-                                        " != denoiser clip_dim " +
-                                        std::to_string(b->model->config().clip_dim));
-  if (tc.embed_dim <= 0 || tc.heads <= 0 || tc.max_tokens <= 0 ||
-      (tc.layers > 0 && tc.embed_dim % tc.heads != 0))
-    return error(Errc::kParseError, toml_file + ": inconsistent [text] sizes");
-  auto vocab = text::Vocabulary::load(file_of("text.vocabulary", "vocab.txt").string());
-  if (!vocab) return vocab.status();
-  b->encoder = std::make_shared<text::LearnedTextEncoder>(std::move(*vocab), tc);
-  if (auto st = b->encoder->load_weights(file_of("text.weights", "text_encoder.pt").string()); !st)
-    return st;
-  b->encoder->set_training(false);
-
-  b->sampling.steps = static_cast<int>(root.at_path("sampling.steps").value_or(int64_t{20}));
-  // [model] in bundle.toml mirrors the denoiser's header; the number of diffusion steps changes
-  // what the weights mean, so a hand-edited one must not silently disagree (absent = 1000).
-  const int T_steps = b->model->config().diffusion_steps;
-  if (const auto listed = root.at_path("model.diffusion_steps").value<int64_t>();
-      listed && *listed != T_steps)
-    return error(Errc::kParseError, toml_file + ": [model] diffusion_steps " +
-                                        std::to_string(*listed) + " but " + den.string() +
-                                        " was trained with " + std::to_string(T_steps));
-  if (b->sampling.steps < 1 || b->sampling.steps > T_steps)
-    return error(Errc::kParseError, toml_file + ": [sampling] steps " +
-                                        std::to_string(b->sampling.steps) + " must be in [1, " +
-                                        std::to_string(T_steps) +
-                                        "] (the model's diffusion_steps)");
-  b->sampling.guidance = root.at_path("sampling.guidance").value_or(1.5);
-  b->sampling.eta = root.at_path("sampling.eta").value_or(0.0);
-  if (!(b->sampling.eta >= 0.0 && b->sampling.eta <= 1.0))
-    return error(Errc::kParseError, toml_file + ": [sampling] eta must be in [0, 1]");
-  // Integer [sampling] keys: absent = 0 (what bundles written before the key meant).
-  auto sampling_int = [&](const char* key, int64_t hi, const std::string& why, int* out) -> Status {
-    const int64_t v = root.at_path(std::string("sampling.") + key).value_or(int64_t{0});
-    if (v < 0 || v > hi)
-      return error(Errc::kParseError, toml_file + ": [sampling] " + key + " " + std::to_string(v) +
-                                          " must be in [0, " + std::to_string(hi) + "]" + why);
-    *out = static_cast<int>(v);
-    return Status::ok();
-  };
-  if (auto st = sampling_int("condition_blend", 100, "", &b->sampling.condition_blend); !st)
-    return st;
-  b->sampling.bpe_denoising_step =
-      static_cast<int>(root.at_path("sampling.bpe_denoising_step")
-                           .value_or(int64_t{b->model->config().bpe_denoising_step}));
-  if (auto st = sampling_int("attention_window", b->model->config().rpe_horizon,
-                             " (the model's rpe_horizon; 0 = the horizon)",
-                             &b->sampling.attention_window);
-      !st)
-    return st;
-  if (auto st =
-          sampling_int("attention_window_min_t", 999, "", &b->sampling.attention_window_min_t);
-      !st)
-    return st;
-  if (auto st = sampling_int("attention_full_zone", 1000, "", &b->sampling.attention_full_zone);
-      !st)
-    return st;
-  b->sampling.jump_guard_speed = root.at_path("sampling.jump_guard_speed").value_or(0.0);
-  if (!(b->sampling.jump_guard_speed >= 0.0 && b->sampling.jump_guard_speed <= 1000.0))
-    return error(Errc::kParseError,
-                 toml_file + ": [sampling] jump_guard_speed must be in [0, 1000] m/s (0 = off)");
-  b->sampling.jump_guard_deviation = root.at_path("sampling.jump_guard_deviation").value_or(0.0);
-  if (!(b->sampling.jump_guard_deviation >= 0.0 && b->sampling.jump_guard_deviation <= 10.0))
-    return error(Errc::kParseError,
-                 toml_file + ": [sampling] jump_guard_deviation must be in [0, 10] m (0 = off)");
-  auto decode = decode_options_from_toml(root, toml_file);
-  if (!decode) return decode.status();
-  b->sampling.decode = *decode;
-  if (auto* t = root.at_path("training").as_table()) {
-    for (const auto& [k, v] : *t) {
-      std::ostringstream s;
-      if (auto str = v.value<std::string>())
-        s << *str;
-      else if (auto i = v.as_integer())
-        s << i->get();
-      else if (auto f = v.as_floating_point())
-        s << f->get();
-      else if (auto bo = v.as_boolean())
-        s << (bo->get() ? "true" : "false");
-      else
-        continue;
-      b->training[std::string(k.str())] = s.str();
-    }
-  }
+  if (auto st = read_header(root, toml_file, *b); !st) return st;
+  if (auto st = read_data_files(dir, root, *b); !st) return st;
+  const fs::path den = file_of(dir, root, "bundle.denoiser", "denoiser.animw");
+  if (auto st = load_denoiser(den, *b); !st) return st;
+  if (auto st = load_text_encoder(dir, root, toml_file, *b); !st) return st;
+  if (auto st = read_sampling(root, toml_file, den, *b); !st) return st;
+  read_training(root, *b);
   return b;
 }
 

@@ -75,6 +75,118 @@ Status apply(const toml::table& t, const std::string& src, const std::string& na
   return Status::ok();
 }
 
+// [data]: only the dataset folder.
+Status parse_data(const toml::table& d, const std::string& source, TrainConfig& c) {
+  for (const auto& [k, node] : d) {
+    const std::string key(k.str());
+    const std::string w = where_of(source, "data", key, node);
+    if (key != "dir") return error(Errc::kParseError, w + ": unknown key");
+    if (!node.is_string()) return error(Errc::kParseError, w + ": expected a string");
+    c.data_dir = *node.value<std::string>();
+  }
+  return Status::ok();
+}
+
+// [text]: the learned text encoder's sizes.
+Status parse_text(const toml::table& t, const std::string& source, TrainConfig& c) {
+  auto& x = c.text;
+  std::map<std::string, Setter> s{{"embed_dim", int_setter(&x.embed_dim, 1, 4096)},
+                                  {"hidden_dim", int_setter(&x.hidden_dim, 1, 8192)},
+                                  {"layers", int_setter(&x.layers, 0, 8)},
+                                  {"heads", int_setter(&x.heads, 1, 64)},
+                                  {"max_tokens", int_setter(&x.max_tokens, 1, 256)}};
+  if (auto st = apply(t, source, "text", s); !st) return st;
+  if (x.layers > 0 && x.embed_dim % x.heads != 0)
+    return error(Errc::kInvalidArgument, source + ": text.embed_dim must be divisible by heads");
+  return Status::ok();
+}
+
+// [train]: the optimiser, crops, augmentation, validation and checkpoints.
+Status parse_train(const toml::table& t, const std::string& source, TrainConfig& c) {
+  auto& o = c.optim;
+  std::map<std::string, Setter> s{
+      {"seed", int_setter(&o.seed, 0, INT64_MAX)},
+      {"steps", int_setter(&o.steps, 1, int64_t{1} << 40)},
+      {"batch_size", int_setter(&o.batch_size, 1, 4096)},
+      {"lr", num_setter(&o.lr, 0.0, 1.0)},
+      {"weight_decay", num_setter(&o.weight_decay, 0.0, 10.0)},
+      {"double_step",
+       [&o](const toml::node& n, const std::string& w) -> Status {
+         if (!n.is_boolean()) return error(Errc::kParseError, w + ": expected true/false");
+         o.double_step = *n.value<bool>();
+         return Status::ok();
+       }},
+      {"min_crop", int_setter(&o.min_crop, 2, 100000)},
+      {"max_crop", int_setter(&o.max_crop, 2, 100000)},
+      {"rpe_ratio", num_setter(&o.rpe_ratio, 0.0, 1.0)},
+      {"content_balance", num_setter(&o.content_balance, 0.0, 1.0)},
+      {"speed_prob", num_setter(&o.speed_prob, 0.0, 1.0)},
+      {"speed_max", num_setter(&o.speed_max, 1.0, 4.0)},
+      {"speed_contents",
+       [&o](const toml::node& n, const std::string& w) -> Status {
+         const auto* a = n.as_array();
+         if (a == nullptr) return error(Errc::kParseError, w + ": expected an array of labels");
+         o.speed_contents.clear();
+         for (const auto& e : *a) {
+           if (!e.is_string())
+             return error(Errc::kParseError, w + ": expected content labels (strings)");
+           o.speed_contents.push_back(*e.value<std::string>());
+         }
+         return Status::ok();
+       }},
+      {"composition_prob", num_setter(&o.composition_prob, 0.0, 1.0)},
+      {"composition_blend", int_setter(&o.composition_blend, 0, 100)},
+      {"threads", int_setter(&o.threads, 1, 256)},
+      {"loss_weighting", choice_setter(&o.loss_weighting, {"none", "min_snr", "v", "edm"})},
+      {"min_snr_gamma", num_setter(&o.min_snr_gamma, 0.01, 1e6)},
+      {"velocity_loss", num_setter(&o.velocity_loss, 0.0, 1e3)},
+      {"ema_decay", num_setter(&o.ema_decay, 0.0, 0.999999)},
+      {"warmup_steps", int_setter(&o.warmup_steps, 0, int64_t{1} << 40)},
+      {"crop_length", choice_setter(&o.crop_length, {"clip", "batch"})},
+      {"log_every", int_setter(&o.log_every, 1, int64_t{1} << 40)},
+      {"val_every", int_setter(&o.val_every, 0, int64_t{1} << 40)},
+      {"val_batches", int_setter(&o.val_batches, 0, 100000)},
+      {"checkpoint_minutes", num_setter(&o.checkpoint_minutes, 0.0, 1e6)},
+      {"keep_checkpoints", int_setter(&o.keep_checkpoints, 1, 1000)}};
+  if (auto st = apply(t, source, "train", s); !st) return st;
+  if (o.min_crop > o.max_crop)
+    return error(Errc::kInvalidArgument, source + ": train.min_crop > train.max_crop");
+  if (o.speed_prob > 0 && o.speed_max <= 1.0)
+    return error(Errc::kInvalidArgument,
+                 source +
+                     ": train.speed_prob > 0 needs train.speed_max > 1 (the fastest "
+                     "playback; 1 = as captured)");
+  return Status::ok();
+}
+
+// [sampling]: the sampler the run's bundle is exported with (decode keys: the bundle's own).
+Status parse_sampling(const toml::table& root, const toml::table& t, const std::string& source,
+                      TrainConfig& c) {
+  auto& p = c.sampling;
+  std::map<std::string, Setter> s{
+      {"steps", int_setter(&p.steps, 1, 1000)},
+      {"guidance", num_setter(&p.guidance, 0.0, 100.0)},
+      {"eta", num_setter(&p.eta, 0.0, 1.0)},
+      {"condition_blend", int_setter(&p.condition_blend, 0, 100)},
+      {"attention_window", int_setter(&p.attention_window, 0, 100000)},
+      {"attention_window_min_t", int_setter(&p.attention_window_min_t, 0, 999)},
+      {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)},
+      {"jump_guard_speed", num_setter(&p.jump_guard_speed, 0.0, 1000.0)},
+      {"jump_guard_deviation", num_setter(&p.jump_guard_deviation, 0.0, 10.0)}};
+  // The decode keys are the bundle's own (runtime/generate/decode_key.hpp), read below.
+  const Setter later = [](const toml::node&, const std::string&) { return Status::ok(); };
+  s.emplace("decode", later);
+  s.emplace("decode_velocity_weight", later);
+  if (auto st = apply(t, source, "sampling", s); !st) return st;
+  auto decode = generate::decode_options_from_toml(root, source);
+  if (!decode) return decode.status();
+  p.decode = *decode;
+  if (p.attention_window > c.model.rpe_horizon)
+    return error(Errc::kInvalidArgument,
+                 source + ": sampling.attention_window exceeds model.rpe_horizon");
+  return Status::ok();
+}
+
 }  // namespace
 
 Result<TrainConfig> parse_train_config(const std::string& text, const std::string& source) {
@@ -96,111 +208,20 @@ Result<TrainConfig> parse_train_config(const std::string& text, const std::strin
     if (!node.is_table())
       return error(Errc::kParseError, where_of(source, "", key, node) + ": expected a table");
   }
-  if (auto* d = root["data"].as_table()) {
-    for (const auto& [k, node] : *d) {
-      const std::string key(k.str());
-      const std::string w = where_of(source, "data", key, node);
-      if (key != "dir") return error(Errc::kParseError, w + ": unknown key");
-      if (!node.is_string()) return error(Errc::kParseError, w + ": expected a string");
-      c.data_dir = *node.value<std::string>();
-    }
-  }
+  if (auto* d = root["data"].as_table())
+    if (auto st = parse_data(*d, source, c); !st) return st;
   if (auto* m = root["model"].as_table()) {
     auto r = model::config_from_toml(*m, source + " [model]");
     if (!r) return r.status();
     c.model = *r;
     c.model_input_feats_set = m->contains("input_feats");
   }
-  if (auto* t = root["text"].as_table()) {
-    auto& x = c.text;
-    std::map<std::string, Setter> s{{"embed_dim", int_setter(&x.embed_dim, 1, 4096)},
-                                    {"hidden_dim", int_setter(&x.hidden_dim, 1, 8192)},
-                                    {"layers", int_setter(&x.layers, 0, 8)},
-                                    {"heads", int_setter(&x.heads, 1, 64)},
-                                    {"max_tokens", int_setter(&x.max_tokens, 1, 256)}};
-    if (auto st = apply(*t, source, "text", s); !st) return st;
-    if (x.layers > 0 && x.embed_dim % x.heads != 0)
-      return error(Errc::kInvalidArgument, source + ": text.embed_dim must be divisible by heads");
-  }
-  if (auto* t = root["train"].as_table()) {
-    auto& o = c.optim;
-    std::map<std::string, Setter> s{
-        {"seed", int_setter(&o.seed, 0, INT64_MAX)},
-        {"steps", int_setter(&o.steps, 1, int64_t{1} << 40)},
-        {"batch_size", int_setter(&o.batch_size, 1, 4096)},
-        {"lr", num_setter(&o.lr, 0.0, 1.0)},
-        {"weight_decay", num_setter(&o.weight_decay, 0.0, 10.0)},
-        {"double_step",
-         [&o](const toml::node& n, const std::string& w) -> Status {
-           if (!n.is_boolean()) return error(Errc::kParseError, w + ": expected true/false");
-           o.double_step = *n.value<bool>();
-           return Status::ok();
-         }},
-        {"min_crop", int_setter(&o.min_crop, 2, 100000)},
-        {"max_crop", int_setter(&o.max_crop, 2, 100000)},
-        {"rpe_ratio", num_setter(&o.rpe_ratio, 0.0, 1.0)},
-        {"content_balance", num_setter(&o.content_balance, 0.0, 1.0)},
-        {"speed_prob", num_setter(&o.speed_prob, 0.0, 1.0)},
-        {"speed_max", num_setter(&o.speed_max, 1.0, 4.0)},
-        {"speed_contents",
-         [&o](const toml::node& n, const std::string& w) -> Status {
-           const auto* a = n.as_array();
-           if (a == nullptr) return error(Errc::kParseError, w + ": expected an array of labels");
-           o.speed_contents.clear();
-           for (const auto& e : *a) {
-             if (!e.is_string())
-               return error(Errc::kParseError, w + ": expected content labels (strings)");
-             o.speed_contents.push_back(*e.value<std::string>());
-           }
-           return Status::ok();
-         }},
-        {"composition_prob", num_setter(&o.composition_prob, 0.0, 1.0)},
-        {"composition_blend", int_setter(&o.composition_blend, 0, 100)},
-        {"threads", int_setter(&o.threads, 1, 256)},
-        {"loss_weighting", choice_setter(&o.loss_weighting, {"none", "min_snr", "v", "edm"})},
-        {"min_snr_gamma", num_setter(&o.min_snr_gamma, 0.01, 1e6)},
-        {"velocity_loss", num_setter(&o.velocity_loss, 0.0, 1e3)},
-        {"ema_decay", num_setter(&o.ema_decay, 0.0, 0.999999)},
-        {"warmup_steps", int_setter(&o.warmup_steps, 0, int64_t{1} << 40)},
-        {"crop_length", choice_setter(&o.crop_length, {"clip", "batch"})},
-        {"log_every", int_setter(&o.log_every, 1, int64_t{1} << 40)},
-        {"val_every", int_setter(&o.val_every, 0, int64_t{1} << 40)},
-        {"val_batches", int_setter(&o.val_batches, 0, 100000)},
-        {"checkpoint_minutes", num_setter(&o.checkpoint_minutes, 0.0, 1e6)},
-        {"keep_checkpoints", int_setter(&o.keep_checkpoints, 1, 1000)}};
-    if (auto st = apply(*t, source, "train", s); !st) return st;
-    if (o.min_crop > o.max_crop)
-      return error(Errc::kInvalidArgument, source + ": train.min_crop > train.max_crop");
-    if (o.speed_prob > 0 && o.speed_max <= 1.0)
-      return error(Errc::kInvalidArgument,
-                   source +
-                       ": train.speed_prob > 0 needs train.speed_max > 1 (the fastest "
-                       "playback; 1 = as captured)");
-  }
-  if (auto* t = root["sampling"].as_table()) {
-    auto& p = c.sampling;
-    std::map<std::string, Setter> s{
-        {"steps", int_setter(&p.steps, 1, 1000)},
-        {"guidance", num_setter(&p.guidance, 0.0, 100.0)},
-        {"eta", num_setter(&p.eta, 0.0, 1.0)},
-        {"condition_blend", int_setter(&p.condition_blend, 0, 100)},
-        {"attention_window", int_setter(&p.attention_window, 0, 100000)},
-        {"attention_window_min_t", int_setter(&p.attention_window_min_t, 0, 999)},
-        {"attention_full_zone", int_setter(&p.attention_full_zone, 0, 1000)},
-        {"jump_guard_speed", num_setter(&p.jump_guard_speed, 0.0, 1000.0)},
-        {"jump_guard_deviation", num_setter(&p.jump_guard_deviation, 0.0, 10.0)}};
-    // The decode keys are the bundle's own (runtime/generate/decode_key.hpp), read below.
-    const Setter later = [](const toml::node&, const std::string&) { return Status::ok(); };
-    s.emplace("decode", later);
-    s.emplace("decode_velocity_weight", later);
-    if (auto st = apply(*t, source, "sampling", s); !st) return st;
-    auto decode = generate::decode_options_from_toml(root, source);
-    if (!decode) return decode.status();
-    p.decode = *decode;
-    if (p.attention_window > c.model.rpe_horizon)
-      return error(Errc::kInvalidArgument,
-                   source + ": sampling.attention_window exceeds model.rpe_horizon");
-  }
+  if (auto* t = root["text"].as_table())
+    if (auto st = parse_text(*t, source, c); !st) return st;
+  if (auto* t = root["train"].as_table())
+    if (auto st = parse_train(*t, source, c); !st) return st;
+  if (auto* t = root["sampling"].as_table())
+    if (auto st = parse_sampling(root, *t, source, c); !st) return st;
   if (c.sampling.steps > c.model.diffusion_steps)
     return error(Errc::kInvalidArgument,
                  source + ": sampling.steps " + std::to_string(c.sampling.steps) +

@@ -286,142 +286,190 @@ void filter_rows(const skeleton::FeatureLayout& L, std::vector<float>& f, int64_
     }
 }
 
+// smooth_jumps' passes over one sequence: the features it edits, the joints decoded from them
+// and the per-step measures the passes read.
+class JumpSmoother {
+ public:
+  JumpSmoother(const skeleton::FeatureLayout& layout, std::vector<float>& features, int64_t frames,
+               int64_t first_mutable, const JumpGuardOptions& o, std::vector<float>& joints)
+      : L_(layout),
+        f_(features),
+        frames_(frames),
+        first_mutable_(first_mutable),
+        o_(o),
+        joints_(joints),
+        F_(layout.dim),
+        J_(layout.num_joints) {}
+
+  // Decodes the joints from the features again.
+  Status recover() {
+    auto p = skeleton::decode_positions(L_, f_.data(), frames_, o_.decode);
+    if (!p) return p.status();
+    joints_ = std::move(*p);
+    return Status::ok();
+  }
+
+  Result<JumpGuardReport> run() {
+    if (Status s = recover(); !s) return s;
+    JumpGuardReport rep;
+    steps_ = frame_steps(joints_, frames_, J_);
+    for (double s : steps_) rep.max_step_before = std::max(rep.max_step_before, s);
+    rep.max_step_after = rep.max_step_before;
+    if (o_.max_joint_speed == 0.0) return rep;
+    limit_ = o_.max_joint_speed / o_.fps;  // metres per frame
+    first_mutable_ = std::clamp<int64_t>(first_mutable_, 0, frames_);
+    // A jump: a step faster than the limit, or (with max_joint_deviation) one that differs from
+    // its neighbouring steps by more than that: the same excess over the local velocity that
+    // the ramp takes away.
+    use_deviation_ = o_.max_joint_deviation > 0.0;
+    if (use_deviation_) excess_ = step_excess(joints_, frames_, J_);
+    rep.jumps_found = count();
+    touched_.assign(static_cast<size_t>(frames_), 0);
+    if (use_deviation_)
+      if (Status st = remove_flickers(rep); !st) return st;
+    if (rep.flickers_found > 0) measure();
+    for (int pass = 0; pass < o_.max_passes && count() > 0; ++pass) {
+      smooth_pass();
+      if (Status st = recover(); !st) return st;
+      measure();
+    }
+    if (std::find(touched_.begin(), touched_.end(), 1) != touched_.end())
+      refresh_velocities(L_, f_, frames_, first_mutable_, joints_, touched_);
+    rep.jumps_left = count();
+    rep.max_step_after = 0.0;
+    for (double s : steps_) rep.max_step_after = std::max(rep.max_step_after, s);
+    return rep;
+  }
+
+ private:
+  // Only the step that scores highest around it: the steps next to a jump score half of it,
+  // and spreading them as well would push the other way.
+  bool is_jump(int64_t k) const {
+    if (steps_[static_cast<size_t>(k)] > limit_) return true;
+    if (!use_deviation_) return false;
+    const auto e = [&](int64_t i) {
+      return i < 0 || i >= frames_ - 1 ? 0.0 : excess_[static_cast<size_t>(i)];
+    };
+    return e(k) > o_.max_joint_deviation && e(k) >= e(k - 1) && e(k) >= e(k + 1);
+  }
+
+  int count() const {
+    int n = 0;
+    // Steps into or inside the committed frames are history: nothing can change them.
+    for (int64_t k = std::max<int64_t>(first_mutable_ - 1, 0); k < frames_ - 1; ++k)
+      n += is_jump(k);
+    return n;
+  }
+
+  void mark(int64_t lo, int64_t hi) {
+    for (int64_t t = std::max<int64_t>(lo, 0); t < std::min(hi, frames_); ++t)
+      touched_[static_cast<size_t>(t)] = 1;
+  }
+
+  void measure() {
+    steps_ = frame_steps(joints_, frames_, J_);
+    if (use_deviation_) excess_ = step_excess(joints_, frames_, J_);
+  }
+
+  int count_flickers(const std::vector<char>& fl) const {
+    int n = 0;
+    for (int64_t t = std::max<int64_t>(first_mutable_, 1); t < frames_; ++t)
+      n += fl[static_cast<size_t>(t)];
+    return n;
+  }
+
+  // A flicker at frame t needs rows t-1..t+1 of poses and velocity rows t-1, t (position t
+  // integrates row t-1); committed rows stay as they are and only serve as neighbours.
+  Status remove_flickers(JumpGuardReport& rep) {
+    // Two thirds of the limit: a lone spike that far out of line has steps that score the full
+    // limit against their neighbours, so the kick rule (which leaves out-and-backs to this one)
+    // and this rule meet; real clips stay below it (0.108 m against 0.133 at the default 0.2).
+    const double flicker_limit = o_.max_joint_deviation * (2.0 / 3.0);
+    auto fl = flicker_frames(joints_, frames_, J_, flicker_limit);
+    rep.flickers_found = count_flickers(fl);
+    for (int pass = 0; pass < o_.max_passes + 1 && count_flickers(fl) > 0; ++pass) {
+      std::vector<int64_t> rows;
+      for (int64_t t = std::max<int64_t>(first_mutable_, 1); t < frames_; ++t) {
+        if (!fl[static_cast<size_t>(t)]) continue;
+        for (int64_t r = t - 1; r <= t + 1; ++r)
+          if (r >= first_mutable_ && (rows.empty() || rows.back() < r)) rows.push_back(r);
+      }
+      filter_rows(L_, f_, frames_, first_mutable_, rows);
+      for (int64_t r : rows) mark(r, r + 1);
+      if (Status st = recover(); !st) return st;
+      fl = flicker_frames(joints_, frames_, J_, flicker_limit);
+    }
+    rep.flickers_left = count_flickers(fl);
+    return Status::ok();
+  }
+
+  // One pass over the mutable steps: an outlier frame is replaced by its neighbours, any other
+  // jump is spread over a ramp (and the root's velocity spike with it).
+  void smooth_pass() {
+    const skeleton::FeaturePart pose_parts[] = {L_.root_height, L_.ric, L_.rot6d};
+    for (int64_t k = std::max<int64_t>(first_mutable_ - 1, 0); k < frames_ - 1; ++k) {
+      if (!is_jump(k)) continue;
+      if (k + 2 < frames_ && k + 1 >= first_mutable_ &&
+          steps_[static_cast<size_t>(k + 1)] > limit_ &&
+          is_outlier(joints_, k, frames_, J_, limit_)) {
+        for (const auto& part : pose_parts)
+          replace_by_neighbours(f_, F_, k + 1, part.offset, part.size);
+        mark(k + 1, k + 2);
+        // Velocity row k leads into the outlier; it is history when k is committed.
+        if (k >= first_mutable_ && joint_step(joints_, k, kRoot, J_) > limit_) {
+          even_out(f_, F_, k, L_.root_ang_vel.offset, L_.root_ang_vel.size);
+          even_out(f_, F_, k, L_.root_lin_vel.offset, L_.root_lin_vel.size);
+          mark(k, k + 1);
+        }
+        ++k;  // the way back is handled with it
+        continue;
+      }
+      const Ramp ramp = make_ramp(k, frames_, first_mutable_, o_.ramp_frames);
+      if (ramp.hi - ramp.lo < 2) continue;
+      for (const auto& part : pose_parts)
+        spread_step(f_, F_, frames_, k, ramp, part.offset, part.size);
+      mark(ramp.lo, ramp.hi);
+      // The facing frame turns by 2 * root_ang_vel, so a yaw spike e swings a point 1 m from
+      // the root by about 2e metres: a jump of the whole body while the root stays put.
+      const bool root_jumped =
+          joint_step(joints_, k, kRoot, J_) > limit_ ||
+          2.0 * std::abs(spike_excess(f_, F_, frames_, k, L_.root_ang_vel.offset)) > 0.5 * limit_;
+      // Velocity rows before first_mutable are committed, like every other channel there.
+      if (root_jumped) {
+        const int64_t lo = std::max<int64_t>(ramp.lo - 1, first_mutable_), hi = ramp.hi - 1;
+        spread_spike(f_, F_, frames_, k, lo, hi, L_.root_ang_vel.offset, L_.root_ang_vel.size);
+        spread_spike(f_, F_, frames_, k, lo, hi, L_.root_lin_vel.offset, L_.root_lin_vel.size);
+        mark(lo, hi);
+      }
+    }
+  }
+
+  const skeleton::FeatureLayout& L_;
+  std::vector<float>& f_;
+  const int64_t frames_;
+  int64_t first_mutable_;
+  const JumpGuardOptions& o_;
+  std::vector<float>& joints_;
+  const int F_, J_;
+  double limit_ = 0.0;
+  bool use_deviation_ = false;
+  std::vector<double> steps_, excess_;
+  std::vector<char> touched_;
+};
+
 }  // namespace
 
 Result<JumpGuardReport> smooth_jumps(const skeleton::FeatureLayout& layout,
                                      std::vector<float>& features, int64_t frames,
                                      int64_t first_mutable, const JumpGuardOptions& o,
                                      std::vector<float>& joints) {
-  const int F = layout.dim, J = layout.num_joints;
+  const int F = layout.dim;
   if (frames < 0 || static_cast<int64_t>(features.size()) != frames * F)
     return error(Errc::kInvalidArgument, "jump guard: features are not [frames, F]");
   if (!(o.max_joint_speed >= 0.0) || !(o.fps > 0.0) || o.ramp_frames < 1 || o.max_passes < 1 ||
       !(o.max_joint_deviation >= 0.0))
     return error(Errc::kInvalidArgument, "jump guard: bad options");
-  auto recover = [&]() -> Status {
-    auto p = skeleton::decode_positions(layout, features.data(), frames, o.decode);
-    if (!p) return p.status();
-    joints = std::move(*p);
-    return Status::ok();
-  };
-  if (Status s = recover(); !s) return s;
-  JumpGuardReport rep;
-  auto steps = frame_steps(joints, frames, J);
-  for (double s : steps) rep.max_step_before = std::max(rep.max_step_before, s);
-  rep.max_step_after = rep.max_step_before;
-  if (o.max_joint_speed == 0.0) return rep;
-  const double limit = o.max_joint_speed / o.fps;  // metres per frame
-  first_mutable = std::clamp<int64_t>(first_mutable, 0, frames);
-  // A jump: a step faster than the limit, or (with max_joint_deviation) one that differs from
-  // its neighbouring steps by more than that: the same excess over the local velocity that the
-  // ramp takes away.
-  const bool use_deviation = o.max_joint_deviation > 0.0;
-  std::vector<double> excess;
-  if (use_deviation) excess = step_excess(joints, frames, J);
-  // Only the step that scores highest around it: the steps next to a jump score half of it,
-  // and spreading them as well would push the other way.
-  auto is_jump = [&](int64_t k) {
-    if (steps[static_cast<size_t>(k)] > limit) return true;
-    if (!use_deviation) return false;
-    const auto e = [&](int64_t i) {
-      return i < 0 || i >= frames - 1 ? 0.0 : excess[static_cast<size_t>(i)];
-    };
-    return e(k) > o.max_joint_deviation && e(k) >= e(k - 1) && e(k) >= e(k + 1);
-  };
-  auto count = [&]() {
-    int n = 0;
-    // Steps into or inside the committed frames are history: nothing can change them.
-    for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) n += is_jump(k);
-    return n;
-  };
-  rep.jumps_found = count();
-  std::vector<char> touched(static_cast<size_t>(frames), 0);
-  auto mark = [&](int64_t lo, int64_t hi) {
-    for (int64_t t = std::max<int64_t>(lo, 0); t < std::min(hi, frames); ++t)
-      touched[static_cast<size_t>(t)] = 1;
-  };
-  if (use_deviation) {
-    // A flicker at frame t needs rows t-1..t+1 of poses and velocity rows t-1, t (position t
-    // integrates row t-1); committed rows stay as they are and only serve as neighbours.
-    auto count_flickers = [&](const std::vector<char>& fl) {
-      int n = 0;
-      for (int64_t t = std::max<int64_t>(first_mutable, 1); t < frames; ++t)
-        n += fl[static_cast<size_t>(t)];
-      return n;
-    };
-    // Two thirds of the limit: a lone spike that far out of line has steps that score the full
-    // limit against their neighbours, so the kick rule (which leaves out-and-backs to this one)
-    // and this rule meet; real clips stay below it (0.108 m against 0.133 at the default 0.2).
-    const double flicker_limit = o.max_joint_deviation * (2.0 / 3.0);
-    auto fl = flicker_frames(joints, frames, J, flicker_limit);
-    rep.flickers_found = count_flickers(fl);
-    for (int pass = 0; pass < o.max_passes + 1 && count_flickers(fl) > 0; ++pass) {
-      std::vector<int64_t> rows;
-      for (int64_t t = std::max<int64_t>(first_mutable, 1); t < frames; ++t) {
-        if (!fl[static_cast<size_t>(t)]) continue;
-        for (int64_t r = t - 1; r <= t + 1; ++r)
-          if (r >= first_mutable && (rows.empty() || rows.back() < r)) rows.push_back(r);
-      }
-      filter_rows(layout, features, frames, first_mutable, rows);
-      for (int64_t r : rows) mark(r, r + 1);
-      if (Status st = recover(); !st) return st;
-      fl = flicker_frames(joints, frames, J, flicker_limit);
-    }
-    rep.flickers_left = count_flickers(fl);
-  }
-  auto measure = [&]() {
-    steps = frame_steps(joints, frames, J);
-    if (use_deviation) excess = step_excess(joints, frames, J);
-  };
-  if (rep.flickers_found > 0) measure();
-  const skeleton::FeaturePart pose_parts[] = {layout.root_height, layout.ric, layout.rot6d};
-  for (int pass = 0; pass < o.max_passes && count() > 0; ++pass) {
-    for (int64_t k = std::max<int64_t>(first_mutable - 1, 0); k < frames - 1; ++k) {
-      if (!is_jump(k)) continue;
-      if (k + 2 < frames && k + 1 >= first_mutable && steps[static_cast<size_t>(k + 1)] > limit &&
-          is_outlier(joints, k, frames, J, limit)) {
-        for (const auto& part : pose_parts)
-          replace_by_neighbours(features, F, k + 1, part.offset, part.size);
-        mark(k + 1, k + 2);
-        // Velocity row k leads into the outlier; it is history when k is committed.
-        if (k >= first_mutable && joint_step(joints, k, kRoot, J) > limit) {
-          even_out(features, F, k, layout.root_ang_vel.offset, layout.root_ang_vel.size);
-          even_out(features, F, k, layout.root_lin_vel.offset, layout.root_lin_vel.size);
-          mark(k, k + 1);
-        }
-        ++k;  // the way back is handled with it
-        continue;
-      }
-      const Ramp ramp = make_ramp(k, frames, first_mutable, o.ramp_frames);
-      if (ramp.hi - ramp.lo < 2) continue;
-      for (const auto& part : pose_parts)
-        spread_step(features, F, frames, k, ramp, part.offset, part.size);
-      mark(ramp.lo, ramp.hi);
-      // The facing frame turns by 2 * root_ang_vel, so a yaw spike e swings a point 1 m from
-      // the root by about 2e metres: a jump of the whole body while the root stays put.
-      const bool root_jumped =
-          joint_step(joints, k, kRoot, J) > limit ||
-          2.0 * std::abs(spike_excess(features, F, frames, k, layout.root_ang_vel.offset)) >
-              0.5 * limit;
-      // Velocity rows before first_mutable are committed, like every other channel there.
-      if (root_jumped) {
-        const int64_t lo = std::max<int64_t>(ramp.lo - 1, first_mutable), hi = ramp.hi - 1;
-        spread_spike(features, F, frames, k, lo, hi, layout.root_ang_vel.offset,
-                     layout.root_ang_vel.size);
-        spread_spike(features, F, frames, k, lo, hi, layout.root_lin_vel.offset,
-                     layout.root_lin_vel.size);
-        mark(lo, hi);
-      }
-    }
-    if (Status st = recover(); !st) return st;
-    measure();
-  }
-  if (std::find(touched.begin(), touched.end(), 1) != touched.end())
-    refresh_velocities(layout, features, frames, first_mutable, joints, touched);
-  rep.jumps_left = count();
-  rep.max_step_after = 0.0;
-  for (double s : steps) rep.max_step_after = std::max(rep.max_step_after, s);
-  return rep;
+  return JumpSmoother(layout, features, frames, first_mutable, o, joints).run();
 }
 
 }  // namespace anim::generate

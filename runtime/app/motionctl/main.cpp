@@ -120,6 +120,120 @@ zmq::socket_t subscribe(zmq::context_t& ctx, const Global& g,
   return s;
 }
 
+// `keygen`: a new CURVE key pair, and how server and client use it.
+int run_keygen(const std::string& key_base, bool force) {
+  auto kp = zmqt::generate_keypair();
+  if (!kp) {
+    std::cerr << "motionctl keygen: " << kp.message() << "\n";
+    return 1;
+  }
+  if (Status st = zmqt::write_keypair_files(key_base, *kp, force); !st) {
+    std::cerr << "motionctl keygen: " << st.message() << "\n";
+    return 1;
+  }
+  std::cout << "wrote " << key_base << ".key (secret, mode 0600) and " << key_base
+            << ".pub\npublic key: " << kp->public_key
+            << "\nserver: [zmq] curve_secret_key_file = \"" << key_base
+            << ".key\"; clients pass --server-key " << key_base << ".pub\nclient: append "
+            << key_base << ".pub to the server's [zmq] curve_clients_file; pass --key " << key_base
+            << ".key\n";
+  return 0;
+}
+
+// `watch`: one line of the pose stream every `every_s` seconds, `count` lines (0 = until
+// Ctrl-C).
+int run_watch(zmq::context_t& ctx, const Global& g, int count, double every_s) {
+  auto s = subscribe(ctx, g, {"pose"});
+  int lines = 0;
+  auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  auto last_msg = std::chrono::steady_clock::now();
+  while (!g_interrupted && (count == 0 || lines < count)) {
+    std::vector<zmq::message_t> parts;
+    if (!recv_parts(s, parts)) {
+      if (std::chrono::steady_clock::now() - last_msg > std::chrono::seconds(5)) {
+        std::cerr << "motionctl watch: no pose messages from " << g.stream << " for 5 s\n";
+        return 2;
+      }
+      continue;
+    }
+    last_msg = std::chrono::steady_clock::now();
+    if (parts.size() != 2) continue;
+    if (last_msg - last < std::chrono::duration<double>(every_s)) continue;
+    last = last_msg;
+    auto f = mpk::decode_frame(
+        std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
+    if (!f) continue;
+    std::printf("seq %8llu  frame %9.2f  seg %4llu %-28.28s root (%6.2f %5.2f %6.2f)%s\n",
+                static_cast<unsigned long long>(f->seq), f->frame,
+                static_cast<unsigned long long>(f->segment_id), f->text.c_str(),
+                f->root_pos.size() > 2 ? f->root_pos[0] : 0.f,
+                f->root_pos.size() > 2 ? f->root_pos[1] : 0.f,
+                f->root_pos.size() > 2 ? f->root_pos[2] : 0.f, f->holding ? "  HOLD" : "");
+    std::fflush(stdout);
+    ++lines;
+  }
+  return 0;
+}
+
+// `record`: the model-rate stream into FILE.npy + FILE.json, written at the end.
+int run_record(zmq::context_t& ctx, const Global& g, const std::string& file, double rec_s,
+               int64_t rec_frames) {
+  // Refuse before recording, not after an hour of it: the files are written at the end.
+  {
+    const std::filesystem::path parent = std::filesystem::path(file).parent_path();
+    const std::string dir = parent.empty() ? "." : parent.string();
+    if (::access(dir.c_str(), W_OK) != 0) {
+      std::cerr << "motionctl record: cannot write to " << dir << ": " << std::strerror(errno)
+                << "\n";
+      return 1;
+    }
+  }
+  auto s = subscribe(ctx, g, {"frame", "meta"});
+  motionctl::Recorder rec;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last_msg = t0;
+  while (!g_interrupted) {
+    const auto now = std::chrono::steady_clock::now();
+    if (rec_s > 0 && now - t0 > std::chrono::duration<double>(rec_s)) break;
+    if (rec_frames > 0 && static_cast<int64_t>(rec.size()) >= rec_frames) break;
+    if (now - last_msg > std::chrono::seconds(5)) {
+      std::cerr << "motionctl record: no messages from " << g.stream << " for 5 s\n";
+      break;
+    }
+    std::vector<zmq::message_t> parts;
+    if (!recv_parts(s, parts) || parts.size() != 2) continue;
+    last_msg = std::chrono::steady_clock::now();
+    const std::string topic = parts[0].to_string();
+    const std::string_view body(static_cast<const char*>(parts[1].data()), parts[1].size());
+    if (topic == "meta") {
+      auto v = mpk::decode(
+          body, {.max_bytes = 1 << 20, .max_depth = 8, .max_items = 4096, .max_string = 4096});
+      if (v) rec.set_meta(std::move(*v));
+    } else if (topic == "frame") {
+      auto f = mpk::decode_frame(body);
+      if (!f) continue;
+      const int64_t index = f->index, newest = rec.newest();
+      const motionctl::Arrival a = rec.add(std::move(*f));
+      if (a == motionctl::Arrival::kRestarted) {
+        std::cerr << "motionctl record: the stream restarted (frame " << index << " after "
+                  << newest << "); keeping the frames before the restart\n";
+        break;
+      }
+      if (a == motionctl::Arrival::kJumped) {
+        std::cerr << "motionctl record: frame index jumped from " << newest << " to " << index
+                  << "; keeping the frames before the jump\n";
+        break;
+      }
+    }
+  }
+  if (Status st = motionctl::write_recording(file, rec.recording(), g.stream); !st) {
+    std::cerr << "motionctl record: " << st.message() << "\n";
+    return 1;
+  }
+  std::cout << "recorded " << rec.size() << " frames to " << file << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -172,24 +286,7 @@ int main(int argc, char** argv) {
   keygen->add_flag("--force", force, "replace existing files (clients of the old key lose access)");
   CLI11_PARSE(app, argc, argv);
 
-  if (keygen->parsed()) {
-    auto kp = zmqt::generate_keypair();
-    if (!kp) {
-      std::cerr << "motionctl keygen: " << kp.message() << "\n";
-      return 1;
-    }
-    if (Status st = zmqt::write_keypair_files(key_base, *kp, force); !st) {
-      std::cerr << "motionctl keygen: " << st.message() << "\n";
-      return 1;
-    }
-    std::cout << "wrote " << key_base << ".key (secret, mode 0600) and " << key_base
-              << ".pub\npublic key: " << kp->public_key
-              << "\nserver: [zmq] curve_secret_key_file = \"" << key_base
-              << ".key\"; clients pass --server-key " << key_base << ".pub\nclient: append "
-              << key_base << ".pub to the server's [zmq] curve_clients_file; pass --key "
-              << key_base << ".key\n";
-    return 0;
-  }
+  if (keygen->parsed()) return run_keygen(key_base, force);
   {
     auto c = zmqt::load_client_curve(g.server_key_file, g.key_file);
     if (!c) {
@@ -213,94 +310,7 @@ int main(int argc, char** argv) {
   for (const char* op : {"stop", "status", "shutdown"})
     if (app.got_subcommand(op)) return send_and_print(ctx, g, base(op));
 
-  if (watch->parsed()) {
-    auto s = subscribe(ctx, g, {"pose"});
-    int lines = 0;
-    auto last = std::chrono::steady_clock::now() - std::chrono::hours(1);
-    auto last_msg = std::chrono::steady_clock::now();
-    while (!g_interrupted && (count == 0 || lines < count)) {
-      std::vector<zmq::message_t> parts;
-      if (!recv_parts(s, parts)) {
-        if (std::chrono::steady_clock::now() - last_msg > std::chrono::seconds(5)) {
-          std::cerr << "motionctl watch: no pose messages from " << g.stream << " for 5 s\n";
-          return 2;
-        }
-        continue;
-      }
-      last_msg = std::chrono::steady_clock::now();
-      if (parts.size() != 2) continue;
-      if (last_msg - last < std::chrono::duration<double>(every_s)) continue;
-      last = last_msg;
-      auto f = mpk::decode_frame(
-          std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
-      if (!f) continue;
-      std::printf("seq %8llu  frame %9.2f  seg %4llu %-28.28s root (%6.2f %5.2f %6.2f)%s\n",
-                  static_cast<unsigned long long>(f->seq), f->frame,
-                  static_cast<unsigned long long>(f->segment_id), f->text.c_str(),
-                  f->root_pos.size() > 2 ? f->root_pos[0] : 0.f,
-                  f->root_pos.size() > 2 ? f->root_pos[1] : 0.f,
-                  f->root_pos.size() > 2 ? f->root_pos[2] : 0.f, f->holding ? "  HOLD" : "");
-      std::fflush(stdout);
-      ++lines;
-    }
-    return 0;
-  }
-
-  if (record->parsed()) {
-    // Refuse before recording, not after an hour of it: the files are written at the end.
-    {
-      const std::filesystem::path parent = std::filesystem::path(file).parent_path();
-      const std::string dir = parent.empty() ? "." : parent.string();
-      if (::access(dir.c_str(), W_OK) != 0) {
-        std::cerr << "motionctl record: cannot write to " << dir << ": " << std::strerror(errno)
-                  << "\n";
-        return 1;
-      }
-    }
-    auto s = subscribe(ctx, g, {"frame", "meta"});
-    motionctl::Recorder rec;
-    const auto t0 = std::chrono::steady_clock::now();
-    auto last_msg = t0;
-    while (!g_interrupted) {
-      const auto now = std::chrono::steady_clock::now();
-      if (rec_s > 0 && now - t0 > std::chrono::duration<double>(rec_s)) break;
-      if (rec_frames > 0 && static_cast<int64_t>(rec.size()) >= rec_frames) break;
-      if (now - last_msg > std::chrono::seconds(5)) {
-        std::cerr << "motionctl record: no messages from " << g.stream << " for 5 s\n";
-        break;
-      }
-      std::vector<zmq::message_t> parts;
-      if (!recv_parts(s, parts) || parts.size() != 2) continue;
-      last_msg = std::chrono::steady_clock::now();
-      const std::string topic = parts[0].to_string();
-      const std::string_view body(static_cast<const char*>(parts[1].data()), parts[1].size());
-      if (topic == "meta") {
-        auto v = mpk::decode(
-            body, {.max_bytes = 1 << 20, .max_depth = 8, .max_items = 4096, .max_string = 4096});
-        if (v) rec.set_meta(std::move(*v));
-      } else if (topic == "frame") {
-        auto f = mpk::decode_frame(body);
-        if (!f) continue;
-        const int64_t index = f->index, newest = rec.newest();
-        const motionctl::Arrival a = rec.add(std::move(*f));
-        if (a == motionctl::Arrival::kRestarted) {
-          std::cerr << "motionctl record: the stream restarted (frame " << index << " after "
-                    << newest << "); keeping the frames before the restart\n";
-          break;
-        }
-        if (a == motionctl::Arrival::kJumped) {
-          std::cerr << "motionctl record: frame index jumped from " << newest << " to " << index
-                    << "; keeping the frames before the jump\n";
-          break;
-        }
-      }
-    }
-    if (Status st = motionctl::write_recording(file, rec.recording(), g.stream); !st) {
-      std::cerr << "motionctl record: " << st.message() << "\n";
-      return 1;
-    }
-    std::cout << "recorded " << rec.size() << " frames to " << file << "\n";
-    return 0;
-  }
+  if (watch->parsed()) return run_watch(ctx, g, count, every_s);
+  if (record->parsed()) return run_record(ctx, g, file, rec_s, rec_frames);
   return 0;
 }

@@ -77,6 +77,11 @@ struct RobotPath::Impl {
   std::atomic<int> can_fault_code{0};      // kCanFaultMotor: the error field the motor sent
   std::atomic<int> can_fault_faulting{0};  // kCanFaultMotor: how many joints reported a fault
   transports::can::MitVariant can_protocol = transports::can::MitVariant::kCubeMars;
+  // The parts of create(), in order: [robot] (retargeter, safety, e-stop), [can], [vmc].
+  Status setup_robot(const RobotPathParams& p, const stream::SkeletonInfo& human, double rate_hz,
+                     bool run);
+  Status setup_can(const RobotPathParams& p, double rate_hz, bool run);
+  Status setup_vmc(const RobotPathParams& p, const stream::SkeletonInfo& human, bool run);
   void check_can(int64_t now, bool enabled) noexcept;
   std::string can_fault_text() const;
   // The stages of process(), in order (publisher thread; none allocates).
@@ -162,6 +167,122 @@ Status check_joint_order(const std::vector<safety::JointLimits>& safety_joints,
 
 RobotPath::~RobotPath() = default;
 
+Status RobotPath::Impl::setup_robot(const RobotPathParams& p, const stream::SkeletonInfo& human,
+                                    double rate_hz, bool run) {
+  auto r = retarget::Retargeter::from_config_file(p.retarget, human.joint_names, p.urdf);
+  if (!r) return error(r.status().code(), "[robot] retarget: " + r.status().message());
+  rt = std::move(*r);
+  names = rt->model().joint_names();
+  retarget_path = p.retarget;
+  robot_name = rt->config().robot_name;
+  auto limits = safety::limits_from_urdf_file(rt->config().urdf_path, names);
+  if (!limits) return error(limits.status().code(), "[robot] URDF limits: " + limits.message());
+  auto sp = safety::load_safety_config(p.safety, *limits);
+  if (!sp) return error(sp.status().code(), "[safety] config: " + sp.message());
+  sp->rate_hz = rate_hz;  // one update per published frame
+  if (p.estop == "gpio") sp->gpio.enabled = true;
+  const bool gpio = sp->gpio.enabled;
+  if (p.estop != "gpio" && gpio)
+    return error(Errc::kInvalidArgument, p.safety +
+                                             ": [safety.gpio] enabled = true needs [safety] "
+                                             "estop = \"gpio\" in the daemon config");
+  // safety.joint_order may reorder the joints; the layer indexes limits by
+  // position, so any difference from the retargeter's order would limit each
+  // target with another joint's limits.
+  if (Status st = check_joint_order(sp->joints, names, p.safety); !st) return st;
+  if (Status st = safety.configure(*sp); !st)
+    return error(st.code(), "[safety] " + p.safety + ": " + st.message());
+  safety_path = p.safety;
+  if (p.estop == "fake") {
+    (void)fake_estop.open();
+    (void)fake_enable.open();
+    safety.attach_io(&fake_estop, &fake_enable);
+  } else if (gpio && run) {
+    // A missing/broken e-stop must not crash the daemon, but motors then stay
+    // disabled.
+    if (Status st = safety.open_gpio(); !st) enable_blocked = "e-stop GPIO: " + st.message();
+  }
+  const size_t n = names.size();
+  // Sized here so that the first frame on the publisher thread does not allocate either.
+  rt_state.q.setZero(static_cast<Eigen::Index>(n));
+  rt_state.qd.setZero(static_cast<Eigen::Index>(n));
+  q.assign(n, 0.0);
+  pos.assign(n, 0.f);
+  vel.assign(n, 0.f);
+  can_index.assign(n, -1);
+  bringup.configure(n, kFeedbackWaitNs);
+  // The `joints` message needs ~200 bytes plus 10 per joint: sized so packing never grows it.
+  if (const size_t need = mpk::joints_message_capacity(n); need > 4096)
+    joints_buf = msgpack::sbuffer(need);
+  return Status::ok();
+}
+
+Status RobotPath::Impl::setup_can(const RobotPathParams& p, double rate_hz, bool run) {
+  auto cfg = transports::can::load_robot_can_config(p.can_robot);
+  if (!cfg) return error(cfg.status().code(), "[can] robot: " + cfg.message());
+  size_t mapped = 0;
+  for (size_t j = 0; j < names.size(); ++j) {
+    can_index[j] = cfg->joint_index(names[j]);
+    mapped += can_index[j] >= 0 ? 1 : 0;
+  }
+  if (mapped == 0)
+    return error(Errc::kInvalidArgument,
+                 "[can] robot " + p.can_robot + ": no joint of the [robot] URDF is in the CAN map");
+  for (size_t j = 0; j < names.size(); ++j)
+    if (can_index[j] >= 0) watch.push_back({j, static_cast<size_t>(can_index[j]), 0, 0});
+  const double min_timeout_ms = kMinFeedbackTimeoutFrames * 1000.0 / rate_hz;
+  // The default follows the rate, so a slow robot that never set the key still starts.
+  feedback_timeout_ms = p.can_feedback_timeout_ms >= 0
+                            ? p.can_feedback_timeout_ms
+                            : std::max(200, static_cast<int>(std::ceil(min_timeout_ms)));
+  if (feedback_timeout_ms > 0 && feedback_timeout_ms < min_timeout_ms)
+    return error(Errc::kOutOfRange,
+                 "[can] feedback_timeout_ms = " + std::to_string(feedback_timeout_ms) +
+                     " is shorter than 3 frames at [publish] rate_hz = " + std::to_string(rate_hz) +
+                     " (" + std::to_string(static_cast<int>(std::ceil(min_timeout_ms))) +
+                     " ms): replies are read once a frame, so one late reply would "
+                     "fault a "
+                     "healthy robot; raise it, or set 0 to turn the watchdog off");
+  feedback = kFeedbackWaiting;
+  can_protocol = cfg->protocol;
+  transports::can::CanSinkOptions so;
+  so.config = std::move(*cfg);
+  if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
+  so.record_path = p.can_record;
+  so.record_max_bytes = static_cast<std::uint64_t>(p.can_record_max_mb) << 20;
+  if (run) {  // the sink opens the record log
+    auto s = transports::can::make_can_sink(std::move(so));
+    if (!s) return error(s.status().code(), "[can] " + s.status().message());
+    can = s->get();
+    sinks.push_back(std::move(*s));
+  }
+  return Status::ok();
+}
+
+Status RobotPath::Impl::setup_vmc(const RobotPathParams& p, const stream::SkeletonInfo& human,
+                                  bool run) {
+  skeleton::Skeleton sk;
+  sk.names = human.joint_names;
+  sk.parents = human.parents;
+  sk.offsets.assign(sk.names.size(), Eigen::Vector3d::Zero());
+  sk.end_sites.assign(sk.names.size(), Eigen::Vector3d::Zero());
+  sk.has_end_site.assign(sk.names.size(), false);
+  auto av = avatar::AvatarRetargeter::create(sk, bones_for(sk));
+  if (!av) return error(av.status().code(), "[vmc] avatar bones: " + av.message());
+  avatar.emplace(std::move(*av));
+  avatar->prepare(avatar_pose);  // sized here, so the first RT tick does not allocate
+  avatar_rot.assign(static_cast<size_t>(avatar->num_bones()) * 4, 0.f);
+  transports::vmc::VmcSinkConfig vc;
+  vc.host = p.vmc_host;
+  vc.port = p.vmc_port;
+  if (run) {
+    auto s = transports::vmc::make_vmc_sink(vc);
+    if (!s) return error(s.status().code(), "[vmc] " + s.status().message());
+    sinks.push_back(std::move(*s));
+  }
+  return Status::ok();
+}
+
 Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
                                                      const stream::SkeletonInfo& human,
                                                      double rate_hz, Mode mode) {
@@ -172,115 +293,12 @@ Result<std::unique_ptr<RobotPath>> RobotPath::create(const RobotPathParams& p,
   // A checked path has no e-stop, motor feedback or CAN watchdog attached: it must never drive.
   m.check_only = !run;
   if (m.check_only) m.enable_blocked = "check-only robot path (motiond --check-config)";
-  if (!p.retarget.empty()) {
-    auto rt = retarget::Retargeter::from_config_file(p.retarget, human.joint_names, p.urdf);
-    if (!rt) return error(rt.status().code(), "[robot] retarget: " + rt.status().message());
-    m.rt = std::move(*rt);
-    m.names = m.rt->model().joint_names();
-    m.retarget_path = p.retarget;
-    m.robot_name = m.rt->config().robot_name;
-    auto limits = safety::limits_from_urdf_file(m.rt->config().urdf_path, m.names);
-    if (!limits) return error(limits.status().code(), "[robot] URDF limits: " + limits.message());
-    auto sp = safety::load_safety_config(p.safety, *limits);
-    if (!sp) return error(sp.status().code(), "[safety] config: " + sp.message());
-    sp->rate_hz = rate_hz;  // one update per published frame
-    if (p.estop == "gpio") sp->gpio.enabled = true;
-    const bool gpio = sp->gpio.enabled;
-    if (p.estop != "gpio" && gpio)
-      return error(Errc::kInvalidArgument, p.safety +
-                                               ": [safety.gpio] enabled = true needs [safety] "
-                                               "estop = \"gpio\" in the daemon config");
-    // safety.joint_order may reorder the joints; the layer indexes limits by
-    // position, so any difference from the retargeter's order would limit each
-    // target with another joint's limits.
-    if (Status st = check_joint_order(sp->joints, m.names, p.safety); !st) return st;
-    if (Status st = m.safety.configure(*sp); !st)
-      return error(st.code(), "[safety] " + p.safety + ": " + st.message());
-    m.safety_path = p.safety;
-    if (p.estop == "fake") {
-      (void)m.fake_estop.open();
-      (void)m.fake_enable.open();
-      m.safety.attach_io(&m.fake_estop, &m.fake_enable);
-    } else if (gpio && run) {
-      // A missing/broken e-stop must not crash the daemon, but motors then stay
-      // disabled.
-      if (Status st = m.safety.open_gpio(); !st) m.enable_blocked = "e-stop GPIO: " + st.message();
-    }
-    const size_t n = m.names.size();
-    // Sized here so that the first frame on the publisher thread does not allocate either.
-    m.rt_state.q.setZero(static_cast<Eigen::Index>(n));
-    m.rt_state.qd.setZero(static_cast<Eigen::Index>(n));
-    m.q.assign(n, 0.0);
-    m.pos.assign(n, 0.f);
-    m.vel.assign(n, 0.f);
-    m.can_index.assign(n, -1);
-    m.bringup.configure(n, kFeedbackWaitNs);
-    // The `joints` message needs ~200 bytes plus 10 per joint: sized so packing never grows it.
-    if (const size_t need = mpk::joints_message_capacity(n); need > 4096)
-      m.joints_buf = msgpack::sbuffer(need);
-  }
-  if (p.can) {
-    auto cfg = transports::can::load_robot_can_config(p.can_robot);
-    if (!cfg) return error(cfg.status().code(), "[can] robot: " + cfg.message());
-    size_t mapped = 0;
-    for (size_t j = 0; j < m.names.size(); ++j) {
-      m.can_index[j] = cfg->joint_index(m.names[j]);
-      mapped += m.can_index[j] >= 0 ? 1 : 0;
-    }
-    if (mapped == 0)
-      return error(Errc::kInvalidArgument, "[can] robot " + p.can_robot +
-                                               ": no joint of the [robot] URDF is in the CAN map");
-    for (size_t j = 0; j < m.names.size(); ++j)
-      if (m.can_index[j] >= 0) m.watch.push_back({j, static_cast<size_t>(m.can_index[j]), 0, 0});
-    const double min_timeout_ms = kMinFeedbackTimeoutFrames * 1000.0 / rate_hz;
-    // The default follows the rate, so a slow robot that never set the key still starts.
-    m.feedback_timeout_ms = p.can_feedback_timeout_ms >= 0
-                                ? p.can_feedback_timeout_ms
-                                : std::max(200, static_cast<int>(std::ceil(min_timeout_ms)));
-    if (m.feedback_timeout_ms > 0 && m.feedback_timeout_ms < min_timeout_ms)
-      return error(
-          Errc::kOutOfRange,
-          "[can] feedback_timeout_ms = " + std::to_string(m.feedback_timeout_ms) +
-              " is shorter than 3 frames at [publish] rate_hz = " + std::to_string(rate_hz) + " (" +
-              std::to_string(static_cast<int>(std::ceil(min_timeout_ms))) +
-              " ms): replies are read once a frame, so one late reply would "
-              "fault a "
-              "healthy robot; raise it, or set 0 to turn the watchdog off");
-    m.feedback = kFeedbackWaiting;
-    m.can_protocol = cfg->protocol;
-    transports::can::CanSinkOptions so;
-    so.config = std::move(*cfg);
-    if (!p.can_bus.empty()) so.bus_overrides.emplace_back("", p.can_bus);
-    so.record_path = p.can_record;
-    so.record_max_bytes = static_cast<std::uint64_t>(p.can_record_max_mb) << 20;
-    if (run) {  // the sink opens the record log
-      auto s = transports::can::make_can_sink(std::move(so));
-      if (!s) return error(s.status().code(), "[can] " + s.status().message());
-      m.can = s->get();
-      m.sinks.push_back(std::move(*s));
-    }
-  }
-  if (p.vmc) {
-    skeleton::Skeleton sk;
-    sk.names = human.joint_names;
-    sk.parents = human.parents;
-    sk.offsets.assign(sk.names.size(), Eigen::Vector3d::Zero());
-    sk.end_sites.assign(sk.names.size(), Eigen::Vector3d::Zero());
-    sk.has_end_site.assign(sk.names.size(), false);
-    auto av = avatar::AvatarRetargeter::create(sk, bones_for(sk));
-    if (!av) return error(av.status().code(), "[vmc] avatar bones: " + av.message());
-    m.avatar.emplace(std::move(*av));
-    m.avatar->prepare(m.avatar_pose);  // sized here, so the first RT tick does not allocate
-    m.avatar_rot.assign(static_cast<size_t>(m.avatar->num_bones()) * 4, 0.f);
-    transports::vmc::VmcSinkConfig vc;
-    vc.host = p.vmc_host;
-    vc.port = p.vmc_port;
-    if (run) {
-      auto s = transports::vmc::make_vmc_sink(vc);
-      if (!s) return error(s.status().code(), "[vmc] " + s.status().message());
-      m.sinks.push_back(std::move(*s));
-    }
-  }
+  if (!p.retarget.empty())
+    if (Status st = m.setup_robot(p, human, rate_hz, run); !st) return st;
+  if (p.can)
+    if (Status st = m.setup_can(p, rate_hz, run); !st) return st;
+  if (p.vmc)
+    if (Status st = m.setup_vmc(p, human, run); !st) return st;
   m.motor_fb = robot::CanSinkFeedback(m.can, m.can_index);
   return r;
 }

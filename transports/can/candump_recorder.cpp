@@ -1,16 +1,11 @@
 #include "transports/can/candump_recorder.hpp"
 
-#include <time.h>
-
 #include <chrono>
+
+#include "runtime/core/clock.hpp"
 
 namespace anim::transports::can {
 namespace {
-std::int64_t mono_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 // The writer's nap between passes: bounds the ring's fill (~8 frames of a 29-joint robot at
 // 50 Hz) without a wake-up call on the real-time side.
 constexpr auto kWriterNap = std::chrono::milliseconds(5);
@@ -24,7 +19,7 @@ Status CandumpRecorder::open(const std::string& path, bool append, std::uint64_t
   if (Status st = writer_.open(path, append, max_bytes); !st) return st;
   ifaces_ = std::move(ifaces);
   stop_.store(false);
-  last_flush_ns_ = mono_ns();
+  last_flush_ns_ = mono_now_ns();
   publish();
   th_ = std::thread([this] { run(); });
   return Status::ok();
@@ -45,7 +40,7 @@ void CandumpRecorder::drain() noexcept {
   }
   // The frames just before a crash or a watchdog kill are the ones worth having: flush about
   // once a second instead of only at close.
-  if (const std::int64_t now = mono_ns(); now - last_flush_ns_ >= 1'000'000'000) {
+  if (const std::int64_t now = mono_now_ns(); now - last_flush_ns_ >= 1'000'000'000) {
     last_flush_ns_ = now;
     writer_.flush();
   }

@@ -16,6 +16,8 @@
 #include <charconv>
 #include <cstring>
 
+#include "runtime/core/clock.hpp"
+
 namespace anim::transports::can {
 
 namespace {
@@ -64,16 +66,8 @@ std::atomic<std::uint32_t> g_counter{0};
 
 }  // namespace
 
-std::int64_t now_mono_ns() noexcept {
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-std::int64_t now_wall_ns() noexcept {
-  timespec ts{};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+std::int64_t now_mono_ns() noexcept { return mono_now_ns(); }
+std::int64_t now_wall_ns() noexcept { return wall_now_ns(); }
 
 Result<SimBusOptions> parse_sim_spec(std::string_view spec) {
   SimBusOptions o;

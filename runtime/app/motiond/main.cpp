@@ -3,7 +3,6 @@
 // is in anim::engine::Runtime.
 #include <fcntl.h>
 #include <signal.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -15,6 +14,7 @@
 #include <string>
 
 #include "runtime/app/motiond/sd_notify.hpp"
+#include "runtime/core/clock.hpp"
 #include "runtime/engine/config.hpp"
 #include "runtime/engine/runtime.hpp"
 #include "runtime/engine/tick_loop.hpp"
@@ -102,11 +102,8 @@ void log_insecure_binds(const RuntimeParams& p) {
   }
 }
 
-uint64_t mono_usec() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<uint64_t>(ts.tv_sec) * 1000000ULL + static_cast<uint64_t>(ts.tv_nsec) / 1000;
-}
+// systemd's MONOTONIC_USEC: CLOCK_MONOTONIC in microseconds.
+uint64_t mono_usec() { return static_cast<uint64_t>(anim::mono_now_ns()) / 1000; }
 
 }  // namespace
 

@@ -11,10 +11,6 @@
 //   build/bench/stream/bench_runtime_tick --seconds 20 --rate 200
 //
 // Counted from the first tick with the motors enabled (the bring-up before it is skipped).
-#include <pthread.h>
-#include <sched.h>
-#include <time.h>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
@@ -26,6 +22,7 @@
 #include <vector>
 #include <zmq_addon.hpp>
 
+#include "bench/support/timing.hpp"
 #include "runtime/engine/runtime.hpp"
 #include "tests/support/robot_runtime.hpp"
 #include "transports/msgpack/frame_codec.hpp"
@@ -33,18 +30,7 @@
 using namespace anim;
 
 namespace {
-int64_t clock_ns(clockid_t c) {
-  timespec ts{};
-  clock_gettime(c, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const auto k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
-  return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
-}
+using bench::quantile;
 
 // The one call timed per period: the daemon's real-time tick.
 engine::TickOutput g_out;
@@ -84,7 +70,7 @@ int main(int argc, char** argv) {
     while (!stop_sub.load()) {
       std::vector<zmq::message_t> parts;
       if (!zmq::recv_multipart(sub, std::back_inserter(parts)) || parts.size() != 2) continue;
-      const int64_t now = clock_ns(CLOCK_MONOTONIC);
+      const int64_t now = mono_now_ns();
       auto f = mpk::decode_frame(
           std::string_view(static_cast<const char*>(parts[1].data()), parts[1].size()));
       if (f && counting.load())
@@ -98,20 +84,14 @@ int main(int argc, char** argv) {
   bool realtime = false, enabled = false;
   int64_t warmup = 0;
   std::thread ticker([&] {
-    sched_param sp{};
-    sp.sched_priority = 40;
-    realtime = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
-    const auto period = static_cast<int64_t>(1e9 / rate);
-    int64_t next = clock_ns(CLOCK_MONOTONIC);
+    realtime = bench::try_sched_fifo(40);
+    bench::PeriodicGrid grid(rate);
     const int64_t warmup_limit = static_cast<int64_t>(20 * rate);  // 20 s
     while (static_cast<int64_t>(work_us.size()) < ticks) {
-      next += period;
-      timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
-      const int64_t t0 = clock_ns(CLOCK_MONOTONIC);
+      grid.wait();
+      const int64_t t0 = mono_now_ns();
       tick(rt, t0);
-      const int64_t t1 = clock_ns(CLOCK_MONOTONIC);
+      const int64_t t1 = mono_now_ns();
       if (enabled) {
         counting = true;
         work_us.push_back(static_cast<double>(t1 - t0) / 1000.0);
@@ -120,7 +100,7 @@ int main(int argc, char** argv) {
         enabled = rt.status_line().find("motors on") != std::string::npos;
         if (warmup > warmup_limit) break;
       }
-      if (clock_ns(CLOCK_MONOTONIC) > next + period) next = clock_ns(CLOCK_MONOTONIC);
+      grid.resync_if_late();
     }
   });
   ticker.join();
@@ -135,9 +115,7 @@ int main(int argc, char** argv) {
                  static_cast<long long>(warmup), line.c_str());
     return 1;
   }
-  double mean = 0;
-  for (double w : work_us) mean += w;
-  mean /= static_cast<double>(std::max<size_t>(1, work_us.size()));
+  const double mean = bench::mean(work_us);
   std::printf(
       "bench_runtime_tick: %zu ticks at %.0f Hz (%s) after %lld bring-up ticks; robot "
       "path + CAN (recording) + VMC%s on\n",
@@ -146,9 +124,7 @@ int main(int argc, char** argv) {
   std::printf("tick: mean %.1f us, p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n", mean,
               quantile(work_us, 0.5), quantile(work_us, 0.99), quantile(work_us, 0.999),
               quantile(work_us, 1.0));
-  double dmean = 0;
-  for (double d : delivery_us) dmean += d;
-  dmean /= static_cast<double>(std::max<size_t>(1, delivery_us.size()));
+  const double dmean = bench::mean(delivery_us);
   std::printf(
       "pose delivery (receive - t_mono_ns): n=%zu, mean %.1f us, p50 %.1f us, p99 %.1f "
       "us, max %.1f us\n",

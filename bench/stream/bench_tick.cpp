@@ -8,9 +8,6 @@
 //
 // Each tick is timed around the publisher's advance() and the CAN sink on a thread that sleeps to
 // an absolute grid (SCHED_FIFO when permitted, like the daemon's publisher).
-#include <pthread.h>
-#include <sched.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -23,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench/support/timing.hpp"
 #include "runtime/stream/committed_buffer.hpp"
 #include "runtime/stream/publisher.hpp"
 #include "transports/can/can_sink.hpp"
@@ -30,18 +28,7 @@
 using namespace anim;
 
 namespace {
-int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const auto k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
-  return v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)];
-}
+using bench::quantile;
 
 std::string can_config(int joints) {
   std::string t = "protocol = \"cubemars\"\ndamping_kd = 0.7\n[buses]\nmain = \"sim:unused\"\n";
@@ -149,20 +136,14 @@ int main(int argc, char** argv) {
   work_us.reserve(static_cast<size_t>(ticks));
   bool rt = false;
   std::thread ticker([&] {
-    sched_param sp{};
-    sp.sched_priority = pp.rt_priority;
-    rt = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
-    const auto period = static_cast<int64_t>(1e9 / rate);
-    int64_t next = mono_ns();
+    rt = bench::try_sched_fifo(pp.rt_priority);
+    bench::PeriodicGrid grid(rate);
     for (int64_t k = 0; k < ticks; ++k) {
-      next += period;
-      timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
-      const int64_t t0 = mono_ns();
+      grid.wait();
+      const int64_t t0 = mono_now_ns();
       tick(t0);
-      work_us.push_back(static_cast<double>(mono_ns() - t0) / 1000.0);
-      if (mono_ns() > next + period) next = mono_ns();
+      work_us.push_back(static_cast<double>(mono_now_ns() - t0) / 1000.0);
+      grid.resync_if_late();
     }
   });
   ticker.join();
@@ -171,9 +152,7 @@ int main(int argc, char** argv) {
   if (sink) sink->close();
   std::filesystem::remove_all(dir);
 
-  double mean = 0;
-  for (double w : work_us) mean += w;
-  mean /= static_cast<double>(std::max<size_t>(1, work_us.size()));
+  const double mean = bench::mean(work_us);
   const auto st = pub.stats();
   std::printf(
       "bench_tick: %zu ticks at %.0f Hz (%s), CAN %s (%d joints, recording on), "

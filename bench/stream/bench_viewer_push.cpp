@@ -7,8 +7,6 @@
 //
 // Prints mean / p99 / max of the push in ns. --drain-ms 0: the consumer drains 1 ms after each
 // push (the phase-locked drain of Viewer::drain).
-#include <time.h>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
@@ -17,18 +15,13 @@
 #include <thread>
 #include <vector>
 
+#include "bench/support/timing.hpp"
 #include "transports/foxglove/sample_queue.hpp"
 #include "transports/foxglove/scene.hpp"
 
 using namespace anim;
 
 namespace {
-int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
 // The ring as it was before the producer and consumer kept private copies of each other's
 // index (commit 18b5fa6): every push read the consumer's index, and the drop counter shared
 // its cache line. Kept here for the side-by-side figure.
@@ -70,11 +63,8 @@ class OldQueue {
   std::atomic<uint64_t> dropped_{0};
 };
 
-void sleep_until(int64_t t) {
-  timespec ts{static_cast<time_t>(t / 1000000000), static_cast<long>(t % 1000000000)};
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
-  }
-}
+using bench::sleep_until_ns;
+
 template <typename Q>
 void run(Q& q, double seconds, double rate, double drain_ms, int joints, const char* what) {
   std::vector<float> src(static_cast<size_t>(joints) * 3, 0.5f);
@@ -93,7 +83,7 @@ void run(Q& q, double seconds, double rate, double drain_ms, int joints, const c
   }
   std::thread consumer([&] {
     const auto period = static_cast<int64_t>(1e9 / rate);
-    int64_t next = mono_ns();
+    int64_t next = mono_now_ns();
     while (!done.load(std::memory_order_relaxed)) {
       uint64_t sum = 0;
       while (const foxglove::PoseSample* s = q.front()) {
@@ -105,19 +95,19 @@ void run(Q& q, double seconds, double rate, double drain_ms, int joints, const c
       checksum.fetch_add(sum, std::memory_order_relaxed);
       const int64_t lp = last_push.load(std::memory_order_relaxed);
       next = drain_ms > 0 ? next + static_cast<int64_t>(drain_ms * 1e6)
-                          : (lp < 0 ? mono_ns() + 1000000 : lp + period + 1000000);
-      if (next < mono_ns()) next = mono_ns() + 1000000;
-      sleep_until(next);
+                          : (lp < 0 ? mono_now_ns() + 1000000 : lp + period + 1000000);
+      if (next < mono_now_ns()) next = mono_now_ns() + 1000000;
+      sleep_until_ns(next);
     }
   });
   const auto period = static_cast<int64_t>(1e9 / rate);
   const auto n = static_cast<size_t>(seconds * rate);
   std::vector<double> ns;
   ns.reserve(n);
-  int64_t t = mono_ns() + period;
+  int64_t t = mono_now_ns() + period;
   for (size_t i = 0; i < n; ++i) {
-    sleep_until(t);
-    const int64_t a = mono_ns();
+    sleep_until_ns(t);
+    const int64_t a = mono_now_ns();
     if (foxglove::PoseSample* s = q.begin_push()) {
       s->seq = i;
       s->t_mono_ns = a;
@@ -128,22 +118,18 @@ void run(Q& q, double seconds, double rate, double drain_ms, int joints, const c
       s->robot_dof = 0;
       q.commit_push();
     }
-    ns.push_back(static_cast<double>(mono_ns() - a));
+    ns.push_back(static_cast<double>(mono_now_ns() - a));
     last_push.store(a, std::memory_order_relaxed);
     t += period;
   }
   done = true;
   consumer.join();
-  std::sort(ns.begin(), ns.end());
-  double mean = 0;
-  for (double v : ns) mean += v;
-  mean /= static_cast<double>(ns.size());
-  const size_t k = std::min(ns.size() - 1, static_cast<size_t>(std::ceil(0.99 * ns.size())) - 1);
   std::printf(
       "viewer push (%s): %zu pushes at %.0f Hz, %d joints, drain %s: mean %.0f ns, p99 %.0f ns, "
       "max %.0f ns; dropped %llu\n",
-      what, ns.size(), rate, joints, drain_ms > 0 ? "polled" : "phase-locked", mean, ns[k],
-      ns.back(), static_cast<unsigned long long>(q.dropped()));
+      what, ns.size(), rate, joints, drain_ms > 0 ? "polled" : "phase-locked", bench::mean(ns),
+      bench::quantile(ns, 0.99), bench::quantile(ns, 1.0),
+      static_cast<unsigned long long>(q.dropped()));
 }
 
 }  // namespace

@@ -524,25 +524,10 @@ Status export_bundle(const std::string& checkpoint_dir, const std::string& out_d
   return sync_path(out_dir);
 }
 
-Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions& opts) {
-  std::ostream& log = opts.log ? *opts.log : std::cout;
-  TrainConfig cfg = cfg_in;
-  if (cfg.data_dir.empty())
-    return error(Errc::kInvalidArgument, cfg.source + ": [data] dir is required");
-  auto ds = data::MotionDataset::load(cfg.data_dir);
-  if (!ds) return error(ds.status().code(), "dataset: " + ds.message());
-  if (!cfg.model_input_feats_set) cfg.model.input_feats = ds->feature_dim();
-  if (cfg.model.input_feats != ds->feature_dim())
-    return error(Errc::kInvalidArgument,
-                 cfg.source + ": model.input_feats " + std::to_string(cfg.model.input_feats) +
-                     " but the dataset has " + std::to_string(ds->feature_dim()) + " features");
-  auto vocab = text::vocabulary_from_phrases();
-  if (!vocab) return vocab.status();
-  torch::set_num_threads(cfg.optim.threads);
+namespace {
 
-  const ClipSet train = clips_from_dataset(*ds, "train");
-  const ClipSet val = clips_from_dataset(*ds, "val");
-  if (train.clips.empty()) return error(Errc::kInvalidArgument, "dataset has no training clips");
+// Refuses augmentation settings the training clips cannot honour, before the first step.
+Status check_augmentation(const TrainConfig& cfg, const ClipSet& train) {
   {
     // Speed augmentation names content labels: a typo would silently augment nothing.
     for (const auto& label : cfg.optim.speed_contents) {
@@ -567,206 +552,308 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
     if (auto st = probe.set_composition(composition_of(cfg.optim)); !st)
       return error(st.code(), cfg.source + ": train.composition_prob: " + st.message());
   }
+  return Status::ok();
+}
+
+// What the checkpoints and the bundle record of the run's data.
+RunInfo run_info(const TrainConfig& cfg, const data::MotionDataset& ds, const TrainOptions& opts) {
   RunInfo info;
-  info.layout_name = ds->layout().name;
-  info.skeleton = ds->layout().skeleton;
-  info.mean = ds->mean();
-  info.std = ds->std();
-  info.fps = ds->fps();
+  info.layout_name = ds.layout().name;
+  info.skeleton = ds.layout().skeleton;
+  info.mean = ds.mean();
+  info.std = ds.std();
+  info.fps = ds.fps();
   info.dataset_dir = cfg.data_dir;
   info.command_line = opts.command_line;
   info.data.layout = info.layout_name;
-  info.data.feature_dim = ds->feature_dim();
+  info.data.feature_dim = ds.feature_dim();
   info.data.fps = info.fps;
   info.data.normalisation = normalisation_hash(info.mean, info.std);
   info.data.dir = cfg.data_dir;
+  return info;
+}
 
-  TrainingSession s(cfg, std::move(*vocab), train, &val);
-  Collective* group = opts.group != nullptr && opts.group->world_size() > 1 ? opts.group : nullptr;
-  const bool root = group == nullptr || group->rank() == 0;
-  const fs::path out(opts.out_dir);
-  const fs::path ckpt_root = out / "checkpoints";
-  if (root) {
-    std::error_code ec;
-    fs::create_directories(ckpt_root, ec);
-    if (ec)
-      return error(Errc::kIoError, "cannot create " + ckpt_root.string() + ": " + ec.message());
-    if (opts.resume) {
-      auto ck = resume_run(s, cfg, info.data, ckpt_root, log);
-      if (!ck) return ck.status();
-      log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
-      // The lineage behind step 0 of this run, as the checkpoint's bundle states it.
-      int64_t total = 0, frames = 0;
-      info.init_lineage_known = read_lineage(*ck, &total, &frames, &info.init_from);
-      info.init_total_steps = std::max<int64_t>(0, total - s.steps_done());
-      info.init_total_frames = std::max<int64_t>(0, frames - s.frames_seen());
-    } else if (fs::exists(ckpt_root / "LATEST")) {
-      return error(Errc::kInvalidArgument, ckpt_root.string() +
-                                               " already holds checkpoints; pass --resume to "
-                                               "continue or choose another --out");
-    } else if (!opts.init_from.empty()) {
-      if (auto st = s.load_weights(opts.init_from); !st) return st;
-      log << "initialised from the weights of " << opts.init_from << "\n";
-      const auto was = model::read_weights_config(opts.init_from + "/denoiser.animw");
-      if (was && was->diffusion_steps != cfg.model.diffusion_steps)
-        log << "diffusion_steps " << was->diffusion_steps << " in those weights, "
-            << cfg.model.diffusion_steps
-            << " now: the network keeps seeing each noise level at the timestep it learned it "
-               "at (docs/model.md, \"Number of diffusion steps\")\n";
-    }
-    if (!opts.resume && !opts.init_from.empty()) {
-      info.init_from = opts.init_from;
-      std::string unused;
-      info.init_lineage_known =
-          read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames, &unused);
-    }
-    if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st)
+// Rank 0 before the first step: the checkpoint folder, --resume or --init (and the lineage
+// behind it), the run's config file and the opening log line.
+Status prepare_root(TrainingSession& s, const TrainConfig& cfg, const TrainOptions& opts,
+                    RunInfo& info, const fs::path& out, const fs::path& ckpt_root,
+                    const ClipSet& train, const ClipSet& val, std::ostream& log) {
+  std::error_code ec;
+  fs::create_directories(ckpt_root, ec);
+  if (ec) return error(Errc::kIoError, "cannot create " + ckpt_root.string() + ": " + ec.message());
+  if (opts.resume) {
+    auto ck = resume_run(s, cfg, info.data, ckpt_root, log);
+    if (!ck) return ck.status();
+    log << "resumed from " << *ck << " at step " << s.steps_done() << "\n";
+    // The lineage behind step 0 of this run, as the checkpoint's bundle states it.
+    int64_t total = 0, frames = 0;
+    info.init_lineage_known = read_lineage(*ck, &total, &frames, &info.init_from);
+    info.init_total_steps = std::max<int64_t>(0, total - s.steps_done());
+    info.init_total_frames = std::max<int64_t>(0, frames - s.frames_seen());
+  } else if (fs::exists(ckpt_root / "LATEST")) {
+    return error(Errc::kInvalidArgument, ckpt_root.string() +
+                                             " already holds checkpoints; pass --resume to "
+                                             "continue or choose another --out");
+  } else if (!opts.init_from.empty()) {
+    if (auto st = s.load_weights(opts.init_from); !st) return st;
+    log << "initialised from the weights of " << opts.init_from << "\n";
+    const auto was = model::read_weights_config(opts.init_from + "/denoiser.animw");
+    if (was && was->diffusion_steps != cfg.model.diffusion_steps)
+      log << "diffusion_steps " << was->diffusion_steps << " in those weights, "
+          << cfg.model.diffusion_steps
+          << " now: the network keeps seeing each noise level at the timestep it learned it "
+             "at (docs/model.md, \"Number of diffusion steps\")\n";
+  }
+  if (!opts.resume && !opts.init_from.empty()) {
+    info.init_from = opts.init_from;
+    std::string unused;
+    info.init_lineage_known =
+        read_lineage(opts.init_from, &info.init_total_steps, &info.init_total_frames, &unused);
+  }
+  if (auto st = write_text_durable(out / "train_config.toml", to_toml_string(cfg)); !st) return st;
+  log << "training: " << train.clips.size() << " train clips (" << train.total_frames()
+      << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
+      << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "
+      << (cfg.optim.double_step ? "double" : "single") << " optimiser step, threads "
+      << cfg.optim.threads << "\n"
+      << std::flush;
+  return Status::ok();
+}
+
+// A data-parallel rank joins: the same data and model on every rank, then rank 0's state.
+Status join_group(TrainingSession& s, Collective& group, const TrainConfig& cfg,
+                  const RunInfo& info, bool root, std::ostream& log) {
+  s.set_group(&group);
+  try {
+    if (auto st = check_same_setup(group, info.data, s.num_parameters(), cfg.optim.batch_size); !st)
       return st;
-    log << "training: " << train.clips.size() << " train clips (" << train.total_frames()
-        << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
-        << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "
-        << (cfg.optim.double_step ? "double" : "single") << " optimiser step, threads "
-        << cfg.optim.threads << "\n"
-        << std::flush;
+    s.sync_from_root();
+  } catch (const std::exception& e) {
+    return error(Errc::kUnavailable, "rank " + std::to_string(group.rank()) +
+                                         ": cannot take rank 0's state: " + first_line(e.what()));
   }
-  if (group != nullptr) {
-    s.set_group(group);
-    try {
-      if (auto st = check_same_setup(*group, info.data, s.num_parameters(), cfg.optim.batch_size);
-          !st)
-        return st;
-      s.sync_from_root();
-    } catch (const std::exception& e) {
-      return error(Errc::kUnavailable, "rank " + std::to_string(group->rank()) +
-                                           ": cannot take rank 0's state: " + first_line(e.what()));
+  if (root)
+    log << "data-parallel: " << group.world_size() << " ranks, batch " << cfg.optim.batch_size
+        << " each (" << cfg.optim.batch_size * group.world_size() << " a step)\n";
+  else
+    log << "rank " << group.rank() << " of " << group.world_size()
+        << ": following rank 0 from step " << s.steps_done() << " (rank 0 logs and saves)\n";
+  log << std::flush;
+  return Status::ok();
+}
+
+// The step loop to cfg.optim.steps (or a stop): steps, progress lines, validation and timed
+// checkpoints on rank 0; then the final checkpoint and, for a finished run, the bundle.
+class TrainLoop {
+ public:
+  using clock = std::chrono::steady_clock;
+  TrainLoop(TrainingSession& s, const TrainConfig& cfg, const TrainOptions& opts,
+            const RunInfo& info, const fs::path& out, Collective* group, bool root,
+            std::ostream& log)
+      : s_(s),
+        cfg_(cfg),
+        opts_(opts),
+        info_(info),
+        out_(out),
+        ckpt_root_(out / "checkpoints"),
+        group_(group),
+        root_(root),
+        log_(log),
+        last_ckpt_(clock::now()),
+        start_step_(s.steps_done()) {}
+
+  Result<TrainSummary> run() {
+    while (s_.steps_done() < cfg_.optim.steps) {
+      bool stop = false;
+      if (Status st = should_stop(&stop); !st) return st;
+      if (stop) {
+        stopped_ = true;
+        break;
+      }
+      if (Status st = step(); !st) return st;
     }
-    if (root)
-      log << "data-parallel: " << group->world_size() << " ranks, batch " << cfg.optim.batch_size
-          << " each (" << cfg.optim.batch_size * group->world_size() << " a step)\n";
-    else
-      log << "rank " << group->rank() << " of " << group->world_size()
-          << ": following rank 0 from step " << s.steps_done() << " (rank 0 logs and saves)\n";
-    log << std::flush;
+    return finish();
   }
 
-  using clock = std::chrono::steady_clock;
-  auto last_ckpt = clock::now();
-  const int64_t start_step = s.steps_done();
-  double window_loss = 0, window_time = 0, total_time = 0, last_loss = 0, val_loss = std::nan("");
-  int64_t window_frames = 0, window_steps = 0, total_frames = 0;
-  TrainSummary sum;
-  auto checkpoint = [&]() -> Status {
+ private:
+  Status checkpoint() {
     std::string dir;
-    if (auto st = write_checkpoint(s, info, ckpt_root, cfg.optim.keep_checkpoints, last_loss,
-                                   val_loss, &dir);
+    if (auto st = write_checkpoint(s_, info_, ckpt_root_, cfg_.optim.keep_checkpoints, last_loss_,
+                                   val_loss_, &dir);
         !st)
       return st;
-    sum.checkpoint_dir = dir;
-    log << "checkpoint " << dir << "\n" << std::flush;
-    last_ckpt = clock::now();
+    sum_.checkpoint_dir = dir;
+    log_ << "checkpoint " << dir << "\n" << std::flush;
+    last_ckpt_ = clock::now();
     return Status::ok();
-  };
-  bool stopped = false;
+  }
+
   // A collective that fails means a rank died or hung: rank 0 keeps the last completed step.
-  auto group_failed = [&](const std::string& what) -> Status {
-    const std::string msg = "data-parallel group failed at step " + std::to_string(s.steps_done()) +
-                            " (a rank stopped or stopped " + "answering): " + what;
-    if (root) {
-      log << msg << "; saving\n" << std::flush;
+  Status group_failed(const std::string& what) {
+    const std::string msg = "data-parallel group failed at step " +
+                            std::to_string(s_.steps_done()) + " (a rank stopped or stopped " +
+                            "answering): " + what;
+    if (root_) {
+      log_ << msg << "; saving\n" << std::flush;
       if (auto cs = checkpoint(); !cs) return cs;
     }
     return error(Errc::kUnavailable, msg);
-  };
-  while (s.steps_done() < cfg.optim.steps) {
-    bool stop_here = opts.stop && opts.stop->load();
-    const bool max_reached = opts.max_steps >= 0 && s.steps_done() - start_step >= opts.max_steps;
-    if (group != nullptr) {
+  }
+
+  // A stop request, --max-steps, or (data-parallel) another rank's stop ends the loop here.
+  Status should_stop(bool* stop) {
+    bool stop_here = opts_.stop && opts_.stop->load();
+    const bool max_reached =
+        opts_.max_steps >= 0 && s_.steps_done() - start_step_ >= opts_.max_steps;
+    if (group_ != nullptr) {
       // Every rank stops at the same step when any of them is asked to.
       auto flag = torch::tensor({stop_here || max_reached ? 1.0f : 0.0f});
       try {
-        group->all_reduce_sum(flag);
+        group_->all_reduce_sum(flag);
       } catch (const std::exception& e) {
         return group_failed(first_line(e.what()));
       }
       if (flag.item<float>() > 0 && !max_reached && !stop_here) {
-        log << "another rank stops at step " << s.steps_done() << "; "
-            << (root ? "saving" : "rank 0 saves") << "\n";
-        stopped = true;
-        break;
+        log_ << "another rank stops at step " << s_.steps_done() << "; "
+             << (root_ ? "saving" : "rank 0 saves") << "\n";
+        *stop = true;
+        return Status::ok();
       }
     }
     if (stop_here) {
-      log << "stop requested at step " << s.steps_done() << "; "
-          << (root ? "saving" : "rank 0 saves") << "\n";
-      stopped = true;
-      break;
+      log_ << "stop requested at step " << s_.steps_done() << "; "
+           << (root_ ? "saving" : "rank 0 saves") << "\n";
+      *stop = true;
+      return Status::ok();
     }
-    if (max_reached) {
-      stopped = true;
-      break;
-    }
+    *stop = max_reached;
+    return Status::ok();
+  }
+
+  // One optimiser step, then on rank 0 the progress line, validation and a timed checkpoint.
+  Status step() {
     const auto t0 = clock::now();
     StepStats st;
     try {
-      st = s.step();
+      st = s_.step();
     } catch (const std::exception& e) {
-      if (group != nullptr) return group_failed(first_line(e.what()));
-      return error(Errc::kInternal, "training step " + std::to_string(s.steps_done()) +
+      if (group_ != nullptr) return group_failed(first_line(e.what()));
+      return error(Errc::kInternal, "training step " + std::to_string(s_.steps_done()) +
                                         " failed: " + first_line(e.what()));
     }
     const double dt = std::chrono::duration<double>(clock::now() - t0).count();
     if (!std::isfinite(st.loss))
       return error(Errc::kInternal, "loss became non-finite at step " +
-                                        std::to_string(s.steps_done()) +
-                                        "; last checkpoint: " + sum.checkpoint_dir);
-    last_loss = st.loss;
-    window_loss += st.loss;
-    window_time += dt;
-    total_time += dt;
-    window_frames += st.valid_frames;
-    total_frames += st.valid_frames;
-    ++window_steps;
-    const int64_t step = s.steps_done();
-    if (!root) continue;  // rank 0 logs, validates and saves; the others only compute
-    if (step % cfg.optim.log_every == 0 || step == cfg.optim.steps) {
-      const double sps = window_time / static_cast<double>(window_steps);
-      log << "step " << step << "/" << cfg.optim.steps << "  loss " << std::setprecision(4)
-          << window_loss / static_cast<double>(window_steps) << "  frames/s "
-          << std::setprecision(5) << static_cast<double>(window_frames) / window_time << "  s/step "
-          << std::setprecision(3) << sps << "  ETA "
-          << hms(sps * static_cast<double>(cfg.optim.steps - step)) << "\n"
-          << std::flush;
-      window_loss = window_time = 0;
-      window_frames = window_steps = 0;
+                                        std::to_string(s_.steps_done()) +
+                                        "; last checkpoint: " + sum_.checkpoint_dir);
+    last_loss_ = st.loss;
+    window_loss_ += st.loss;
+    window_time_ += dt;
+    total_time_ += dt;
+    window_frames_ += st.valid_frames;
+    total_frames_ += st.valid_frames;
+    ++window_steps_;
+    const int64_t step = s_.steps_done();
+    if (!root_) return Status::ok();  // rank 0 logs, validates and saves; the others compute
+    if (step % cfg_.optim.log_every == 0 || step == cfg_.optim.steps) log_progress(step);
+    if (cfg_.optim.val_every > 0 && step % cfg_.optim.val_every == 0) {
+      val_loss_ = s_.validate();
+      log_ << "validation step " << step << "  val_loss " << std::setprecision(4) << val_loss_;
+      if (s_.has_ema()) log_ << " (EMA)  live " << s_.validate_live();
+      log_ << "\n" << std::flush;
     }
-    if (cfg.optim.val_every > 0 && step % cfg.optim.val_every == 0) {
-      val_loss = s.validate();
-      log << "validation step " << step << "  val_loss " << std::setprecision(4) << val_loss;
-      if (s.has_ema()) log << " (EMA)  live " << s.validate_live();
-      log << "\n" << std::flush;
-    }
-    const double since = std::chrono::duration<double>(clock::now() - last_ckpt).count();
-    if (cfg.optim.checkpoint_minutes > 0 && since >= 60.0 * cfg.optim.checkpoint_minutes)
+    const double since = std::chrono::duration<double>(clock::now() - last_ckpt_).count();
+    if (cfg_.optim.checkpoint_minutes > 0 && since >= 60.0 * cfg_.optim.checkpoint_minutes)
       if (auto cs = checkpoint(); !cs) return cs;
+    return Status::ok();
   }
-  sum.step = s.steps_done();
-  if (!root) {
-    log << "rank " << group->rank() << ": stopped at step " << sum.step << "\n";
-    return sum;
+
+  void log_progress(int64_t step) {
+    const double sps = window_time_ / static_cast<double>(window_steps_);
+    log_ << "step " << step << "/" << cfg_.optim.steps << "  loss " << std::setprecision(4)
+         << window_loss_ / static_cast<double>(window_steps_) << "  frames/s "
+         << std::setprecision(5) << static_cast<double>(window_frames_) / window_time_
+         << "  s/step " << std::setprecision(3) << sps << "  ETA "
+         << hms(sps * static_cast<double>(cfg_.optim.steps - step)) << "\n"
+         << std::flush;
+    window_loss_ = window_time_ = 0;
+    window_frames_ = window_steps_ = 0;
   }
-  if (cfg.optim.val_batches > 0) val_loss = s.validate();
-  if (auto cs = checkpoint(); !cs) return cs;
-  sum.last_loss = last_loss;
-  sum.val_loss = val_loss;
-  sum.frames_per_second = total_time > 0 ? static_cast<double>(total_frames) / total_time : 0;
-  log << "steps this run " << s.steps_done() - start_step << ", mean training frames/s "
-      << sum.frames_per_second << ", val_loss " << val_loss << "\n";
-  if (!stopped && s.steps_done() >= cfg.optim.steps) {
-    sum.bundle_dir = (out / "bundle").string();
-    if (auto st = export_bundle(sum.checkpoint_dir, sum.bundle_dir); !st) return st;
-    log << "bundle written to " << sum.bundle_dir << "\n";
+
+  // After the loop: the last checkpoint (rank 0), the summary and, when finished, the bundle.
+  Result<TrainSummary> finish() {
+    sum_.step = s_.steps_done();
+    if (!root_) {
+      log_ << "rank " << group_->rank() << ": stopped at step " << sum_.step << "\n";
+      return sum_;
+    }
+    if (cfg_.optim.val_batches > 0) val_loss_ = s_.validate();
+    if (auto cs = checkpoint(); !cs) return cs;
+    sum_.last_loss = last_loss_;
+    sum_.val_loss = val_loss_;
+    sum_.frames_per_second = total_time_ > 0 ? static_cast<double>(total_frames_) / total_time_ : 0;
+    log_ << "steps this run " << s_.steps_done() - start_step_ << ", mean training frames/s "
+         << sum_.frames_per_second << ", val_loss " << val_loss_ << "\n";
+    if (!stopped_ && s_.steps_done() >= cfg_.optim.steps) {
+      sum_.bundle_dir = (out_ / "bundle").string();
+      if (auto st = export_bundle(sum_.checkpoint_dir, sum_.bundle_dir); !st) return st;
+      log_ << "bundle written to " << sum_.bundle_dir << "\n";
+    }
+    return sum_;
   }
-  return sum;
+
+  TrainingSession& s_;
+  const TrainConfig& cfg_;
+  const TrainOptions& opts_;
+  const RunInfo& info_;
+  const fs::path out_, ckpt_root_;
+  Collective* const group_;
+  const bool root_;
+  std::ostream& log_;
+  clock::time_point last_ckpt_;
+  const int64_t start_step_;
+  double window_loss_ = 0, window_time_ = 0, total_time_ = 0, last_loss_ = 0,
+         val_loss_ = std::nan("");
+  int64_t window_frames_ = 0, window_steps_ = 0, total_frames_ = 0;
+  TrainSummary sum_;
+  bool stopped_ = false;
+};
+
+}  // namespace
+
+Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions& opts) {
+  std::ostream& log = opts.log ? *opts.log : std::cout;
+  TrainConfig cfg = cfg_in;
+  if (cfg.data_dir.empty())
+    return error(Errc::kInvalidArgument, cfg.source + ": [data] dir is required");
+  auto ds = data::MotionDataset::load(cfg.data_dir);
+  if (!ds) return error(ds.status().code(), "dataset: " + ds.message());
+  if (!cfg.model_input_feats_set) cfg.model.input_feats = ds->feature_dim();
+  if (cfg.model.input_feats != ds->feature_dim())
+    return error(Errc::kInvalidArgument,
+                 cfg.source + ": model.input_feats " + std::to_string(cfg.model.input_feats) +
+                     " but the dataset has " + std::to_string(ds->feature_dim()) + " features");
+  auto vocab = text::vocabulary_from_phrases();
+  if (!vocab) return vocab.status();
+  torch::set_num_threads(cfg.optim.threads);
+
+  const ClipSet train = clips_from_dataset(*ds, "train");
+  const ClipSet val = clips_from_dataset(*ds, "val");
+  if (train.clips.empty()) return error(Errc::kInvalidArgument, "dataset has no training clips");
+  if (Status st = check_augmentation(cfg, train); !st) return st;
+  RunInfo info = run_info(cfg, *ds, opts);
+
+  TrainingSession s(cfg, std::move(*vocab), train, &val);
+  Collective* group = opts.group != nullptr && opts.group->world_size() > 1 ? opts.group : nullptr;
+  const bool root = group == nullptr || group->rank() == 0;
+  const fs::path out(opts.out_dir);
+  if (root)
+    if (Status st = prepare_root(s, cfg, opts, info, out, out / "checkpoints", train, val, log);
+        !st)
+      return st;
+  if (group != nullptr)
+    if (Status st = join_group(s, *group, cfg, info, root, log); !st) return st;
+  return TrainLoop(s, cfg, opts, info, out, group, root, log).run();
 }
 
 }  // namespace anim::train

@@ -105,6 +105,135 @@ void log_insecure_binds(const RuntimeParams& p) {
 // systemd's MONOTONIC_USEC: CLOCK_MONOTONIC in microseconds.
 uint64_t mono_usec() { return static_cast<uint64_t>(anim::mono_now_ns()) / 1000; }
 
+// --check-config: loads the model and every robot-path file like a start would, so "OK" means
+// it starts (hardware aside: no GPIO, bus or socket is opened). 0, or 2 on any error.
+int check_config(const RuntimeParams& params) {
+  auto what = anim::engine::Runtime::check(params);
+  if (!what) {
+    log(kErr, "config: " + what.message());
+    return 2;
+  }
+  // The key files too: a start would refuse a readable secret or a broken allowlist.
+  auto keys = anim::zmqt::load_server_keys(params.security);
+  if (!keys) {
+    log(kErr, "config: " + keys.message());
+    return 2;
+  }
+  log_insecure_binds(params);
+  std::cout << "config OK: model " << (params.model.fake ? "fake" : params.model.bundle) << " ("
+            << *what << "), command " << params.command.endpoint << ", stream "
+            << params.pub.endpoint << ", rate " << params.publish.rate_hz << " Hz, "
+            << (params.security.curve()
+                    ? "CURVE (server public key " + keys->public_key + ", " +
+                          std::to_string(keys->clients.size()) + " allowed clients)"
+                    : std::string("no CURVE"))
+            << "\n";
+  return 0;
+}
+
+// Signals go through a self-pipe polled by the command loop. Handlers (not only a blocked
+// mask + signalfd) because libraries may start threads before main() that would otherwise
+// take SIGTERM with its default action. The pipe's read end, or -1.
+int install_signal_pipe() {
+  if (pipe2(g_sig_pipe, O_CLOEXEC | O_NONBLOCK) != 0) return -1;
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  for (int sig : {SIGTERM, SIGINT, SIGHUP}) sigaction(sig, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+  return g_sig_pipe[0];
+}
+
+// What runs, once the daemon is up (the lines an operator reads first).
+void log_started(anim::engine::Runtime& runtime, const std::string& command_endpoint,
+                 const RuntimeParams& params) {
+  if (runtime.generator().is_fake())
+    log(kWarn, "running the FAKE generator (synthetic motion, not the model)");
+  log(kInfo, "model: " + runtime.generator().describe());
+  if (runtime.params().robot.enabled())
+    log(kInfo, "robot path: " + runtime.status_line());  // says MOTORS BLOCKED when it must
+  log(kInfo, "commands on " + command_endpoint + ", pose stream on " + runtime.stream_endpoint());
+  if (runtime.zap())
+    log(kInfo, "CURVE on both sockets: server public key " + runtime.curve_public_key() + ", " +
+                   std::to_string(runtime.zap()->clients()) + " allowed client keys (" +
+                   params.security.clients_file + ")");
+  if (!runtime.viewer_address().empty()) {
+    log(kInfo, "Foxglove viewer on " + runtime.viewer_address() +
+                   " (Foxglove/Lichtblick: Open connection > Foxglove WebSocket)");
+    if (runtime.viewer_page_built())
+      log(kInfo, "viewer page on " + runtime.viewer_page_address() + " (open it in a browser)");
+    else
+      log(kWarn, "viewer page on " + runtime.viewer_page_address() +
+                     " is not built (node/npm missing at build time, or target viewer_web not "
+                     "built); GET / says so, Foxglove still connects");
+  }
+}
+
+// Drains the signal pipe: SIGHUP reloads the config (a failed reload keeps the running one),
+// SIGTERM / SIGINT end the loop (false).
+bool handle_signals(int sfd, anim::engine::Runtime& runtime, const std::string& config,
+                    const Overrides& o) {
+  bool keep_running = true;
+  unsigned char signo = 0;
+  while (read(sfd, &signo, 1) == 1) {
+    if (signo == SIGHUP) {
+      anim::motiond::notify("RELOADING=1\nMONOTONIC_USEC=" + std::to_string(mono_usec()));
+      runtime.reopen_logs();  // first: logrotate's move must not depend on the new config
+      auto np = load(config, o);
+      if (!np) {
+        log(kErr, "reload failed, keeping the running config: " + np.message());
+      } else if (auto r = runtime.reload(*np); !r) {
+        log(kErr, r.message());
+      } else {
+        log(kInfo, "config reloaded: " + *r);
+      }
+      anim::motiond::notify("READY=1");
+    } else {
+      log(kInfo, std::string("received ") + (signo == SIGTERM ? "SIGTERM" : "SIGINT") +
+                     ": settling to a hold and exiting");
+      keep_running = false;
+    }
+  }
+  return keep_running;
+}
+
+// The main loop's timers: a status line to systemd every 2 s (and the warnings that wait for
+// it), and the systemd watchdog fed only while the real-time tick is alive.
+class Housekeeping {
+ public:
+  explicit Housekeeping(anim::engine::Runtime& runtime)
+      : runtime_(runtime), wd_(anim::motiond::watchdog_usec()) {}
+  void run(std::chrono::steady_clock::time_point now) {
+    if (now - last_status_ > std::chrono::seconds(2)) {
+      last_status_ = now;
+      runtime_.sample_host();
+      anim::motiond::notify("STATUS=" + runtime_.status_line());
+      if (const std::string w = runtime_.jump_guard_warning(); !w.empty()) log(kWarn, w);
+      if (runtime_.zap())
+        if (const std::string w = runtime_.zap()->take_refusal_report(); !w.empty()) log(kWarn, w);
+    }
+    if (wd_ > 0 && now - last_wd_ > std::chrono::microseconds(wd_ / 2)) {
+      last_wd_ = now;
+      // The tick reads the e-stop and commands the motors; if its loop has stalled, a live
+      // main thread must not tell systemd that all is well.
+      const bool ticking = runtime_.publisher_ticking(static_cast<int64_t>(wd_) * 1000 / 2);
+      if (ticking)
+        anim::motiond::notify("WATCHDOG=1");
+      else if (!publisher_stalled_)
+        log(kErr, "publisher thread stalled: no longer feeding the systemd watchdog");
+      publisher_stalled_ = !ticking;
+    }
+  }
+
+ private:
+  anim::engine::Runtime& runtime_;
+  const uint64_t wd_;
+  std::chrono::steady_clock::time_point last_status_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_wd_ = last_status_;
+  bool publisher_stalled_ = false;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -133,46 +262,13 @@ int main(int argc, char** argv) {
     log(kErr, "config: " + params.message());
     return 2;
   }
-  if (check_only) {
-    // Loads the model and every robot-path file like a start would, so "OK" means it starts
-    // (hardware aside: no GPIO, bus or socket is opened).
-    auto what = anim::engine::Runtime::check(*params);
-    if (!what) {
-      log(kErr, "config: " + what.message());
-      return 2;
-    }
-    // The key files too: a start would refuse a readable secret or a broken allowlist.
-    auto keys = anim::zmqt::load_server_keys(params->security);
-    if (!keys) {
-      log(kErr, "config: " + keys.message());
-      return 2;
-    }
-    log_insecure_binds(*params);
-    std::cout << "config OK: model " << (params->model.fake ? "fake" : params->model.bundle) << " ("
-              << *what << "), command " << params->command.endpoint << ", stream "
-              << params->pub.endpoint << ", rate " << params->publish.rate_hz << " Hz, "
-              << (params->security.curve()
-                      ? "CURVE (server public key " + keys->public_key + ", " +
-                            std::to_string(keys->clients.size()) + " allowed clients)"
-                      : std::string("no CURVE"))
-              << "\n";
-    return 0;
-  }
+  if (check_only) return check_config(*params);
 
-  // Signals go through a self-pipe polled by the command loop. Handlers (not only a blocked
-  // mask + signalfd) because libraries may start threads before main() that would otherwise
-  // take SIGTERM with its default action.
-  if (pipe2(g_sig_pipe, O_CLOEXEC | O_NONBLOCK) != 0) {
+  const int sfd = install_signal_pipe();
+  if (sfd < 0) {
     log(kErr, "pipe2 failed");
     return 1;
   }
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = SA_RESTART;
-  for (int sig : {SIGTERM, SIGINT, SIGHUP}) sigaction(sig, &sa, nullptr);
-  signal(SIGPIPE, SIG_IGN);
-  const int sfd = g_sig_pipe[0];
 
   if (params->viewer.enabled) {
     std::string warning;
@@ -208,33 +304,10 @@ int main(int argc, char** argv) {
   // The real-time tick from here on: one Runtime::update per [publish] rate_hz period.
   anim::engine::TickLoop tick_loop(runtime);
   tick_loop.start();
-  if (runtime.generator().is_fake())
-    log(kWarn, "running the FAKE generator (synthetic motion, not the model)");
-  log(kInfo, "model: " + runtime.generator().describe());
-  if (runtime.params().robot.enabled())
-    log(kInfo, "robot path: " + runtime.status_line());  // says MOTORS BLOCKED when it must
-  log(kInfo,
-      "commands on " + (*server)->endpoint() + ", pose stream on " + runtime.stream_endpoint());
-  if (runtime.zap())
-    log(kInfo, "CURVE on both sockets: server public key " + runtime.curve_public_key() + ", " +
-                   std::to_string(runtime.zap()->clients()) + " allowed client keys (" +
-                   params->security.clients_file + ")");
-  if (!runtime.viewer_address().empty()) {
-    log(kInfo, "Foxglove viewer on " + runtime.viewer_address() +
-                   " (Foxglove/Lichtblick: Open connection > Foxglove WebSocket)");
-    if (runtime.viewer_page_built())
-      log(kInfo, "viewer page on " + runtime.viewer_page_address() + " (open it in a browser)");
-    else
-      log(kWarn, "viewer page on " + runtime.viewer_page_address() +
-                     " is not built (node/npm missing at build time, or target viewer_web not "
-                     "built); GET / says so, Foxglove still connects");
-  }
+  log_started(runtime, (*server)->endpoint(), *params);
   anim::motiond::notify("READY=1\nSTATUS=streaming: " + runtime.status_line());
 
-  const uint64_t wd = anim::motiond::watchdog_usec();
-  auto last_status = std::chrono::steady_clock::now();
-  auto last_wd = last_status;
-  bool publisher_stalled = false;
+  Housekeeping housekeeping(runtime);
   bool stop = false;
   int exit_code = 0;
   const auto handler = [&](std::string_view req) { return runtime.handle_request(req); };
@@ -242,54 +315,14 @@ int main(int argc, char** argv) {
   while (!stop) {
     bool sig_ready = false;
     (*server)->poll_once(100, handler, framing, sfd, &sig_ready);
-    if (sig_ready) {
-      unsigned char signo = 0;
-      while (read(sfd, &signo, 1) == 1) {
-        if (signo == SIGHUP) {
-          anim::motiond::notify("RELOADING=1\nMONOTONIC_USEC=" + std::to_string(mono_usec()));
-          runtime.reopen_logs();  // first: logrotate's move must not depend on the new config
-          auto np = load(config, o);
-          if (!np) {
-            log(kErr, "reload failed, keeping the running config: " + np.message());
-          } else if (auto r = runtime.reload(*np); !r) {
-            log(kErr, r.message());
-          } else {
-            log(kInfo, "config reloaded: " + *r);
-          }
-          anim::motiond::notify("READY=1");
-        } else {
-          log(kInfo, std::string("received ") + (signo == SIGTERM ? "SIGTERM" : "SIGINT") +
-                         ": settling to a hold and exiting");
-          stop = true;
-        }
-      }
-    }
+    if (sig_ready && !handle_signals(sfd, runtime, config, o)) stop = true;
     if (runtime.shutdown_requested()) {
       log(kInfo, "shutdown requested by a client");
       // Let the reply leave before the socket closes.
       (*server)->poll_once(10, handler, framing);
       stop = true;
     }
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_status > std::chrono::seconds(2)) {
-      last_status = now;
-      runtime.sample_host();
-      anim::motiond::notify("STATUS=" + runtime.status_line());
-      if (const std::string w = runtime.jump_guard_warning(); !w.empty()) log(kWarn, w);
-      if (runtime.zap())
-        if (const std::string w = runtime.zap()->take_refusal_report(); !w.empty()) log(kWarn, w);
-    }
-    if (wd > 0 && now - last_wd > std::chrono::microseconds(wd / 2)) {
-      last_wd = now;
-      // The tick reads the e-stop and commands the motors; if its loop has stalled, a live
-      // main thread must not tell systemd that all is well.
-      const bool ticking = runtime.publisher_ticking(static_cast<int64_t>(wd) * 1000 / 2);
-      if (ticking)
-        anim::motiond::notify("WATCHDOG=1");
-      else if (!publisher_stalled)
-        log(kErr, "publisher thread stalled: no longer feeding the systemd watchdog");
-      publisher_stalled = !ticking;
-    }
+    housekeeping.run(std::chrono::steady_clock::now());
   }
   anim::motiond::notify("STOPPING=1");
   runtime.request_shutdown();

@@ -15,17 +15,8 @@
 namespace {
 
 namespace can = anim::transports::can;
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop.store(true); }
 
 constexpr anim::cli::Fail fail{"motion can"};
-
-void install_signals() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
 
 struct RecordArgs {
   std::string bus, out;
@@ -38,7 +29,7 @@ void record(const RecordArgs& a) {
   if (!bus) fail("record", bus.message());
   can::CandumpWriter w;
   if (auto st = w.open(a.out); !st) fail("record", st.message());
-  install_signals();
+  anim::cli::install_stop_signals();
   const std::int64_t end =
       a.duration > 0 ? can::now_mono_ns() + static_cast<std::int64_t>(a.duration * 1e9) : INT64_MAX;
   // On the simulated bus, frames of different senders can arrive out of causal order (a motor's
@@ -64,7 +55,7 @@ void record(const RecordArgs& a) {
     pending.erase(pending.begin(), pending.begin() + static_cast<std::ptrdiff_t>(k));
   };
   std::int64_t last_flush = can::now_mono_ns();
-  while (!g_stop.load() && can::now_mono_ns() < end &&
+  while (!anim::cli::stop_requested().load() && can::now_mono_ns() < end &&
          (a.count <= 0 || static_cast<long>(w.lines()) < a.count)) {
     (*bus)->wait(std::chrono::milliseconds(5));
     can::CanFrame f;

@@ -13,15 +13,6 @@
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-void on_signal(int) { g_stop.store(true); }
-void install_signals() {
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
-
 struct Args {
   std::string file, to, robot, safety, urdf, retarget, record;
   std::vector<std::string> maps;
@@ -47,8 +38,8 @@ void run_poses(const Args& a) {
   o.record_path = a.record;
   o.speed = a.speed;
   o.loops = a.loops;
-  o.stop = &g_stop;
-  install_signals();
+  o.stop = &anim::cli::stop_requested();
+  anim::cli::install_stop_signals();
   auto rep = anim::robot::replay_pose_recording(o, *robot);
   if (!rep) fail(rep.message());
   std::cout << "replayed " << rep->frames << " pose frames at " << rep->fps << " fps x" << a.speed
@@ -79,7 +70,7 @@ void run(const Args& a) {
   o.raw = a.raw;
   o.pass_other = a.pass_other;
   o.realtime = a.realtime;
-  o.stop = &g_stop;
+  o.stop = &anim::cli::stop_requested();
 
   anim::Result<can::RobotCanConfig> robot = anim::error(anim::Errc::kNotFound, "");
   anim::safety::SafetyLayer safety;
@@ -115,7 +106,7 @@ void run(const Args& a) {
   } else {
     std::cerr << "motion replay: --raw: frames are replayed unchanged, without safety limits\n";
   }
-  install_signals();
+  anim::cli::install_stop_signals();
   auto rep = anim::robot::replay_log(*log, o);
   if (!rep) fail(rep.message());
   std::cout << "replayed " << rep->frames_sent << " frames (" << rep->frames_in << " in log, "

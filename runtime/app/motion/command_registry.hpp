@@ -2,6 +2,8 @@
 // Subcommands of `motion` register themselves at static-initialisation time, so each module's
 // commands live beside nothing else and main.cpp never needs editing.
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <functional>
 #include <iostream>
 #include <string>
@@ -48,6 +50,20 @@ struct Fail {
     throw ExitCode{code};
   }
 };
+
+// Ctrl-C / SIGTERM for a command that runs until stopped (`motion replay`, `motion can record`):
+// the handler only sets this flag, which the command's loop polls.
+inline std::atomic<bool>& stop_requested() noexcept {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+inline void install_stop_signals() {
+  (void)stop_requested();  // initialised before a handler can run
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { stop_requested().store(true); };
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
 
 }  // namespace anim::cli
 

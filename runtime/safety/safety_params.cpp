@@ -160,77 +160,68 @@ bool read_monitor(Ctx& c, const toml::table& t, const std::string& prefix, JerkM
          c.number(t, prefix, "threshold_multiple", m.threshold_multiple);
 }
 
-}  // namespace
-
-Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view source_name,
-                                         const std::vector<JointLimits>& urdf_defaults) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source_name);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << source_name << ":" << e.source().begin.line << ":" << e.source().begin.column
-       << ": TOML syntax error: " << e.description();
-    return error(Errc::kParseError, os.str());
-  }
-  Ctx c{source_name, Status::ok()};
-  const toml::table* s = c.table(root, "", "safety");
-  if (!c.st) return c.st;
-  if (!s) return error(Errc::kNotFound, std::string(source_name) + ": no [safety] section");
-
-  SafetyParams p;
-  const std::string pre = "safety.";
-  double margin = 0.0;
+// [safety]'s own keys; `margin`: safety.position_margin (>= 0: it only ever narrows limits).
+Status read_scalars(Ctx& c, const toml::table& s, const std::string& pre, SafetyParams& p,
+                    double& margin) {
   c.only_keys(
-      *s, pre,
+      s, pre,
       {"rate_hz", "watchdog_timeout_s", "enable_settle_s", "max_stop_time_s",
        "estop_release_debounce_s", "estop_category", "fault_on_pj_violation", "position_margin",
        "joint_order", "default_limits", "joint_limits", "monitor", "monitor_input", "gpio"}) &&
-      c.number(*s, pre, "rate_hz", p.rate_hz) &&
-      c.number(*s, pre, "watchdog_timeout_s", p.watchdog_timeout_s) &&
-      c.number(*s, pre, "enable_settle_s", p.enable_settle_s) &&
-      c.number(*s, pre, "max_stop_time_s", p.max_stop_time_s) &&
-      c.number(*s, pre, "estop_release_debounce_s", p.estop_release_debounce_s) &&
-      c.integer(*s, pre, "estop_category", p.estop_category) &&
-      c.boolean(*s, pre, "fault_on_pj_violation", p.fault_on_pj_violation) &&
-      c.number(*s, pre, "position_margin", margin);
+      c.number(s, pre, "rate_hz", p.rate_hz) &&
+      c.number(s, pre, "watchdog_timeout_s", p.watchdog_timeout_s) &&
+      c.number(s, pre, "enable_settle_s", p.enable_settle_s) &&
+      c.number(s, pre, "max_stop_time_s", p.max_stop_time_s) &&
+      c.number(s, pre, "estop_release_debounce_s", p.estop_release_debounce_s) &&
+      c.integer(s, pre, "estop_category", p.estop_category) &&
+      c.boolean(s, pre, "fault_on_pj_violation", p.fault_on_pj_violation) &&
+      c.number(s, pre, "position_margin", margin);
   if (!c.st) return c.st;
   // The margin only ever narrows the limits: a negative one would widen the URDF's range.
   if (!(margin >= 0.0))
-    return c.fail(*s->get("position_margin"), pre + "position_margin", "must be >= 0"), c.st;
+    return c.fail(*s.get("position_margin"), pre + "position_margin", "must be >= 0"), c.st;
+  return Status::ok();
+}
 
-  // Joint order: the URDF's (as given by the caller), else safety.joint_order.
-  std::vector<JointLimits> joints = urdf_defaults;
-  if (const toml::node* jo = s->get("joint_order")) {
-    const toml::array* arr = jo->as_array();
-    if (!arr) return c.fail(*jo, pre + "joint_order", "expected an array of strings"), c.st;
-    std::vector<JointLimits> ordered;
-    std::set<std::string> seen;
-    for (const auto& el : *arr) {
-      auto name = el.value_exact<std::string>();
-      if (!name) return c.fail(el, pre + "joint_order", "entries must be strings"), c.st;
-      if (!seen.insert(*name).second) {
-        return c.fail(el, pre + "joint_order", "joint '" + *name + "' listed twice"), c.st;
-      }
-      JointLimits j;
-      j.name = *name;
-      bool in_urdf = false;
-      for (const auto& d : urdf_defaults) {
-        if (d.name == *name) {
-          j = d;
-          in_urdf = true;
-        }
-      }
-      if (!urdf_defaults.empty() && !in_urdf) {
-        return c.fail(el, pre + "joint_order", "joint '" + *name + "' is not in the URDF"), c.st;
-      }
-      ordered.push_back(j);
+// Joint order: the URDF's (as given by the caller), else safety.joint_order.
+Status read_joint_order(Ctx& c, const toml::table& s, const std::string& pre,
+                        const std::vector<JointLimits>& urdf_defaults,
+                        std::vector<JointLimits>& joints) {
+  joints = urdf_defaults;
+  const toml::node* jo = s.get("joint_order");
+  if (!jo) return Status::ok();
+  const toml::array* arr = jo->as_array();
+  if (!arr) return c.fail(*jo, pre + "joint_order", "expected an array of strings"), c.st;
+  std::vector<JointLimits> ordered;
+  std::set<std::string> seen;
+  for (const auto& el : *arr) {
+    auto name = el.value_exact<std::string>();
+    if (!name) return c.fail(el, pre + "joint_order", "entries must be strings"), c.st;
+    if (!seen.insert(*name).second) {
+      return c.fail(el, pre + "joint_order", "joint '" + *name + "' listed twice"), c.st;
     }
-    joints = std::move(ordered);
+    JointLimits j;
+    j.name = *name;
+    bool in_urdf = false;
+    for (const auto& d : urdf_defaults) {
+      if (d.name == *name) {
+        j = d;
+        in_urdf = true;
+      }
+    }
+    if (!urdf_defaults.empty() && !in_urdf) {
+      return c.fail(el, pre + "joint_order", "joint '" + *name + "' is not in the URDF"), c.st;
+    }
+    ordered.push_back(j);
   }
+  joints = std::move(ordered);
+  return Status::ok();
+}
 
-  JointLimits defaults;
-  if (const toml::table* d = c.table(*s, pre, "default_limits")) {
+// [safety.default_limits].
+Status read_default_limits(Ctx& c, const toml::table& s, const std::string& pre,
+                           JointLimits& defaults) {
+  if (const toml::table* d = c.table(s, pre, "default_limits")) {
     const std::string dp = pre + "default_limits.";
     if (!read_limits(c, *d, dp, defaults)) return c.st;
     // A default flag without its value would hand every joint a limit of 0 and the error would
@@ -254,10 +245,14 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       }
     }
   }
-  if (!c.st) return c.st;
-  std::vector<OptOuts> opted_out(joints.size(), OptOuts{});
+  return c.st;
+}
 
-  if (const toml::table* jl = c.table(*s, pre, "joint_limits")) {
+// [safety.joint_limits.<name>] onto the joints of the order; `opted_out`: explicit
+// has_*_limits = false per joint.
+Status read_joint_limits(Ctx& c, const toml::table& s, const std::string& pre,
+                         std::vector<JointLimits>& joints, std::vector<OptOuts>& opted_out) {
+  if (const toml::table* jl = c.table(s, pre, "joint_limits")) {
     for (const auto& [k, v] : *jl) {
       const std::string name(k.str());
       const std::string jp = pre + "joint_limits." + name + ".";
@@ -268,7 +263,7 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
         if (joints[i].name == name) target = &joints[i], target_opted_out = &opted_out[i];
       }
       if (!target) {
-        if (!joints.empty() || s->contains("joint_order")) {
+        if (!joints.empty() || s.contains("joint_order")) {
           return c.fail(
                      v, pre + "joint_limits." + name,
                      "joint '" + name + "' is not in the joint order (URDF or safety.joint_order)"),
@@ -281,15 +276,15 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       if (!read_limits(c, *v.as_table(), jp, *target, target_opted_out)) return c.st;
     }
   }
-  if (!c.st) return c.st;
-  if (joints.empty()) {
-    return error(
-        Errc::kInvalidArgument,
-        std::string(source_name) + ": no joints (pass URDF limits or set safety.joint_order)");
-  }
-  // Per quantity: [safety.joint_limits.<name>] > URDF > [safety.default_limits]. An explicit
-  // `has_*_limits = false` for a joint means "no such limit" and is not filled from the defaults
-  // (that is how a continuous joint keeps out of a default position range).
+  return c.st;
+}
+
+// Per quantity: [safety.joint_limits.<name>] > URDF > [safety.default_limits]. An explicit
+// `has_*_limits = false` for a joint means "no such limit" and is not filled from the defaults
+// (that is how a continuous joint keeps out of a default position range). Then the margin.
+Status complete_limits(Ctx& c, const toml::table& s, const std::string& pre,
+                       const JointLimits& defaults, const std::vector<OptOuts>& opted_out,
+                       double margin, std::vector<JointLimits>& joints) {
   for (std::size_t i = 0; i < joints.size(); ++i) {
     JointLimits& j = joints[i];
     const OptOuts& off = opted_out[i];
@@ -333,24 +328,28 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
       j.min_position += margin;
       j.max_position -= margin;
       if (!(j.min_position < j.max_position)) {
-        return c.fail(*s->get("position_margin"), pre + "position_margin",
+        return c.fail(*s.get("position_margin"), pre + "position_margin",
                       "leaves no range for joint '" + j.name + "'"),
                c.st;
       }
     }
   }
-  p.joints = std::move(joints);
+  return Status::ok();
+}
 
-  if (const toml::table* m = c.table(*s, pre, "monitor"))
+// [safety.monitor], [safety.monitor_input] (default: the output monitor's) and [safety.gpio].
+Status read_monitors_and_gpio(Ctx& c, const toml::table& s, const std::string& pre,
+                              SafetyParams& p) {
+  if (const toml::table* m = c.table(s, pre, "monitor"))
     read_monitor(c, *m, pre + "monitor.", p.monitor_output);
   if (!c.st) return c.st;
-  if (const toml::table* m = c.table(*s, pre, "monitor_input")) {
+  if (const toml::table* m = c.table(s, pre, "monitor_input")) {
     read_monitor(c, *m, pre + "monitor_input.", p.monitor_input);
   } else {
     p.monitor_input = p.monitor_output;
   }
   if (!c.st) return c.st;
-  if (const toml::table* g = c.table(*s, pre, "gpio")) {
+  if (const toml::table* g = c.table(s, pre, "gpio")) {
     const std::string gp = pre + "gpio.";
     c.only_keys(*g, gp,
                 {"enabled", "chip", "estop_line", "enable_line", "estop_active_low",
@@ -362,7 +361,45 @@ Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view
         c.boolean(*g, gp, "estop_pull_up", p.gpio.estop_pull_up) &&
         c.string(*g, gp, "consumer", p.gpio.consumer);
   }
+  return c.st;
+}
+
+}  // namespace
+
+Result<SafetyParams> parse_safety_config(std::string_view text, std::string_view source_name,
+                                         const std::vector<JointLimits>& urdf_defaults) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source_name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source_name << ":" << e.source().begin.line << ":" << e.source().begin.column
+       << ": TOML syntax error: " << e.description();
+    return error(Errc::kParseError, os.str());
+  }
+  Ctx c{source_name, Status::ok()};
+  const toml::table* s = c.table(root, "", "safety");
   if (!c.st) return c.st;
+  if (!s) return error(Errc::kNotFound, std::string(source_name) + ": no [safety] section");
+
+  SafetyParams p;
+  const std::string pre = "safety.";
+  double margin = 0.0;
+  if (Status st = read_scalars(c, *s, pre, p, margin); !st) return st;
+  std::vector<JointLimits> joints;
+  if (Status st = read_joint_order(c, *s, pre, urdf_defaults, joints); !st) return st;
+  JointLimits defaults;
+  if (Status st = read_default_limits(c, *s, pre, defaults); !st) return st;
+  std::vector<OptOuts> opted_out(joints.size(), OptOuts{});
+  if (Status st = read_joint_limits(c, *s, pre, joints, opted_out); !st) return st;
+  if (joints.empty()) {
+    return error(
+        Errc::kInvalidArgument,
+        std::string(source_name) + ": no joints (pass URDF limits or set safety.joint_order)");
+  }
+  if (Status st = complete_limits(c, *s, pre, defaults, opted_out, margin, joints); !st) return st;
+  p.joints = std::move(joints);
+  if (Status st = read_monitors_and_gpio(c, *s, pre, p); !st) return st;
   if (auto st = validate(p); !st) {
     return error(st.code(), std::string(source_name) + ": " + st.message());
   }

@@ -15,7 +15,7 @@ target_include_directories(anim_schedule PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(anim_schedule PRIVATE anim_warnings)
 
 # anim_model: the FlowMDM denoiser (LibTorch), its config and weights I/O.
-add_library(anim_model STATIC config.cpp flowmdm.cpp weights_io.cpp)
+add_library(anim_model STATIC config.cpp device.cpp flowmdm.cpp weights_io.cpp)
 add_library(anim::model ALIAS anim_model)
 target_link_libraries(anim_model PUBLIC anim::core ${TORCH_LIBRARIES} tomlplusplus::tomlplusplus
                       PRIVATE anim_schedule anim_warnings)

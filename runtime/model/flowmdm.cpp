@@ -103,6 +103,31 @@ FlowMDMImpl::FlowMDMImpl(FlowMDMConfig cfg) : cfg_(cfg) {
   }
 }
 
+void FlowMDMImpl::to(torch::Device device, torch::Dtype dtype, bool non_blocking) {
+  torch::nn::Module::to(device, dtype, non_blocking);
+  if (skip_coef_.defined()) {
+    skip_coef_ = skip_coef_.to(device, dtype, non_blocking);
+    out_coef_ = out_coef_.to(device, dtype, non_blocking);
+  }
+}
+
+void FlowMDMImpl::to(torch::Device device, bool non_blocking) {
+  torch::nn::Module::to(device, non_blocking);
+  // Plain tensors (not buffers, see the constructor): Module::to does not see them.
+  if (skip_coef_.defined()) {
+    skip_coef_ = skip_coef_.to(device, non_blocking);
+    out_coef_ = out_coef_.to(device, non_blocking);
+  }
+}
+
+Conditions to_device(const Conditions& c, const torch::Device& device) {
+  Conditions o = c;
+  for (torch::Tensor* t :
+       {&o.text_embeddings, &o.conditions_mask, &o.pos_pe_abs, &o.pe_bias, &o.mask, &o.cond_drop})
+    if (t->defined()) *t = t->to(device);
+  return o;
+}
+
 int64_t FlowMDMImpl::num_parameters() const {
   int64_t n = 0;
   for (const auto& p : parameters()) n += p.numel();
@@ -112,10 +137,10 @@ int64_t FlowMDMImpl::num_parameters() const {
 namespace {
 // [T] int64: H for queries within `zone` frames of a segment boundary, W elsewhere. Boundaries
 // are read from the in-segment positions of the first batch element (every element of a
-// sampling batch shares them).
+// sampling batch shares them). Worked out on the CPU, returned on pos_pe_abs's device.
 torch::Tensor boundary_query_window(const torch::Tensor& pos_pe_abs, int64_t T, int64_t W,
                                     int64_t H, int64_t zone) {
-  auto pos = pos_pe_abs.reshape({-1, T})[0].to(torch::kFloat).contiguous();
+  auto pos = pos_pe_abs.reshape({-1, T})[0].to(torch::kCPU, torch::kFloat).contiguous();
   const float* p = pos.data_ptr<float>();
   std::vector<int64_t> starts;  // first frame of every segment after the first
   for (int64_t t = 1; t < T; ++t)
@@ -124,7 +149,7 @@ torch::Tensor boundary_query_window(const torch::Tensor& pos_pe_abs, int64_t T, 
   auto* o = out.data_ptr<int64_t>();
   for (int64_t b : starts)
     for (int64_t t = std::max<int64_t>(0, b - zone); t < std::min(T, b + zone); ++t) o[t] = H;
-  return out;
+  return out.to(pos_pe_abs.device());
 }
 }  // namespace
 
@@ -140,7 +165,8 @@ std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(
     if (pb.dim() == 2) pb = pb.unsqueeze(0);
     TORCH_CHECK(pb.size(-1) == T && pb.size(-2) == T, "FlowMDM: pe_bias must be [T,T] or [B,T,T]");
   }
-  const auto lopt = torch::TensorOptions().dtype(torch::kLong);
+  const auto lopt = torch::TensorOptions().dtype(torch::kLong).device(valid.device());
+  const auto fopt = lopt.dtype(torch::kFloat);
   std::vector<Band> bands;
   // Queries [q0, q0+nq) against the keys within `reach` of them. The mask and the segment bias
   // are folded into one additive term here, once per forward instead of once per layer: 0 or
@@ -159,13 +185,13 @@ std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(
                          ? dist <= query_window.narrow(0, b.q0, b.nq).unsqueeze(1)
                          : dist <= Hw;
     auto allowed = in_window.unsqueeze(0) & valid.narrow(1, b.k0, b.nk).unsqueeze(1);
-    torch::Tensor inside = torch::zeros({}, torch::kFloat);
+    torch::Tensor inside = torch::zeros({}, fopt);
     if (pb.defined()) {
       auto slice = pb.narrow(1, b.q0, b.nq).narrow(2, b.k0, b.nk).expand({B, b.nq, b.nk});
       inside = torch::where(ape_elem.view({B, 1, 1}), slice, inside);
     }
-    b.additive = torch::where(allowed, inside, torch::full({}, -FLT_MAX, torch::kFloat))
-                     .expand({B, b.nq, b.nk});
+    b.additive =
+        torch::where(allowed, inside, torch::full({}, -FLT_MAX, fopt)).expand({B, b.nq, b.nk});
     bands.push_back(std::move(b));
   };
   const int64_t max_reach = query_window.defined() ? query_window.max().item<int64_t>() : Hw;
@@ -176,7 +202,7 @@ std::vector<FlowMDMImpl::Band> FlowMDMImpl::attention_bands(
     // Runs of queries with the same window (boundary zones at H, the rest at W), each cut into
     // blocks that see only their own reach: the narrow runs, most of a long composition, cost
     // a fraction of the full-horizon ones.
-    auto qw = query_window.to(torch::kLong).contiguous();
+    auto qw = query_window.to(torch::kCPU, torch::kLong).contiguous();
     const int64_t* w = qw.data_ptr<int64_t>();
     for (int64_t r0 = 0; r0 < T;) {
       int64_t r1 = r0 + 1;
@@ -228,16 +254,21 @@ torch::Tensor FlowMDMImpl::attention(AttnBlock& a, const torch::Tensor& h, const
   return out * valid.unsqueeze(-1).to(out.scalar_type());
 }
 
-torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor& t,
-                                   const Conditions& cond, const torch::Tensor& rpe_weight,
+torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t_in, const torch::Tensor& t_in,
+                                   const Conditions& cond_in, const torch::Tensor& rpe_weight,
                                    bool uncond, Trace* trace) {
-  TORCH_CHECK(x_t.dim() == 3 && x_t.size(2) == cfg_.input_feats, "FlowMDM: x_t must be [B,T,",
-              cfg_.input_feats, "], got ", x_t.sizes());
-  const int64_t B = x_t.size(0), T = x_t.size(1), d = cfg_.latent_dim;
-  TORCH_CHECK(t.dim() == 1 && t.size(0) == B, "FlowMDM: t must be [B]");
+  TORCH_CHECK(x_t_in.dim() == 3 && x_t_in.size(2) == cfg_.input_feats, "FlowMDM: x_t must be [B,T,",
+              cfg_.input_feats, "], got ", x_t_in.sizes());
+  const int64_t B = x_t_in.size(0), T = x_t_in.size(1), d = cfg_.latent_dim;
+  TORCH_CHECK(t_in.dim() == 1 && t_in.size(0) == B, "FlowMDM: t must be [B]");
   TORCH_CHECK(rpe_weight.dim() == 1 && rpe_weight.size(0) == B, "FlowMDM: rpe_weight must be [B]");
+  // Everything on the parameters' device; on the CPU these are the inputs themselves.
+  const auto dev = device();
+  const auto x_t = x_t_in.to(dev);
+  const auto t = t_in.to(dev);
+  const Conditions cond = to_device(cond_in, dev);
   const auto fopt = x_t.options().dtype(torch::kFloat);
-  const auto w = rpe_weight.to(torch::kFloat);
+  const auto w = rpe_weight.to(dev, torch::kFloat);
 
   // Timestep: fixed float32 interleaved sin/cos table row pe[t], then the MLP. A model with
   // T != 1000 steps reads the row of the same noise level on the 0..999 scale (config.hpp).
@@ -322,6 +353,7 @@ torch::Tensor FlowMDMImpl::forward(const torch::Tensor& x_t, const torch::Tensor
   for (size_t k = 0; k < attn_.size(); ++k) {
     for (int part = 0; part < 2; ++part) {
       // Stochastic depth as x-transformers: one draw per block and forward, no rescaling.
+      // Drawn on the CPU whatever the device: the checkpointed generator, and no device sync.
       const bool skip = is_training() && cfg_.layer_dropout > 0 &&
                         torch::rand({1}).item<double>() < cfg_.layer_dropout;
       if (!skip) {
@@ -400,7 +432,9 @@ Conditions make_composition_conditions(const std::vector<int64_t>& lengths,
 
 void blend_segment_boundaries(Conditions& c, const std::vector<int64_t>& lengths, int64_t k) {
   if (k <= 0 || lengths.size() < 2 || !c.conditions_mask.defined()) return;
-  auto m = c.conditions_mask.to(torch::kFloat).contiguous();
+  // Written through an accessor: on the CPU, then back where the mask was.
+  const auto dev = c.conditions_mask.device();
+  auto m = c.conditions_mask.to(torch::kCPU, torch::kFloat).contiguous();
   TORCH_CHECK(m.dim() == 3 && m.size(0) == static_cast<int64_t>(lengths.size()),
               "blend_segment_boundaries: conditions_mask must be [S,T,B] with S = lengths");
   const int64_t T = m.size(1), B = m.size(2), S = static_cast<int64_t>(lengths.size());
@@ -422,7 +456,7 @@ void blend_segment_boundaries(Conditions& c, const std::vector<int64_t>& lengths
       }
     }
   }
-  c.conditions_mask = m;
+  c.conditions_mask = m.to(dev);
 }
 
 Conditions make_window_conditions(const std::vector<int64_t>& segment_of_frame,

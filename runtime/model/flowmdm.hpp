@@ -52,14 +52,21 @@ class FlowMDMImpl : public torch::nn::Module {
   // 0 = APE element. APE elements use pe_bias (own segment) + the APE term; RPE elements get no
   // pe_bias and rotary on. The |i-j| <= H window always applies. uncond=true: null condition
   // for every element. Returns the x0 prediction [B,T,F] whatever config().prediction is. In
-  // training mode stochastic depth (one draw per block per forward, torch global RNG) and the
-  // embedding dropout apply.
+  // training mode stochastic depth (one draw per block per forward, torch's CPU generator on
+  // every device) and the embedding dropout apply. Inputs on another device than the model's
+  // are moved to it (a no-op when they are there already); the result is on the model's device.
   torch::Tensor forward(const torch::Tensor& x_t, const torch::Tensor& t, const Conditions& c,
                         const torch::Tensor& rpe_weight, bool uncond = false,
                         Trace* trace = nullptr);
 
   const FlowMDMConfig& config() const { return cfg_; }
   int64_t num_parameters() const;
+  // Where the parameters live. A model is built on the CPU (the same initial weights whatever
+  // the device) and moved with ->to(device), which also moves the parameterisation tables.
+  torch::Device device() const { return ape_scale.device(); }
+  using torch::nn::Module::to;
+  void to(torch::Device device, torch::Dtype dtype, bool non_blocking = false) override;
+  void to(torch::Device device, bool non_blocking = false) override;
 
   // Attention is computed in query blocks of this many frames against the keys within H of
   // each block (within each query's own window when a boundary zone narrows it), whenever that
@@ -112,7 +119,13 @@ Status load_reference_npy_params(FlowMDM& m, const std::string& params_dir);
 Status save_weights(const FlowMDM& m, const std::string& path);
 Status load_weights(FlowMDM& m, const std::string& path);  // config in file must match m's
 Result<FlowMDMConfig> read_weights_config(const std::string& path);
-Result<FlowMDM> load_model(const std::string& path);  // config + weights, eval mode
+// Config + weights, eval mode, on `device` (weight files hold CPU tensors whatever device wrote
+// them; see model/device.hpp for checking a device first).
+Result<FlowMDM> load_model(const std::string& path, torch::Device device = torch::kCPU);
+
+// The same conditions with every tensor on `device` (a no-op for tensors already there). The
+// make_*_conditions builders below work on the CPU; the sampler moves their result once.
+Conditions to_device(const Conditions& c, const torch::Device& device);
 
 // Exactly as DiffusionWrapper_FlowMDM builds the y-dict for one composition (B=1):
 // text_embeddings [S,1,clip], conditions_mask [S,T,1], pos_pe_abs [1,T], pe_bias [T,T], mask [1,T].

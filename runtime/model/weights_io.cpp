@@ -162,7 +162,8 @@ Status save_weights(const FlowMDM& m, const std::string& path) {
     auto st = state(*m);
     put(o, static_cast<uint32_t>(st.size()));
     for (auto& [name, t] : st) {
-      auto c = t.detach().to(torch::kFloat).contiguous();
+      // CPU tensors on disk whatever the device: a file written on a GPU loads anywhere.
+      auto c = t.detach().to(torch::kCPU, torch::kFloat).contiguous();
       put(o, static_cast<uint32_t>(name.size()));
       o.write(name.data(), static_cast<std::streamsize>(name.size()));
       put(o, static_cast<uint32_t>(c.dim()));
@@ -207,11 +208,12 @@ Status load_weights(FlowMDM& m, const std::string& path) {
   return assign(*m, src, path, {});
 }
 
-Result<FlowMDM> load_model(const std::string& path) {
+Result<FlowMDM> load_model(const std::string& path, torch::Device device) {
   auto cfg = read_weights_config(path);
   if (!cfg) return cfg.status();
   FlowMDM m(*cfg);
   if (Status s = load_weights(m, path); !s) return s;
+  m->to(device);
   m->eval();
   return m;
 }

@@ -56,7 +56,7 @@ LearnedEncoderNetImpl::LearnedEncoderNetImpl(const LearnedEncoderConfig& cfg, in
 
 torch::Tensor LearnedEncoderNetImpl::forward(const torch::Tensor& ids, const torch::Tensor& valid) {
   const int64_t L = ids.size(1);
-  auto positions = torch::arange(L, torch::kLong).unsqueeze(0);
+  auto positions = torch::arange(L, ids.options().dtype(torch::kLong)).unsqueeze(0);
   auto x = tok_(ids) + pos_(positions);
   const auto pad = valid.logical_not();
   for (const auto& b : *blocks_) x = b->as<TokenBlockImpl>()->forward(x, pad);
@@ -70,6 +70,8 @@ torch::Tensor LearnedEncoderNetImpl::forward(const torch::Tensor& ids, const tor
 
 LearnedTextEncoder::LearnedTextEncoder(Vocabulary vocab, const LearnedEncoderConfig& cfg)
     : vocab_(std::move(vocab)), cfg_(cfg), net_(LearnedEncoderNet(cfg_, vocab_.size())) {}
+
+torch::Device LearnedTextEncoder::device() const { return net_->device(); }
 
 Understanding LearnedTextEncoder::understand(const std::string& text) const {
   return text::understand(vocab_, text);
@@ -96,15 +98,18 @@ torch::Tensor LearnedTextEncoder::encode(const std::vector<std::string>& texts) 
       va[i][static_cast<int64_t>(j)] = true;
     }
   }
-  if (n == 0) return torch::zeros({0, cfg_.out_dim});
-  return net_->forward(ids, valid);
+  const auto dev = device();
+  if (n == 0) return torch::zeros({0, cfg_.out_dim}, torch::TensorOptions().device(dev));
+  // Token ids are written on the CPU, then moved (a no-op there).
+  return net_->forward(ids.to(dev), valid.to(dev));
 }
 
 Status LearnedTextEncoder::save_weights(const std::string& path) const {
   try {
     // Flat "a.b.c" names, so load can check each tensor's shape before copying.
     torch::serialize::OutputArchive ar;
-    for (const auto& p : net_->named_parameters()) ar.write(p.key(), p.value());
+    // CPU tensors on disk whatever the device, so a file written on a GPU loads anywhere.
+    for (const auto& p : net_->named_parameters()) ar.write(p.key(), p.value().to(torch::kCPU));
     ar.save_to(path);
   } catch (const std::exception& e) {
     return error(Errc::kIoError, "cannot save text encoder weights to " + path + ": " + e.what());
@@ -115,7 +120,7 @@ Status LearnedTextEncoder::save_weights(const std::string& path) const {
 Status LearnedTextEncoder::load_weights(const std::string& path) {
   try {
     torch::serialize::InputArchive ar;
-    ar.load_from(path);
+    ar.load_from(path, torch::Device(torch::kCPU));  // then copied onto the network's device
     // Module::load silently resizes tensors; check every shape first so a weights file of
     // another configuration is refused instead of producing a broken encoder.
     torch::NoGradGuard ng;

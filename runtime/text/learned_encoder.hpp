@@ -27,6 +27,7 @@ class LearnedEncoderNetImpl : public torch::nn::Module {
   LearnedEncoderNetImpl(const LearnedEncoderConfig& cfg, int64_t vocab_size);
   // ids [N, L] int64, valid [N, L] bool -> [N, out_dim]
   torch::Tensor forward(const torch::Tensor& ids, const torch::Tensor& valid);
+  torch::Device device() const { return tok_->weight.device(); }
 
  private:
   LearnedEncoderConfig cfg_;
@@ -48,6 +49,10 @@ class LearnedTextEncoder : public TextEncoder {
   Understanding understand(const std::string& text) const override;
   std::vector<torch::Tensor> trainable_parameters() override { return net_->parameters(); }
   void set_training(bool on) override { net_->train(on); }
+  // The network's device: encode() returns its [N, out_dim] there. Built on the CPU; to() moves
+  // it (weight files stay CPU tensors either way).
+  void to(const torch::Device& device) { net_->to(device); }
+  torch::Device device() const;
 
   const Vocabulary& vocabulary() const { return vocab_; }
   const LearnedEncoderConfig& config() const { return cfg_; }

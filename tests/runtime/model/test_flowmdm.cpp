@@ -1,11 +1,13 @@
 // Structure and behaviour of the FlowMDM denoiser beyond the fixture values: names, windowing,
 // padding, condition dropout, training mode, configuration.
 #include <gtest/gtest.h>
+#include <torch/cuda.h>
 #include <torch/torch.h>
 
 #include <set>
 
 #include "runtime/core/npy.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/model/flowmdm.hpp"
 #include "runtime/reference/reference_check.hpp"
 
@@ -471,6 +473,106 @@ TEST_F(FlowMDMTest, ConfigTomlRoundTripAndErrors) {
 
   auto tbl3 = toml::parse(std::string_view("latent_dim = 127\n"), std::string_view("cfg.toml"));
   EXPECT_FALSE(anim::model::config_from_toml(tbl3, "cfg.toml").ok());
+}
+
+// --device: torch::Device's syntax, only cpu and cuda, and a CUDA device only where this
+// LibTorch can use one; every refusal is a Status naming the cause, never an exception.
+TEST(Device, ParseAcceptsCpuAndRefusesMalformedStrings) {
+  auto cpu = anim::model::parse_device("cpu");
+  ASSERT_TRUE(cpu.ok()) << cpu.message();
+  EXPECT_TRUE(cpu->is_cpu());
+  EXPECT_EQ(anim::model::device_name(*cpu), "cpu");
+  for (const char* bad : {"", "gpu", "cuda:", "cuda:x", "cuda:-1", "cpu:1", "CUDA", " cpu"}) {
+    auto d = anim::model::parse_device(bad);
+    ASSERT_FALSE(d.ok()) << "'" << bad << "' accepted";
+    EXPECT_NE(d.message().find("not a device"), std::string::npos) << d.message();
+  }
+  auto meta = anim::model::parse_device("meta");
+  ASSERT_FALSE(meta.ok());
+  EXPECT_NE(meta.message().find("only cpu and cuda"), std::string::npos) << meta.message();
+}
+
+TEST(Device, CudaIsRefusedOnALibTorchWithoutIt) {
+  if (torch::cuda::is_available())
+    GTEST_SKIP() << "CUDA is usable in this build; Device.ModelAndTablesMoveToCuda checks it";
+  for (const char* s : {"cuda", "cuda:0", "cuda:1"}) {
+    auto d = anim::model::parse_device(s);
+    ASSERT_FALSE(d.ok()) << s;
+    EXPECT_NE(d.message().find(s), std::string::npos) << d.message();
+    if (!at::hasCUDA()) {
+      EXPECT_NE(d.message().find("built without CUDA"), std::string::npos) << d.message();
+      EXPECT_NE(d.message().find("CPU-only"), std::string::npos) << d.message();
+      EXPECT_NE(d.message().find("--device cpu"), std::string::npos) << d.message();
+    }
+  }
+  EXPECT_FALSE(anim::model::check_device(torch::Device(torch::kCUDA)).ok());
+}
+
+// Only on a CUDA build with a GPU: parameters, the v-prediction tables and the output of a
+// forward from CPU inputs are on the GPU, and agree with the CPU's to float tolerance.
+TEST(Device, ModelAndTablesMoveToCuda) {
+  if (!torch::cuda::is_available())
+    GTEST_SKIP() << "no CUDA in this LibTorch (Debian's is CPU-only): the CUDA path is untested";
+  FlowMDMConfig cfg = small_config(1, 6);
+  cfg.prediction = "v";
+  torch::manual_seed(5);
+  FlowMDM cpu(cfg), gpu(cfg);
+  {
+    torch::NoGradGuard ng;
+    auto src = cpu->parameters();
+    auto dst = gpu->parameters();
+    for (size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+  }
+  gpu->to(*anim::model::parse_device("cuda"));
+  EXPECT_TRUE(gpu->device().is_cuda());
+  for (const auto& p : gpu->parameters()) EXPECT_TRUE(p.device().is_cuda());
+  cpu->eval();
+  gpu->eval();
+  torch::NoGradGuard ng;
+  auto c = anim::model::make_composition_conditions({10, 8}, torch::randn({2, 8}));
+  auto x = torch::randn({1, 18, 12});
+  auto t = torch::full({1}, 300, torch::kLong);
+  auto out = gpu->forward(x, t, c, torch::zeros({1}));
+  EXPECT_TRUE(out.device().is_cuda());
+  EXPECT_TRUE(torch::allclose(out.cpu(), cpu->forward(x, t, c, torch::zeros({1})), 1e-4, 1e-4));
+}
+
+// An explicit CPU device is the default path bit for bit: eval (dense, banded, boundary zone,
+// a skip-term parameterisation) and training mode (dropout, stochastic depth) from one seed.
+TEST(Device, ExplicitCpuForwardIsBitIdentical) {
+  FlowMDMConfig cfg = small_config(2, 9);
+  cfg.prediction = "v";
+  cfg.dropout = 0.2;
+  cfg.layer_dropout = 0.3;
+  torch::manual_seed(8);
+  FlowMDM a(cfg);
+  torch::manual_seed(8);
+  FlowMDM b(cfg);
+  auto dev = anim::model::parse_device("cpu");
+  ASSERT_TRUE(dev.ok()) << dev.message();
+  b->to(*dev);
+  EXPECT_TRUE(b->device().is_cpu());
+  Conditions c = padded_pair_conditions();
+  c.attention_window = 2;
+  c.boundary_zone = 4;
+  auto x = torch::randn({2, 131, 12});
+  auto t = torch::tensor({700, 80}, torch::kLong);
+  auto rw = torch::tensor({0.f, 1.f});
+  a->eval();
+  b->eval();
+  for (int64_t block : {0, -1, 16}) {
+    a->set_attention_block(block);
+    b->set_attention_block(block);
+    torch::NoGradGuard ng;
+    EXPECT_TRUE(torch::equal(a->forward(x, t, c, rw), b->forward(x, t, c, rw))) << block;
+  }
+  a->train();
+  b->train();
+  torch::manual_seed(21);
+  auto ta = a->forward(x, t, c, rw);
+  torch::manual_seed(21);
+  auto tb = b->forward(x, t, c, rw);
+  EXPECT_TRUE(torch::equal(ta, tb));
 }
 
 }  // namespace

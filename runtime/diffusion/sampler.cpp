@@ -10,11 +10,13 @@ namespace anim::diffusion {
 
 namespace {
 
-torch::Tensor extract(const std::vector<double>& a, const torch::Tensor& t, int64_t ndim) {
-  // As the reference: index the float64 array, then cast to float32 before use.
+torch::Tensor extract(const std::vector<double>& a, const torch::Tensor& t, int64_t ndim,
+                      const torch::Device& device) {
+  // As the reference: index the float64 array, then cast to float32 before use. The table is
+  // host memory: indexed on the CPU, the [B] result moved to the data's device.
   auto arr = torch::from_blob(const_cast<double*>(a.data()), {static_cast<int64_t>(a.size())},
                               torch::kDouble);
-  auto v = arr.index_select(0, t.to(torch::kLong)).to(torch::kFloat);
+  auto v = arr.index_select(0, t.to(torch::kCPU, torch::kLong)).to(torch::kFloat).to(device);
   std::vector<int64_t> shape(static_cast<size_t>(ndim), 1);
   shape[0] = t.size(0);
   return v.view(shape);
@@ -28,6 +30,7 @@ model::Conditions cfg_pair(const model::Conditions& c) {
   const auto& E = c.text_embeddings;
   const bool multi = E.dim() == 3;
   p.text_embeddings = torch::cat({E, E}, multi ? 1 : 0);
+  const auto bopt = E.options().dtype(torch::kBool);
   if (c.conditions_mask.defined())
     p.conditions_mask = torch::cat({c.conditions_mask, c.conditions_mask}, 2);
   if (c.pos_pe_abs.defined()) p.pos_pe_abs = torch::cat({c.pos_pe_abs, c.pos_pe_abs}, 0);
@@ -38,8 +41,8 @@ model::Conditions cfg_pair(const model::Conditions& c) {
   p.boundary_zone = c.boundary_zone;
   const int64_t S = multi ? E.size(0) : 1;
   auto drop0 = c.cond_drop.defined() ? c.cond_drop.to(torch::kBool).reshape({S, 1})
-                                     : torch::zeros({S, 1}, torch::kBool);
-  p.cond_drop = torch::cat({drop0, torch::ones({S, 1}, torch::kBool)}, 1);
+                                     : torch::zeros({S, 1}, bopt);
+  p.cond_drop = torch::cat({drop0.to(E.device()), torch::ones({S, 1}, bopt)}, 1);
   if (!multi) p.cond_drop = p.cond_drop.reshape({2});
   return p;
 }
@@ -57,8 +60,8 @@ struct ModeGuard {
 
 torch::Tensor q_sample(const Schedule& s, const torch::Tensor& x0, const torch::Tensor& t,
                        const torch::Tensor& noise) {
-  return extract(s.sqrt_alphas_cumprod, t, x0.dim()) * x0 +
-         extract(s.sqrt_one_minus_alphas_cumprod, t, x0.dim()) * noise;
+  return extract(s.sqrt_alphas_cumprod, t, x0.dim(), x0.device()) * x0 +
+         extract(s.sqrt_one_minus_alphas_cumprod, t, x0.dim(), x0.device()) * noise;
 }
 
 torch::Tensor p_sample_step(const Schedule& s, const torch::Tensor& x_t, int64_t t,
@@ -66,7 +69,8 @@ torch::Tensor p_sample_step(const Schedule& s, const torch::Tensor& x_t, int64_t
   const auto i = static_cast<size_t>(t);
   auto mean = f32(s.posterior_mean_coef1[i]) * x0_hat + f32(s.posterior_mean_coef2[i]) * x_t;
   if (t == 0) return mean;
-  auto sd = torch::exp(0.5 * torch::full({}, f32(s.posterior_log_variance_clipped[i])));
+  auto sd = torch::exp(0.5 * torch::full({}, f32(s.posterior_log_variance_clipped[i]),
+                                         x_t.options().dtype(torch::kFloat)));
   return mean + sd * noise;
 }
 
@@ -107,15 +111,20 @@ Result<torch::Tensor> guided_x0(model::FlowMDM& m, const model::Conditions& c,
   torch::Tensor out;
   try {
     const float w = rpe ? 1.f : 0.f;
+    // On the model's device (moves are no-ops for what sample() has put there already).
+    const auto dev = m->device();
+    const auto lopt = torch::TensorOptions().dtype(torch::kLong).device(dev);
+    const auto fopt = lopt.dtype(torch::kFloat);
+    const model::Conditions cd = model::to_device(c, dev);
+    const auto xd = x_t.to(dev);
     if (guidance == 1.0 || guidance == 0.0) {
-      auto x = x_t.unsqueeze(0);
-      out =
-          m->forward(x, torch::full({1}, t, torch::kLong), c, torch::full({1}, w), guidance == 0.0)
-              .squeeze(0);
+      auto x = xd.unsqueeze(0);
+      out = m->forward(x, torch::full({1}, t, lopt), cd, torch::full({1}, w, fopt), guidance == 0.0)
+                .squeeze(0);
     } else {
-      auto pair = cfg_pair(c);
-      auto x = x_t.unsqueeze(0).expand({2, T, F});
-      auto both = m->forward(x, torch::full({2}, t, torch::kLong), pair, torch::full({2}, w));
+      auto pair = cfg_pair(cd);
+      auto x = xd.unsqueeze(0).expand({2, T, F});
+      auto both = m->forward(x, torch::full({2}, t, lopt), pair, torch::full({2}, w, fopt));
       auto cnd = both[0], unc = both[1];
       out = unc + static_cast<float>(guidance) * (cnd - unc);
     }
@@ -152,6 +161,13 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
     known = inpaint->known.to(torch::kFloat);
     kmask = inpaint->known_mask.to(torch::kBool).reshape({frames, 1});
   }
+  // The chain runs on the model's device. Every random draw comes from the seeded CPU
+  // generator and is moved there, so a seed gives the same noise on every device.
+  const auto dev = m->device();
+  if (inpaint) {
+    known = known.to(dev);
+    kmask = kmask.to(dev);
+  }
   ModeGuard mode(m);
   torch::NoGradGuard no_grad;
   static const Schedule reference = Schedule::cosine(kReferenceSteps);
@@ -159,18 +175,20 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
   const Schedule& sched =
       T_steps == kReferenceSteps ? reference : own.emplace(Schedule::cosine(T_steps));
   auto gen = at::detail::createCPUGenerator(opt.seed);
+  auto noise = [&] { return torch::randn({frames, feats}, gen, torch::kFloat).to(dev); };
   torch::Tensor x;
   if (initial_noise) {
     if (initial_noise->sizes() != torch::IntArrayRef({frames, feats}))
       return error(Errc::kInvalidArgument, "sample: initial_noise must be [T,F]");
-    x = initial_noise->to(torch::kFloat).clone();
+    x = initial_noise->to(torch::kFloat).clone().to(dev);
   } else {
-    x = torch::randn({frames, feats}, gen, torch::kFloat);
+    x = noise();
   }
   const auto ts = respaced_timesteps(opt.steps, T_steps);
   const bool ddpm = opt.steps == T_steps;
   const int total = static_cast<int>(ts.size());
-  model::Conditions cw = c;  // shares the tensors; only the window changes per step
+  // Moved once; the steps share the tensors and change only the window.
+  model::Conditions cw = model::to_device(c, dev);
   for (int i = 0; i < total; ++i) {
     const int64_t t = ts[static_cast<size_t>(i)];
     cw.attention_window = step_attention_window(opt, t, T_steps);
@@ -180,7 +198,7 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
     auto x0 = *x0r;
     if (inpaint) x0 = torch::where(kmask, known, x0);
     if (ddpm) {
-      auto z = t > 0 ? torch::randn({frames, feats}, gen, torch::kFloat) : torch::zeros_like(x);
+      auto z = t > 0 ? noise() : torch::zeros_like(x);
       x = p_sample_step(sched, x, t, x0, z);
     } else {
       const int64_t tp = i + 1 < total ? ts[static_cast<size_t>(i + 1)] : -1;
@@ -194,7 +212,7 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
             opt.eta * std::sqrt((1.0 - acp) / (1.0 - ac)) * std::sqrt(1.0 - ac / acp);
         x = f32(std::sqrt(acp)) * x0 +
             f32(std::sqrt(std::max(0.0, 1.0 - acp - sigma * sigma))) * eps;
-        if (sigma > 0) x = x + f32(sigma) * torch::randn({frames, feats}, gen, torch::kFloat);
+        if (sigma > 0) x = x + f32(sigma) * noise();
       }
     }
     if (opt.progress) opt.progress(i + 1, total);
@@ -202,7 +220,7 @@ Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int6
   if (inpaint) x = torch::where(kmask, known, x);
   if (!torch::isfinite(x).all().item<bool>())
     return error(Errc::kInternal, "sample: result contains NaN/inf");
-  return x;
+  return x.to(torch::kCPU);
 }
 
 }  // namespace anim::diffusion

@@ -61,14 +61,17 @@ struct Inpainting {
 
 // x0 [T,F] for one composition (Conditions with B=1). CFG runs cond+uncond as ONE batch-2
 // forward. Fails (never returns silently bad data) if the model produces NaN/inf.
-// initial_noise [T,F] replaces the seeded x_T draw when given.
+// initial_noise [T,F] replaces the seeded x_T draw when given. Runs on the model's device
+// (m->device()); the inputs may be anywhere, every noise draw comes from the seeded CPU
+// generator (the same seed gives the same noise on every device), and the result is on the CPU.
 Result<torch::Tensor> sample(model::FlowMDM& m, const model::Conditions& c, int64_t frames,
                              int64_t feats, const SampleOptions& opt,
                              const Inpainting* inpaint = nullptr,
                              const torch::Tensor* initial_noise = nullptr);
 
 // Guided x0 prediction for a single step (B=1 conditions, x_t [T,F]); rpe decided by caller.
-// Exposed for the streaming runtime, which may drive its own loop. Error on NaN/inf.
+// Exposed for the streaming runtime, which may drive its own loop. Error on NaN/inf. The result
+// is on the model's device.
 Result<torch::Tensor> guided_x0(model::FlowMDM& m, const model::Conditions& c,
                                 const torch::Tensor& x_t, int64_t t, bool rpe, double guidance);
 

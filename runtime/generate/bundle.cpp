@@ -9,6 +9,7 @@
 
 #include "runtime/core/npy.hpp"
 #include "runtime/generate/decode_key.hpp"
+#include "runtime/model/device.hpp"
 
 namespace anim::generate {
 
@@ -130,7 +131,8 @@ Result<skeleton::Skeleton> skeleton_from_toml(const std::string& text, const std
   return s;
 }
 
-Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
+Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in, torch::Device device) {
+  if (auto st = model::check_device(device); !st) return st;
   const fs::path dir(dir_in);
   if (!fs::is_directory(dir))
     return error(Errc::kNotFound, "model bundle folder not found: " + dir_in);
@@ -182,7 +184,7 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   b->skeleton = std::move(*skel);
 
   const fs::path den = file_of("bundle.denoiser", "denoiser.animw");
-  auto m = model::load_model(den.string());
+  auto m = model::load_model(den.string(), device);
   if (!m) return m.status();
   b->model = *m;
   b->model->eval();
@@ -218,6 +220,7 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   b->encoder = std::make_shared<text::LearnedTextEncoder>(std::move(*vocab), tc);
   if (auto st = b->encoder->load_weights(file_of("text.weights", "text_encoder.pt").string()); !st)
     return st;
+  b->encoder->to(device);
   b->encoder->set_training(false);
 
   b->sampling.steps = static_cast<int>(root.at_path("sampling.steps").value_or(int64_t{20}));

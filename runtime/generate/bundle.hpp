@@ -64,8 +64,10 @@ struct Bundle {
   int64_t feature_dim() const { return static_cast<int64_t>(mean.size()); }
 };
 
-// Every file is checked; errors name the file (and key/line for TOML).
-Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir);
+// Every file is checked; errors name the file (and key/line for TOML). The model and the text
+// encoder are put on `device` (refused as model::check_device does when it cannot be used).
+Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir,
+                                            torch::Device device = torch::kCPU);
 
 struct BundleContents {
   std::string name = "default";

@@ -1,12 +1,14 @@
 // Schedule, q_sample, samplers (DDPM-1000 and respaced), BPE modes, batched CFG, inpainting,
 // NaN guard and determinism, on the fixture's small model.
 #include <gtest/gtest.h>
+#include <torch/cuda.h>
 #include <torch/torch.h>
 
 #include <cmath>
 #include <cstdio>
 
 #include "runtime/diffusion/sampler.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/reference/reference_check.hpp"
 
 namespace {
@@ -357,6 +359,62 @@ TEST_F(SamplerTest, InitialNoiseIsUsed) {
   auto b = dif::sample(model, cond, T, F, o, nullptr, &n2);
   ASSERT_TRUE(a.ok() && b.ok());
   EXPECT_TRUE(torch::equal(*a, *b));
+}
+
+// --device cpu: the model moved to an explicit CPU device (and the conditions with it) samples
+// bit for bit like the default path, with fast-sampler noise (eta) and inpainting; the result
+// is on the CPU.
+TEST_F(SamplerTest, ExplicitCpuDeviceSamplesBitIdentically) {
+  auto dev = anim::model::parse_device("cpu");
+  ASSERT_TRUE(dev.ok()) << dev.message();
+  auto moved = dif::load_fixture_model(kFix);
+  ASSERT_TRUE(moved.ok()) << moved.message();
+  (*moved)->to(*dev);
+  const auto cond_dev = anim::model::to_device(cond, *dev);
+  dif::Inpainting ip;
+  ip.known = torch::randn({T, F});
+  ip.known_mask = torch::zeros({T}, torch::kBool);
+  ip.known_mask.narrow(0, 0, 8).fill_(true);
+  dif::SampleOptions o;
+  o.steps = 10;
+  o.seed = 5;
+  o.eta = 0.5;
+  o.attention_window = 3;
+  o.attention_full_zone = 2;
+  for (const dif::Inpainting* inp : {static_cast<const dif::Inpainting*>(nullptr), &ip}) {
+    auto a = dif::sample(model, cond, T, F, o, inp);
+    auto b = dif::sample(*moved, cond_dev, T, F, o, inp);
+    ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();
+    EXPECT_TRUE(b->device().is_cpu());
+    EXPECT_TRUE(torch::equal(*a, *b)) << (inp ? "inpainted" : "free");
+  }
+  // The step primitive too, with and without guidance.
+  torch::NoGradGuard ng;
+  auto x = torch::randn({T, F});
+  for (double g : {1.0, 2.5}) {
+    auto a = dif::guided_x0(model, cond, x, 500, true, g);
+    auto b = dif::guided_x0(*moved, cond_dev, x, 500, true, g);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_TRUE(torch::equal(*a, *b)) << g;
+  }
+}
+
+// Only on a CUDA build with a GPU: the chain runs there from the same CPU noise and comes back
+// on the CPU, close to the CPU chain.
+TEST_F(SamplerTest, SamplesOnCudaWhenAvailable) {
+  if (!torch::cuda::is_available())
+    GTEST_SKIP() << "no CUDA in this LibTorch (Debian's is CPU-only): the CUDA path is untested";
+  auto gpu = dif::load_fixture_model(kFix);
+  ASSERT_TRUE(gpu.ok());
+  (*gpu)->to(*anim::model::parse_device("cuda"));
+  dif::SampleOptions o;
+  o.steps = 10;
+  o.seed = 5;
+  auto a = dif::sample(model, cond, T, F, o);
+  auto b = dif::sample(*gpu, cond, T, F, o);
+  ASSERT_TRUE(a.ok() && b.ok()) << b.message();
+  EXPECT_TRUE(b->device().is_cpu());
+  EXPECT_TRUE(torch::allclose(*a, *b, 1e-3, 1e-3));
 }
 
 }  // namespace

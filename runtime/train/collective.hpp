@@ -32,7 +32,8 @@ class Collective {
   virtual ~Collective() = default;
   virtual int rank() const = 0;
   virtual int world_size() const = 0;
-  // In place: every rank ends with the element-wise sum over ranks. `flat` is contiguous float.
+  // In place: every rank ends with the element-wise sum over ranks. `flat` is contiguous float
+  // in host memory: the trainer stages device tensors there (docs/training.md, "Devices").
   virtual void all_reduce_sum(torch::Tensor& flat) = 0;
   // In place: every rank ends with rank 0's values.
   virtual void broadcast_from_root(torch::Tensor& flat) = 0;

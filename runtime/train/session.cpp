@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -40,11 +41,55 @@ std::vector<torch::Tensor> all_parameters(model::FlowMDM& m, text::LearnedTextEn
   return p;
 }
 
+// AdamW's moments onto `to`, or back onto each parameter's device (nullopt). A checkpoint
+// holds CPU tensors whatever the device, and a loaded one must sit where its parameter is.
+void move_adam_state(torch::optim::AdamW& opt, const std::vector<torch::Tensor>& params,
+                     const std::optional<torch::Device>& to) {
+  for (const auto& p : params) {
+    auto it = opt.state().find(c10::guts::to_string(p.unsafeGetTensorImpl()));
+    if (it == opt.state().end()) continue;
+    auto& s = static_cast<torch::optim::AdamWParamState&>(*it->second);
+    const torch::Device d = to ? *to : p.device();
+    s.exp_avg(s.exp_avg().to(d));
+    s.exp_avg_sq(s.exp_avg_sq().to(d));
+    if (s.max_exp_avg_sq().defined()) s.max_exp_avg_sq(s.max_exp_avg_sq().to(d));
+  }
+}
+
+// Moves the optimiser state to the CPU for the lifetime of the guard (nothing on the CPU).
+struct AdamStateOnCpu {
+  torch::optim::AdamW& opt;
+  const std::vector<torch::Tensor>& params;
+  bool moved;
+  AdamStateOnCpu(torch::optim::AdamW& o, const std::vector<torch::Tensor>& p, bool on_device)
+      : opt(o), params(p), moved(on_device) {
+    if (moved) move_adam_state(opt, params, torch::Device(torch::kCPU));
+  }
+  ~AdamStateOnCpu() {
+    if (moved) move_adam_state(opt, params, std::nullopt);
+  }
+  AdamStateOnCpu(const AdamStateOnCpu&) = delete;
+  AdamStateOnCpu& operator=(const AdamStateOnCpu&) = delete;
+};
+
+torch::Tensor generator_state(const torch::Device& d) {
+  auto gen = at::globalContext().defaultGenerator(d);
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  return gen.get_state();
+}
+
+void set_generator_state(const torch::Device& d, const torch::Tensor& state) {
+  auto gen = at::globalContext().defaultGenerator(d);
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(state);
+}
+
 }  // namespace
 
 TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
-                                 const ClipSet& train, const ClipSet* val)
+                                 const ClipSet& train, const ClipSet* val, torch::Device device)
     : cfg_(cfg),
+      device_(device),
       train_(train),
       sampler_(train, cfg.optim.min_crop, cfg.optim.max_crop, cfg.optim.content_balance),
       schedule_(diffusion::Schedule::cosine(cfg.model.diffusion_steps)),
@@ -59,6 +104,9 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
   auto tcfg = cfg.text;
   tcfg.out_dim = cfg.model.clip_dim;
   encoder_ = std::make_unique<text::LearnedTextEncoder>(std::move(vocab), tcfg);
+  // Before the optimiser sees the parameters; a no-op on the CPU.
+  model_->to(device_);
+  encoder_->to(device_);
   params_ = all_parameters(model_, *encoder_);
   opt_ = std::make_unique<torch::optim::AdamW>(
       params_, torch::optim::AdamWOptions(cfg.optim.lr).weight_decay(cfg.optim.weight_decay));
@@ -66,12 +114,13 @@ TrainingSession::TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab,
   sampler_.set_batch_length(cfg.optim.crop_length == "batch");
   {
     const auto w = edm_weights(model::output_coefficients(cfg.model), cfg.optim.min_snr_gamma);
-    edm_weight_ = torch::tensor(w, torch::kDouble).to(torch::kFloat);
+    edm_weight_ = torch::tensor(w, torch::kDouble).to(torch::kFloat).to(device_);
   }
   if (cfg.optim.ema_decay > 0) ema_reset();
 
   if (val != nullptr && !val->clips.empty() && cfg.optim.val_batches > 0) {
-    // Fixed validation batches: same crops, timesteps and noise at every evaluation.
+    // Fixed validation batches: same crops, timesteps and noise at every evaluation (drawn and
+    // kept on the CPU, moved per use like the training batches).
     std::mt19937_64 vrng(cfg.optim.seed ^ 0x5eed5eedULL);
     auto gen = at::detail::createCPUGenerator(cfg.optim.seed + 7);
     CropSampler vs(*val, cfg.optim.min_crop, cfg.optim.max_crop);
@@ -111,14 +160,16 @@ torch::Tensor TrainingSession::loss_weights(const diffusion::Schedule& s, const 
                                             const std::string& weighting, double gamma) {
   const int64_t B = t.size(0);
   auto w = torch::ones({B}, torch::kFloat);
-  if (weighting != "min_snr" && weighting != "v") return w;
-  auto acc = t.accessor<int64_t, 1>();
+  if (weighting != "min_snr" && weighting != "v") return w.to(t.device());
+  // Read and written on the CPU (accessors), returned on t's device.
+  const auto tc = t.to(torch::kCPU);
+  auto acc = tc.accessor<int64_t, 1>();
   for (int64_t i = 0; i < B; ++i) {
     const double ab = s.alphas_cumprod[static_cast<size_t>(acc[i])];
     const double snr = ab / (1.0 - ab);
     w[i] = static_cast<float>(weighting == "v" ? 1.0 + snr : std::min(snr, gamma));
   }
-  return w;
+  return w.to(t.device());
 }
 
 std::vector<double> TrainingSession::edm_weights(const model::OutputCoefficients& k, double cap) {
@@ -159,20 +210,22 @@ model::Conditions two_segment_conditions(const torch::Tensor& first, const torch
   // As the sampler's compositions (make_composition_conditions), one batch row each: every
   // frame its own segment's text, APE positions restarting at the split, and APE rows
   // attending inside their own segment only. A row whose split is >= T has one segment.
+  // On the embeddings' device.
   const auto B = static_cast<int64_t>(splits.size());
+  const auto lopt = first.options().dtype(torch::kLong);
+  const auto fopt = first.options().dtype(torch::kFloat);
   model::Conditions c;
   c.text_embeddings = torch::stack({first, second});  // [2,B,clip]
-  auto frame = torch::arange(T, torch::kLong).view({1, T});
-  auto split = torch::tensor(splits, torch::kLong).view({B, 1});
+  auto frame = torch::arange(T, lopt).view({1, T});
+  auto split = torch::tensor(splits, torch::kLong).to(first.device()).view({B, 1});
   auto in_second = frame >= split;  // [B,T]
   c.conditions_mask = torch::stack({in_second.logical_not(), in_second}).permute({0, 2, 1});
   c.pos_pe_abs = torch::where(in_second, frame - split, frame).to(torch::kFloat);
   auto same = in_second.unsqueeze(2) == in_second.unsqueeze(1);  // [B,T,T]
   // Finite, unlike the sampler's -inf: a padded query row of a single-text row has no key in
   // its "segment" and must stay finite (its keys and values meet the others' weights of 0).
-  c.pe_bias =
-      torch::where(same, torch::zeros({}, torch::kFloat), torch::full({}, -1e9f, torch::kFloat));
-  if (cond_drop.defined()) c.cond_drop = cond_drop.view({1, B}).expand({2, B});
+  c.pe_bias = torch::where(same, torch::zeros({}, fopt), torch::full({}, -1e9f, fopt));
+  if (cond_drop.defined()) c.cond_drop = cond_drop.to(first.device()).view({1, B}).expand({2, B});
   return c;
 }
 
@@ -185,29 +238,37 @@ model::Conditions TrainingSession::composition_conditions(const Batch& b, int64_
                                 cond_drop);
 }
 
-torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t,
-                                       const torch::Tensor& noise, const torch::Tensor& rpe,
-                                       const torch::Tensor& cond_drop) {
-  auto x_t = diffusion::q_sample(schedule_, b.x0, t, noise);
+torch::Tensor TrainingSession::loss_on(const Batch& b, const torch::Tensor& t_in,
+                                       const torch::Tensor& noise_in, const torch::Tensor& rpe_in,
+                                       const torch::Tensor& cond_drop_in) {
+  // Batches and draws are made on the CPU (the seeded generators); the step runs on device_.
+  // On the CPU every .to() here returns its input.
+  const auto x0 = b.x0.to(device_);
+  const auto mask = b.mask.to(device_);
+  const auto t = t_in.to(device_);
+  const auto noise = noise_in.to(device_);
+  const auto rpe = rpe_in.to(device_);
+  const auto cond_drop = cond_drop_in.defined() ? cond_drop_in.to(device_) : cond_drop_in;
+  auto x_t = diffusion::q_sample(schedule_, x0, t, noise);
   model::Conditions c = b.has_compositions() ? composition_conditions(b, x_t.size(1), cond_drop)
                                              : model::Conditions{};
   if (!c.text_embeddings.defined()) {
     c.text_embeddings = encoder_->encode(b.texts);  // [B, clip] single text per sequence
     c.cond_drop = cond_drop;
   }
-  c.mask = b.mask;
+  c.mask = mask;
   auto x0_hat = model_->forward(x_t, t, c, rpe);
-  auto per = masked_l2_per_sample(x0_hat, b.x0, b.mask);
+  auto per = masked_l2_per_sample(x0_hat, x0, mask);
   // Training only: validation stays the plain x0 error, comparable across recipes.
   if (!model_->is_training()) return per.mean();
-  if (cfg_.optim.velocity_loss > 0 && b.x0.size(1) > 1) {
+  if (cfg_.optim.velocity_loss > 0 && x0.size(1) > 1) {
     // MDM's velocity term, on the features: frame-to-frame differences of the estimate against
     // the data's. An error that flickers from frame to frame (noise the skip term passes
     // through) costs twice its x0 error here, a slowly varying one almost nothing.
-    const int64_t T = b.x0.size(1);
+    const int64_t T = x0.size(1);
     auto d_hat = x0_hat.narrow(1, 1, T - 1) - x0_hat.narrow(1, 0, T - 1);
-    auto d = b.x0.narrow(1, 1, T - 1) - b.x0.narrow(1, 0, T - 1);
-    auto m = b.mask.narrow(1, 1, T - 1).logical_and(b.mask.narrow(1, 0, T - 1));
+    auto d = x0.narrow(1, 1, T - 1) - x0.narrow(1, 0, T - 1);
+    auto m = mask.narrow(1, 1, T - 1).logical_and(mask.narrow(1, 0, T - 1));
     per = per + cfg_.optim.velocity_loss * masked_l2_per_sample(d_hat, d, m);
   }
   if (cfg_.optim.loss_weighting == "none") return per.mean();
@@ -228,6 +289,8 @@ StepStats TrainingSession::step() {
     drop[i] = uniform01(rng_) < cfg_.model.cond_mask_prob;
   }
   // Noise, dropout and stochastic depth use torch's global generator (restored on resume).
+  // The noise is drawn on the CPU whatever the device (loss_on moves it): the same run draws
+  // the same noise everywhere. Dropout on a GPU draws from that device's generator.
   auto noise = torch::randn(b.x0.sizes());
   return step_on(b, t, noise, rpe, drop);
 }
@@ -259,7 +322,9 @@ StepStats TrainingSession::step_on(const Batch& b, const torch::Tensor& t,
 void TrainingSession::average_gradients(StepStats* st) {
   torch::NoGradGuard ng;
   // One all-reduce per step: every gradient, then one "defined" count per parameter, the loss
-  // and the valid frames. Gloo's latency, not its bandwidth, dominates for 3.4M floats.
+  // and the valid frames. Gloo's latency, not its bandwidth, dominates for 3.4M floats. The
+  // buffer is host memory whatever the device: gradients are copied to it and back (what
+  // Gloo's own CUDA path does through pinned memory), and the accessor below reads it.
   const size_t n = params_.size();
   int64_t total = 0;
   for (const auto& p : params_) total += p.numel();
@@ -289,7 +354,7 @@ void TrainingSession::average_gradients(StepStats* st) {
       if (p.grad().defined())
         p.mutable_grad().copy_(avg);
       else
-        p.mutable_grad() = avg.clone();
+        p.mutable_grad() = avg.to(p.device(), /*non_blocking=*/false, /*copy=*/true);
     }
     off += numel;
   }
@@ -340,7 +405,7 @@ void TrainingSession::sync_from_root() {
   std::vector<torch::Tensor> views;
   views.reserve(tensors.size());
   for (const auto& t : tensors) views.push_back(t.reshape({-1}));
-  auto flat = torch::cat(views);
+  auto flat = torch::cat(views).to(torch::kCPU);  // the collective takes host memory
   group_->broadcast_from_root(flat);
   int64_t off = 0;
   for (auto& t : tensors) {
@@ -402,14 +467,14 @@ Status TrainingSession::save_state(const std::string& dir) {
       swap_ema();
       if (!st) return st;
     }
-    torch::save(*opt_, dir + "/optimizer.pt");
-    auto gen = at::detail::getDefaultCPUGenerator();
-    torch::Tensor torch_state;
     {
-      std::lock_guard<std::mutex> lock(gen.mutex());
-      torch_state = gen.get_state();
+      AdamStateOnCpu on_cpu(*opt_, params_, !device_.is_cpu());
+      torch::save(*opt_, dir + "/optimizer.pt");
     }
-    torch::save(torch_state, dir + "/torch_rng.pt");
+    torch::save(generator_state(torch::kCPU), dir + "/torch_rng.pt");
+    // A GPU's dropout draws from its own generator: kept beside the CPU's, so a resume on the
+    // same kind of device continues it (not checked here: CPU-only LibTorch).
+    if (device_.is_cuda()) torch::save(generator_state(device_), dir + "/torch_rng_cuda.pt");
     std::ostringstream r;
     r << rng_;
     if (auto w = write_text_file(dir + "/rng.txt", r.str()); !w) return w;
@@ -453,13 +518,17 @@ Status TrainingSession::load_state(const std::string& dir) {
       if (auto st = model::load_weights(model_, dir + "/live_denoiser.animw"); !st) return st;
       if (auto st = encoder_->load_weights(dir + "/live_text_encoder.pt"); !st) return st;
     }
-    torch::load(*opt_, dir + "/optimizer.pt");
+    // Read onto the CPU (what save_state writes on every device), then moved next to each
+    // parameter.
+    torch::load(*opt_, dir + "/optimizer.pt", torch::Device(torch::kCPU));
+    if (!device_.is_cpu()) move_adam_state(*opt_, params_, std::nullopt);
     torch::Tensor torch_state;
-    torch::load(torch_state, dir + "/torch_rng.pt");
-    auto gen = at::detail::getDefaultCPUGenerator();
-    {
-      std::lock_guard<std::mutex> lock(gen.mutex());
-      gen.set_state(torch_state);
+    torch::load(torch_state, dir + "/torch_rng.pt", torch::Device(torch::kCPU));
+    set_generator_state(torch::kCPU, torch_state);
+    if (device_.is_cuda() && fs::exists(dir + "/torch_rng_cuda.pt")) {
+      torch::Tensor cuda_state;
+      torch::load(cuda_state, dir + "/torch_rng_cuda.pt", torch::Device(torch::kCPU));
+      set_generator_state(device_, cuda_state);
     }
     std::ifstream r(dir + "/rng.txt");
     if (!(r >> rng_)) return error(Errc::kParseError, dir + "/rng.txt: bad RNG state");

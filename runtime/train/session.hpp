@@ -35,11 +35,15 @@ model::Conditions two_segment_conditions(const torch::Tensor& first, const torch
 class TrainingSession {
  public:
   // `train`/`val` must outlive the session. model.input_feats must equal train.feature_dim.
+  // The denoiser and encoder are initialised on the CPU (the same weights whatever the device),
+  // then moved to `device` (a usable one: model::check_device); batches, optimiser state and
+  // EMA live there, checkpoints hold CPU tensors and load onto the session's device.
   TrainingSession(const TrainConfig& cfg, text::Vocabulary vocab, const ClipSet& train,
-                  const ClipSet* val);
+                  const ClipSet* val, torch::Device device = torch::kCPU);
 
   StepStats step();  // one optimisation iteration
-  // The same on given inputs (t [B] long, noise like b.x0, rpe [B] float, drop [B] bool).
+  // The same on given inputs (t [B] long, noise like b.x0, rpe [B] float, drop [B] bool), on any
+  // device (moved to the session's).
   StepStats step_on(const Batch& b, const torch::Tensor& t, const torch::Tensor& noise,
                     const torch::Tensor& rpe, const torch::Tensor& drop);
 
@@ -66,10 +70,11 @@ class TrainingSession {
   model::FlowMDM& model() { return model_; }
   text::LearnedTextEncoder& encoder() { return *encoder_; }
   const TrainConfig& config() const { return cfg_; }
+  const torch::Device& device() const { return device_; }
   int64_t num_parameters() const;
 
   // Masked L2 on x0 exactly as the reference (per-sample mean over valid frames and features,
-  // then batch mean). x, y [B,T,F]; mask [B,T].
+  // then batch mean). x, y [B,T,F]; mask [B,T] (same device).
   static torch::Tensor masked_l2(const torch::Tensor& x, const torch::Tensor& y,
                                  const torch::Tensor& mask);
   // The same error per sample [B] (mean over its valid frames and features).
@@ -105,6 +110,7 @@ class TrainingSession {
                                            const torch::Tensor& cond_drop);
 
   TrainConfig cfg_;
+  torch::Device device_;
   const ClipSet& train_;
   CropSampler sampler_;
   diffusion::Schedule schedule_;

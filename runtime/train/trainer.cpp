@@ -18,6 +18,7 @@
 #include "runtime/core/strings.hpp"
 #include "runtime/data/dataset.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/text/from_phrases.hpp"
 #include "runtime/train/file_io.hpp"
 #include "runtime/train/session.hpp"
@@ -527,6 +528,8 @@ Status export_bundle(const std::string& checkpoint_dir, const std::string& out_d
 Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions& opts) {
   std::ostream& log = opts.log ? *opts.log : std::cout;
   TrainConfig cfg = cfg_in;
+  // Before the dataset is read: a device this build cannot use fails in a moment.
+  if (auto st = model::check_device(opts.device); !st) return st;
   if (cfg.data_dir.empty())
     return error(Errc::kInvalidArgument, cfg.source + ": [data] dir is required");
   auto ds = data::MotionDataset::load(cfg.data_dir);
@@ -581,7 +584,7 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   info.data.normalisation = normalisation_hash(info.mean, info.std);
   info.data.dir = cfg.data_dir;
 
-  TrainingSession s(cfg, std::move(*vocab), train, &val);
+  TrainingSession s(cfg, std::move(*vocab), train, &val, opts.device);
   Collective* group = opts.group != nullptr && opts.group->world_size() > 1 ? opts.group : nullptr;
   const bool root = group == nullptr || group->rank() == 0;
   const fs::path out(opts.out_dir);
@@ -626,7 +629,7 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
         << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
         << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "
         << (cfg.optim.double_step ? "double" : "single") << " optimiser step, threads "
-        << cfg.optim.threads << "\n"
+        << cfg.optim.threads << ", device " << model::device_name(opts.device) << "\n"
         << std::flush;
   }
   if (group != nullptr) {

@@ -28,6 +28,9 @@ struct TrainOptions {
   // the same step; a rank that fails or stops answering stops the others with an error (rank 0
   // first saving a checkpoint of the last completed step).
   Collective* group = nullptr;
+  // Where the model, batches and optimiser state live (`--device`; refused up front when this
+  // LibTorch cannot use it, model::check_device). Checkpoints hold CPU tensors either way.
+  torch::Device device = torch::kCPU;
 };
 
 struct TrainSummary {

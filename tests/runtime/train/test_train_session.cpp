@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
+#include <torch/cuda.h>
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <sstream>
 
+#include "runtime/model/device.hpp"
 #include "runtime/train/session.hpp"
+#include "runtime/train/trainer.hpp"
 #include "tests/runtime/train/test_train_helpers.hpp"
 
 namespace anim::train {
@@ -187,6 +191,87 @@ TEST(TrainingSession, LoadWeightsStartsAFreshRunFromTrainedWeights) {
   EXPECT_DOUBLE_EQ(init.validate(), trained_val);  // same weights, same fixed val batches
   EXPECT_LT(trained_val, fresh_val);
   EXPECT_FALSE(init.load_weights(dir + "/missing").is_ok());
+  fs::remove_all(dir);
+}
+
+// --device cpu: a session given the CPU explicitly trains bit for bit like the default one
+// (dropout, stochastic depth, EMA, a per-timestep weight and the velocity loss on), and its
+// checkpoint resumes in a default session exactly.
+TEST(TrainingSession, ExplicitCpuDeviceIsBitIdentical) {
+  auto cfg = testing::tiny_config();
+  cfg.model.dropout = 0.1;
+  cfg.model.layer_dropout = 0.1;
+  cfg.model.prediction = "v";
+  cfg.optim.ema_decay = 0.9;
+  cfg.optim.loss_weighting = "min_snr";
+  cfg.optim.velocity_loss = 0.5;
+  const testing::OneClip clip(90, cfg.model.input_feats);
+  const ClipSet& set = clip.set;
+  auto dev = model::parse_device("cpu");
+  ASSERT_TRUE(dev.ok()) << dev.message();
+  TrainingSession a(cfg, testing::tiny_vocabulary(), set, &set);
+  std::vector<double> losses;
+  for (int i = 0; i < 4; ++i) losses.push_back(a.step().loss);
+  const double val = a.validate();
+  TrainingSession b(cfg, testing::tiny_vocabulary(), set, &set, *dev);
+  EXPECT_TRUE(b.device().is_cpu());
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(b.step().loss, losses[static_cast<size_t>(i)]) << i;
+  EXPECT_EQ(b.validate(), val);
+  auto pa = a.model()->parameters(), pb = b.model()->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i;
+
+  const auto dir = (fs::temp_directory_path() / "anim_train_device_test").string();
+  fs::remove_all(dir);
+  ASSERT_TRUE(b.save_state(dir).is_ok());
+  const double next = a.step().loss;
+  TrainingSession r(cfg, testing::tiny_vocabulary(), set, &set);
+  auto st = r.load_state(dir);
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  EXPECT_EQ(r.step().loss, next);
+  fs::remove_all(dir);
+}
+
+// --device cuda on a LibTorch without CUDA: run_training refuses it before reading anything
+// (the data folder here does not exist; the error is the device's).
+TEST(TrainingSession, CudaDeviceIsRefusedUpFront) {
+  if (torch::cuda::is_available())
+    GTEST_SKIP() << "CUDA is usable in this build; TrainingSession.StepsOnCudaWhenAvailable runs";
+  auto cfg = testing::tiny_config();
+  cfg.data_dir = (fs::temp_directory_path() / "anim_no_such_dataset").string();
+  TrainOptions o;
+  o.out_dir = (fs::temp_directory_path() / "anim_train_cuda_refused").string();
+  o.device = torch::Device(torch::kCUDA);
+  std::ostringstream log;
+  o.log = &log;
+  auto r = run_training(cfg, o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.message().find("cuda"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("CUDA"), std::string::npos) << r.message();
+  EXPECT_EQ(r.message().find("dataset"), std::string::npos) << r.message();
+  EXPECT_FALSE(fs::exists(o.out_dir));
+}
+
+// Only on a CUDA build with a GPU: parameters, optimiser moments and EMA live there, and the
+// checkpoint holds CPU tensors that a CPU session loads.
+TEST(TrainingSession, StepsOnCudaWhenAvailable) {
+  if (!torch::cuda::is_available())
+    GTEST_SKIP() << "no CUDA in this LibTorch (Debian's is CPU-only): the CUDA path is untested";
+  auto cfg = testing::tiny_config();
+  cfg.optim.ema_decay = 0.9;
+  const testing::OneClip clip(90, cfg.model.input_feats);
+  TrainingSession g(cfg, testing::tiny_vocabulary(), clip.set, &clip.set,
+                    *model::parse_device("cuda"));
+  for (int i = 0; i < 2; ++i) EXPECT_TRUE(std::isfinite(g.step().loss));
+  for (const auto& p : g.model()->parameters()) EXPECT_TRUE(p.device().is_cuda());
+  const auto dir = (fs::temp_directory_path() / "anim_train_cuda_test").string();
+  fs::remove_all(dir);
+  ASSERT_TRUE(g.save_state(dir).is_ok());
+  TrainingSession c(cfg, testing::tiny_vocabulary(), clip.set, &clip.set);
+  auto st = c.load_state(dir);
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  EXPECT_EQ(c.steps_done(), 2);
+  EXPECT_TRUE(std::isfinite(c.step().loss));
   fs::remove_all(dir);
 }
 

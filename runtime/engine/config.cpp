@@ -155,6 +155,7 @@ Result<RuntimeParams> parse_config(const std::string& text, const std::string& p
   r.get("model", "fake", m.fake);
   r.get_in("model", "fake_delay_ms_per_frame", m.fake_delay_ms_per_frame, 0, 1000);
   r.get_in("model", "torch_threads", m.torch_threads, 1, 64);
+  r.get("model", "device", m.device);  // parsed and checked when the model loads
   r.get_in("model", "guidance", m.guidance, 0, 20);
   r.get_in("model", "eta", m.eta, -1.0, 1.0);
   r.get_in("model", "bpe_denoising_step", m.bpe_denoising_step, 0, 1000);

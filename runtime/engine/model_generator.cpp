@@ -13,6 +13,7 @@
 #include "runtime/diffusion/sampler.hpp"
 #include "runtime/generate/bundle.hpp"
 #include "runtime/generate/jump_guard.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/skeleton/features.hpp"
 #include "runtime/stream/align.hpp"
 
@@ -255,7 +256,9 @@ Result<std::unique_ptr<stream::WindowGenerator>> make_model_generator(const Mode
   } catch (...) {
     // Already set (a second runtime in the same process): keep the first setting.
   }
-  auto b = generate::load_bundle(p.bundle);
+  auto device = model::parse_device(p.device);
+  if (!device) return error(device.status().code(), "[model] device: " + device.message());
+  auto b = generate::load_bundle(p.bundle, *device);
   if (!b) return error(b.status().code(), "model bundle " + p.bundle + ": " + b.message());
   if (const int64_t h = (*b)->model->config().rpe_horizon; p.attention_window > h)
     return error(Errc::kInvalidArgument,

@@ -20,8 +20,11 @@ struct ModelParams {
   bool fake = false;                     // synthetic generator instead of the model (tests)
   double fake_delay_ms_per_frame = 0.0;  // simulated cost of the fake
   int torch_threads = 1;                 // LibTorch intra-op threads (generator thread)
-  double guidance = 1.5;                 // CFG scale for the streaming sampler
-  double eta = -1;                       // sampler stochasticity 0..1; < 0: the bundle's
+  // Where the model samples: "cpu" | "cuda" | "cuda:N" (checked when the model loads: a CUDA
+  // device needs a CUDA build of LibTorch). The publisher thread never touches torch either way.
+  std::string device = "cpu";
+  double guidance = 1.5;  // CFG scale for the streaming sampler
+  double eta = -1;        // sampler stochasticity 0..1; < 0: the bundle's
   int bpe_denoising_step = 125;
   int attention_window = -1;        // narrowed attention window; < 0: the bundle's
   int attention_window_min_t = -1;  // its lowest t; < 0: the bundle's

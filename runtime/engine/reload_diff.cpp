@@ -13,6 +13,7 @@ std::vector<std::string> keys_needing_restart(const RuntimeParams& a, const Runt
   check(a.model.fake_delay_ms_per_frame != b.model.fake_delay_ms_per_frame,
         "[model] fake_delay_ms_per_frame");
   check(a.model.torch_threads != b.model.torch_threads, "[model] torch_threads");
+  check(a.model.device != b.model.device, "[model] device");
   check(a.model.guidance != b.model.guidance, "[model] guidance");
   check(a.model.eta != b.model.eta, "[model] eta");
   check(a.model.bpe_denoising_step != b.model.bpe_denoising_step, "[model] bpe_denoising_step");

@@ -23,6 +23,7 @@
 #include "runtime/eval/stats.hpp"
 #include "runtime/generate/generator.hpp"
 #include "runtime/metrics/jerk.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/render/plot.hpp"
 #include "runtime/render/png.hpp"
 
@@ -233,7 +234,9 @@ Status check_scenarios(const Protocol& proto, const RunOptions& o) {
 Result<std::shared_ptr<generate::Bundle>> load_model(const RunOptions& o, int64_t F) {
   std::shared_ptr<generate::Bundle> bundle;
   if (o.variants.empty()) return bundle;
-  auto b = generate::load_bundle(o.model_dir);
+  auto device = model::parse_device(o.device);
+  if (!device) return device.status();
+  auto b = generate::load_bundle(o.model_dir, *device);
   if (!b) return b.status();
   bundle = *b;
   if (bundle->feature_dim() != F) {

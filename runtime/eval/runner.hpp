@@ -45,6 +45,9 @@ struct RunOptions {
   // Explicit (variant, steps) rows instead of every variant x every steps value, e.g. the
   // sampler-steps rows for BPE only and the ablations at one step count. Empty = the product.
   std::vector<std::pair<std::string, int>> rows;
+  // Where the bundle's model and text encoder generate ("cpu", "cuda", "cuda:N";
+  // model::parse_device). The evaluator's small network stays on the CPU.
+  std::string device = "cpu";
 };
 
 // Applies --quick defaults (2 compositions x 8 segments per scenario, R=2, steps 10).

@@ -19,6 +19,7 @@
 #include "runtime/eval/real_stats.hpp"
 #include "runtime/eval/runner.hpp"
 #include "runtime/metrics/jerk.hpp"
+#include "runtime/model/device.hpp"
 
 namespace {
 
@@ -347,6 +348,8 @@ void run_report(RunArgs& a) {
     }
   }
   if (a.threads < 0) fail(cmd, "--threads must be >= 0");
+  // Refused before the dataset and the evaluator load.
+  if (auto d = anim::model::parse_device(o.device); !d) fail(cmd, "--device: " + d.message());
   if (a.threads > 0) at::set_num_threads(a.threads);
   if (!a.scenarios.empty()) o.scenarios = anim::eval::split(a.scenarios, ',');
   auto r = anim::eval::run_evaluation(o, std::cout, std::cerr);
@@ -402,6 +405,10 @@ void reg(CLI::App& app) {
   ev->add_option("--threads", ra.threads,
                  "LibTorch intra-op threads (0 = its default, one per core); 1 when several "
                  "runs share the machine")
+      ->capture_default_str();
+  ev->add_option("--device", ra.o.device,
+                 "where the model generates: cpu, cuda or cuda:N (cuda needs a CUDA build of "
+                 "LibTorch; docs/training.md \"Devices\")")
       ->capture_default_str();
   ev->add_option("--rows", ra.rows,
                  "explicit rows VARIANT/STEPS, comma list (e.g. bpe/10,bpe/20,ape/20); "

@@ -9,6 +9,7 @@
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/core/npy.hpp"
 #include "runtime/generate/generator.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/skeleton/bvh.hpp"
 
 namespace {
@@ -22,6 +23,7 @@ struct GenArgs {
   double eta = -1;
   std::string pe = "bpe";
   int threads = 2;
+  std::string device = "cpu";
   int condition_blend = -1;
   int attention_window = -1;
   int attention_window_min_t = -1;
@@ -37,10 +39,12 @@ constexpr anim::cli::Fail fail{"motion generate"};
 void run(const GenArgs& a) {
   if (a.out_bvh.empty() && a.joints.empty() && a.features.empty())
     fail("nothing to write: give --out FILE.bvh and/or --joints FILE.npy", 2);
+  auto device = anim::model::parse_device(a.device);
+  if (!device) fail("--device: " + device.message(), 2);
   torch::set_num_threads(a.threads);
   const std::string dir =
       a.model.empty() ? anim::generate::default_bundle_dir(ANIM_SOURCE_DIR) : a.model;
-  auto bundle = anim::generate::load_bundle(dir);
+  auto bundle = anim::generate::load_bundle(dir, *device);
   if (!bundle)
     fail("cannot load model bundle: " + bundle.message() +
          (a.model.empty() ? " (the default model lives in models/default; pass --model DIR)" : ""));
@@ -157,6 +161,10 @@ void reg(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--pe", a.pe, "positional encoding schedule: bpe, ape or rpe");
   sub->add_option("--threads", a.threads, "LibTorch intra-op threads");
+  sub->add_option("--device", a.device,
+                  "where the model runs: cpu, cuda or cuda:N (cuda needs a CUDA build of "
+                  "LibTorch; docs/training.md \"Devices\")")
+      ->capture_default_str();
   sub->add_option("--condition-blend", a.condition_blend,
                   "mix the two texts over the 2K frames after each segment boundary "
                   "(0 = the reference's hard switch; default: the bundle's)")

@@ -6,6 +6,7 @@
 
 #include "runtime/app/motion/command_registry.hpp"
 #include "runtime/generate/bundle_average.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/train/trainer.hpp"
 
 namespace {
@@ -24,6 +25,7 @@ struct TrainArgs {
   std::string store = "127.0.0.1:29500";
   std::string iface;
   int dist_timeout_s = 300;
+  std::string device = "cpu";
 };
 
 void reg(CLI::App& app) {
@@ -63,6 +65,11 @@ void reg(CLI::App& app) {
                   "seconds to wait for the other ranks (joining, and each step) before "
                   "stopping with an error")
       ->check(CLI::Range(1, 86400));
+  sub->add_option("--device", a.device,
+                  "where the model, batches and optimiser state live: cpu, cuda or cuda:N (cuda "
+                  "needs a CUDA build of LibTorch; checkpoints are CPU tensors either way; "
+                  "docs/training.md \"Devices\")")
+      ->capture_default_str();
   sub->callback([] {
     if (!a.average.empty()) {
       std::cout << "averaging " << a.average.size() << " bundles\n";
@@ -89,6 +96,12 @@ void reg(CLI::App& app) {
       std::cerr << "motion train: --config is required (or --export-bundle / --average)\n";
       throw anim::cli::ExitCode{2};
     }
+    // Refused before the config, the group and the dataset: nothing else runs on a bad device.
+    auto device = anim::model::parse_device(a.device);
+    if (!device) {
+      std::cerr << "motion train: --device: " << device.message() << "\n";
+      throw anim::cli::ExitCode{2};
+    }
     auto cfg = anim::train::load_train_config(a.config);
     if (!cfg) {
       std::cerr << "motion train: " << cfg.message() << "\n";
@@ -100,12 +113,14 @@ void reg(CLI::App& app) {
     o.resume = a.resume;
     o.max_steps = a.max_steps;
     o.init_from = a.init;
+    o.device = *device;
     if (a.resume && !a.init.empty()) {
       std::cerr << "motion train: --init starts a new run; it cannot be combined with --resume\n";
       throw anim::cli::ExitCode{2};
     }
     o.command_line = "motion train --config " + a.config + " --out " + a.out;
     if (!a.init.empty()) o.command_line += " --init " + a.init;
+    if (!device->is_cpu()) o.command_line += " --device " + a.device;
     o.stop = &anim::train::install_stop_handlers();
     std::unique_ptr<anim::train::Collective> group;
     if (a.world_size > 1 || a.rank != 0) {

@@ -4,6 +4,7 @@
 #include <torch/cuda.h>
 #include <torch/torch.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -381,7 +382,8 @@ TEST_F(SamplerTest, ExplicitCpuDeviceSamplesBitIdentically) {
   o.eta = 0.5;
   o.attention_window = 3;
   o.attention_full_zone = 2;
-  for (const dif::Inpainting* inp : {static_cast<const dif::Inpainting*>(nullptr), &ip}) {
+  const std::array<const dif::Inpainting*, 2> inpaintings{nullptr, &ip};
+  for (const dif::Inpainting* inp : inpaintings) {
     auto a = dif::sample(model, cond, T, F, o, inp);
     auto b = dif::sample(*moved, cond_dev, T, F, o, inp);
     ASSERT_TRUE(a.ok() && b.ok()) << a.message() << b.message();

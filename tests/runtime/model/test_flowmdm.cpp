@@ -505,7 +505,7 @@ TEST(Device, CudaIsRefusedOnALibTorchWithoutIt) {
       EXPECT_NE(d.message().find("--device cpu"), std::string::npos) << d.message();
     }
   }
-  EXPECT_FALSE(anim::model::check_device(torch::Device(torch::kCUDA)).ok());
+  EXPECT_FALSE(anim::model::check_device(torch::Device(torch::kCUDA)).is_ok());
 }
 
 // Only on a CUDA build with a GPU: parameters, the v-prediction tables and the output of a

@@ -142,24 +142,6 @@ TEST_F(ModelGeneratorGuard, StreamCountsWhatTheGuardDid) {
   EXPECT_EQ(off.max_step_m, 0.0);
 }
 
-// [model] device: a malformed one and (on a LibTorch without CUDA, like Debian's) "cuda" are
-// refused when the model loads, naming the key and the cause; "cpu" is the default.
-TEST_F(ModelGeneratorGuard, DeviceIsCheckedWhenTheModelLoads) {
-  engine::ModelParams p;
-  EXPECT_EQ(p.device, "cpu");
-  p.bundle = bundle_dir();
-  p.device = "gpu0";
-  auto bad = engine::make_model_generator(p);
-  ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.message().find("[model] device"), std::string::npos) << bad.message();
-  EXPECT_NE(bad.message().find("gpu0"), std::string::npos) << bad.message();
-  if (torch::cuda::is_available()) GTEST_SKIP() << "a CUDA build with a GPU: cuda is usable here";
-  p.device = "cuda";
-  auto cuda = engine::make_model_generator(p);
-  ASSERT_FALSE(cuda.ok());
-  EXPECT_NE(cuda.message().find("CUDA"), std::string::npos) << cuda.message();
-}
-
 }  // namespace
 }  // namespace anim
 

@@ -9,6 +9,7 @@
 
 #include "runtime/core/npy.hpp"
 #include "runtime/generate/decode_key.hpp"
+#include "runtime/model/device.hpp"
 
 namespace anim::generate {
 
@@ -178,8 +179,8 @@ Status read_data_files(const fs::path& dir, const toml::table& root, Bundle& b) 
 }
 
 // The denoiser's weights, in eval mode; its input must be the layout's features.
-Status load_denoiser(const fs::path& den, Bundle& b) {
-  auto m = model::load_model(den.string());
+Status load_denoiser(const fs::path& den, torch::Device device, Bundle& b) {
+  auto m = model::load_model(den.string(), device);
   if (!m) return m.status();
   b.model = *m;
   b.model->eval();
@@ -222,6 +223,7 @@ Status load_text_encoder(const fs::path& dir, const toml::table& root, const std
           b.encoder->load_weights(file_of(dir, root, "text.weights", "text_encoder.pt").string());
       !st)
     return st;
+  b.encoder->to(b.model->device());
   b.encoder->set_training(false);
   return Status::ok();
 }
@@ -307,7 +309,8 @@ void read_training(const toml::table& root, Bundle& b) {
 
 }  // namespace
 
-Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
+Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in, torch::Device device) {
+  if (auto st = model::check_device(device); !st) return st;
   const fs::path dir(dir_in);
   if (!fs::is_directory(dir))
     return error(Errc::kNotFound, "model bundle folder not found: " + dir_in);
@@ -326,7 +329,7 @@ Result<std::shared_ptr<Bundle>> load_bundle(const std::string& dir_in) {
   if (auto st = read_header(root, toml_file, *b); !st) return st;
   if (auto st = read_data_files(dir, root, *b); !st) return st;
   const fs::path den = file_of(dir, root, "bundle.denoiser", "denoiser.animw");
-  if (auto st = load_denoiser(den, *b); !st) return st;
+  if (auto st = load_denoiser(den, device, *b); !st) return st;
   if (auto st = load_text_encoder(dir, root, toml_file, *b); !st) return st;
   if (auto st = read_sampling(root, toml_file, den, *b); !st) return st;
   read_training(root, *b);

@@ -18,6 +18,7 @@
 #include "runtime/core/strings.hpp"
 #include "runtime/data/dataset.hpp"
 #include "runtime/generate/bundle.hpp"
+#include "runtime/model/device.hpp"
 #include "runtime/text/from_phrases.hpp"
 #include "runtime/train/file_io.hpp"
 #include "runtime/train/session.hpp"
@@ -615,7 +616,7 @@ Status prepare_root(TrainingSession& s, const TrainConfig& cfg, const TrainOptio
       << " frames), " << val.clips.size() << " val clips; " << s.num_parameters()
       << " parameters; batch " << cfg.optim.batch_size << ", lr " << cfg.optim.lr << ", "
       << (cfg.optim.double_step ? "double" : "single") << " optimiser step, threads "
-      << cfg.optim.threads << "\n"
+      << cfg.optim.threads << ", device " << model::device_name(opts.device) << "\n"
       << std::flush;
   return Status::ok();
 }
@@ -824,6 +825,8 @@ class TrainLoop {
 Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions& opts) {
   std::ostream& log = opts.log ? *opts.log : std::cout;
   TrainConfig cfg = cfg_in;
+  // Before the dataset is read: a device this build cannot use fails in a moment.
+  if (auto st = model::check_device(opts.device); !st) return st;
   if (cfg.data_dir.empty())
     return error(Errc::kInvalidArgument, cfg.source + ": [data] dir is required");
   auto ds = data::MotionDataset::load(cfg.data_dir);
@@ -843,7 +846,7 @@ Result<TrainSummary> run_training(const TrainConfig& cfg_in, const TrainOptions&
   if (Status st = check_augmentation(cfg, train); !st) return st;
   RunInfo info = run_info(cfg, *ds, opts);
 
-  TrainingSession s(cfg, std::move(*vocab), train, &val);
+  TrainingSession s(cfg, std::move(*vocab), train, &val, opts.device);
   Collective* group = opts.group != nullptr && opts.group->world_size() > 1 ? opts.group : nullptr;
   const bool root = group == nullptr || group->rank() == 0;
   const fs::path out(opts.out_dir);

@@ -171,10 +171,10 @@ ZapStats ZapHandler::stats() const {
   ZapStats s;
   s.clients = allowed()->size();
   s.accepted = accepted_.load();
-  s.refused = refused_.load();
   s.refused_unknown_key = refused_unknown_key_.load();
   s.refused_mechanism = refused_mechanism_.load();
   s.refused_other = refused_other_.load();
+  s.refused = s.refused_unknown_key + s.refused_mechanism + s.refused_other;
   s.reloads = reloads_.load();
   s.reload_errors = reload_errors_.load();
   return s;
@@ -268,7 +268,6 @@ void ZapHandler::handle(std::vector<zmq::message_t>& req) {
     accepted_.fetch_add(1);
   } else {
     counter->fetch_add(1);
-    refused_.fetch_add(1);
     user.clear();
     std::lock_guard<std::mutex> l(report_mu_);
     last_refused_ = reason + (str(3).empty() ? "" : " from " + str(3));
@@ -286,7 +285,7 @@ void ZapHandler::handle(std::vector<zmq::message_t>& req) {
 }
 
 std::string ZapHandler::take_refusal_report() {
-  const uint64_t n = refused_.load();
+  const uint64_t n = refused();
   std::lock_guard<std::mutex> l(report_mu_);
   if (n == reported_) return "";
   const uint64_t since = n - reported_;

@@ -111,7 +111,10 @@ class ZapHandler {
   ZapHandler& operator=(const ZapHandler&) = delete;
 
   uint64_t accepted() const { return accepted_.load(); }
-  uint64_t refused() const { return refused_.load(); }
+  // All refusals: the sum of the per-cause counters (kept by cause only, so the sum holds).
+  uint64_t refused() const {
+    return refused_unknown_key_.load() + refused_mechanism_.load() + refused_other_.load();
+  }
   size_t clients() const { return allowed()->size(); }
   ZapStats stats() const;  // any thread
 
@@ -142,7 +145,7 @@ class ZapHandler {
   std::shared_ptr<const KeySet> allowed_;  // replaced whole, never modified
   const std::string domain_;
   std::atomic<bool> stop_{false};
-  std::atomic<uint64_t> accepted_{0}, refused_{0};
+  std::atomic<uint64_t> accepted_{0};
   std::atomic<uint64_t> refused_unknown_key_{0}, refused_mechanism_{0}, refused_other_{0};
   std::atomic<uint64_t> reloads_{0}, reload_errors_{0};
   std::mutex report_mu_;

@@ -70,17 +70,22 @@ if(ANIM_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-# Helper: anim_add_test(NAME [SANITIZE] SOURCES... LIBS ... LABELS ...)
+# Helper: anim_add_test(NAME [SANITIZE] [TSAN] SOURCES... LIBS ... LABELS ...)
 # SANITIZE: the suite links no Torch and runs in CI's ASan+UBSan job: it becomes a dependency of
 # the target `anim_sanitize_suites`, which that job builds (and nothing else), and in a build
 # with ANIM_SANITIZE=ON it is also one CTest test `NAME.sanitize` (the whole executable, label
 # `sanitize`), which the job runs with `ctest -L sanitize`. (One test per suite, not a second
 # label on the discovered cases: gtest_discover_tests splits a list of LABELS.)
+# TSAN: the suite's code runs beside the real-time tick's threads (publisher statistics, status
+# builder, record writers, the PUB sender) and runs in CI's ThreadSanitizer job the same way:
+# target `anim_tsan_suites`, and with ANIM_SANITIZE=thread one test `NAME.tsan` (label `tsan`),
+# so a new suite joins the job by its declaration instead of a list in .ci/run.
 if(ANIM_BUILD_TESTS)
   add_custom_target(anim_sanitize_suites)
+  add_custom_target(anim_tsan_suites)
 endif()
 function(anim_add_test name)
-  cmake_parse_arguments(T "SANITIZE" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SANITIZE;TSAN" "" "SOURCES;LIBS;LABELS" ${ARGN})
   if(NOT ANIM_BUILD_TESTS)
     return()
   endif()
@@ -95,10 +100,20 @@ function(anim_add_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
   if(T_SANITIZE)
     add_dependencies(anim_sanitize_suites ${name})
-    if(ANIM_SANITIZE)
+    if(ANIM_SANITIZE AND NOT ANIM_SANITIZE STREQUAL "thread")
       add_test(NAME ${name}.sanitize COMMAND ${name} --gtest_brief=1
                WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
       set_tests_properties(${name}.sanitize PROPERTIES LABELS sanitize)
+    endif()
+  endif()
+  if(T_TSAN)
+    add_dependencies(anim_tsan_suites ${name})
+    if(ANIM_SANITIZE STREQUAL "thread")
+      add_test(NAME ${name}.tsan COMMAND ${name} --gtest_brief=1
+               WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+      # libzmq's internal hand-overs are suppressed (.ci/tsan.supp says why).
+      set_tests_properties(${name}.tsan PROPERTIES LABELS tsan ENVIRONMENT
+        "TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=${CMAKE_SOURCE_DIR}/.ci/tsan.supp")
     endif()
   endif()
 endfunction()

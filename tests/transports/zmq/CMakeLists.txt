@@ -1,3 +1,3 @@
-anim_add_test(test_zmq_transport SANITIZE SOURCES test_zmq.cpp LIBS anim::zmq)
+anim_add_test(test_zmq_transport SANITIZE TSAN SOURCES test_zmq.cpp LIBS anim::zmq)
 # CURVE keys, the bind rule and the ZAP allowlist (docs/protocol.md "Security").
-anim_add_test(test_zmq_curve SANITIZE SOURCES test_curve.cpp LIBS anim::zmq)
+anim_add_test(test_zmq_curve SANITIZE TSAN SOURCES test_curve.cpp LIBS anim::zmq)

@@ -13,7 +13,8 @@ same commands), then status.publisher. A subscriber on the pose topic gives:
 - the tick intervals from consecutive pose stamps (the publisher's wake-up time in both the
   callback and the explicit tick): their p99, how many are more than 200 us off the period and
   how many of those fall within 300 ms after a say (random placement would give ~10 %).
-Runs alternate A B A B ... ROUNDS times so drift of the machine hits every build alike; the load
+Rounds alternate the order, A B then B A, ROUNDS times, so drift of the machine and the slot
+in a round hit every build alike (an earlier fixed order put one build always second); the load
 average is read before each run, and the CPUs' busy and steal shares (/proc/stat) over it.
 
 Usage: bench/stream/jitter_ab.py LABEL=BUILD_DIR LABEL=BUILD_DIR [...] [--seconds 60]
@@ -21,7 +22,13 @@ Usage: bench/stream/jitter_ab.py LABEL=BUILD_DIR LABEL=BUILD_DIR [...] [--second
   e.g. bench/stream/jitter_ab.py old=/work/wt-old/build new=build --seconds 60 --rounds 4
   --own-bundle LABEL: that build runs its own tree's [model] bundle instead (for a tree older
   than the bundle's format); say so next to its figures.
-The builds need only the motiond target."""
+The builds need only the motiond target.
+
+Placement: with one core busy (a training run), the tick's wake-up p99 of one unpinned build
+flips between ~50 and ~500 us from run to run with where the scheduler puts the daemon's
+threads, which hides any difference between builds. Pin the busy job to one core and run this
+script (its daemons inherit the mask) on the other, e.g.
+  taskset -a -p -c 1 TRAIN_PID; taskset -c 0 bench/stream/jitter_ab.py old=... new=build"""
 import argparse
 import os
 import statistics
@@ -58,7 +65,7 @@ def main():
     print("|---" * (head.count("|") - 1) + "|")
     rows = {label: [] for label, _ in builds}
     for r in range(a.rounds):
-        for label, path in builds:
+        for label, path in (builds if r % 2 == 0 else builds[::-1]):
             res = vj.run(path, False, a.seconds, a.fake, f"{os.getpid()}-{r}-{label}",
                          bundle=None if label in a.own_bundle else os.path.abspath(a.bundle),
                          poses=True, warmup=2.0)

@@ -13,7 +13,7 @@ Result<std::unique_ptr<CommandServer>> CommandServer::bind(zmq::context_t& ctx,
     return st;
   try {
     zmq::socket_t s(ctx, zmq::socket_type::router);
-    apply_server_security(s, p.security);
+    apply_server_security(s, p.security, "[zmq] command");
     s.set(zmq::sockopt::linger, 0);
     s.set(zmq::sockopt::maxmsgsize, p.max_message_bytes);
     s.set(zmq::sockopt::sndhwm, 100);

@@ -43,7 +43,7 @@ Result<std::unique_ptr<PubSocket>> PubSocket::bind(zmq::context_t& ctx, const Pu
     return st;
   try {
     zmq::socket_t s(ctx, zmq::socket_type::pub);
-    apply_server_security(s, p.security);
+    apply_server_security(s, p.security, "[zmq] stream");
     s.set(zmq::sockopt::linger, 0);
     s.set(zmq::sockopt::sndhwm, p.sndhwm);
     s.bind(p.endpoint);

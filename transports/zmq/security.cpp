@@ -4,6 +4,7 @@
 #include <zmq.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <zmq_addon.hpp>
 
@@ -97,11 +98,12 @@ Result<ServerKeys> load_server_keys(const SecurityConfig& s) {
   return k;
 }
 
-void apply_server_security(zmq::socket_t& sock, const BindSecurity& s) {
+void apply_server_security(zmq::socket_t& sock, const BindSecurity& s, const std::string& name) {
   if (!s.curve()) return;
   sock.set(zmq::sockopt::curve_server, true);
   sock.set(zmq::sockopt::curve_secretkey, s.curve_secret_key);
   sock.set(zmq::sockopt::zap_domain, std::string(kZapDomain));
+  if (s.zap) s.zap->watch(sock, name);
 }
 
 Result<ClientCurve> load_client_curve(const std::string& server_key_file,
@@ -156,7 +158,7 @@ Result<std::unique_ptr<ZapHandler>> ZapHandler::start(zmq::context_t& ctx,
     // Bound here, on the caller's thread, so that it is in place before any CURVE socket binds.
     s.bind("inproc://zeromq.zap.01");
     std::unique_ptr<ZapHandler> h(
-        new ZapHandler(std::move(s), std::move(*allowed), std::move(domain)));
+        new ZapHandler(ctx, std::move(s), std::move(*allowed), std::move(domain)));
     // The thread start is the memory barrier libzmq asks for when a socket changes threads.
     h->thread_ = std::thread([p = h.get()] { p->run(); });
     return h;
@@ -177,6 +179,14 @@ ZapStats ZapHandler::stats() const {
   s.refused = s.refused_unknown_key + s.refused_mechanism + s.refused_other;
   s.reloads = reloads_.load();
   s.reload_errors = reload_errors_.load();
+  s.handshake_succeeded = succeeded_.load();
+  s.handshake_failed_mechanism = failed_mechanism_.load();
+  s.handshake_failed_crypto = failed_crypto_.load();
+  s.handshake_failed_protocol = failed_protocol_.load();
+  s.handshake_failed_other = failed_other_.load();
+  s.handshake_failed = s.handshake_failed_mechanism + s.handshake_failed_crypto +
+                       s.handshake_failed_protocol + s.handshake_failed_other;
+  s.handshake_failed_auth = failed_auth_.load();
   return s;
 }
 
@@ -217,16 +227,107 @@ ZapHandler::~ZapHandler() {
   if (thread_.joinable()) thread_.join();
 }
 
+// The monitor events read (libzmq's socket monitor, v1 format). MONITOR_STOPPED says the
+// watched socket closed, so its reader can go.
+constexpr int kMonitorEvents = ZMQ_EVENT_HANDSHAKE_SUCCEEDED |
+                               ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
+                               ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+                               ZMQ_EVENT_HANDSHAKE_FAILED_AUTH | ZMQ_EVENT_MONITOR_STOPPED;
+
+void ZapHandler::watch(zmq::socket_t& sock, std::string name) {
+  // Not cppzmq's monitor_t: its destructor stops the monitor through the watched socket, which
+  // by then may be closed or in use on another thread. This reader only ever touches its own
+  // PAIR, and libzmq ends the monitor when the watched socket closes.
+  std::string ep;
+  {
+    std::lock_guard<std::mutex> l(watch_mu_);
+    ep = "inproc://anim-zap-monitor-" + std::to_string(reinterpret_cast<uintptr_t>(this)) + "-" +
+         std::to_string(watched_++);
+  }
+  if (zmq_socket_monitor(sock.handle(), ep.c_str(), kMonitorEvents) != 0) throw zmq::error_t();
+  // Connected here, before the socket binds, so no handshake happens with nobody reading: a
+  // monitor drops events while its PAIR has no peer. Events queue in the pair until the handler
+  // thread takes the reader over (at its next poll, within 50 ms).
+  zmq::socket_t reader(ctx_, zmq::socket_type::pair);
+  reader.set(zmq::sockopt::linger, 0);
+  reader.connect(ep);
+  std::lock_guard<std::mutex> l(watch_mu_);  // also the hand-over's memory barrier
+  pending_.push_back({std::move(reader), std::move(name)});
+}
+
+bool ZapHandler::drain(Monitor& m) {
+  // Bounded so a burst of reconnecting clients cannot keep ZAP requests waiting.
+  for (int i = 0; i < 256; ++i) {
+    std::vector<zmq::message_t> ev;
+    if (!zmq::recv_multipart(m.reader, std::back_inserter(ev), zmq::recv_flags::dontwait))
+      return true;
+    // Frame 1: the event (uint16) and its value (uint32), native order; frame 2: the endpoint.
+    if (ev.size() != 2 || ev[0].size() != 6) continue;
+    uint16_t event = 0;
+    uint32_t value = 0;
+    std::memcpy(&event, ev[0].data(), 2);
+    std::memcpy(&value, static_cast<const char*>(ev[0].data()) + 2, 4);
+    std::string why;
+    switch (event) {
+      case ZMQ_EVENT_HANDSHAKE_SUCCEEDED:
+        succeeded_.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      case ZMQ_EVENT_HANDSHAKE_FAILED_AUTH:  // ZAP's answer: counted as refused already
+        failed_auth_.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      case ZMQ_EVENT_MONITOR_STOPPED:
+        return false;
+      case ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL:
+        failed_other_.fetch_add(1, std::memory_order_relaxed);
+        why = "connection closed or timed out during the handshake";
+        break;
+      case ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL:
+        if (value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH) {
+          failed_mechanism_.fetch_add(1, std::memory_order_relaxed);
+          why = "a client without CURVE keys (NULL or PLAIN mechanism)";
+        } else if (value == ZMQ_PROTOCOL_ERROR_ZMTP_CRYPTOGRAPHIC) {
+          failed_crypto_.fetch_add(1, std::memory_order_relaxed);
+          why =
+              "a handshake the server key cannot decrypt (the client has the wrong server "
+              "public key?)";
+        } else {
+          failed_protocol_.fetch_add(1, std::memory_order_relaxed);
+          char hex[16];
+          std::snprintf(hex, sizeof hex, "0x%08x", value);
+          why = std::string("ZMTP protocol error ") + hex;
+        }
+        break;
+      default:
+        continue;
+    }
+    std::lock_guard<std::mutex> l(report_mu_);
+    last_failed_ = why + " on " + (m.name.empty() ? "" : m.name + " ") + ev[1].to_string();
+  }
+  return true;
+}
+
 void ZapHandler::run() {
+  std::vector<zmq::pollitem_t> items;
   while (!stop_) {
-    zmq::pollitem_t item{sock_.handle(), 0, ZMQ_POLLIN, 0};
+    {
+      std::lock_guard<std::mutex> l(watch_mu_);
+      for (Monitor& m : pending_) monitors_.push_back(std::move(m));
+      pending_.clear();
+    }
+    items.assign(1, {sock_.handle(), 0, ZMQ_POLLIN, 0});
+    for (Monitor& m : monitors_) items.push_back({m.reader.handle(), 0, ZMQ_POLLIN, 0});
     try {
       // The timeout bounds how long the destructor waits for the thread.
-      zmq::poll(&item, 1, std::chrono::milliseconds(50));
-      if (!(item.revents & ZMQ_POLLIN)) continue;
-      std::vector<zmq::message_t> req;
-      if (!zmq::recv_multipart(sock_, std::back_inserter(req), zmq::recv_flags::dontwait)) continue;
-      handle(req);
+      zmq::poll(items.data(), items.size(), std::chrono::milliseconds(50));
+      if (items[0].revents & ZMQ_POLLIN) {
+        std::vector<zmq::message_t> req;
+        if (zmq::recv_multipart(sock_, std::back_inserter(req), zmq::recv_flags::dontwait))
+          handle(req);
+      }
+      // Backwards, so that erasing a stopped monitor leaves the earlier indices valid.
+      for (size_t i = monitors_.size(); i-- > 0;)
+        if ((items[i + 1].revents & ZMQ_POLLIN) && !drain(monitors_[i]))
+          monitors_.erase(monitors_.begin() + static_cast<std::ptrdiff_t>(i));
     } catch (const zmq::error_t& e) {
       if (e.num() == ETERM) return;
       // EINTR and the like: poll again.
@@ -286,12 +387,34 @@ void ZapHandler::handle(std::vector<zmq::message_t>& req) {
 
 std::string ZapHandler::take_refusal_report() {
   const uint64_t n = refused();
+  const std::array<uint64_t, 4> f = {failed_mechanism_.load(), failed_crypto_.load(),
+                                     failed_protocol_.load(), failed_other_.load()};
+  static constexpr std::array<const char*, 4> kCause = {"without CURVE",
+                                                        "undecryptable (wrong server key?)",
+                                                        "protocol error", "closed or timed out"};
+  auto handshakes = [](uint64_t k) {
+    return std::to_string(k) + " handshake" + (k == 1 ? "" : "s");
+  };
   std::lock_guard<std::mutex> l(report_mu_);
-  if (n == reported_) return "";
-  const uint64_t since = n - reported_;
+  std::string out;
+  if (n != reported_)
+    out = "CURVE: refused " + handshakes(n - reported_) +
+          " since the last report; last: " + last_refused_;
+  uint64_t failed = 0;
+  std::string causes;
+  for (size_t i = 0; i < f.size(); ++i) {
+    const uint64_t k = f[i] - reported_failed_[i];
+    if (k == 0) continue;
+    failed += k;
+    causes += (causes.empty() ? "" : ", ") + std::to_string(k) + " " + kCause[i];
+  }
+  if (failed > 0)
+    out += (out.empty() ? "CURVE: " : "; ") + handshakes(failed) +
+           " failed before the allowlist check since the last report (" + causes +
+           "); last: " + last_failed_;
   reported_ = n;
-  return "CURVE: refused " + std::to_string(since) + " handshake" + (since == 1 ? "" : "s") +
-         " since the last report; last: " + last_refused_;
+  reported_failed_ = f;
+  return out;
 }
 
 }  // namespace anim::zmqt

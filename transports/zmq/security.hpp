@@ -8,7 +8,9 @@
 //   handshake is decided by the ZapHandler (RFC 27 ZAP on inproc://zeromq.zap.01) against an
 //   allowlist of client public keys. The handler runs on its own thread; the handshakes and the
 //   encryption run on libzmq's I/O thread, so the publisher thread's non-blocking send is
-//   unchanged.
+//   unchanged. Handshakes that fail before ZAP is asked (no CURVE, the wrong server key) are
+//   seen only by the sockets themselves: the handler reads their libzmq socket monitors
+//   (ZapHandler::watch) on the same thread and counts those too.
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -35,10 +37,15 @@ struct SecurityConfig {
   bool curve() const { return !secret_key_file.empty(); }
 };
 
+class ZapHandler;
+
 // What a server socket needs at bind time.
 struct BindSecurity {
   std::string curve_secret_key;  // Z85; empty: NULL mechanism
   bool allow_insecure_remote = false;
+  // With CURVE: the handler of the socket's context, which then also counts the socket's
+  // handshakes that fail before ZAP (ZapHandler::watch). Null: not counted.
+  ZapHandler* zap = nullptr;
   bool curve() const { return !curve_secret_key.empty(); }
 };
 
@@ -63,8 +70,10 @@ struct ServerKeys {
 };
 Result<ServerKeys> load_server_keys(const SecurityConfig& s);
 
-// Sets CURVE server options (before bind) when s.curve().
-void apply_server_security(zmq::socket_t& sock, const BindSecurity& s);
+// Sets CURVE server options (before bind) when s.curve(), and has s.zap watch the socket's
+// handshakes under `name` ("[zmq] command"). Throws zmq::error_t as the options do.
+void apply_server_security(zmq::socket_t& sock, const BindSecurity& s,
+                           const std::string& name = "");
 
 // A client's CURVE settings: the server's public key and the client's own pair.
 struct ClientCurve {
@@ -86,6 +95,15 @@ struct ZapStats {
   uint64_t refused_other = 0;        // another ZAP domain, malformed request or credentials
   uint64_t reloads = 0;              // allowlist replacements (SIGHUP)
   uint64_t reload_errors = 0;        // reloads refused (the old allowlist stayed)
+  // What the watched sockets' monitors saw, summed over them. A handshake refused by ZAP is in
+  // `refused` above and in handshake_failed_auth, never in handshake_failed.
+  uint64_t handshake_succeeded = 0;         // CURVE handshakes completed (each also `accepted`)
+  uint64_t handshake_failed = 0;            // failed before ZAP: the sum of the four below
+  uint64_t handshake_failed_mechanism = 0;  // the client does not speak CURVE (NULL, PLAIN)
+  uint64_t handshake_failed_crypto = 0;     // a box did not open: mostly a wrong server key
+  uint64_t handshake_failed_protocol = 0;   // another ZMTP/CURVE protocol error
+  uint64_t handshake_failed_other = 0;      // closed or timed out during the handshake
+  uint64_t handshake_failed_auth = 0;       // ZAP said no: `refused`, as the sockets saw it
 };
 
 // What an allowlist reload changed.
@@ -126,20 +144,40 @@ class ZapHandler {
   Result<AllowlistChange> reload_clients_file(const std::string& path);
   // Refusals since the last call as one log line ("" when none): a client retrying a refused
   // handshake reconnects every 100 ms, so the daemon logs a summary, not every attempt.
+  // Handshakes that failed before ZAP, included in the same report.
   std::string take_refusal_report();
+
+  // Has this handler count the handshakes of `sock`, a CURVE server socket of the same context,
+  // through a libzmq socket monitor read on the handler's thread (ZapStats handshake_*). Call
+  // on the socket's thread, before bind; `name` names the socket in the refusal report. The
+  // handler must outlive the socket, as for ZAP. Throws zmq::error_t.
+  void watch(zmq::socket_t& sock, std::string name);
+  uint64_t handshake_failed() const {
+    return failed_mechanism_.load() + failed_crypto_.load() + failed_protocol_.load() +
+           failed_other_.load();
+  }
 
  private:
   using Key = std::array<uint8_t, 32>;
   using KeySet = std::set<Key>;
-  ZapHandler(zmq::socket_t s, std::shared_ptr<const KeySet> allowed, std::string domain)
-      : sock_(std::move(s)), allowed_(std::move(allowed)), domain_(std::move(domain)) {}
+  // The reading end (a PAIR) of one watched socket's monitor.
+  struct Monitor {
+    zmq::socket_t reader;
+    std::string name;
+  };
+  ZapHandler(zmq::context_t& ctx, zmq::socket_t s, std::shared_ptr<const KeySet> allowed,
+             std::string domain)
+      : ctx_(ctx), sock_(std::move(s)), allowed_(std::move(allowed)), domain_(std::move(domain)) {}
   void run();
   void handle(std::vector<zmq::message_t>& req);
+  // Reads what the monitor has queued; false once the watched socket has closed.
+  bool drain(Monitor& m);
   std::shared_ptr<const KeySet> allowed() const {
     std::lock_guard<std::mutex> l(allowed_mu_);
     return allowed_;
   }
 
+  zmq::context_t& ctx_;
   zmq::socket_t sock_;  // used by the handler thread only once started
   mutable std::mutex allowed_mu_;
   std::shared_ptr<const KeySet> allowed_;  // replaced whole, never modified
@@ -148,9 +186,17 @@ class ZapHandler {
   std::atomic<uint64_t> accepted_{0};
   std::atomic<uint64_t> refused_unknown_key_{0}, refused_mechanism_{0}, refused_other_{0};
   std::atomic<uint64_t> reloads_{0}, reload_errors_{0};
+  std::atomic<uint64_t> succeeded_{0}, failed_mechanism_{0}, failed_crypto_{0}, failed_protocol_{0},
+      failed_other_{0}, failed_auth_{0};
+  std::mutex watch_mu_;
+  std::vector<Monitor> pending_;   // watched, not yet taken over by the handler thread
+  uint64_t watched_ = 0;           // names the monitors' inproc endpoints
+  std::vector<Monitor> monitors_;  // handler thread only (then the destructor, after the join)
   std::mutex report_mu_;
   uint64_t reported_ = 0;
-  std::string last_refused_;  // "client key K from ADDRESS (reason)"
+  std::array<uint64_t, 4> reported_failed_{};  // mechanism, crypto, protocol, other
+  std::string last_refused_;                   // "client key K from ADDRESS (reason)"
+  std::string last_failed_;                    // "REASON on NAME ENDPOINT"
   std::thread thread_;
 };
 

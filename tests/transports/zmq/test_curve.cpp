@@ -280,12 +280,14 @@ class CurveEndToEnd : public ::testing::Test {
     CommandServerParams cp;
     cp.endpoint = "tcp://127.0.0.1:*";
     cp.security.curve_secret_key = server_.secret_key;
+    cp.security.zap = zap_.get();  // as motiond: the handler also watches the handshakes
     auto srv = CommandServer::bind(ctx_, cp);
     ASSERT_TRUE(srv) << srv.message();
     srv_ = std::move(*srv);
     PubParams pp;
     pp.endpoint = "tcp://127.0.0.1:*";
     pp.security.curve_secret_key = server_.secret_key;
+    pp.security.zap = zap_.get();
     auto pub = PubSocket::bind(ctx_, pp);
     ASSERT_TRUE(pub) << pub.message();
     pub_ = std::move(*pub);
@@ -305,6 +307,17 @@ class CurveEndToEnd : public ::testing::Test {
   void TearDown() override {
     stop_ = true;
     if (thread_.joinable()) thread_.join();
+  }
+  // The monitors are read on the handler's thread, a moment after the handshake: waits up to
+  // 3 s for `done` to hold of the handler's counters, and returns them.
+  template <class Pred>
+  ZapStats wait_stats(Pred done) {
+    ZapStats z = zap_->stats();
+    for (int i = 0; i < 300 && !done(z); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      z = zap_->stats();
+    }
+    return z;
   }
   ClientCurve client(const CurveKeyPair& kp, const std::string& server_pub) const {
     return {server_pub, kp.public_key, kp.secret_key};
@@ -343,7 +356,69 @@ TEST_F(CurveEndToEnd, AllowlistedClientGetsRepliesAndPoses) {
   EXPECT_EQ(poses(client(good_, server_.public_key), 3000), 5);
   EXPECT_GE(zap_->accepted(), 2u);
   EXPECT_EQ(zap_->refused(), 0u);
+  // Both sockets' monitors saw the handshakes succeed, and nothing fail.
+  const ZapStats z = wait_stats([](const ZapStats& s) { return s.handshake_succeeded >= 2; });
+  EXPECT_GE(z.handshake_succeeded, 2u);
+  EXPECT_EQ(z.handshake_failed, 0u);
+  EXPECT_EQ(z.handshake_failed_auth, 0u);
   EXPECT_EQ(zap_->take_refusal_report(), "");
+}
+
+// Clients that fail before ZAP is asked, on both sockets: each cause raises its own counter,
+// the ZAP counters stay as they were, nothing is answered or delivered.
+TEST_F(CurveEndToEnd, HandshakesFailingBeforeZapAreCountedByCause) {
+  const ClientCurve none{};
+  const ClientCurve wrong_server = client(good_, pair().public_key);
+  // The command socket first, then the stream: the sums grow at each, so both are watched.
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "inject", 700, none));
+  ZapStats z = wait_stats([](const ZapStats& s) { return s.handshake_failed_mechanism >= 1; });
+  EXPECT_GE(z.handshake_failed_mechanism, 1u);
+  EXPECT_EQ(z.handshake_failed_crypto, 0u);
+  const uint64_t mechanism_command = z.handshake_failed_mechanism;
+  EXPECT_EQ(poses(none, 700), 0);
+  z = wait_stats(
+      [&](const ZapStats& s) { return s.handshake_failed_mechanism > mechanism_command; });
+  EXPECT_GT(z.handshake_failed_mechanism, mechanism_command) << "stream socket not watched";
+
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "inject", 700, wrong_server));
+  z = wait_stats([](const ZapStats& s) { return s.handshake_failed_crypto >= 1; });
+  EXPECT_GE(z.handshake_failed_crypto, 1u);
+  const uint64_t crypto_command = z.handshake_failed_crypto;
+  EXPECT_EQ(poses(wrong_server, 700), 0);
+  z = wait_stats([&](const ZapStats& s) { return s.handshake_failed_crypto > crypto_command; });
+  EXPECT_GT(z.handshake_failed_crypto, crypto_command) << "stream socket not watched";
+
+  EXPECT_EQ(handled_.load(), 0) << "a refused client's request reached the handler";
+  EXPECT_EQ(z.handshake_failed, z.handshake_failed_mechanism + z.handshake_failed_crypto +
+                                    z.handshake_failed_protocol + z.handshake_failed_other);
+  // ZAP was never asked: no refusal, no admission, no handshake completed.
+  EXPECT_EQ(z.refused, 0u);
+  EXPECT_EQ(z.accepted, 0u);
+  EXPECT_EQ(z.handshake_failed_auth, 0u);
+  EXPECT_EQ(z.handshake_succeeded, 0u);
+  const std::string report = zap_->take_refusal_report();
+  EXPECT_EQ(report.find("refused"), std::string::npos) << report;
+  EXPECT_NE(report.find("failed before the allowlist check"), std::string::npos) << report;
+  EXPECT_NE(report.find(" without CURVE, "), std::string::npos) << report;
+  EXPECT_NE(report.find(" undecryptable (wrong server key?)"), std::string::npos) << report;
+  EXPECT_NE(report.find("on [zmq] stream tcp://127.0.0.1:"), std::string::npos) << report;
+  EXPECT_EQ(zap_->take_refusal_report(), "");
+}
+
+// A key ZAP refuses: counted by ZAP (refused_unknown_key) and by the socket as an AUTH failure,
+// which stays out of both sums.
+TEST_F(CurveEndToEnd, ZapRefusalsAreNotCountedAsFailedHandshakes) {
+  EXPECT_FALSE(request(ctx_, srv_->endpoint(), "x", 700, client(stranger_, server_.public_key)));
+  const ZapStats z = wait_stats([](const ZapStats& s) {
+    return s.refused_unknown_key >= 1 && s.handshake_failed_auth == s.refused;
+  });
+  EXPECT_GE(z.refused_unknown_key, 1u);
+  EXPECT_EQ(z.refused, z.refused_unknown_key + z.refused_mechanism + z.refused_other);
+  EXPECT_EQ(z.handshake_failed_auth, z.refused);
+  EXPECT_EQ(z.handshake_failed_mechanism, 0u);
+  EXPECT_EQ(z.handshake_failed_crypto, 0u);
+  EXPECT_EQ(z.handshake_failed_protocol, 0u);
+  EXPECT_EQ(z.handshake_succeeded, 0u);
 }
 
 TEST_F(CurveEndToEnd, ClientsWithoutTheRightKeysGetNothing) {

@@ -74,7 +74,10 @@ STATUS = {
                "commands": 0},
     "security": {"allowed_clients": 2, "accepted": 3, "refused": 7, "refused_unknown_key": 5,
                  "refused_mechanism": 1, "refused_other": 1, "allowlist_reloads": 1,
-                 "allowlist_reload_errors": 1},
+                 "allowlist_reload_errors": 1, "handshake_succeeded": 3, "handshake_failed": 9,
+                 "handshake_failed_mechanism": 4, "handshake_failed_crypto": 3,
+                 "handshake_failed_protocol": 1, "handshake_failed_other": 1,
+                 "handshake_failed_auth": 7},
     "sinks": [{"name": "can", "sent": 500, "dropped": 0, "errors": 0, "healthy": True}],
     "uptime_s": 10.5, "rss_bytes": 205000000}
 

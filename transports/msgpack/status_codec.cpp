@@ -102,6 +102,13 @@ auto visit_security = [](auto& w, auto& z) {
   w("refused_other", z.refused_other);
   w("allowlist_reloads", z.allowlist_reloads);
   w("allowlist_reload_errors", z.allowlist_reload_errors);
+  w("handshake_succeeded", z.handshake_succeeded);
+  w("handshake_failed", z.handshake_failed);
+  w("handshake_failed_mechanism", z.handshake_failed_mechanism);
+  w("handshake_failed_crypto", z.handshake_failed_crypto);
+  w("handshake_failed_protocol", z.handshake_failed_protocol);
+  w("handshake_failed_other", z.handshake_failed_other);
+  w("handshake_failed_auth", z.handshake_failed_auth);
 };
 
 auto visit_sink = [](auto& w, auto& k) {

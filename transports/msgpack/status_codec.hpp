@@ -68,11 +68,15 @@ struct ViewerStatus {
   uint64_t http_requests = 0, commands = 0;
 };
 
-// Present only with CURVE: the ZAP handler's counters (transports/zmq/security.hpp ZapStats).
+// Present only with CURVE: the ZAP handler's counters (transports/zmq/security.hpp ZapStats),
+// then what the sockets' monitors saw (the handshake_* fields, after the older ones).
 struct SecurityStatus {
   uint64_t allowed_clients = 0, accepted = 0, refused = 0, refused_unknown_key = 0,
            refused_mechanism = 0, refused_other = 0, allowlist_reloads = 0,
            allowlist_reload_errors = 0;
+  uint64_t handshake_succeeded = 0, handshake_failed = 0, handshake_failed_mechanism = 0,
+           handshake_failed_crypto = 0, handshake_failed_protocol = 0, handshake_failed_other = 0,
+           handshake_failed_auth = 0;
 };
 
 struct SinkStatus {

@@ -145,7 +145,7 @@ StatusMessage seed_status() {
   robot.emplace_back("frames", Value(uint64_t{500}));
   s.robot = Value(std::move(robot));
   s.viewer = ViewerStatus{"ws://127.0.0.1:8765", 1, 1, 0, 500, 0, 0, 2000, 0, "", false, 0, 0};
-  s.security = SecurityStatus{2, 3, 7, 5, 1, 1, 1, 1};
+  s.security = SecurityStatus{2, 3, 7, 5, 1, 1, 1, 1, 3, 9, 4, 3, 1, 1, 7};
   s.sinks = {{"can", 500, 0, 0, true}};
   s.uptime_s = 10.5;
   s.rss_bytes = 205000000;
@@ -210,6 +210,9 @@ TEST(StatusCodec, DecodeGivesTheSameMessageBack) {
   ASSERT_TRUE(d->security.has_value());
   EXPECT_EQ(d->security->refused_unknown_key, 5u);
   EXPECT_EQ(d->security->allowlist_reload_errors, 1u);
+  EXPECT_EQ(d->security->handshake_failed, 9u);
+  EXPECT_EQ(d->security->handshake_failed_crypto, 3u);
+  EXPECT_EQ(d->security->handshake_failed_auth, 7u);
   EXPECT_EQ(d->sinks.at(0).name, "can");
   EXPECT_EQ(encode(encode_status(*d)), bytes);
 }

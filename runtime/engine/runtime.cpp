@@ -126,6 +126,8 @@ Result<std::unique_ptr<Runtime>> Runtime::create(const RuntimeParams& p,
     auto zap = zmqt::ZapHandler::start(r->ctx_, keys->clients);
     if (!zap) return zap.status();
     r->zap_ = std::move(*zap);
+    // Both sockets' handshakes that fail before ZAP are counted by the handler too.
+    r->bind_security_.zap = r->zap_.get();
     r->bind_security_.curve_secret_key = std::move(keys->secret_key);
     r->curve_public_key_ = std::move(keys->public_key);
   }
@@ -510,9 +512,22 @@ mpk::StatusMessage Runtime::status_message() const {
   if (viewer_) m.viewer = viewer_status(*viewer_);
   if (zap_) {
     const zmqt::ZapStats z = zap_->stats();
-    m.security =
-        mpk::SecurityStatus{z.clients,           z.accepted,      z.refused, z.refused_unknown_key,
-                            z.refused_mechanism, z.refused_other, z.reloads, z.reload_errors};
+    mpk::SecurityStatus& sec = m.security.emplace();
+    sec.allowed_clients = z.clients;
+    sec.accepted = z.accepted;
+    sec.refused = z.refused;
+    sec.refused_unknown_key = z.refused_unknown_key;
+    sec.refused_mechanism = z.refused_mechanism;
+    sec.refused_other = z.refused_other;
+    sec.allowlist_reloads = z.reloads;
+    sec.allowlist_reload_errors = z.reload_errors;
+    sec.handshake_succeeded = z.handshake_succeeded;
+    sec.handshake_failed = z.handshake_failed;
+    sec.handshake_failed_mechanism = z.handshake_failed_mechanism;
+    sec.handshake_failed_crypto = z.handshake_failed_crypto;
+    sec.handshake_failed_protocol = z.handshake_failed_protocol;
+    sec.handshake_failed_other = z.handshake_failed_other;
+    sec.handshake_failed_auth = z.handshake_failed_auth;
   }
   for (const auto& s : sinks_) {
     const auto st = s->stats();

@@ -251,6 +251,30 @@ TEST(MotiondCurve, OnlyTheAllowlistedClientCommandsAndWatches) {
   EXPECT_EQ(d.poses(zmqt::ClientCurve{}, 1500), 0);
   EXPECT_EQ(d.poses(stranger, 1500), 0);
 
+  // The clients without keys and one with the wrong server key fail before ZAP is asked:
+  // status.security counts them by cause, apart from ZAP's refusals (docs/protocol.md).
+  zmqt::ClientCurve wrong_server = good;
+  wrong_server.server_key = stranger.public_key;
+  EXPECT_FALSE(d.call(Daemon::op("status"), wrong_server));
+  auto sst = d.call(Daemon::op("status"), good);
+  ASSERT_TRUE(sst);
+  const mpk::Value* sec = sst->find("status") ? sst->find("status")->find("security") : nullptr;
+  ASSERT_NE(sec, nullptr) << mpk::to_json(*sst);
+  auto count = [&](const char* key) {
+    const mpk::Value* v = sec->find(key);
+    return v ? static_cast<uint64_t>(v->as_double()) : uint64_t{999999};
+  };
+  EXPECT_GE(count("handshake_failed_mechanism"), 2u) << mpk::to_json(*sec);  // both sockets
+  EXPECT_GE(count("handshake_failed_crypto"), 1u) << mpk::to_json(*sec);
+  EXPECT_EQ(count("handshake_failed"),
+            count("handshake_failed_mechanism") + count("handshake_failed_crypto") +
+                count("handshake_failed_protocol") + count("handshake_failed_other"));
+  EXPECT_EQ(count("refused_mechanism"), 0u);
+  EXPECT_EQ(count("refused"),
+            count("refused_unknown_key") + count("refused_mechanism") + count("refused_other"));
+  EXPECT_EQ(count("handshake_failed_auth"), count("refused")) << mpk::to_json(*sec);
+  EXPECT_GE(count("handshake_succeeded"), 1u);
+
   // motionctl with the client's keys: commands and the stream.
   EXPECT_EQ(
       wait_exit(spawn({kMotionctl, "--command", d.cmd, "--stream", d.stream, "--server-key",
@@ -277,6 +301,7 @@ TEST(MotiondCurve, OnlyTheAllowlistedClientCommandsAndWatches) {
   const std::string log = slurp(d.log);
   EXPECT_NE(log.find("CURVE on both sockets: server public key"), std::string::npos) << log;
   EXPECT_NE(log.find("is not on the allowlist"), std::string::npos) << log;
+  EXPECT_NE(log.find("failed before the allowlist check"), std::string::npos) << log;
 }
 
 // The allowlist is re-read on SIGHUP without a restart: a key appended to the file gets replies

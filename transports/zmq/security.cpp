@@ -245,9 +245,10 @@ void ZapHandler::watch(zmq::socket_t& sock, std::string name) {
          std::to_string(watched_++);
   }
   if (zmq_socket_monitor(sock.handle(), ep.c_str(), kMonitorEvents) != 0) throw zmq::error_t();
-  // Connected here, before the socket binds, so no handshake happens with nobody reading: a
-  // monitor drops events while its PAIR has no peer. Events queue in the pair until the handler
-  // thread takes the reader over (at its next poll, within 50 ms).
+  // Connected here, before the socket binds, so that no handshake event is ever sent with
+  // nobody connected (libzmq sends them blocking, on its I/O thread). Events queue in the pair
+  // until the handler thread takes the reader over (at its next poll, within 50 ms) and from
+  // then on are read as they come.
   zmq::socket_t reader(ctx_, zmq::socket_type::pair);
   reader.set(zmq::sockopt::linger, 0);
   reader.connect(ep);

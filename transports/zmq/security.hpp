@@ -150,7 +150,9 @@ class ZapHandler {
   // Has this handler count the handshakes of `sock`, a CURVE server socket of the same context,
   // through a libzmq socket monitor read on the handler's thread (ZapStats handshake_*). Call
   // on the socket's thread, before bind; `name` names the socket in the refusal report. The
-  // handler must outlive the socket, as for ZAP. Throws zmq::error_t.
+  // handler must outlive the socket, as for ZAP, and more strictly: libzmq sends monitor events
+  // blocking, so with the reader gone the I/O thread would hang at the socket's next handshake.
+  // Throws zmq::error_t.
   void watch(zmq::socket_t& sock, std::string name);
   uint64_t handshake_failed() const {
     return failed_mechanism_.load() + failed_crypto_.load() + failed_protocol_.load() +

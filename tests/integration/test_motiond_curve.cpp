@@ -264,7 +264,11 @@ TEST(MotiondCurve, OnlyTheAllowlistedClientCommandsAndWatches) {
     const mpk::Value* v = sec->find(key);
     return v ? static_cast<uint64_t>(v->as_double()) : uint64_t{999999};
   };
-  EXPECT_GE(count("handshake_failed_mechanism"), 2u) << mpk::to_json(*sec);  // both sockets
+  // One keyless client per socket. A client that hangs up before the server has read its
+  // greeting counts as "other" (seen under load), so only the sum is certain per socket.
+  EXPECT_GE(count("handshake_failed_mechanism"), 1u) << mpk::to_json(*sec);
+  EXPECT_GE(count("handshake_failed_mechanism") + count("handshake_failed_other"), 2u)
+      << mpk::to_json(*sec);
   EXPECT_GE(count("handshake_failed_crypto"), 1u) << mpk::to_json(*sec);
   EXPECT_EQ(count("handshake_failed"),
             count("handshake_failed_mechanism") + count("handshake_failed_crypto") +

@@ -154,10 +154,6 @@ class ZapHandler {
   // blocking, so with the reader gone the I/O thread would hang at the socket's next handshake.
   // Throws zmq::error_t.
   void watch(zmq::socket_t& sock, std::string name);
-  uint64_t handshake_failed() const {
-    return failed_mechanism_.load() + failed_crypto_.load() + failed_protocol_.load() +
-           failed_other_.load();
-  }
 
  private:
   using Key = std::array<uint8_t, 32>;
